@@ -199,7 +199,12 @@ mod tests {
             .unwrap();
         let expect = [1.6145, 1.6279, -0.6690];
         for i in 0..3 {
-            assert!((st.t[i] - expect[i]).abs() < 5e-5, "T{} = {}", i + 1, st.t[i]);
+            assert!(
+                (st.t[i] - expect[i]).abs() < 5e-5,
+                "T{} = {}",
+                i + 1,
+                st.t[i]
+            );
         }
         assert!(!st.feasible, "cable 3 must push at the start point");
         // Equilibrium: the cable force -A^T T balances gravity, m g e_z.

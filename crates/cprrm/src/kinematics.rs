@@ -242,9 +242,7 @@ impl Kinematics {
     /// `E = ((lw_i' + theta_i R_i') thetadot_i / R_i)` [rad/s] (eq. 31): the
     /// winding term of eq. (33).
     pub fn e_vec(&self, st: &WinchStates, thetadot: &Vector3<f64>) -> Vector3<f64> {
-        Vector3::from_fn(|i, _| {
-            (st[i].dlw + st[i].theta * st[i].dr) * thetadot[i] / st[i].r
-        })
+        Vector3::from_fn(|i, _| (st[i].dlw + st[i].theta * st[i].dr) * thetadot[i] / st[i].r)
     }
 
     /// `B = d(w + lw)/dtheta` per winch [m/rad] for this model's accounting.
@@ -327,7 +325,10 @@ mod tests {
             let p = k.fk(&th0, &Vector3::new(0.25, 0.22, -0.25)).unwrap();
             assert!((p - Vector3::new(0.1, 0.1, -0.3)).norm() < 1e-12);
             let st = k.eval(0, th0[0]).unwrap();
-            assert!((st.r - 0.018).abs() < 1e-12, "winch 1 starts on the 0.018 m layer");
+            assert!(
+                (st.r - 0.018).abs() < 1e-12,
+                "winch 1 starts on the 0.018 m layer"
+            );
         }
     }
 
@@ -404,7 +405,8 @@ mod tests {
 
     #[test]
     fn other_drums_plug_in() {
-        let ml: Arc<dyn Winch> = Arc::new(MultiLayerDrum::new(0.0164, 0.0008, [0.0, 0.12], 12).unwrap());
+        let ml: Arc<dyn Winch> =
+            Arc::new(MultiLayerDrum::new(0.0164, 0.0008, [0.0, 0.12], 12).unwrap());
         let sl: Arc<dyn Winch> = Arc::new(SingleLayerDrum::new(0.018, [0.0, 0.12], 20).unwrap());
         for w in [ml, sl] {
             let (k, th0) = Kinematics::calibrate(

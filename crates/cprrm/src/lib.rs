@@ -1,5 +1,13 @@
 //! cprrm: cable-suspended parallel robot with two-cylinder winches.
 #![warn(missing_docs)]
 
-pub mod winch;
+pub mod actuator;
+pub mod control;
+pub mod dynamics;
+pub mod geometry;
+pub mod integrate;
+pub mod kinematics;
+pub mod scenario;
 pub mod sim;
+pub mod trajectory;
+pub mod winch;

@@ -1,6 +1,23 @@
-//! The run loop, the [`Trace`] it records and the run statistics.
+//! The run loop, the [`Trace`] it records and the run [`Summary`].
+//!
+//! [`run`] integrates the closed loop (plant + PID) along the reference. The
+//! ODE state is `[theta, thetadot, z]` for rigid cables and
+//! `[theta, thetadot, p, pdot, z]` for elastic ones (`z`: controller states).
+//! The drum arc of each winch is held fixed over a step; arc junctions are
+//! integration events (`model.md` section 4), so one-sided derivatives are
+//! used on each side.
 
-use crate::winch::Region;
+use crate::control::Controller;
+use crate::dynamics::{CableModel, Dynamics, DynamicsError, ElasticCable, Formulation};
+use crate::integrate::{
+    integrate, Direction, EventAction, HybridSystem, IntegrateError, Method, Stats,
+};
+use crate::kinematics::{KinematicsError, WinchStates};
+use crate::trajectory::Trajectory;
+use crate::winch::{Region, WinchError};
+use nalgebra::Vector3;
+use serde::Serialize;
+use std::sync::Arc;
 
 /// One recorded instant of a run. All quantities SI; index `i` is winch/cable
 /// `i+1`. `dr_dt` and `dlw_dt` are time derivatives.
@@ -57,4 +74,908 @@ pub struct Sample {
 pub struct Trace {
     /// Samples in time order.
     pub samples: Vec<Sample>,
+}
+
+/// Errors of a simulation run.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum SimError {
+    /// The model failed (singular map, kinematics out of range, ...).
+    #[error(transparent)]
+    Dynamics(#[from] DynamicsError),
+    /// The integrator failed.
+    #[error("{0}")]
+    Integrate(String),
+    /// Invalid run options.
+    #[error("{0}")]
+    Invalid(String),
+}
+
+impl From<IntegrateError<DynamicsError>> for SimError {
+    fn from(e: IntegrateError<DynamicsError>) -> Self {
+        match e {
+            IntegrateError::System(d) => SimError::Dynamics(d),
+            other => SimError::Integrate(other.to_string()),
+        }
+    }
+}
+
+/// Everything a run needs: the plant, the reference, the controller and the
+/// integration settings.
+#[derive(Clone)]
+pub struct Model {
+    /// Plant dynamics (kinematics, carrier, drives, formulation).
+    pub dynamics: Dynamics,
+    /// Cable model.
+    pub cable: CableModel,
+    /// Reference trajectory of the carrier.
+    pub trajectory: Arc<dyn Trajectory>,
+    /// Controller of the winch angles.
+    pub controller: Arc<dyn Controller>,
+    /// Initial carrier position [m] (at rest).
+    pub p0: Vector3<f64>,
+    /// Initial winch angles [rad] (from the calibration).
+    pub theta0: Vector3<f64>,
+    /// Simulated time [s] (paper: 6.3).
+    pub t_end_s: f64,
+    /// Output (trace) interval [s] (default 1e-3).
+    pub dt_out_s: f64,
+    /// Integration method.
+    pub method: Method,
+    /// Rated motor voltage [V] (for the summary's margin).
+    pub rated_voltage_v: f64,
+}
+
+/// A closed time interval `[t_start, t_end]` [s] in which cable `cable`
+/// (1-3) had a negative tension (rigid) or was slack (elastic).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct TensionInterval {
+    /// Cable number (1-3).
+    pub cable: usize,
+    /// Start [s].
+    pub t_start_s: f64,
+    /// End [s].
+    pub t_end_s: f64,
+    /// Smallest tension in the interval [N].
+    pub min_tension_n: f64,
+}
+
+/// One region change of a winch.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct RegionSwitch {
+    /// Time [s] (located as an integration event).
+    pub t_s: f64,
+    /// The region entered.
+    pub region: Region,
+    /// Arc entered.
+    pub arc: usize,
+    /// Moment arm `R` at the switch [m].
+    pub r_m: f64,
+}
+
+/// The region timeline of one winch.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct RegionTimeline {
+    /// Winch number (1-3).
+    pub winch: usize,
+    /// Region at t = 0.
+    pub initial_region: Region,
+    /// `R` at t = 0 [m].
+    pub initial_r_m: f64,
+    /// Switches in time order.
+    pub switches: Vec<RegionSwitch>,
+}
+
+/// A singularity of the literal torque map.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Singularity {
+    /// Time [s].
+    pub t_s: f64,
+    /// Condition number.
+    pub cond: f64,
+}
+
+/// What a run found, in numbers. Serialized to `summary.json`.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Summary {
+    /// Formulation name.
+    pub formulation: &'static str,
+    /// Cable model name.
+    pub cable: &'static str,
+    /// Whether the run reached `t_end`.
+    pub completed: bool,
+    /// The error that stopped the run, if any.
+    pub error: Option<String>,
+    /// Time reached [s].
+    pub t_reached_s: f64,
+    /// Largest `|p_ref - p|` (Euclidean) [m].
+    pub max_position_error_m: f64,
+    /// Largest `|p_ref - p|` per axis [m].
+    pub max_position_error_xyz_m: [f64; 3],
+    /// Largest `|theta_ref - theta|` per winch [rad].
+    pub max_theta_error_rad: [f64; 3],
+    /// Largest `|u|` per motor [V].
+    pub max_abs_voltage_v: [f64; 3],
+    /// Rated voltage [V].
+    pub rated_voltage_v: f64,
+    /// `rated - max |u|` over all motors [V]; negative means the rating was
+    /// exceeded (the controller clamps at its own limit).
+    pub voltage_margin_v: f64,
+    /// Smallest tension per cable [N].
+    pub min_tension_n: [f64; 3],
+    /// Intervals of negative tension (rigid) or slack cable (elastic).
+    pub tension_intervals: Vec<TensionInterval>,
+    /// Total time in which any cable had a negative tension or was slack [s].
+    pub time_negative_or_slack_s: f64,
+    /// Region timeline per winch.
+    pub regions: Vec<RegionTimeline>,
+    /// Number of region switches over all winches.
+    pub region_switches: usize,
+    /// The literal map's singularity, if one stopped the run.
+    pub singularity: Option<Singularity>,
+    /// Largest condition number of the torque map met (1 for virtual work).
+    pub max_torque_map_cond: f64,
+    /// Largest cable-length bookkeeping residual `|rho + w + lw - L|` over
+    /// the samples [m] (rigid cables; for elastic cables, the largest stretch).
+    pub max_constraint_residual_m: f64,
+    /// Integrator work counters.
+    pub stats: Stats,
+}
+
+/// The result of [`run`]: the trace (if recorded) and the summary, also when
+/// the run stopped on an error.
+#[derive(Debug)]
+pub struct RunOutput {
+    /// Samples at the output interval, up to where the run stopped.
+    pub trace: Trace,
+    /// The summary.
+    pub summary: Summary,
+    /// The error that stopped the run, if any.
+    pub error: Option<SimError>,
+}
+
+/// The closed loop as an ODE system.
+struct System<'m> {
+    model: &'m Model,
+    elastic: Option<ElasticCable>,
+    /// Unstretched cable lengths for the elastic model [m].
+    unstretched: Vector3<f64>,
+    arcs: [usize; 3],
+    p_guess: Vector3<f64>,
+    theta_ref_guess: Vector3<f64>,
+    ref_arcs: [usize; 3],
+    nz: usize,
+    switches: Vec<(usize, RegionSwitch)>,
+}
+
+/// Everything computed at one instant.
+struct Eval {
+    st: WinchStates,
+    p: Vector3<f64>,
+    pdot: Vector3<f64>,
+    pddot: Vector3<f64>,
+    thetaddot: Vector3<f64>,
+    theta_ref: Vector3<f64>,
+    thetadot_ref: Vector3<f64>,
+    st_ref: WinchStates,
+    u: Vector3<f64>,
+    dz: [f64; 3],
+    m_m: Vector3<f64>,
+    tension: Vector3<f64>,
+    cond: f64,
+    residual: f64,
+}
+
+impl System<'_> {
+    fn kin(&self) -> &crate::kinematics::Kinematics {
+        &self.model.dynamics.kin
+    }
+
+    fn winch_err(i: usize, source: WinchError) -> DynamicsError {
+        DynamicsError::Kinematics(KinematicsError::Winch {
+            winch: i + 1,
+            source,
+        })
+    }
+
+    /// Winch states on the held arcs, with the drum's range checked.
+    fn states(&self, theta: &[f64]) -> Result<WinchStates, DynamicsError> {
+        let kin = self.kin();
+        let one = |i: usize| -> Result<_, DynamicsError> {
+            let w = &kin.winches[i];
+            // Allow the held arc's extension a hair beyond the drum ends only
+            // within an integration stage; a real excursion is an error.
+            let slack = 1e-9;
+            if theta[i] < -slack || theta[i] > w.theta_max() + slack || !theta[i].is_finite() {
+                w.check_theta(theta[i]).map_err(|e| Self::winch_err(i, e))?;
+            }
+            Ok(w.eval_on_arc(theta[i], self.arcs[i]))
+        };
+        Ok([one(0)?, one(1)?, one(2)?])
+    }
+
+    /// `theta_ref = IK(p_ref)` with a warm-started Newton per winch, falling
+    /// back to the drum's safeguarded inversion.
+    fn reference_angles(
+        &mut self,
+        p_ref: &Vector3<f64>,
+    ) -> Result<(Vector3<f64>, WinchStates), DynamicsError> {
+        let kin = &self.model.dynamics.kin;
+        kin.check_box(p_ref)?;
+        let rho = kin.geometry.rho(p_ref);
+        let acc = kin.accounting;
+        let mut out = [None; 3];
+        for i in 0..3 {
+            let target = kin.lengths[i] - rho[i];
+            let w = &kin.winches[i];
+            let guess = self.theta_ref_guess[i];
+            let arc = self.ref_arcs[i];
+            let warm = w
+                .solve_taken_up_on_arc(target, acc, arc, guess)
+                .or_else(|| {
+                    arc.checked_sub(1)
+                        .and_then(|a| w.solve_taken_up_on_arc(target, acc, a, guess))
+                })
+                .or_else(|| w.solve_taken_up_on_arc(target, acc, arc + 1, guess));
+            let st = match warm {
+                Some(st) => st,
+                None => {
+                    let th = w
+                        .theta_from_taken_up(target, acc)
+                        .map_err(|e| Self::winch_err(i, e))?;
+                    w.eval(th).map_err(|e| Self::winch_err(i, e))?
+                }
+            };
+            self.ref_arcs[i] = st.arc;
+            self.theta_ref_guess[i] = st.theta;
+            out[i] = Some(st);
+        }
+        let st_ref = out.map(|s| s.expect("set above"));
+        Ok((Vector3::from_fn(|i, _| st_ref[i].theta), st_ref))
+    }
+
+    fn evaluate(&mut self, t: f64, y: &[f64]) -> Result<Eval, DynamicsError> {
+        let model = self.model;
+        let dynamics = &model.dynamics;
+        let theta = Vector3::new(y[0], y[1], y[2]);
+        let thetadot = Vector3::new(y[3], y[4], y[5]);
+        let st = self.states(y)?;
+        let r = model.trajectory.eval(t);
+        let (theta_ref, st_ref) = self.reference_angles(&r.p)?;
+        let thetadot_ref = dynamics.kin.winch_rates(&r.p, &st_ref, &r.pdot);
+        let zoff = if self.elastic.is_some() { 12 } else { 6 };
+        let z = &y[zoff..zoff + self.nz];
+        let ctrl = model
+            .controller
+            .output(&(theta_ref - theta), &(thetadot_ref - thetadot), z);
+        match self.elastic {
+            None => {
+                let p = dynamics.kin.fk_states(&st, &self.p_guess)?;
+                self.p_guess = p;
+                let ev = dynamics.rigid(t, &p, &st, &thetadot, &ctrl.u, &r.pdot)?;
+                let residual = {
+                    let rho = dynamics.kin.geometry.rho(&p);
+                    (0..3)
+                        .map(|i| {
+                            (rho[i] + st[i].taken_up(dynamics.kin.accounting)
+                                - dynamics.kin.lengths[i])
+                                .abs()
+                        })
+                        .fold(0.0, f64::max)
+                };
+                Ok(Eval {
+                    st,
+                    p,
+                    pdot: ev.pdot,
+                    pddot: ev.pddot,
+                    thetaddot: ev.thetaddot,
+                    theta_ref,
+                    thetadot_ref,
+                    st_ref,
+                    u: ctrl.u,
+                    dz: ctrl.dz,
+                    m_m: ev.m_m,
+                    tension: ev.tension,
+                    cond: ev.cond,
+                    residual,
+                })
+            }
+            Some(cable) => {
+                let p = Vector3::new(y[6], y[7], y[8]);
+                let pdot = Vector3::new(y[9], y[10], y[11]);
+                dynamics.kin.check_box(&p)?;
+                let ev = dynamics.elastic(
+                    &cable,
+                    &self.unstretched,
+                    &p,
+                    &pdot,
+                    &st,
+                    &thetadot,
+                    &ctrl.u,
+                );
+                Ok(Eval {
+                    st,
+                    p,
+                    pdot,
+                    pddot: ev.pddot,
+                    thetaddot: ev.thetaddot,
+                    theta_ref,
+                    thetadot_ref,
+                    st_ref,
+                    u: ctrl.u,
+                    dz: ctrl.dz,
+                    m_m: ev.m_m,
+                    tension: ev.tension,
+                    cond: 1.0,
+                    residual: ev.stretch.amax(),
+                })
+            }
+        }
+    }
+}
+
+impl HybridSystem for System<'_> {
+    type Error = DynamicsError;
+
+    fn dim(&self) -> usize {
+        if self.elastic.is_some() {
+            12 + self.nz
+        } else {
+            6 + self.nz
+        }
+    }
+
+    fn rhs(&mut self, t: f64, y: &[f64], dydt: &mut [f64]) -> Result<(), DynamicsError> {
+        let ev = self.evaluate(t, y)?;
+        dydt[..3].copy_from_slice(&y[3..6]);
+        dydt[3..6].copy_from_slice(ev.thetaddot.as_slice());
+        let zoff = if self.elastic.is_some() {
+            dydt[6..9].copy_from_slice(&y[9..12]);
+            dydt[9..12].copy_from_slice(ev.pddot.as_slice());
+            12
+        } else {
+            6
+        };
+        dydt[zoff..zoff + self.nz].copy_from_slice(&ev.dz[..self.nz]);
+        Ok(())
+    }
+
+    fn n_events(&self) -> usize {
+        6
+    }
+
+    fn events(&mut self, _t: f64, y: &[f64], g: &mut [f64]) {
+        let kin = &self.model.dynamics.kin;
+        for i in 0..3 {
+            let w = &kin.winches[i];
+            g[2 * i] = y[i] - w.arc_start(self.arcs[i]);
+            g[2 * i + 1] = y[i] - w.arc_start(self.arcs[i] + 1);
+        }
+    }
+
+    fn event_direction(&self, k: usize) -> Direction {
+        if k % 2 == 0 {
+            Direction::Falling
+        } else {
+            Direction::Rising
+        }
+    }
+
+    fn on_event(&mut self, k: usize, t: f64, y: &mut [f64]) -> Result<EventAction, DynamicsError> {
+        let i = k / 2;
+        let kin = &self.model.dynamics.kin;
+        let w = &kin.winches[i];
+        let arc = self.arcs[i];
+        let new_arc = if k % 2 == 0 {
+            if arc == 0 {
+                return Err(Self::winch_err(
+                    i,
+                    WinchError::BelowAttachment { theta: y[i] },
+                ));
+            }
+            y[i] = w.arc_start(arc);
+            arc - 1
+        } else {
+            if arc + 1 >= w.n_arcs() {
+                return Err(Self::winch_err(
+                    i,
+                    WinchError::OverCapacity {
+                        theta: y[i],
+                        theta_max: w.theta_max(),
+                        layers: w.layers(),
+                    },
+                ));
+            }
+            y[i] = w.arc_start(arc + 1);
+            arc + 1
+        };
+        self.arcs[i] = new_arc;
+        let st = w.eval_on_arc(y[i], new_arc);
+        let prev = w.eval_on_arc(y[i], arc);
+        if st.region != prev.region {
+            self.switches.push((
+                i,
+                RegionSwitch {
+                    t_s: t,
+                    region: st.region,
+                    arc: new_arc,
+                    r_m: st.r,
+                },
+            ));
+        }
+        Ok(EventAction::Continue)
+    }
+
+    fn next_breakpoint(&self, t: f64) -> Option<f64> {
+        self.model.trajectory.next_breakpoint(t)
+    }
+}
+
+/// Running reductions over the samples (the summary without a trace).
+struct Reducer {
+    max_pos_err: f64,
+    max_pos_err_xyz: [f64; 3],
+    max_theta_err: [f64; 3],
+    max_u: [f64; 3],
+    min_t: [f64; 3],
+    max_cond: f64,
+    max_residual: f64,
+    open: [Option<TensionInterval>; 3],
+    intervals: Vec<TensionInterval>,
+    any_bad_since: Option<f64>,
+    bad_time: f64,
+    last_t: f64,
+}
+
+impl Reducer {
+    fn new() -> Self {
+        Self {
+            max_pos_err: 0.0,
+            max_pos_err_xyz: [0.0; 3],
+            max_theta_err: [0.0; 3],
+            max_u: [0.0; 3],
+            min_t: [f64::INFINITY; 3],
+            max_cond: 1.0,
+            max_residual: 0.0,
+            open: [None; 3],
+            intervals: Vec::new(),
+            any_bad_since: None,
+            bad_time: 0.0,
+            last_t: 0.0,
+        }
+    }
+
+    fn push(&mut self, s: &Sample, cond: f64, residual: f64, elastic: bool) {
+        let dp = Vector3::from(s.p_ref) - Vector3::from(s.p);
+        self.max_pos_err = self.max_pos_err.max(dp.norm());
+        for i in 0..3 {
+            self.max_pos_err_xyz[i] = self.max_pos_err_xyz[i].max(dp[i].abs());
+            self.max_theta_err[i] = self.max_theta_err[i].max((s.theta_ref[i] - s.theta[i]).abs());
+            self.max_u[i] = self.max_u[i].max(s.u[i].abs());
+            self.min_t[i] = self.min_t[i].min(s.tension[i]);
+            let bad = if elastic {
+                s.tension[i] <= 0.0
+            } else {
+                s.tension[i] < 0.0
+            };
+            match (&mut self.open[i], bad) {
+                (Some(iv), true) => {
+                    iv.t_end_s = s.t;
+                    iv.min_tension_n = iv.min_tension_n.min(s.tension[i]);
+                }
+                (None, true) => {
+                    self.open[i] = Some(TensionInterval {
+                        cable: i + 1,
+                        t_start_s: s.t,
+                        t_end_s: s.t,
+                        min_tension_n: s.tension[i],
+                    })
+                }
+                (Some(_), false) => self.intervals.push(self.open[i].take().expect("open")),
+                (None, false) => {}
+            }
+        }
+        let any_bad = self.open.iter().any(Option::is_some);
+        match (self.any_bad_since, any_bad) {
+            (None, true) => self.any_bad_since = Some(s.t),
+            (Some(t0), false) => {
+                self.bad_time += self.last_t - t0;
+                self.any_bad_since = None;
+            }
+            _ => {}
+        }
+        self.last_t = s.t;
+        self.max_cond = self.max_cond.max(cond);
+        self.max_residual = self.max_residual.max(residual);
+    }
+
+    fn finish(mut self) -> Self {
+        for i in 0..3 {
+            if let Some(iv) = self.open[i].take() {
+                self.intervals.push(iv);
+            }
+        }
+        if let Some(t0) = self.any_bad_since.take() {
+            self.bad_time += self.last_t - t0;
+        }
+        self.intervals.sort_by(|a, b| {
+            a.t_start_s
+                .total_cmp(&b.t_start_s)
+                .then(a.cable.cmp(&b.cable))
+        });
+        self
+    }
+}
+
+fn sample_of(model: &Model, t: f64, y: &[f64], ev: &Eval) -> Result<Sample, DynamicsError> {
+    let dynamics = &model.dynamics;
+    let r = model.trajectory.eval(t);
+    let m_ref =
+        dynamics.reference_torques(t, &r.p, &r.pdot, &r.pddot, &ev.st_ref, &ev.thetadot_ref)?;
+    let a3 = |v: &Vector3<f64>| [v[0], v[1], v[2]];
+    let f3 = |f: &dyn Fn(usize) -> f64| [f(0), f(1), f(2)];
+    let omega = [y[3], y[4], y[5]];
+    let i_motor = f3(&|i| dynamics.drives[i].current(ev.u[i], omega[i]));
+    Ok(Sample {
+        t,
+        p: a3(&ev.p),
+        p_ref: a3(&r.p),
+        v: a3(&ev.pdot),
+        v_ref: a3(&r.pdot),
+        vc: ev.pdot.norm(),
+        vc_ref: r.pdot.norm(),
+        theta: [y[0], y[1], y[2]],
+        theta_ref: a3(&ev.theta_ref),
+        omega,
+        omega_ref: a3(&ev.thetadot_ref),
+        u: a3(&ev.u),
+        i: i_motor,
+        m: a3(&ev.m_m),
+        m_ref: a3(&m_ref),
+        tension: a3(&ev.tension),
+        r: f3(&|i| ev.st[i].r),
+        dr_dt: f3(&|i| ev.st[i].dr * omega[i]),
+        lw: f3(&|i| ev.st[i].lw),
+        dlw_dt: f3(&|i| ev.st[i].dlw * omega[i]),
+        gamma: f3(&|i| ev.st[i].gamma),
+        region: [ev.st[0].region, ev.st[1].region, ev.st[2].region],
+    })
+}
+
+/// Instantaneous power terms of a rigid-cable sample [W], for checking the
+/// power balance: electrical input = resistive + friction + gear loss +
+/// kinetic-energy rate (drives and carrier) + potential-energy rate.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PowerBalance {
+    /// Time [s].
+    pub t: f64,
+    /// `sum u i` [W].
+    pub electrical: f64,
+    /// Resistive, friction and gear losses [W].
+    pub losses: f64,
+    /// Rate of kinetic energy of drives and carrier [W].
+    pub kinetic_rate: f64,
+    /// Rate of potential energy `m g zdot` [W].
+    pub potential_rate: f64,
+}
+
+impl PowerBalance {
+    /// `electrical - (losses + kinetic_rate + potential_rate)` [W].
+    pub fn residual(&self) -> f64 {
+        self.electrical - (self.losses + self.kinetic_rate + self.potential_rate)
+    }
+}
+
+fn initial_state(model: &Model, elastic: bool, nz: usize) -> Vec<f64> {
+    let mut y = vec![0.0; if elastic { 12 } else { 6 } + nz];
+    y[..3].copy_from_slice(model.theta0.as_slice());
+    if elastic {
+        y[6..9].copy_from_slice(model.p0.as_slice());
+    }
+    y
+}
+
+fn new_system(model: &Model) -> Result<System<'_>, SimError> {
+    let nz = model.controller.n_states();
+    if nz > 3 {
+        return Err(SimError::Invalid(format!(
+            "controller has {nz} states; at most 3 are supported"
+        )));
+    }
+    let kin = &model.dynamics.kin;
+    let st0 = kin.eval_all(&model.theta0).map_err(DynamicsError::from)?;
+    let elastic = match model.cable {
+        CableModel::Rigid => None,
+        CableModel::Elastic(c) => {
+            if model.dynamics.formulation == Formulation::Paper {
+                return Err(SimError::Invalid(
+                    "the literal eq. (41) torque map (formulation `paper`) needs rigid cables; use `exact` or `paper-vw` with elastic cables".into(),
+                ));
+            }
+            Some(c)
+        }
+    };
+    // Elastic cables start pre-stretched by the static tensions (those that are
+    // positive): L0 = (rho + w + lw) / (1 + T+/EA).
+    let mut unstretched = kin.lengths;
+    if let Some(c) = elastic {
+        let ts = kin
+            .geometry
+            .static_tensions(
+                &model.p0,
+                model.dynamics.carrier.mass_kg,
+                model.dynamics.carrier.gravity_m_per_s2,
+            )
+            .map_err(|e| DynamicsError::Kinematics(e.into()))?;
+        for i in 0..3 {
+            unstretched[i] = kin.lengths[i] / (1.0 + ts.t[i].max(0.0) / c.ea_n);
+        }
+    }
+    Ok(System {
+        model,
+        elastic,
+        unstretched,
+        arcs: [st0[0].arc, st0[1].arc, st0[2].arc],
+        p_guess: model.p0,
+        theta_ref_guess: model.theta0,
+        ref_arcs: [st0[0].arc, st0[1].arc, st0[2].arc],
+        nz,
+        switches: Vec::new(),
+    })
+}
+
+/// Simulate `model`. With `record = false` no trace is kept (the summary is
+/// still complete), so memory does not grow with the run length.
+///
+/// With `power` set, the power-balance terms are also returned per sample
+/// (rigid cables only).
+pub fn run(model: &Model, record: bool) -> RunOutput {
+    run_inner(model, record, None)
+}
+
+/// [`run`] that also returns the power balance at every output sample (rigid
+/// cables only; empty for elastic ones).
+pub fn run_with_power(model: &Model) -> (RunOutput, Vec<PowerBalance>) {
+    let mut power = Vec::new();
+    let out = run_inner(model, true, Some(&mut power));
+    (out, power)
+}
+
+fn run_inner(model: &Model, record: bool, mut power: Option<&mut Vec<PowerBalance>>) -> RunOutput {
+    let mut trace = Trace::default();
+    let mut reducer = Reducer::new();
+    let elastic = matches!(model.cable, CableModel::Elastic(_));
+    let (result, regions0, switches, t_reached) = match new_system(model) {
+        Err(e) => (Err(e), Vec::new(), Vec::new(), 0.0),
+        Ok(mut sys) => {
+            let regions0: Vec<(Region, f64)> = (0..3)
+                .map(|i| {
+                    let st = sys.kin().winches[i].eval_on_arc(model.theta0[i], sys.arcs[i]);
+                    (st.region, st.r)
+                })
+                .collect();
+            let y0 = initial_state(model, elastic, sys.nz);
+            let mut t_last = 0.0;
+            let res = integrate(
+                &mut sys,
+                &model.method,
+                0.0,
+                &y0,
+                model.t_end_s,
+                model.dt_out_s,
+                |sys, t, y| {
+                    let ev = sys.evaluate(t, y)?;
+                    let s = sample_of(sys.model, t, y, &ev)?;
+                    reducer.push(&s, ev.cond, ev.residual, elastic);
+                    if let Some(pw) = power.as_deref_mut() {
+                        if !elastic {
+                            pw.push(power_balance(sys.model, &s, &ev));
+                        }
+                    }
+                    if record {
+                        trace.samples.push(s);
+                    }
+                    t_last = t;
+                    Ok(EventAction::Continue)
+                },
+            );
+            let switches = std::mem::take(&mut sys.switches);
+            (res.map_err(SimError::from), regions0, switches, t_last)
+        }
+    };
+    let reducer = reducer.finish();
+    let (stats, error, t_reached) = match result {
+        Ok((_, t, stats)) => (stats, None, t),
+        Err(e) => (Stats::default(), Some(e), t_reached),
+    };
+    let singularity = match &error {
+        Some(SimError::Dynamics(DynamicsError::SingularTorqueMap { t, cond })) => {
+            Some(Singularity {
+                t_s: *t,
+                cond: *cond,
+            })
+        }
+        _ => None,
+    };
+    let regions: Vec<RegionTimeline> = regions0
+        .iter()
+        .enumerate()
+        .map(|(i, &(region, r))| RegionTimeline {
+            winch: i + 1,
+            initial_region: region,
+            initial_r_m: r,
+            switches: switches
+                .iter()
+                .filter(|(w, _)| *w == i)
+                .map(|(_, s)| *s)
+                .collect(),
+        })
+        .collect();
+    let max_u_all = reducer.max_u.iter().copied().fold(0.0, f64::max);
+    let summary = Summary {
+        formulation: model.dynamics.formulation.as_str(),
+        cable: model.cable.as_str(),
+        completed: error.is_none(),
+        error: error.as_ref().map(|e| e.to_string()),
+        t_reached_s: t_reached,
+        max_position_error_m: reducer.max_pos_err,
+        max_position_error_xyz_m: reducer.max_pos_err_xyz,
+        max_theta_error_rad: reducer.max_theta_err,
+        max_abs_voltage_v: reducer.max_u,
+        rated_voltage_v: model.rated_voltage_v,
+        voltage_margin_v: model.rated_voltage_v - max_u_all,
+        min_tension_n: reducer.min_t,
+        tension_intervals: reducer.intervals,
+        time_negative_or_slack_s: reducer.bad_time,
+        region_switches: switches.len(),
+        regions,
+        singularity,
+        max_torque_map_cond: reducer.max_cond,
+        max_constraint_residual_m: reducer.max_residual,
+        stats,
+    };
+    RunOutput {
+        trace,
+        summary,
+        error,
+    }
+}
+
+fn power_balance(model: &Model, s: &Sample, ev: &Eval) -> PowerBalance {
+    let d = &model.dynamics;
+    let mut electrical = 0.0;
+    let mut losses = 0.0;
+    let mut kinetic = 0.0;
+    for i in 0..3 {
+        let pb = d.drives[i].power(s.u[i], s.omega[i], ev.thetaddot[i], ev.m_m[i]);
+        electrical += pb.electrical;
+        losses += pb.resistive + pb.friction + pb.gear_loss + pb.conversion;
+        kinetic += pb.kinetic_rate;
+    }
+    let m = d.carrier.mass_kg;
+    kinetic += m * ev.pdot.dot(&ev.pddot);
+    PowerBalance {
+        t: s.t,
+        electrical,
+        losses,
+        kinetic_rate: kinetic,
+        potential_rate: m * d.carrier.gravity_m_per_s2 * ev.pdot.z,
+    }
+}
+
+#[cfg(test)]
+pub(crate) mod tests {
+    use super::*;
+    use crate::actuator::Drive;
+    use crate::control::Pid;
+    use crate::dynamics::{Carrier, LiteralMap};
+    use crate::geometry::Geometry;
+    use crate::integrate::DpOptions;
+    use crate::kinematics::Kinematics;
+    use crate::trajectory::StraightLine;
+    use crate::winch::{TwoCylinderWinch, Winch};
+
+    /// The case study, built by hand (independent of the scenario parser).
+    pub(crate) fn paper_model(
+        formulation: Formulation,
+        cable: CableModel,
+        method: Method,
+    ) -> Model {
+        let w: Arc<dyn Winch> = Arc::new(TwoCylinderWinch::paper_default());
+        let p0 = Vector3::new(0.1, 0.1, -0.3);
+        let (kin, theta0) = Kinematics::calibrate(
+            Geometry::default(),
+            [w.clone(), w.clone(), w],
+            formulation.accounting(),
+            &p0,
+            [0.256180, 0.241903, 0.241903],
+        )
+        .unwrap();
+        let dynamics = Dynamics::new(
+            kin,
+            Carrier::default(),
+            [Drive::default(); 3],
+            formulation,
+            LiteralMap::default(),
+        );
+        Model {
+            dynamics,
+            cable,
+            trajectory: Arc::new(StraightLine::paper()),
+            controller: Arc::new(Pid::default()),
+            p0,
+            theta0,
+            t_end_s: 6.3,
+            dt_out_s: 1e-3,
+            method,
+            rated_voltage_v: 12.0,
+        }
+    }
+
+    pub(crate) fn dp(rtol: f64) -> Method {
+        Method::DormandPrince(DpOptions {
+            rtol,
+            atol: rtol * 1e-2,
+            ..DpOptions::default()
+        })
+    }
+
+    #[test]
+    fn paper_case_runs() {
+        let m = paper_model(Formulation::Exact, CableModel::Rigid, dp(1e-9));
+        let out = run(&m, true);
+        println!("{:#?}", out.summary);
+        assert!(out.error.is_none(), "{:?}", out.error);
+    }
+}
+
+#[cfg(test)]
+mod timing_probe {
+    use super::tests::*;
+    use super::*;
+    #[test]
+    #[ignore]
+    fn probe() {
+        for rtol in [1e-6, 1e-7, 1e-8, 1e-9] {
+            let m = paper_model(Formulation::Exact, CableModel::Rigid, dp(rtol));
+            let t0 = std::time::Instant::now();
+            let out = run(&m, true);
+            let el = t0.elapsed();
+            let last = out.trace.samples.last().unwrap();
+            println!(
+                "rtol {rtol:e}: {:?} {:?} p_end {:?} err {:?}",
+                el,
+                out.summary.stats,
+                last.p,
+                out.error.map(|e| e.to_string())
+            );
+        }
+        for f in [Formulation::PaperVw, Formulation::Paper] {
+            let m = paper_model(f, CableModel::Rigid, dp(1e-8));
+            let out = run(&m, true);
+            println!(
+                "{f:?}: err {:?} switches {:?}",
+                out.error.map(|e| e.to_string()),
+                out.summary.regions[0]
+            );
+        }
+        let mut m = paper_model(Formulation::Paper, CableModel::Rigid, dp(1e-8));
+        m.dynamics.literal.pd_source = crate::dynamics::PdSource::Reference;
+        let out = run(&m, true);
+        println!("paper ref: err {:?}", out.error.map(|e| e.to_string()));
+        let m = paper_model(
+            Formulation::Exact,
+            CableModel::Elastic(Default::default()),
+            dp(1e-8),
+        );
+        let t0 = std::time::Instant::now();
+        let out = run(&m, true);
+        println!(
+            "elastic: {:?} err {:?} {:?} {:?}",
+            t0.elapsed(),
+            out.error.map(|e| e.to_string()),
+            out.summary.stats,
+            out.summary.tension_intervals
+        );
+    }
 }

@@ -277,6 +277,40 @@ pub trait Winch: std::fmt::Debug + Send + Sync {
         Ok(self.eval_on_arc(theta, arc))
     }
 
+    /// Solve `w + lw = len` [m] under `acc` on one `arc`, by Newton from
+    /// `theta_guess` [rad]. `None` when the root is not on this arc or Newton
+    /// fails; callers then try a neighbouring arc or
+    /// [`Winch::theta_from_taken_up`]. Used for warm-started inverse
+    /// kinematics in the simulation loop.
+    fn solve_taken_up_on_arc(
+        &self,
+        len: f64,
+        acc: Accounting,
+        arc: usize,
+        theta_guess: f64,
+    ) -> Option<WinchState> {
+        if arc >= self.n_arcs() {
+            return None;
+        }
+        let (lo, hi) = (self.arc_start(arc), self.arc_start(arc + 1));
+        let mut th = theta_guess.clamp(lo, hi);
+        for _ in 0..30 {
+            let st = self.eval_on_arc(th, arc);
+            let f = st.taken_up(acc) - len;
+            let d = st.b(acc);
+            if !(d > 0.0) {
+                return None;
+            }
+            let dth = f / d;
+            th -= dth;
+            if dth.abs() <= 1e-14 * (1.0 + th.abs()) {
+                let tol = 1e-12;
+                return (th >= lo - tol && th <= hi + tol).then(|| self.eval_on_arc(th, arc));
+            }
+        }
+        None
+    }
+
     /// Invert the wound length: the angle at which `s(theta) = s` [m].
     fn theta_from_wound(&self, s: f64) -> Result<f64, WinchError> {
         invert_monotone(self, s, "wound length", |st| st.s, |st| st.ds)
@@ -286,13 +320,7 @@ pub trait Winch: std::fmt::Debug + Send + Sync {
     /// under `acc`. Where the function jumps (the multi-layer drum), a value
     /// inside the jump maps to the junction angle.
     fn theta_from_taken_up(&self, len: f64, acc: Accounting) -> Result<f64, WinchError> {
-        invert_monotone(
-            self,
-            len,
-            "w + lw",
-            |st| st.taken_up(acc),
-            |st| st.b(acc),
-        )
+        invert_monotone(self, len, "w + lw", |st| st.taken_up(acc), |st| st.b(acc))
     }
 }
 

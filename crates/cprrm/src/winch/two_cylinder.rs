@@ -20,7 +20,7 @@
 //! From these, `d theta/du = 1 - R_u / sqrt(|G|^2 - R^2)` and the identity
 //! `d(s + lw)/d theta = R` holds exactly.
 
-use super::{positive, Guide, Region, Winch, WinchError, WinchState};
+use super::{positive, Accounting, Guide, Region, Winch, WinchError, WinchState};
 use std::f64::consts::PI;
 
 /// The paper's two-cylinder winch.
@@ -144,18 +144,73 @@ impl TwoCylinderWinch {
         }
         // theta(u) = u - asin(R/g) + off, d theta/du = 1 - R_u/q in
         // [1 - c/q, 1 + c/q]: Newton converges in a few steps.
+        // Start from the mid-arc radius; the fixed point moves by at most
+        // asin(2c/|G|) over the arc, so Newton needs 2-4 steps.
         let mut u = theta + (self.r_arc(j) / g).asin() - off;
-        for _ in 0..50 {
+        let mut last = f64::INFINITY;
+        for _ in 0..12 {
             let (r, ru, _) = self.r_of_u(u, j);
             let q = (g * g - r * r).sqrt();
             let f = u - (r / g).asin() + off - theta;
             let du = f / (1.0 - ru / q);
             u -= du;
-            if du.abs() <= 1e-15 * (1.0 + u.abs()) {
+            // The next error is about (c/2q) du^2 <= 1e-3 du^2: below 1e-16
+            // once |du| < 3e-7. Also stop at the round-off floor.
+            if du.abs() <= 3e-7 || du.abs() >= last {
                 break;
             }
+            last = du.abs();
         }
         u
+    }
+
+    /// The full state at spiral parameter `u` on arc `j` (with `theta` =
+    /// `theta(u)` already known).
+    fn state_at_u(&self, theta: f64, u: f64, j: usize) -> WinchState {
+        let c = self.c();
+        let rj = self.r_arc(j);
+        let odd = j % 2 == 1;
+        let g = self.guide.dist;
+        let (sin_u, cos_u) = if odd { u.sin_cos() } else { (0.0, 1.0) };
+        let (r, r_u, r_uu) = if odd {
+            (rj + c * cos_u, -c * sin_u, -c * cos_u)
+        } else {
+            (rj, 0.0, 0.0)
+        };
+        let q = (g * g - r * r).sqrt();
+        let gamma = self.guide.offset + (r / g).asin();
+        // lw = -P.t + q; on odd arcs P.t = -c sin u.
+        let lw = if odd { c * sin_u + q } else { q };
+        // q_u = -R R_u / q.
+        let q_u = -r * r_u / q;
+        let q_uu = -(r_u * r_u + r * r_uu) / q - r * r * r_u * r_u / (q * q * q);
+        let (lw_u, lw_uu) = if odd {
+            (c * cos_u + q_u, -c * sin_u + q_uu)
+        } else {
+            (0.0, 0.0)
+        };
+        // theta_u = 1 - R_u/q, theta_uu = -(R_uu/q + R R_u^2/q^3).
+        let th_u = 1.0 - r_u / q;
+        let th_uu = -(r_uu / q + r * r_u * r_u / (q * q * q));
+        let d1 = |x_u: f64| x_u / th_u;
+        let d2 = |x_u: f64, x_uu: f64| (x_uu * th_u - x_u * th_uu) / (th_u * th_u * th_u);
+        WinchState {
+            theta,
+            u,
+            r,
+            dr: d1(r_u),
+            ddr: d2(r_u, r_uu),
+            lw,
+            dlw: d1(lw_u),
+            ddlw: d2(lw_u, lw_uu),
+            gamma,
+            dgamma: d1(r_u) / q,
+            s: self.s_of_u(u, j),
+            ds: d1(rj),
+            dds: d2(rj, 0.0),
+            region: if odd { Region::Smvar } else { Region::Con },
+            arc: j,
+        }
     }
 }
 
@@ -181,47 +236,75 @@ impl Winch for TwoCylinderWinch {
     }
 
     fn eval_on_arc(&self, theta: f64, arc: usize) -> WinchState {
-        let j = arc;
-        let u = self.u_of_theta(theta, j);
-        let c = self.c();
-        let (r, r_u, r_uu) = self.r_of_u(u, j);
-        let (gamma, dgamma_dr, q) = self.guide.gamma(r);
-        let rj = self.r_arc(j);
+        self.state_at_u(theta, self.u_of_theta(theta, arc), arc)
+    }
 
-        // lw = -P.t + q; on odd arcs P.t = -c sin u.
-        let (sin_u, cos_u) = u.sin_cos();
-        let odd = j % 2 == 1;
-        let lw = if odd { c * sin_u + q } else { q };
-        // q_u = -R R_u / q.
-        let q_u = -r * r_u / q;
-        let q_uu = -(r_u * r_u + r * r_uu) / q - r * r * r_u * r_u / (q * q * q);
-        let (lw_u, lw_uu) = if odd {
-            (c * cos_u + q_u, -c * sin_u + q_uu)
-        } else {
-            (0.0, 0.0)
-        };
-        // theta_u = 1 - R_u/q, theta_uu = -(R_uu/q + R R_u^2/q^3).
-        let th_u = 1.0 - r_u / q;
-        let th_uu = -(r_uu / q + r * r_u * r_u / (q * q * q));
-        let d1 = |x_u: f64| x_u / th_u;
-        let d2 = |x_u: f64, x_uu: f64| (x_uu * th_u - x_u * th_uu) / (th_u * th_u * th_u);
-        WinchState {
-            theta,
-            u,
-            r,
-            dr: d1(r_u),
-            ddr: d2(r_u, r_uu),
-            lw,
-            dlw: d1(lw_u),
-            ddlw: d2(lw_u, lw_uu),
-            gamma,
-            dgamma: dgamma_dr * d1(r_u),
-            s: self.s_of_u(u, j),
-            ds: d1(rj),
-            dds: d2(rj, 0.0),
-            region: if odd { Region::Smvar } else { Region::Con },
-            arc: j,
+    /// Newton in the spiral parameter `u` (no inner inversion of
+    /// `theta(u)`): exact accounting `s(u) + lw(u) = len`, paper accounting
+    /// `theta(u) R(u) + lw(u) = len`.
+    fn solve_taken_up_on_arc(
+        &self,
+        len: f64,
+        acc: Accounting,
+        arc: usize,
+        theta_guess: f64,
+    ) -> Option<WinchState> {
+        let j = arc;
+        if j >= self.n_arcs() || !len.is_finite() {
+            return None;
         }
+        let g = self.guide.dist;
+        let off = (self.r0 / g).asin();
+        let rj = self.r_arc(j);
+        let odd = j % 2 == 1;
+        let mut u = theta_guess + (rj / g).asin() - off;
+        if !odd && acc == Accounting::Exact {
+            // s is linear and lw constant on a con arc.
+            let lw = (g * g - rj * rj).sqrt();
+            u = j as f64 * PI + (len - lw - self.s_of_u(j as f64 * PI, j)) / rj;
+        } else {
+            let c = self.c();
+            let mut converged = false;
+            for _ in 0..20 {
+                let (r, r_u) = if odd {
+                    let (sn, co) = u.sin_cos();
+                    (rj + c * co, -c * sn)
+                } else {
+                    (rj, 0.0)
+                };
+                let q = (g * g - r * r).sqrt();
+                let (sn, co) = if odd { u.sin_cos() } else { (0.0, 1.0) };
+                let (lw, lw_u) = if odd {
+                    (c * sn + q, c * co - r * r_u / q)
+                } else {
+                    (q, 0.0)
+                };
+                let (f, f_u) = match acc {
+                    Accounting::Exact => (self.s_of_u(u, j) + lw - len, rj + lw_u),
+                    Accounting::Paper => {
+                        let th = u - (r / g).asin() + off;
+                        let th_u = 1.0 - r_u / q;
+                        (th * r + lw - len, th_u * r + th * r_u + lw_u)
+                    }
+                };
+                let du = f / f_u;
+                u -= du;
+                if du.abs() <= 1e-14 * (1.0 + u.abs()) {
+                    converged = true;
+                    break;
+                }
+            }
+            if !converged {
+                return None;
+            }
+        }
+        let (lo, hi) = (j as f64 * PI, (j + 1) as f64 * PI);
+        let tol = 1e-12;
+        if !(u >= lo - tol && u <= hi + tol) {
+            return None;
+        }
+        let theta = self.theta_of_u(u, j);
+        Some(self.state_at_u(theta, u, j))
     }
 
     fn theta_from_wound(&self, s: f64) -> Result<f64, WinchError> {
@@ -247,7 +330,6 @@ impl Winch for TwoCylinderWinch {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::winch::Accounting;
     use proptest::prelude::*;
 
     fn w() -> TwoCylinderWinch {
@@ -362,6 +444,24 @@ mod tests {
             let th = arc_interior(&w, arc, f);
             let st = w.eval_on_arc(th, arc);
             prop_assert!((w.theta_of_u(st.u, arc) - th).abs() < 1e-13);
+        }
+
+        #[test]
+        fn arc_solver_agrees_with_the_global_inverse(theta in 0.0..70.0f64, dg in -0.3..0.3f64) {
+            let w = w();
+            for acc in [Accounting::Exact, Accounting::Paper] {
+                let st = w.eval(theta).unwrap();
+                let len = st.taken_up(acc);
+                let got = w.solve_taken_up_on_arc(len, acc, st.arc, theta + dg);
+                let got = got.expect("root is on this arc");
+                prop_assert!((got.theta - theta).abs() < 1e-11, "{:?}: {} vs {}", acc, got.theta, theta);
+                prop_assert!((got.taken_up(acc) - len).abs() < 1e-13);
+                // A neighbouring arc does not claim the root (away from junctions).
+                let (lo, hi) = (w.arc_start(st.arc), w.arc_start(st.arc + 1));
+                if theta - lo > 1e-3 && hi - theta > 1e-3 {
+                    prop_assert!(w.solve_taken_up_on_arc(len, acc, st.arc + 1, theta).is_none());
+                }
+            }
         }
 
         #[test]

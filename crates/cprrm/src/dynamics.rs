@@ -1,0 +1,454 @@
+//! Torque maps (eq. 41 and virtual work), cable tensions and the forward
+//! dynamics of the CPRRM with rigid or elastic cables (`model.md` section 4).
+//!
+//! Notation: `F = m (pddot + g e_z)` is the force the cables must exert on the
+//! carrier, `M_M` the winch load torques, and eq. (42) reads
+//! `u = G_v thetaddot + L_v thetadot + S_v M_M` per winch.
+
+use crate::actuator::{Drive, DriveCoefficients};
+use crate::kinematics::{Kinematics, KinematicsError, WinchStates};
+use crate::winch::Accounting;
+use nalgebra::{Matrix3, Vector3};
+use serde::{Deserialize, Serialize};
+
+/// Errors of the dynamics.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum DynamicsError {
+    /// Kinematics failure (out of the box, past the drum's range, ...).
+    #[error(transparent)]
+    Kinematics(#[from] KinematicsError),
+    /// The literal torque map of eq. (41) is singular.
+    #[error("torque map of eq. (41) singular at t = {t:.4} s (condition number {cond:.2e})")]
+    SingularTorqueMap {
+        /// Time [s].
+        t: f64,
+        /// Condition number (1-norm) of `J_M + E_d P_d^-1`.
+        cond: f64,
+    },
+    /// The cable Jacobian or the mass matrix of the winch equations is singular.
+    #[error("singular {what} at t = {t:.4} s")]
+    Singular {
+        /// Which matrix.
+        what: &'static str,
+        /// Time [s].
+        t: f64,
+    },
+}
+
+/// The carrier: a point mass under gravity.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Carrier {
+    /// Mass `m` [kg] (paper: 0.319).
+    pub mass_kg: f64,
+    /// Gravity `g` [m/s^2] (9.81).
+    pub gravity_m_per_s2: f64,
+}
+
+impl Default for Carrier {
+    fn default() -> Self {
+        Self {
+            mass_kg: 0.319,
+            gravity_m_per_s2: crate::geometry::STANDARD_GRAVITY,
+        }
+    }
+}
+
+/// Model formulation: the wound-length accounting plus the torque map.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize, Default)]
+pub enum Formulation {
+    /// Exact wound length, virtual-work torque map: `M_M = R T` (default).
+    #[default]
+    #[serde(rename = "exact")]
+    Exact,
+    /// The paper's `w = theta R` accounting with the virtual-work map
+    /// `M_M = B T`, `B = R + theta R' + lw'`.
+    #[serde(rename = "paper-vw")]
+    PaperVw,
+    /// The literal eq. (30), (41), (42): `w = theta R` and
+    /// `M_M = -(J_M + E_d P_d^-1)^-T F`.
+    #[serde(rename = "paper")]
+    Paper,
+}
+
+impl Formulation {
+    /// All formulations, in the order used by comparisons.
+    pub const ALL: [Formulation; 3] =
+        [Formulation::Exact, Formulation::PaperVw, Formulation::Paper];
+
+    /// Name used in scenarios and on the command line.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Formulation::Exact => "exact",
+            Formulation::PaperVw => "paper-vw",
+            Formulation::Paper => "paper",
+        }
+    }
+
+    /// Parse a name (`exact`, `paper-vw`, `paper`).
+    pub fn parse(name: &str) -> Option<Self> {
+        Self::ALL.into_iter().find(|f| f.as_str() == name)
+    }
+
+    /// The wound-length accounting of this formulation.
+    pub fn accounting(self) -> Accounting {
+        match self {
+            Formulation::Exact => Accounting::Exact,
+            Formulation::PaperVw | Formulation::Paper => Accounting::Paper,
+        }
+    }
+}
+
+/// Which velocity the literal map's `P_d = diag(pdot)` uses.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum PdSource {
+    /// The actual carrier velocity (the literal reading; default).
+    #[default]
+    Actual,
+    /// The reference carrier velocity.
+    Reference,
+}
+
+/// Options of the literal eq. (41) torque map.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct LiteralMap {
+    /// Velocity used in `P_d` (default actual).
+    pub pd_source: PdSource,
+    /// Below `|pdot_i| < eps` [m/s] the term `E_i / pdot_i` is dropped
+    /// (default 1e-9 m/s).
+    pub eps_m_per_s: f64,
+    /// The run stops when the map's condition number exceeds this (default
+    /// 1e6).
+    pub cond_max: f64,
+}
+
+impl Default for LiteralMap {
+    fn default() -> Self {
+        Self {
+            pd_source: PdSource::Actual,
+            eps_m_per_s: 1e-9,
+            cond_max: 1e6,
+        }
+    }
+}
+
+/// Elastic cable parameters.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct ElasticCable {
+    /// Axial stiffness `EA` [N] (default 2000, a 0.8 mm polymer cable);
+    /// cable `i` has `k_i = EA / L_i`.
+    pub ea_n: f64,
+    /// Stiffness-proportional damping time `beta` [s]: `c_i = beta k_i`
+    /// (default 1e-3 s).
+    pub damping_time_s: f64,
+}
+
+impl Default for ElasticCable {
+    fn default() -> Self {
+        Self {
+            ea_n: 2000.0,
+            damping_time_s: 1e-3,
+        }
+    }
+}
+
+/// Cable model.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub enum CableModel {
+    /// Rigid, bilateral cables: the carrier follows the winches exactly and
+    /// a tension may come out negative (default).
+    #[default]
+    Rigid,
+    /// Elastic, unilateral cables: `T = max(0, k stretch + c stretch_rate)`.
+    Elastic(ElasticCable),
+}
+
+impl CableModel {
+    /// Name used in scenarios and on the command line.
+    pub fn as_str(&self) -> &'static str {
+        match self {
+            CableModel::Rigid => "rigid",
+            CableModel::Elastic(_) => "elastic",
+        }
+    }
+}
+
+/// The robot's dynamic model.
+#[derive(Debug, Clone)]
+pub struct Dynamics {
+    /// Kinematics (frame, winches, accounting, cable lengths).
+    pub kin: Kinematics,
+    /// Carrier.
+    pub carrier: Carrier,
+    /// The three drives.
+    pub drives: [Drive; 3],
+    /// Formulation.
+    pub formulation: Formulation,
+    /// Options of the literal map (used by [`Formulation::Paper`]).
+    pub literal: LiteralMap,
+    coeffs: [DriveCoefficients; 3],
+}
+
+/// Result of the rigid-cable forward dynamics at one instant.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RigidEval {
+    /// Carrier velocity [m/s].
+    pub pdot: Vector3<f64>,
+    /// Carrier acceleration [m/s^2].
+    pub pddot: Vector3<f64>,
+    /// Winch accelerations [rad/s^2].
+    pub thetaddot: Vector3<f64>,
+    /// Load torques `M_M` [N m].
+    pub m_m: Vector3<f64>,
+    /// Cable tensions `T = -A^-T F` [N].
+    pub tension: Vector3<f64>,
+    /// Condition number of the torque map (1 for virtual work).
+    pub cond: f64,
+}
+
+/// Result of the elastic-cable dynamics at one instant.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ElasticEval {
+    /// Carrier acceleration [m/s^2].
+    pub pddot: Vector3<f64>,
+    /// Winch accelerations [rad/s^2].
+    pub thetaddot: Vector3<f64>,
+    /// Load torques `M_M = B T` [N m].
+    pub m_m: Vector3<f64>,
+    /// Cable tensions [N] (>= 0).
+    pub tension: Vector3<f64>,
+    /// Cable stretch `rho + w + lw - L` [m].
+    pub stretch: Vector3<f64>,
+}
+
+fn cond_1(m: &Matrix3<f64>, inv: &Matrix3<f64>) -> f64 {
+    let norm1 = |x: &Matrix3<f64>| {
+        (0..3)
+            .map(|c| (0..3).map(|r| x[(r, c)].abs()).sum::<f64>())
+            .fold(0.0, f64::max)
+    };
+    norm1(m) * norm1(inv)
+}
+
+impl Dynamics {
+    /// Assemble the model. The kinematics' accounting must match the
+    /// formulation's.
+    ///
+    /// # Panics
+    /// If `kin.accounting != formulation.accounting()` (programmer error).
+    pub fn new(
+        kin: Kinematics,
+        carrier: Carrier,
+        drives: [Drive; 3],
+        formulation: Formulation,
+        literal: LiteralMap,
+    ) -> Self {
+        assert_eq!(
+            kin.accounting,
+            formulation.accounting(),
+            "kinematics accounting must match the formulation"
+        );
+        let coeffs = drives.map(|d| d.coefficients());
+        Self {
+            kin,
+            carrier,
+            drives,
+            formulation,
+            literal,
+            coeffs,
+        }
+    }
+
+    /// The coefficients of eq. (42) of each drive.
+    pub fn coefficients(&self) -> &[DriveCoefficients; 3] {
+        &self.coeffs
+    }
+
+    fn gravity_force(&self) -> Vector3<f64> {
+        Vector3::new(
+            0.0,
+            0.0,
+            self.carrier.mass_kg * self.carrier.gravity_m_per_s2,
+        )
+    }
+
+    /// The torque map `K` with `M_M = K F`, i.e. `K = -N^-T`, and the
+    /// condition number of `N`. `a_inv` is `A^-1`; `pd` is the velocity used
+    /// in the literal map's `P_d`.
+    #[allow(clippy::too_many_arguments)]
+    fn torque_map(
+        &self,
+        t: f64,
+        p: &Vector3<f64>,
+        a_inv: &Matrix3<f64>,
+        st: &WinchStates,
+        b: &Vector3<f64>,
+        thetadot: &Vector3<f64>,
+        pd: &Vector3<f64>,
+    ) -> Result<(Matrix3<f64>, f64), DynamicsError> {
+        match self.formulation {
+            Formulation::Exact | Formulation::PaperVw => {
+                // N = diag(1/B) A, so -N^-T = -diag(B) A^-T.
+                let mut k = -a_inv.transpose();
+                for i in 0..3 {
+                    for c in 0..3 {
+                        k[(i, c)] *= b[i];
+                    }
+                }
+                Ok((k, 1.0))
+            }
+            Formulation::Paper => {
+                let mut n = self.kin.j_m(p, st);
+                let e = self.kin.e_vec(st, thetadot);
+                for i in 0..3 {
+                    if pd[i].abs() >= self.literal.eps_m_per_s {
+                        n[(i, i)] += e[i] / pd[i];
+                    }
+                }
+                let inv = n.try_inverse();
+                let cond = inv.map_or(f64::INFINITY, |inv| cond_1(&n, &inv));
+                if !(cond <= self.literal.cond_max) {
+                    return Err(DynamicsError::SingularTorqueMap { t, cond });
+                }
+                let inv = inv.expect("finite condition number implies invertible");
+                Ok((-inv.transpose(), cond))
+            }
+        }
+    }
+
+    fn a_inverse(&self, t: f64, a: &Matrix3<f64>) -> Result<Matrix3<f64>, DynamicsError> {
+        a.try_inverse().ok_or(DynamicsError::Singular {
+            what: "cable Jacobian A",
+            t,
+        })
+    }
+
+    /// Rigid-cable forward dynamics at time `t` [s]: given the carrier
+    /// position `p` (from the forward kinematics), the winch states, winch
+    /// rates `thetadot` and voltages `u`, solve eq. (42) with
+    /// `pdot = -A^-1 B thetadot` and
+    /// `pddot = -A^-1 (B thetaddot + Bdot thetadot + Adot pdot)` for
+    /// `thetaddot`. `pdot_ref` is used only by the literal map with
+    /// [`PdSource::Reference`].
+    pub fn rigid(
+        &self,
+        t: f64,
+        p: &Vector3<f64>,
+        st: &WinchStates,
+        thetadot: &Vector3<f64>,
+        u: &Vector3<f64>,
+        pdot_ref: &Vector3<f64>,
+    ) -> Result<RigidEval, DynamicsError> {
+        let acc = self.kin.accounting;
+        let a = self.kin.geometry.jacobian(p);
+        let a_inv = self.a_inverse(t, &a)?;
+        let b = Vector3::from_fn(|i, _| st[i].b(acc));
+        let db = Vector3::from_fn(|i, _| st[i].db(acc));
+        let pdot = -(a_inv * b.component_mul(thetadot));
+        let adot_pdot = self.kin.geometry.adot_pdot(p, &pdot);
+        // c0 = Bdot thetadot + Adot pdot, Bdot_i = B_i' thetadot_i.
+        let c0 = db.component_mul(&thetadot.component_mul(thetadot)) + adot_pdot;
+        let pd = match self.literal.pd_source {
+            PdSource::Actual => pdot,
+            PdSource::Reference => *pdot_ref,
+        };
+        let (k, cond) = self.torque_map(t, p, &a_inv, st, &b, thetadot, &pd)?;
+        let m = self.carrier.mass_kg;
+        // pddot = Q (B thetaddot + c0) with Q = -A^-1;
+        // M = K m (pddot + g e_z) = K m Q B thetaddot + K (m Q c0 + m g e_z).
+        let kq = k * (-m * a_inv);
+        let m0 = k * (-m * (a_inv * c0)) + k * self.gravity_force();
+        let mut mat = Matrix3::zeros();
+        let mut rhs = Vector3::zeros();
+        for i in 0..3 {
+            let c = &self.coeffs[i];
+            for j in 0..3 {
+                mat[(i, j)] = c.s_v * kq[(i, j)] * b[j];
+            }
+            mat[(i, i)] += c.g_v;
+            rhs[i] = u[i] - c.l_v * thetadot[i] - c.s_v * m0[i];
+        }
+        let thetaddot = mat.lu().solve(&rhs).ok_or(DynamicsError::Singular {
+            what: "winch mass matrix",
+            t,
+        })?;
+        let pddot = -(a_inv * (b.component_mul(&thetaddot) + c0));
+        let force = m * pddot + self.gravity_force();
+        let m_m = k * force;
+        let tension = -(a_inv.transpose() * force);
+        Ok(RigidEval {
+            pdot,
+            pddot,
+            thetaddot,
+            m_m,
+            tension,
+            cond,
+        })
+    }
+
+    /// Load torques `M_ref` [N m] for the reference motion `(p, pdot, pddot)`
+    /// with the reference winch states and rates, through this formulation's
+    /// torque map (the literal map uses `P_d = pdot` here).
+    pub fn reference_torques(
+        &self,
+        t: f64,
+        p: &Vector3<f64>,
+        pdot: &Vector3<f64>,
+        pddot: &Vector3<f64>,
+        st: &WinchStates,
+        thetadot: &Vector3<f64>,
+    ) -> Result<Vector3<f64>, DynamicsError> {
+        let a = self.kin.geometry.jacobian(p);
+        let a_inv = self.a_inverse(t, &a)?;
+        let b = Vector3::from_fn(|i, _| st[i].b(self.kin.accounting));
+        let (k, _) = self.torque_map(t, p, &a_inv, st, &b, thetadot, pdot)?;
+        Ok(k * (self.carrier.mass_kg * pddot + self.gravity_force()))
+    }
+
+    /// Elastic-cable dynamics: tensions `T_i = max(0, k_i s_i + c_i sdot_i)`
+    /// with stretch `s = rho + w + lw - L0` over the unstretched lengths `L0`
+    /// [m], `k_i = EA/L0_i`, `c_i = beta k_i`;
+    /// `m pddot = -A^T T - m g e_z`; eq. (42) with `M_M = B T`.
+    pub fn elastic(
+        &self,
+        cable: &ElasticCable,
+        unstretched: &Vector3<f64>,
+        p: &Vector3<f64>,
+        pdot: &Vector3<f64>,
+        st: &WinchStates,
+        thetadot: &Vector3<f64>,
+        u: &Vector3<f64>,
+    ) -> ElasticEval {
+        let acc = self.kin.accounting;
+        let geo = &self.kin.geometry;
+        let rho = geo.rho(p);
+        let a = geo.jacobian(p);
+        let ap = a * pdot;
+        let mut tension = Vector3::zeros();
+        let mut stretch = Vector3::zeros();
+        let mut m_m = Vector3::zeros();
+        let mut thetaddot = Vector3::zeros();
+        for i in 0..3 {
+            let l = unstretched[i];
+            let k = cable.ea_n / l;
+            let b = st[i].b(acc);
+            stretch[i] = rho[i] + st[i].taken_up(acc) - l;
+            let rate = ap[i] + b * thetadot[i];
+            tension[i] = (k * stretch[i] + cable.damping_time_s * k * rate).max(0.0);
+            m_m[i] = b * tension[i];
+            let c = &self.coeffs[i];
+            thetaddot[i] = (u[i] - c.l_v * thetadot[i] - c.s_v * m_m[i]) / c.g_v;
+        }
+        let m = self.carrier.mass_kg;
+        let pddot =
+            -(a.transpose() * tension) / m - Vector3::new(0.0, 0.0, self.carrier.gravity_m_per_s2);
+        ElasticEval {
+            pddot,
+            thetaddot,
+            m_m,
+            tension,
+            stretch,
+        }
+    }
+}
