@@ -1,1 +1,565 @@
-fn main() {}
+//! `cprrm`: simulate and design CPRRM cable-suspended parallel robots.
+//!
+//! With no arguments it runs the paper's case study (Filipovic and Kevac,
+//! Section 4) from the embedded scenario and writes `out/`.
+
+use anyhow::{bail, Context, Result};
+use clap::{Args, Parser, Subcommand};
+use cprrm::scenario::Scenario;
+use cprrm::sim::{self, RunOutput, Trace};
+use cprrm_cli::figures::{self, RobotSketch, Run};
+use cprrm_cli::output::{atomic_write, ensure_dir};
+use cprrm_cli::report;
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use std::time::{Duration, Instant};
+
+const ABOUT: &str = "\
+Simulate and design cable-suspended parallel robots with realistic winches.
+
+cprrm implements the CPRRM robot of Filipovic and Kevac: a camera carrier hung
+from three cables, each driven by a DC motor and a two-cylinder winch that
+winds the cable in smooth radial layers. All quantities are SI (m, s, rad, V,
+A, N, N m).
+
+Run with no arguments to reproduce the paper's case study (Section 4): the
+embedded scenario is simulated and trace.csv, summary.json, the figures
+(SVG + PNG) and report.html are written to out/.
+
+Start your own design from the default scenario:
+    cprrm scenario > mine.toml      # commented TOML, edit it
+    cprrm simulate --scenario mine.toml --out mine/";
+
+#[derive(Parser, Debug)]
+#[command(name = "cprrm", version, about = "Simulate and design CPRRM cable robots", long_about = ABOUT)]
+struct Cli {
+    #[command(subcommand)]
+    command: Option<Command>,
+}
+
+#[derive(Subcommand, Debug)]
+enum Command {
+    /// Simulate a scenario (default: the paper's case study) and write the
+    /// trace, summary, figures and report.
+    Simulate(SimulateArgs),
+    /// Tabulate a winch's geometry over an angle range as CSV on stdout.
+    Winch(WinchArgs),
+    /// Print the default scenario (the paper's case study) as commented TOML.
+    Scenario,
+    /// Run one scenario under several variants and overlay them in one
+    /// figure set: the three winch kinds, and the three formulations.
+    Compare(CompareArgs),
+}
+
+/// Options shared by commands that load a scenario.
+#[derive(Args, Debug, Clone, Default)]
+pub struct ScenarioArgs {
+    /// Scenario TOML file [default: the embedded paper case study; see
+    /// `cprrm scenario`].
+    #[arg(long, value_name = "FILE")]
+    scenario: Option<PathBuf>,
+    /// Model formulation: `exact` (exact wound length, M = R T), `paper-vw`
+    /// (the paper's w = theta R with the virtual-work map) or `paper` (the
+    /// literal eq. 30, 41, 42) [default: the scenario's, `exact`].
+    #[arg(long, value_name = "NAME")]
+    formulation: Option<String>,
+    /// Cable model: `rigid` (bilateral; tensions may come out negative) or
+    /// `elastic` (unilateral, EA from the scenario) [default: the scenario's,
+    /// `rigid`].
+    #[arg(long, value_name = "MODEL")]
+    cable: Option<String>,
+    /// Override any scenario key, e.g. `--set controller.kp=60` or
+    /// `--set winch[2].r0_m=0.015` (winches numbered 1-3). Repeatable.
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    set: Vec<String>,
+}
+
+impl ScenarioArgs {
+    /// Load the scenario and apply the overrides.
+    pub fn load(&self) -> Result<(Scenario, String)> {
+        let (mut sc, text) = match &self.scenario {
+            Some(path) => {
+                let sc = Scenario::from_file(path)?;
+                let text = std::fs::read_to_string(path)
+                    .with_context(|| format!("cannot read {}", path.display()))?;
+                (sc, text)
+            }
+            None => (Scenario::paper(), cprrm::scenario::PAPER_TOML.to_string()),
+        };
+        let mut overridden = false;
+        if let Some(f) = &self.formulation {
+            sc.set("model.formulation", f).context("--formulation")?;
+            overridden = true;
+        }
+        if let Some(c) = &self.cable {
+            sc.set("model.cable", c).context("--cable")?;
+            overridden = true;
+        }
+        for kv in &self.set {
+            let (k, v) = kv
+                .split_once('=')
+                .with_context(|| format!("--set expects KEY=VALUE, got `{kv}`"))?;
+            sc.set(k.trim(), v.trim()).with_context(|| format!("--set {kv}"))?;
+            overridden = true;
+        }
+        // The report shows what was run: with overrides, the effective
+        // scenario (without the file's comments).
+        let text = if overridden { sc.to_toml_string() } else { text };
+        Ok((sc, text))
+    }
+}
+
+#[derive(Args, Debug)]
+struct SimulateArgs {
+    #[command(flatten)]
+    scenario: ScenarioArgs,
+    /// Output directory for trace.csv, summary.json, the figures and
+    /// report.html.
+    #[arg(long, value_name = "DIR", default_value = "out")]
+    out: PathBuf,
+    /// Skip the figures and the report (trace and summary only).
+    #[arg(long)]
+    no_figures: bool,
+    /// Do not print the summary.
+    #[arg(long, short)]
+    quiet: bool,
+}
+
+#[derive(Args, Debug)]
+struct WinchArgs {
+    /// Scenario TOML file with `[[winch]]` tables [default: the case-study
+    /// winches]. The file may hold only the winch tables.
+    #[arg(long, value_name = "FILE")]
+    scenario: Option<PathBuf>,
+    /// Winch number, 1-3.
+    #[arg(long, default_value_t = 1)]
+    winch: usize,
+    /// First winch angle [rad], measured from the cable's attachment point
+    /// (0 = fully unwound).
+    #[arg(long, allow_hyphen_values = true, default_value_t = 0.0)]
+    from: f64,
+    /// Last winch angle [rad] [default: the drum's capacity].
+    #[arg(long, allow_hyphen_values = true)]
+    to: Option<f64>,
+    /// Number of rows (>= 2), evenly spaced from --from to --to.
+    #[arg(long, default_value_t = 400)]
+    points: usize,
+}
+
+#[derive(Args, Debug)]
+struct CompareArgs {
+    #[command(flatten)]
+    scenario: ScenarioArgs,
+    /// What to compare: `winches` (two-cylinder, standard multi-layer and
+    /// single-layer drums), `formulations` (exact, paper-vw, paper) or `all`.
+    #[arg(long, default_value = "all")]
+    what: String,
+    /// Output directory; each comparison gets a subdirectory.
+    #[arg(long, value_name = "DIR", default_value = "out/compare")]
+    out: PathBuf,
+    /// Do not print the comparison table.
+    #[arg(long, short)]
+    quiet: bool,
+}
+
+fn main() -> ExitCode {
+    std::panic::set_hook(Box::new(|info| {
+        eprintln!("error: internal error: {info}");
+    }));
+    let cli = Cli::parse();
+    let result = match cli.command {
+        None => simulate(&SimulateArgs {
+            scenario: ScenarioArgs::default(),
+            out: PathBuf::from("out"),
+            no_figures: false,
+            quiet: false,
+        }),
+        Some(Command::Simulate(a)) => simulate(&a),
+        Some(Command::Winch(a)) => winch_table(&a),
+        Some(Command::Scenario) => {
+            print!("{}", cprrm::scenario::PAPER_TOML);
+            Ok(())
+        }
+        Some(Command::Compare(a)) => compare(&a),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            let msg = format!("{e:#}").replace('\n', " ");
+            eprintln!("error: {msg}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+/// The sketch of the robot for the figures.
+fn sketch_of(model: &sim::Model) -> RobotSketch {
+    let g = &model.dynamics.kin.geometry;
+    RobotSketch {
+        box_m: [g.d, g.s, g.v],
+        anchors: g.hanging_points().iter().map(|a| [a.x, a.y, a.z]).collect(),
+        rated_voltage_v: model.rated_voltage_v,
+    }
+}
+
+/// Run a model with a progress bar that appears only for runs longer than a
+/// second, and only on a terminal.
+fn run_with_bar(model: &sim::Model, label: &str) -> RunOutput {
+    let total_ms = (model.t_end_s * 1e3).round().max(1.0) as u64;
+    let bar = indicatif::ProgressBar::hidden();
+    bar.set_length(total_ms);
+    bar.set_style(
+        indicatif::ProgressStyle::with_template(
+            "{msg} [{bar:40}] {pos}/{len} ms simulated, {elapsed} (eta {eta})",
+        )
+        .expect("valid template")
+        .progress_chars("=> "),
+    );
+    bar.set_message(label.to_string());
+    let start = Instant::now();
+    let mut shown = false;
+    let out = sim::run_with_progress(model, true, &mut |t| {
+        if !shown && start.elapsed() > Duration::from_secs(1) {
+            shown = true;
+            bar.set_draw_target(indicatif::ProgressDrawTarget::stderr());
+        }
+        if shown {
+            bar.set_position((t * 1e3) as u64);
+        }
+    });
+    bar.finish_and_clear();
+    out
+}
+
+fn simulate(args: &SimulateArgs) -> Result<()> {
+    let (sc, text) = args.scenario.load()?;
+    let model = sc.build()?;
+    ensure_dir(&args.out)?;
+    let out = run_with_bar(&model, &sc.name);
+    write_run_outputs(&args.out, &sc, &text, &model, &out, !args.no_figures)?;
+    if !args.quiet {
+        println!("{}", out.summary);
+        println!("wrote {}", args.out.display());
+    }
+    if let Some(e) = &out.error {
+        bail!(
+            "{e} (the trace up to t = {:.4} s is in {})",
+            out.summary.t_reached_s,
+            args.out.join("trace.csv").display()
+        );
+    }
+    Ok(())
+}
+
+/// Write trace.csv, summary.json, the figures and report.html of one run.
+fn write_run_outputs(
+    dir: &Path,
+    sc: &Scenario,
+    scenario_text: &str,
+    model: &sim::Model,
+    out: &RunOutput,
+    with_figures: bool,
+) -> Result<()> {
+    atomic_write(&dir.join("trace.csv"), trace_csv(&out.trace).as_bytes())?;
+    let json = serde_json::to_value(&out.summary)?;
+    atomic_write(
+        &dir.join("summary.json"),
+        serde_json::to_string_pretty(&json)?.as_bytes(),
+    )?;
+    if with_figures && !out.trace.samples.is_empty() {
+        let figs = figures::write_run_figures(
+            dir,
+            &[Run {
+                label: &sc.name,
+                trace: &out.trace,
+            }],
+            &sketch_of(model),
+        )?;
+        report::write_report(
+            &dir.join("report.html"),
+            &format!("cprrm: {}", sc.name),
+            scenario_text,
+            &out.summary.to_string(),
+            &json,
+            &figs,
+        )?;
+    }
+    Ok(())
+}
+
+/// The exact column order of trace.csv.
+pub const TRACE_HEADER: &str = "t,x,y,z,x_ref,y_ref,z_ref,vx,vy,vz,vx_ref,vy_ref,vz_ref,vc,vc_ref,\
+theta1,theta2,theta3,theta1_ref,theta2_ref,theta3_ref,\
+omega1,omega2,omega3,omega1_ref,omega2_ref,omega3_ref,\
+u1,u2,u3,i1,i2,i3,M1,M2,M3,M1_ref,M2_ref,M3_ref,T1,T2,T3,\
+R1,R2,R3,dR1,dR2,dR3,lw1,lw2,lw3,dlw1,dlw2,dlw3,gamma1,gamma2,gamma3,\
+region1,region2,region3";
+
+/// The trace as CSV text (SI units; floats in shortest round-trip form).
+fn trace_csv(trace: &Trace) -> String {
+    let mut s = String::with_capacity(64 + trace.samples.len() * 900);
+    s.push_str(TRACE_HEADER);
+    s.push('\n');
+    for x in &trace.samples {
+        let _ = write!(s, "{}", x.t);
+        for arr in [
+            &x.p,
+            &x.p_ref,
+            &x.v,
+            &x.v_ref,
+        ] {
+            for v in arr {
+                let _ = write!(s, ",{v}");
+            }
+        }
+        let _ = write!(s, ",{},{}", x.vc, x.vc_ref);
+        for arr in [
+            &x.theta,
+            &x.theta_ref,
+            &x.omega,
+            &x.omega_ref,
+            &x.u,
+            &x.i,
+            &x.m,
+            &x.m_ref,
+            &x.tension,
+            &x.r,
+            &x.dr_dt,
+            &x.lw,
+            &x.dlw_dt,
+            &x.gamma,
+        ] {
+            for v in arr {
+                let _ = write!(s, ",{v}");
+            }
+        }
+        for r in &x.region {
+            let _ = write!(s, ",{}", r.as_str());
+        }
+        s.push('\n');
+    }
+    s
+}
+
+fn winch_table(args: &WinchArgs) -> Result<()> {
+    if !(1..=3).contains(&args.winch) {
+        bail!("--winch must be 1, 2 or 3, got {}", args.winch);
+    }
+    if !args.from.is_finite() || args.from < 0.0 {
+        bail!(
+            "--from must be >= 0 rad (the cable's attachment point; 0 = fully unwound), got {}",
+            args.from
+        );
+    }
+    if args.points < 2 {
+        bail!("--points must be >= 2, got {}", args.points);
+    }
+    let sc = match &args.scenario {
+        Some(path) => Scenario::from_file(path)?,
+        None => Scenario::paper(),
+    };
+    let winches = sc.winch_models()?;
+    let w = &winches[args.winch - 1];
+    let to = args.to.unwrap_or_else(|| w.theta_max());
+    if !to.is_finite() || to <= args.from {
+        bail!("--to must be > --from ({}), got {to}", args.from);
+    }
+    if to > w.theta_max() {
+        bail!(
+            "--to = {to} rad exceeds the capacity of winch {} ({:.6} rad, {} layers)",
+            args.winch,
+            w.theta_max(),
+            w.layers()
+        );
+    }
+    let mut s = String::from("theta,u,R,dR_dtheta,lw,dlw_dtheta,gamma,wound,region\n");
+    for k in 0..args.points {
+        let th = args.from + (to - args.from) * k as f64 / (args.points - 1) as f64;
+        let st = w
+            .eval(th)
+            .with_context(|| format!("winch {}", args.winch))?;
+        let _ = writeln!(
+            s,
+            "{},{},{},{},{},{},{},{},{}",
+            st.theta, st.u, st.r, st.dr, st.lw, st.dlw, st.gamma, st.s, st.region
+        );
+    }
+    use std::io::Write as _;
+    let mut stdout = std::io::stdout().lock();
+    match stdout.write_all(s.as_bytes()) {
+        Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => Ok(()),
+        other => other.context("cannot write to stdout"),
+    }
+}
+
+/// One variant of a comparison: a label and the scenario overrides.
+struct Variant {
+    label: String,
+    sets: Vec<(String, String)>,
+}
+
+fn compare(args: &CompareArgs) -> Result<()> {
+    let (base, _) = args.scenario.load()?;
+    let base_model = base.build()?;
+    let mut groups: Vec<(&str, Vec<Variant>)> = Vec::new();
+    let what = args.what.as_str();
+    if !matches!(what, "winches" | "formulations" | "all") {
+        bail!("--what must be `winches`, `formulations` or `all`, got `{what}`");
+    }
+    if what == "winches" || what == "all" {
+        // The single-layer drum gets each winch's starting moment arm, so all
+        // three drums start from the same radius.
+        let mut single = vec![("winch.kind".to_string(), "single-layer".to_string())];
+        for i in 0..3 {
+            let st = base_model.dynamics.kin.eval(i, base_model.theta0[i])?;
+            single.push((format!("winch[{}].r0_m", i + 1), format!("{}", st.r)));
+        }
+        groups.push((
+            "winches",
+            vec![
+                Variant {
+                    label: "two-cylinder".into(),
+                    sets: vec![("winch.kind".into(), "two-cylinder".into())],
+                },
+                Variant {
+                    label: "standard multi-layer".into(),
+                    sets: vec![("winch.kind".into(), "multilayer".into())],
+                },
+                Variant {
+                    label: "single-layer".into(),
+                    sets: single,
+                },
+            ],
+        ));
+    }
+    if what == "formulations" || what == "all" {
+        groups.push((
+            "formulations",
+            ["exact", "paper-vw", "paper"]
+                .iter()
+                .map(|f| Variant {
+                    label: (*f).to_string(),
+                    sets: vec![("model.formulation".into(), (*f).to_string())],
+                })
+                .collect(),
+        ));
+    }
+    let sketch = sketch_of(&base_model);
+    for (group, variants) in groups {
+        let dir = args.out.join(group);
+        ensure_dir(&dir)?;
+        let mut outs = Vec::new();
+        for v in &variants {
+            let mut sc = base.clone();
+            for (k, val) in &v.sets {
+                sc.set(k, val).with_context(|| format!("variant {}", v.label))?;
+            }
+            let model = sc.build().with_context(|| format!("variant {}", v.label))?;
+            let out = run_with_bar(&model, &v.label);
+            outs.push((v.label.clone(), sc, out));
+        }
+        let runs: Vec<Run> = outs
+            .iter()
+            .filter(|(_, _, o)| !o.trace.samples.is_empty())
+            .map(|(l, _, o)| Run {
+                label: l,
+                trace: &o.trace,
+            })
+            .collect();
+        let figs = figures::write_run_figures(&dir, &runs, &sketch)?;
+        let columns: Vec<String> = [
+            "variant",
+            "completed",
+            "max |p err| [mm]",
+            "max |u| [V]",
+            "min T [N]",
+            "negative/slack [s]",
+            "region switches",
+            "max R jump [m]",
+            "error",
+        ]
+        .iter()
+        .map(|s| s.to_string())
+        .collect();
+        let mut rows = Vec::new();
+        let mut text = String::new();
+        for (label, _, o) in &outs {
+            let s = &o.summary;
+            let umax = s.max_abs_voltage_v.iter().copied().fold(0.0, f64::max);
+            let tmin = s.min_tension_n.iter().copied().fold(f64::INFINITY, f64::min);
+            let jump = max_radius_jump(&o.trace);
+            rows.push(vec![
+                label.clone(),
+                s.completed.to_string(),
+                format!("{:.4}", s.max_position_error_m * 1e3),
+                format!("{umax:.3}"),
+                format!("{tmin:.4}"),
+                format!("{:.3}", s.time_negative_or_slack_s),
+                s.region_switches.to_string(),
+                format!("{jump:.5}"),
+                s.error.clone().unwrap_or_default(),
+            ]);
+            let _ = writeln!(
+                text,
+                "{group}/{label}: max |p err| {:.4} mm, max |u| {umax:.3} V, min T {tmin:.4} N, largest step in R between samples {jump:.5} m{}",
+                s.max_position_error_m * 1e3,
+                s.error.as_ref().map(|e| format!(", stopped: {e}")).unwrap_or_default()
+            );
+        }
+        let page = report::Page {
+            title: &format!("cprrm compare: {group}"),
+            sections: vec![
+                report::Section::Text {
+                    heading: "Summary",
+                    text: &text,
+                },
+                report::Section::Table {
+                    heading: "Variants",
+                    columns: &columns,
+                    rows: &rows,
+                },
+                report::Section::Figures {
+                    heading: "Overlays",
+                    figures: &figs,
+                },
+            ],
+        };
+        report::write_page(&dir.join("compare.html"), &page)?;
+        let csv = std::iter::once(columns.join(","))
+            .chain(rows.iter().map(|r| {
+                r.iter()
+                    .map(|c| csv_field(c))
+                    .collect::<Vec<_>>()
+                    .join(",")
+            }))
+            .collect::<Vec<_>>()
+            .join("\n")
+            + "\n";
+        atomic_write(&dir.join("compare.csv"), csv.as_bytes())?;
+        if !args.quiet {
+            print!("{text}");
+            println!("wrote {}", dir.display());
+        }
+    }
+    Ok(())
+}
+
+/// Quote a CSV field if needed.
+fn csv_field(s: &str) -> String {
+    if s.contains([',', '"', '\n']) {
+        format!("\"{}\"", s.replace('"', "\"\""))
+    } else {
+        s.to_string()
+    }
+}
+
+/// Largest change of any moment arm between consecutive samples [m]: one
+/// cable diameter for a jumping drum, tiny for a smooth one.
+fn max_radius_jump(trace: &Trace) -> f64 {
+    trace
+        .samples
+        .windows(2)
+        .flat_map(|w| (0..3).map(move |i| (w[1].r[i] - w[0].r[i]).abs()))
+        .fold(0.0, f64::max)
+}

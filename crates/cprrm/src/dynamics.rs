@@ -118,8 +118,9 @@ pub struct LiteralMap {
     /// Below `|pdot_i| < eps` [m/s] the term `E_i / pdot_i` is dropped
     /// (default 1e-9 m/s).
     pub eps_m_per_s: f64,
-    /// The run stops when the map's condition number exceeds this (default
-    /// 1e6).
+    /// The run stops with [`DynamicsError::SingularTorqueMap`] when the
+    /// map's 1-norm condition number exceeds this (default 100; `J_M` alone
+    /// stays below 20 on the case-study path).
     pub cond_max: f64,
 }
 
@@ -128,7 +129,7 @@ impl Default for LiteralMap {
         Self {
             pd_source: PdSource::Actual,
             eps_m_per_s: 1e-9,
-            cond_max: 1e6,
+            cond_max: 100.0,
         }
     }
 }

@@ -222,6 +222,85 @@ pub struct Summary {
     pub stats: Stats,
 }
 
+impl std::fmt::Display for Summary {
+    /// The summary in words, one finding per line.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let mm = |x: f64| x * 1e3;
+        match &self.error {
+            None => writeln!(
+                f,
+                "run: completed to t = {:.3} s (formulation {}, {} cables)",
+                self.t_reached_s, self.formulation, self.cable
+            )?,
+            Some(e) => writeln!(
+                f,
+                "run: STOPPED at t = {:.4} s (formulation {}, {} cables): {e}",
+                self.t_reached_s, self.formulation, self.cable
+            )?,
+        }
+        let [ex, ey, ez] = self.max_position_error_xyz_m.map(mm);
+        writeln!(
+            f,
+            "tracking: max |p_ref - p| = {:.4} mm (x {ex:.4}, y {ey:.4}, z {ez:.4} mm); max |theta_ref - theta| = {:.3e}, {:.3e}, {:.3e} rad",
+            mm(self.max_position_error_m),
+            self.max_theta_error_rad[0],
+            self.max_theta_error_rad[1],
+            self.max_theta_error_rad[2]
+        )?;
+        let umax = self.max_abs_voltage_v.iter().copied().fold(0.0, f64::max);
+        writeln!(
+            f,
+            "voltage: max |u| = {:.3}, {:.3}, {:.3} V against the {} V rating ({}, margin {:.3} V)",
+            self.max_abs_voltage_v[0],
+            self.max_abs_voltage_v[1],
+            self.max_abs_voltage_v[2],
+            self.rated_voltage_v,
+            if umax <= self.rated_voltage_v { "within" } else { "EXCEEDED" },
+            self.voltage_margin_v
+        )?;
+        writeln!(
+            f,
+            "tensions: min T = {:.4}, {:.4}, {:.4} N",
+            self.min_tension_n[0], self.min_tension_n[1], self.min_tension_n[2]
+        )?;
+        let what = if self.cable == "elastic" { "slack" } else { "negative tension (the rigid model lets the cable push)" };
+        if self.tension_intervals.is_empty() {
+            writeln!(f, "  no interval with {what}")?;
+        }
+        for iv in &self.tension_intervals {
+            writeln!(
+                f,
+                "  cable {}: {what} from t = {:.3} s to {:.3} s (min {:.4} N)",
+                iv.cable, iv.t_start_s, iv.t_end_s, iv.min_tension_n
+            )?;
+        }
+        for tl in &self.regions {
+            write!(
+                f,
+                "winch {}: starts in {} at R = {:.4} m",
+                tl.winch, tl.initial_region, tl.initial_r_m
+            )?;
+            for sw in &tl.switches {
+                write!(f, "; {} at t = {:.3} s (R = {:.4} m)", sw.region, sw.t_s, sw.r_m)?;
+            }
+            writeln!(f)?;
+        }
+        if let Some(sg) = &self.singularity {
+            writeln!(
+                f,
+                "singularity: the literal eq. (41) torque map is singular at t = {:.4} s (condition number {:.3e})",
+                sg.t_s, sg.cond
+            )?;
+        }
+        let st = &self.stats;
+        write!(
+            f,
+            "integrator: {} rhs evaluations, {} accepted and {} rejected steps, {} events",
+            st.rhs_evals, st.accepted, st.rejected, st.events
+        )
+    }
+}
+
 /// The result of [`run`]: the trace (if recorded) and the summary, also when
 /// the run stopped on an error.
 #[derive(Debug)]
@@ -242,8 +321,10 @@ struct System<'m> {
     unstretched: Vector3<f64>,
     arcs: [usize; 3],
     p_guess: Vector3<f64>,
-    theta_ref_guess: Vector3<f64>,
-    ref_arcs: [usize; 3],
+    /// Previous reference winch states (warm start of the reference IK).
+    ref_hint: WinchStates,
+    /// Previous plant winch states (warm start of `theta -> u`).
+    hint: WinchStates,
     nz: usize,
     switches: Vec<(usize, RegionSwitch)>,
 }
@@ -289,9 +370,10 @@ impl System<'_> {
             if theta[i] < -slack || theta[i] > w.theta_max() + slack || !theta[i].is_finite() {
                 w.check_theta(theta[i]).map_err(|e| Self::winch_err(i, e))?;
             }
-            Ok(w.eval_on_arc(theta[i], self.arcs[i]))
+            Ok(w.eval_on_arc_near(theta[i], self.arcs[i], &self.hint[i]))
         };
-        Ok([one(0)?, one(1)?, one(2)?])
+        let st = [one(0)?, one(1)?, one(2)?];
+        Ok(st)
     }
 
     /// `theta_ref = IK(p_ref)` with a warm-started Newton per winch, falling
@@ -308,8 +390,8 @@ impl System<'_> {
         for i in 0..3 {
             let target = kin.lengths[i] - rho[i];
             let w = &kin.winches[i];
-            let guess = self.theta_ref_guess[i];
-            let arc = self.ref_arcs[i];
+            let guess = &self.ref_hint[i];
+            let arc = guess.arc;
             let warm = w
                 .solve_taken_up_on_arc(target, acc, arc, guess)
                 .or_else(|| {
@@ -326,8 +408,7 @@ impl System<'_> {
                     w.eval(th).map_err(|e| Self::winch_err(i, e))?
                 }
             };
-            self.ref_arcs[i] = st.arc;
-            self.theta_ref_guess[i] = st.theta;
+            self.ref_hint[i] = st;
             out[i] = Some(st);
         }
         let st_ref = out.map(|s| s.expect("set above"));
@@ -340,6 +421,7 @@ impl System<'_> {
         let theta = Vector3::new(y[0], y[1], y[2]);
         let thetadot = Vector3::new(y[3], y[4], y[5]);
         let st = self.states(y)?;
+        self.hint = st;
         let r = model.trajectory.eval(t);
         let (theta_ref, st_ref) = self.reference_angles(&r.p)?;
         let thetadot_ref = dynamics.kin.winch_rates(&r.p, &st_ref, &r.pdot);
@@ -717,8 +799,8 @@ fn new_system(model: &Model) -> Result<System<'_>, SimError> {
         unstretched,
         arcs: [st0[0].arc, st0[1].arc, st0[2].arc],
         p_guess: model.p0,
-        theta_ref_guess: model.theta0,
-        ref_arcs: [st0[0].arc, st0[1].arc, st0[2].arc],
+        ref_hint: st0,
+        hint: st0,
         nz,
         switches: Vec::new(),
     })
@@ -730,18 +812,29 @@ fn new_system(model: &Model) -> Result<System<'_>, SimError> {
 /// With `power` set, the power-balance terms are also returned per sample
 /// (rigid cables only).
 pub fn run(model: &Model, record: bool) -> RunOutput {
-    run_inner(model, record, None)
+    run_inner(model, record, None, &mut |_| {})
+}
+
+/// [`run`] that reports the simulated time [s] reached at each output sample
+/// to `progress` (for progress bars).
+pub fn run_with_progress(model: &Model, record: bool, progress: &mut dyn FnMut(f64)) -> RunOutput {
+    run_inner(model, record, None, progress)
 }
 
 /// [`run`] that also returns the power balance at every output sample (rigid
 /// cables only; empty for elastic ones).
 pub fn run_with_power(model: &Model) -> (RunOutput, Vec<PowerBalance>) {
     let mut power = Vec::new();
-    let out = run_inner(model, true, Some(&mut power));
+    let out = run_inner(model, true, Some(&mut power), &mut |_| {});
     (out, power)
 }
 
-fn run_inner(model: &Model, record: bool, mut power: Option<&mut Vec<PowerBalance>>) -> RunOutput {
+fn run_inner(
+    model: &Model,
+    record: bool,
+    mut power: Option<&mut Vec<PowerBalance>>,
+    progress: &mut dyn FnMut(f64),
+) -> RunOutput {
     let mut trace = Trace::default();
     let mut reducer = Reducer::new();
     let elastic = matches!(model.cable, CableModel::Elastic(_));
@@ -776,6 +869,7 @@ fn run_inner(model: &Model, record: bool, mut power: Option<&mut Vec<PowerBalanc
                         trace.samples.push(s);
                     }
                     t_last = t;
+                    progress(t);
                     Ok(EventAction::Continue)
                 },
             );
@@ -949,6 +1043,15 @@ mod timing_probe {
                 last.p,
                 out.error.map(|e| e.to_string())
             );
+        }
+        for cm in [1e2, 3e2, 1e3, 1e4, 1e5] {
+            for src in [crate::dynamics::PdSource::Actual, crate::dynamics::PdSource::Reference] {
+                let mut m = paper_model(Formulation::Paper, CableModel::Rigid, dp(1e-7));
+                m.dynamics.literal.cond_max = cm;
+                m.dynamics.literal.pd_source = src;
+                let out = run(&m, true);
+                println!("cond_max {cm:e} {src:?}: err {:?} maxcond {:.3e} t {}", out.error.map(|e| e.to_string()), out.summary.max_torque_map_cond, out.summary.t_reached_s);
+            }
         }
         for f in [Formulation::PaperVw, Formulation::Paper] {
             let m = paper_model(f, CableModel::Rigid, dp(1e-8));
