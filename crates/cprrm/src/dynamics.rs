@@ -411,6 +411,7 @@ impl Dynamics {
     /// with stretch `s = rho + w + lw - L0` over the unstretched lengths `L0`
     /// [m], `k_i = EA/L0_i`, `c_i = beta k_i`;
     /// `m pddot = -A^T T - m g e_z`; eq. (42) with `M_M = B T`.
+    #[allow(clippy::too_many_arguments)]
     pub fn elastic(
         &self,
         cable: &ElasticCable,

@@ -198,13 +198,8 @@ mod tests {
             .static_tensions(&Vector3::new(0.1, 0.1, -0.3), 0.319, 9.81)
             .unwrap();
         let expect = [1.6145, 1.6279, -0.6690];
-        for i in 0..3 {
-            assert!(
-                (st.t[i] - expect[i]).abs() < 5e-5,
-                "T{} = {}",
-                i + 1,
-                st.t[i]
-            );
+        for (i, (got, want)) in st.t.iter().zip(expect).enumerate() {
+            assert!((got - want).abs() < 5e-5, "T{} = {got}", i + 1);
         }
         assert!(!st.feasible, "cable 3 must push at the start point");
         // Equilibrium: the cable force -A^T T balances gravity, m g e_z.

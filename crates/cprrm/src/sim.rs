@@ -126,6 +126,21 @@ pub struct Model {
     pub rated_voltage_v: f64,
 }
 
+impl std::fmt::Debug for Model {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Model")
+            .field("dynamics", &self.dynamics)
+            .field("cable", &self.cable)
+            .field("p0", &self.p0)
+            .field("theta0", &self.theta0)
+            .field("t_end_s", &self.t_end_s)
+            .field("dt_out_s", &self.dt_out_s)
+            .field("method", &self.method)
+            .field("rated_voltage_v", &self.rated_voltage_v)
+            .finish_non_exhaustive()
+    }
+}
+
 /// A closed time interval `[t_start, t_end]` [s] in which cable `cable`
 /// (1-3) had a negative tension (rigid) or was slack (elastic).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]

@@ -277,8 +277,16 @@ pub trait Winch: std::fmt::Debug + Send + Sync {
         Ok(self.eval_on_arc(theta, arc))
     }
 
-    /// Solve `w + lw = len` [m] under `acc` on one `arc`, by Newton from
-    /// `theta_guess` [rad]. `None` when the root is not on this arc or Newton
+    /// [`Winch::eval_on_arc`] warm-started from a nearby state `hint` (for
+    /// example the previous evaluation). Same result; implementations whose
+    /// `theta -> u` map needs an inner solve use the hint to start it.
+    fn eval_on_arc_near(&self, theta: f64, arc: usize, hint: &WinchState) -> WinchState {
+        let _ = hint;
+        self.eval_on_arc(theta, arc)
+    }
+
+    /// Solve `w + lw = len` [m] under `acc` on one `arc`, by Newton from the
+    /// nearby state `hint`. `None` when the root is not on this arc or Newton
     /// fails; callers then try a neighbouring arc or
     /// [`Winch::theta_from_taken_up`]. Used for warm-started inverse
     /// kinematics in the simulation loop.
@@ -287,13 +295,13 @@ pub trait Winch: std::fmt::Debug + Send + Sync {
         len: f64,
         acc: Accounting,
         arc: usize,
-        theta_guess: f64,
+        hint: &WinchState,
     ) -> Option<WinchState> {
         if arc >= self.n_arcs() {
             return None;
         }
         let (lo, hi) = (self.arc_start(arc), self.arc_start(arc + 1));
-        let mut th = theta_guess.clamp(lo, hi);
+        let mut th = hint.theta.clamp(lo, hi);
         for _ in 0..30 {
             let st = self.eval_on_arc(th, arc);
             let f = st.taken_up(acc) - len;
@@ -366,7 +374,7 @@ fn invert_monotone<W: Winch + ?Sized>(
         }
         let d = df(&st);
         let mut next = x - r / d;
-        if !(d > 0.0) || !(next > lo && next < hi) {
+        if !(d > 0.0 && next > lo && next < hi) {
             next = 0.5 * (lo + hi);
         }
         if (next - x).abs() <= tol || hi - lo <= tol {

@@ -137,6 +137,11 @@ impl TwoCylinderWinch {
     /// `u` for a given `theta` on arc `j` (safeguarded Newton; explicit on
     /// even arcs).
     fn u_of_theta(&self, theta: f64, j: usize) -> f64 {
+        self.u_of_theta_from(theta, j, None)
+    }
+
+    /// [`Self::u_of_theta`] with an optional Newton start `u_start`.
+    fn u_of_theta_from(&self, theta: f64, j: usize, u_start: Option<f64>) -> f64 {
         let g = self.guide.dist;
         let off = (self.r0 / g).asin();
         if j % 2 == 0 {
@@ -146,7 +151,7 @@ impl TwoCylinderWinch {
         // [1 - c/q, 1 + c/q]: Newton converges in a few steps.
         // Start from the mid-arc radius; the fixed point moves by at most
         // asin(2c/|G|) over the arc, so Newton needs 2-4 steps.
-        let mut u = theta + (self.r_arc(j) / g).asin() - off;
+        let mut u = u_start.unwrap_or(theta + (self.r_arc(j) / g).asin() - off);
         let mut last = f64::INFINITY;
         for _ in 0..12 {
             let (r, ru, _) = self.r_of_u(u, j);
@@ -239,6 +244,12 @@ impl Winch for TwoCylinderWinch {
         self.state_at_u(theta, self.u_of_theta(theta, arc), arc)
     }
 
+    fn eval_on_arc_near(&self, theta: f64, arc: usize, hint: &WinchState) -> WinchState {
+        // d u/d theta = 1/theta_u = ds/dtheta / r_j: predict u linearly.
+        let start = (hint.arc == arc).then(|| hint.u + (theta - hint.theta) * hint.ds / self.r_arc(arc));
+        self.state_at_u(theta, self.u_of_theta_from(theta, arc, start), arc)
+    }
+
     /// Newton in the spiral parameter `u` (no inner inversion of
     /// `theta(u)`): exact accounting `s(u) + lw(u) = len`, paper accounting
     /// `theta(u) R(u) + lw(u) = len`.
@@ -247,7 +258,7 @@ impl Winch for TwoCylinderWinch {
         len: f64,
         acc: Accounting,
         arc: usize,
-        theta_guess: f64,
+        hint: &WinchState,
     ) -> Option<WinchState> {
         let j = arc;
         if j >= self.n_arcs() || !len.is_finite() {
@@ -257,7 +268,11 @@ impl Winch for TwoCylinderWinch {
         let off = (self.r0 / g).asin();
         let rj = self.r_arc(j);
         let odd = j % 2 == 1;
-        let mut u = theta_guess + (rj / g).asin() - off;
+        let mut u = if hint.arc == j {
+            hint.u
+        } else {
+            hint.theta + (rj / g).asin() - off
+        };
         if !odd && acc == Accounting::Exact {
             // s is linear and lw constant on a con arc.
             let lw = (g * g - rj * rj).sqrt();
@@ -266,14 +281,13 @@ impl Winch for TwoCylinderWinch {
             let c = self.c();
             let mut converged = false;
             for _ in 0..20 {
+                let (sn, co) = if odd { u.sin_cos() } else { (0.0, 1.0) };
                 let (r, r_u) = if odd {
-                    let (sn, co) = u.sin_cos();
                     (rj + c * co, -c * sn)
                 } else {
                     (rj, 0.0)
                 };
                 let q = (g * g - r * r).sqrt();
-                let (sn, co) = if odd { u.sin_cos() } else { (0.0, 1.0) };
                 let (lw, lw_u) = if odd {
                     (c * sn + q, c * co - r * r_u / q)
                 } else {
@@ -439,6 +453,16 @@ mod tests {
         }
 
         #[test]
+        fn warm_started_eval_is_the_same(arc in 0usize..24, f in 0.0..1.0f64, df in -0.05..0.05f64) {
+            let w = w();
+            let th = arc_interior(&w, arc, f);
+            let hint = w.eval_on_arc(arc_interior(&w, arc, (f + df).clamp(0.0, 1.0)), arc);
+            let a = w.eval_on_arc(th, arc);
+            let b = w.eval_on_arc_near(th, arc, &hint);
+            prop_assert!((a.u - b.u).abs() < 4.0 * f64::EPSILON * a.u.max(1.0) && (a.r - b.r).abs() < 1e-16);
+        }
+
+        #[test]
         fn u_theta_round_trip(arc in 0usize..24, f in 0.0..1.0f64) {
             let w = w();
             let th = arc_interior(&w, arc, f);
@@ -452,14 +476,15 @@ mod tests {
             for acc in [Accounting::Exact, Accounting::Paper] {
                 let st = w.eval(theta).unwrap();
                 let len = st.taken_up(acc);
-                let got = w.solve_taken_up_on_arc(len, acc, st.arc, theta + dg);
+                let hint = w.eval((theta + dg).clamp(0.0, w.theta_max())).unwrap();
+                let got = w.solve_taken_up_on_arc(len, acc, st.arc, &hint);
                 let got = got.expect("root is on this arc");
                 prop_assert!((got.theta - theta).abs() < 1e-11, "{:?}: {} vs {}", acc, got.theta, theta);
                 prop_assert!((got.taken_up(acc) - len).abs() < 1e-13);
                 // A neighbouring arc does not claim the root (away from junctions).
                 let (lo, hi) = (w.arc_start(st.arc), w.arc_start(st.arc + 1));
                 if theta - lo > 1e-3 && hi - theta > 1e-3 {
-                    prop_assert!(w.solve_taken_up_on_arc(len, acc, st.arc + 1, theta).is_none());
+                    prop_assert!(w.solve_taken_up_on_arc(len, acc, st.arc + 1, &st).is_none());
                 }
             }
         }

@@ -1,0 +1,1888 @@
+//! Scenarios: the TOML schema of a run, its validation into a
+//! [`Model`], and the embedded default, the paper's case study
+//! ([`PAPER_TOML`], the file `scenarios/paper.toml`).
+//!
+//! The raw serde structs ([`Scenario`] and its sections) hold what a file
+//! says, typed but unchecked. [`Scenario::build`] is the one place that checks
+//! it and turns it into a [`Model`], in the manner of ripgrep's low-args to
+//! high-args step. Every error names the TOML key:
+//!
+//! ```
+//! use cprrm::scenario::Scenario;
+//!
+//! let mut s = Scenario::paper();
+//! s.set("winch[2].cable_diameter_m", "-0.001").unwrap();
+//! assert_eq!(
+//!     s.build().err().expect("a negative diameter is refused").to_string(),
+//!     "winch[2].cable_diameter_m must be > 0, got -0.001"
+//! );
+//! ```
+//!
+//! Every section except `name` and the three `[[winch]]` tables may be
+//! omitted, and so may every key inside a section: omitted values take the
+//! case study's values (`docs/model.md`, sections 5 and 6). Unknown keys are
+//! errors.
+//!
+//! Units live in the key names (`cable_diameter_m`); everything is SI.
+//! Winch numbers are 1-based (1 to 3) in keys and messages: `winch[1]` is the
+//! first `[[winch]]` table and drives cable 1.
+
+use crate::actuator::{ActuatorError, DcMotor, Drive, Gear};
+use crate::control::{ControlError, Pid};
+use crate::dynamics::{
+    CableModel, Carrier, Dynamics, ElasticCable, Formulation, LiteralMap, PdSource,
+};
+use crate::geometry::Geometry;
+use crate::integrate::{DpOptions, Method};
+use crate::kinematics::{Kinematics, KinematicsError};
+use crate::sim::{Model, Sample};
+use crate::trajectory::{StraightLine, TrajectoryError};
+use crate::winch::{MultiLayerDrum, SingleLayerDrum, TwoCylinderWinch, Winch, WinchError};
+use nalgebra::Vector3;
+use serde::{Deserialize, Serialize};
+use std::path::Path;
+use std::sync::Arc;
+
+/// The default scenario, the paper's case study, with every key explained
+/// (the file `scenarios/paper.toml`; `cprrm scenario` prints it).
+pub const PAPER_TOML: &str = include_str!("../../../scenarios/paper.toml");
+
+/// Initial wound lengths `s_i(0)` \[m\] of the case study's calibration
+/// (`model.md` section 5); the default of `winch[i].initial_wound_m`.
+pub const PAPER_INITIAL_WOUND_M: [f64; 3] = [0.256180, 0.241903, 0.241903];
+
+/// Source name used in parse errors of [`Scenario::from_toml_str`].
+const STRING_SOURCE: &str = "<scenario>";
+
+/// Number of points checked along the reference line for reachability.
+const REACH_SAMPLES: usize = 32;
+
+/// Errors of scenario parsing, overriding and validation. One line each; the
+/// message names the TOML key.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum ScenarioError {
+    /// A value is out of range or inconsistent with another, e.g.
+    /// `carrier.mass_kg must be > 0, got 0`.
+    #[error("{key} {reason}")]
+    Invalid {
+        /// The dotted TOML key (`winch[2].r0_m`, `controller.kp`).
+        key: String,
+        /// Why, with the offending value.
+        reason: String,
+    },
+    /// The text is not valid TOML, has an unknown key or a value of the
+    /// wrong type, e.g.
+    /// ``scenarios/x.toml:3:1: carrier.mas_kg: unknown field `mas_kg`, ...``.
+    #[error("{source_name}: {message}")]
+    Parse {
+        /// The file (or `<scenario>` for text).
+        source_name: String,
+        /// `line:column: key: what toml reported`, on one line.
+        message: String,
+    },
+    /// The file could not be read.
+    #[error("cannot read scenario {path}: {message}")]
+    Io {
+        /// The path.
+        path: String,
+        /// The operating system's message.
+        message: String,
+    },
+}
+
+fn default_name() -> String {
+    "unnamed".to_string()
+}
+
+fn invalid(key: impl Into<String>, reason: impl Into<String>) -> ScenarioError {
+    ScenarioError::Invalid {
+        key: key.into(),
+        reason: reason.into(),
+    }
+}
+
+// ---------------------------------------------------------------------------
+// Schema
+// ---------------------------------------------------------------------------
+
+/// A scenario as written in TOML: the raw, unchecked values. Build the
+/// simulation model with [`Scenario::build`].
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Scenario {
+    /// Free text naming the run (default `unnamed`; paper:
+    /// `paper-case-study`). Optional so that a file holding only `[[winch]]`
+    /// tables can be inspected with `cprrm winch`.
+    #[serde(default = "default_name")]
+    pub name: String,
+    /// `[workspace]`: the box (default: the paper's 0.50 x 0.44 x 0.50 m).
+    #[serde(default)]
+    pub workspace: WorkspaceSection,
+    /// `[carrier]`: the point mass (default: 0.319 kg, g = 9.81 m/s^2).
+    #[serde(default)]
+    pub carrier: CarrierSection,
+    /// `[[winch]]`: exactly three tables (required); table `i` (1-based) is
+    /// winch `i` and drives cable `i`.
+    pub winch: Vec<WinchSection>,
+    /// `[motor]`: the DC motor of all three drives (default: the assumed
+    /// 12 V coreless motor of `model.md` section 6).
+    #[serde(default)]
+    pub motor: MotorSection,
+    /// `[gear]`: gear and drum of all three drives (default: direct drive).
+    #[serde(default)]
+    pub gear: GearSection,
+    /// `[controller]`: PID gains (default: the paper's).
+    #[serde(default)]
+    pub controller: ControllerSection,
+    /// `[trajectory]`: the reference line (default: the paper's).
+    #[serde(default)]
+    pub trajectory: TrajectorySection,
+    /// `[model]`: formulation and cable model (default: exact, rigid).
+    #[serde(default)]
+    pub model: ModelSection,
+    /// `[simulation]`: integration and output (default: 6.3 s, 1 ms output,
+    /// Dormand-Prince).
+    #[serde(default)]
+    pub simulation: SimulationSection,
+}
+
+/// `[workspace]`: the box `d x s x v`; the origin is at an upper corner, `z`
+/// points up.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct WorkspaceSection {
+    /// Box length `d` along x \[m\], > 0 (paper: 0.50).
+    pub d_m: f64,
+    /// Box width `s` along y \[m\], > 0 (paper: 0.44).
+    pub s_m: f64,
+    /// Box height `v` along -z \[m\], > 0 (paper: 0.50).
+    pub v_m: f64,
+}
+
+impl Default for WorkspaceSection {
+    fn default() -> Self {
+        let g = Geometry::default();
+        Self {
+            d_m: g.d,
+            s_m: g.s,
+            v_m: g.v,
+        }
+    }
+}
+
+/// `[carrier]`: the carrier, a point mass under gravity.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct CarrierSection {
+    /// Mass `m` \[kg\], > 0 (paper: 0.319).
+    pub mass_kg: f64,
+    /// Gravity `g` [m/s^2], >= 0 (default 9.81).
+    pub gravity_m_per_s2: f64,
+}
+
+impl Default for CarrierSection {
+    fn default() -> Self {
+        let c = Carrier::default();
+        Self {
+            mass_kg: c.mass_kg,
+            gravity_m_per_s2: c.gravity_m_per_s2,
+        }
+    }
+}
+
+/// The drum of a winch: `kind` in a `[[winch]]` table.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize, Default)]
+pub enum WinchKind {
+    /// `"two-cylinder"`: the paper's winch, [`TwoCylinderWinch`] (default).
+    #[default]
+    #[serde(rename = "two-cylinder")]
+    TwoCylinder,
+    /// `"multilayer"`: a circular drum wound in radial layers,
+    /// [`MultiLayerDrum`].
+    #[serde(rename = "multilayer")]
+    MultiLayer,
+    /// `"single-layer"`: a one-layer drum of constant moment arm,
+    /// [`SingleLayerDrum`].
+    #[serde(rename = "single-layer")]
+    SingleLayer,
+}
+
+/// One `[[winch]]` table.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct WinchSection {
+    /// Drum kind (default `two-cylinder`).
+    pub kind: WinchKind,
+    /// Bare-drum radius `r0` \[m\] (the first layer's cable centreline), > 0
+    /// (default 0.0164, assumed).
+    pub r0_m: f64,
+    /// Cable diameter `dc` \[m\], > 0 (default 0.0008, from the paper's layer
+    /// radii). Not used by the `single-layer` geometry, but still checked.
+    pub cable_diameter_m: f64,
+    /// Guide point `G = (x_w, y_w)` in the winch plane \[m\] from the drum
+    /// axis; must lie outside the full drum (default `[0.0, 0.12]`, assumed).
+    pub guide_point_m: [f64; 2],
+    /// Capacity in layers (in turns for `single-layer`), >= 1 (default 12).
+    pub layers: u32,
+    /// Wound length `s_i(0)` at t = 0 \[m\], > 0 and at most the drum's
+    /// capacity (default: [`PAPER_INITIAL_WOUND_M`], i.e. 0.256180 m for
+    /// winch 1 and 0.241903 m for winches 2 and 3).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub initial_wound_m: Option<f64>,
+}
+
+impl Default for WinchSection {
+    fn default() -> Self {
+        let w = TwoCylinderWinch::paper_default();
+        Self {
+            kind: WinchKind::TwoCylinder,
+            r0_m: w.r0(),
+            cable_diameter_m: w.cable_diameter(),
+            guide_point_m: w.guide_point(),
+            layers: w.layers(),
+            initial_wound_m: None,
+        }
+    }
+}
+
+/// `[motor]`: the DC motor of all three drives (eq. 42), referred to its own
+/// shaft. Defaults: the assumed 12 V, 26 mm coreless motor (`model.md` s. 6).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct MotorSection {
+    /// Armature resistance `R_r` \[Ohm\], > 0 (default 1.55).
+    pub resistance_ohm: f64,
+    /// Torque constant `C_M` [N m/A], > 0 (default 0.0191).
+    pub torque_constant_nm_per_a: f64,
+    /// Back-EMF constant `C_E` [V s/rad], > 0 (default 0.0191).
+    pub back_emf_v_s_per_rad: f64,
+    /// Rotor inertia `J_r` [kg m^2], > 0 (default 1.3e-6).
+    pub rotor_inertia_kg_m2: f64,
+    /// Viscous friction `B_C` [N m s/rad], >= 0 (default 2.3e-6).
+    pub viscous_friction_nm_s_per_rad: f64,
+    /// Rated voltage \[V\], > 0 (paper: 12); the default voltage clamp.
+    pub rated_voltage_v: f64,
+}
+
+impl Default for MotorSection {
+    fn default() -> Self {
+        let m = DcMotor::default();
+        Self {
+            resistance_ohm: m.resistance_ohm,
+            torque_constant_nm_per_a: m.torque_constant_nm_per_a,
+            back_emf_v_s_per_rad: m.back_emf_v_s_per_rad,
+            rotor_inertia_kg_m2: m.rotor_inertia_kg_m2,
+            viscous_friction_nm_s_per_rad: m.viscous_friction_nm_s_per_rad,
+            rated_voltage_v: m.rated_voltage_v,
+        }
+    }
+}
+
+/// `[gear]`: gear and drum inertia of all three drives.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct GearSection {
+    /// Ratio `N`, motor turns per winch turn [-], > 0 (default 1).
+    pub ratio: f64,
+    /// Efficiency `eta` [-], in (0, 1] (default 1).
+    pub efficiency: f64,
+    /// Drum inertia `J_d` about the winch axis [kg m^2], >= 0 (default 0).
+    pub drum_inertia_kg_m2: f64,
+}
+
+impl Default for GearSection {
+    fn default() -> Self {
+        let g = Gear::default();
+        Self {
+            ratio: g.ratio,
+            efficiency: g.efficiency,
+            drum_inertia_kg_m2: 0.0,
+        }
+    }
+}
+
+/// `[controller]`: PID on the winch angles, the same for all three.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct ControllerSection {
+    /// Proportional gain `Kp` [V/rad], > 0 (paper: 75.5).
+    pub kp: f64,
+    /// Integral gain `Ki` [V/(rad s)], >= 0 (paper: 10.5).
+    pub ki: f64,
+    /// Derivative gain `Kd` [V s/rad], >= 0 (paper: 0.9).
+    pub kd: f64,
+    /// Voltage clamp \[V\], > 0 (default: `motor.rated_voltage_v`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub u_max_v: Option<f64>,
+}
+
+impl Default for ControllerSection {
+    fn default() -> Self {
+        let p = Pid::default();
+        Self {
+            kp: p.kp,
+            ki: p.ki,
+            kd: p.kd,
+            u_max_v: None,
+        }
+    }
+}
+
+/// `[trajectory]`: a straight line with a trapezoidal speed profile. The
+/// carrier starts at rest at `start_m`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct TrajectorySection {
+    /// Start point and initial carrier position \[m\], inside the box (paper:
+    /// `[0.1, 0.1, -0.3]`).
+    pub start_m: [f64; 3],
+    /// End point \[m\], inside the box and distinct from the start (paper:
+    /// `[0.4, 0.31, -0.1]`).
+    pub end_m: [f64; 3],
+    /// Cruise speed [m/s], > 0 (default 0.083; the paper prints 0.83, which
+    /// contradicts its own timeline, `model.md` section 5).
+    pub v_max_m_per_s: f64,
+    /// Duration of each speed ramp \[s\], > 0 (default 1).
+    pub ramp_s: f64,
+}
+
+impl Default for TrajectorySection {
+    fn default() -> Self {
+        let line = StraightLine::paper();
+        Self {
+            start_m: line.start().into(),
+            end_m: line.end().into(),
+            v_max_m_per_s: line.profile().v_max(),
+            ramp_s: line.profile().ramp(),
+        }
+    }
+}
+
+/// Cable model name: `model.cable`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum CableKind {
+    /// `"rigid"`: rigid, bilateral cables (default).
+    #[default]
+    Rigid,
+    /// `"elastic"`: elastic, unilateral cables (see `[model.elastic]`).
+    Elastic,
+}
+
+/// `[model]`: which model to simulate.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, Default)]
+#[serde(default, deny_unknown_fields)]
+pub struct ModelSection {
+    /// `"exact"` (default), `"paper-vw"` or `"paper"`; see [`Formulation`].
+    pub formulation: Formulation,
+    /// `"rigid"` (default) or `"elastic"`. `elastic` cannot be combined with
+    /// the literal `paper` formulation.
+    pub cable: CableKind,
+    /// `[model.literal_map]`: options of the literal eq. (41) map, used only
+    /// by `formulation = "paper"` (but always checked).
+    pub literal_map: LiteralMapSection,
+    /// `[model.elastic]`: used only by `cable = "elastic"` (but always
+    /// checked).
+    pub elastic: ElasticSection,
+}
+
+/// `[model.literal_map]`: see [`LiteralMap`].
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct LiteralMapSection {
+    /// Velocity in `P_d = diag(pdot)`: `"actual"` (default) or `"reference"`.
+    pub pd_source: PdSource,
+    /// The term `E_i / pdot_i` is dropped below `|pdot_i| < eps` [m/s], >= 0
+    /// (default 1e-9).
+    pub eps_m_per_s: f64,
+    /// The run stops above this 1-norm condition number [-], >= 1 (default
+    /// [`LiteralMap::default`]'s, 100).
+    pub cond_max: f64,
+}
+
+impl Default for LiteralMapSection {
+    fn default() -> Self {
+        let l = LiteralMap::default();
+        Self {
+            pd_source: l.pd_source,
+            eps_m_per_s: l.eps_m_per_s,
+            cond_max: l.cond_max,
+        }
+    }
+}
+
+/// `[model.elastic]`: see [`ElasticCable`].
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct ElasticSection {
+    /// Axial stiffness `EA` \[N\], > 0 (default 2000, assumed).
+    pub ea_n: f64,
+    /// Stiffness-proportional damping time `beta` \[s\], >= 0 (default 1e-3).
+    pub damping_time_s: f64,
+}
+
+impl Default for ElasticSection {
+    fn default() -> Self {
+        let e = ElasticCable::default();
+        Self {
+            ea_n: e.ea_n,
+            damping_time_s: e.damping_time_s,
+        }
+    }
+}
+
+/// Integration method name: `simulation.method`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum MethodKind {
+    /// `"dopri5"`: adaptive Dormand-Prince 5(4) (default).
+    #[default]
+    Dopri5,
+    /// `"rk4"`: classical Runge-Kutta with the fixed step `rk4_step_s`.
+    Rk4,
+}
+
+/// `[simulation]`: integration and output.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct SimulationSection {
+    /// Simulated time \[s\], > 0 (default 6.3).
+    pub duration_s: f64,
+    /// Trace sample interval \[s\], > 0 and <= `duration_s` (default 0.001).
+    pub output_interval_s: f64,
+    /// `"dopri5"` (default) or `"rk4"`.
+    pub method: MethodKind,
+    /// RK4 step \[s\], > 0 (default 1e-4); used only by `rk4`.
+    pub rk4_step_s: f64,
+    /// Dormand-Prince relative tolerance [-], > 0 (default 1e-9).
+    pub rtol: f64,
+    /// Dormand-Prince absolute tolerance [state units], > 0 (default 1e-11).
+    pub atol: f64,
+    /// Dormand-Prince largest step \[s\], > 0 (default 0.01).
+    pub max_step_s: f64,
+    /// Largest trace a run may record \[MiB\], >= 1 (default 2048); see
+    /// [`Scenario::estimated_trace_bytes`].
+    pub max_trace_mib: u64,
+}
+
+impl Default for SimulationSection {
+    fn default() -> Self {
+        Self {
+            duration_s: 6.3,
+            output_interval_s: 1e-3,
+            method: MethodKind::Dopri5,
+            rk4_step_s: 1e-4,
+            rtol: 1e-9,
+            atol: 1e-11,
+            max_step_s: DpOptions::default().h_max,
+            max_trace_mib: 2048,
+        }
+    }
+}
+
+// ---------------------------------------------------------------------------
+// Parsing and serialization
+// ---------------------------------------------------------------------------
+
+impl Scenario {
+    /// The paper's case study, parsed from [`PAPER_TOML`].
+    ///
+    /// # Panics
+    ///
+    /// If the embedded file does not parse (a build defect, caught by the
+    /// tests).
+    pub fn paper() -> Self {
+        parse(PAPER_TOML, "scenarios/paper.toml").expect("the embedded scenarios/paper.toml parses")
+    }
+
+    /// Parse a scenario from TOML text. Unknown keys and values of the wrong
+    /// type are errors that name the key and the line. Values are not
+    /// range-checked here; see [`Scenario::build`].
+    pub fn from_toml_str(text: &str) -> Result<Self, ScenarioError> {
+        parse(text, STRING_SOURCE)
+    }
+
+    /// Read and parse a scenario file; errors name the file.
+    pub fn from_file(path: impl AsRef<Path>) -> Result<Self, ScenarioError> {
+        let path = path.as_ref();
+        let name = path.display().to_string();
+        let text = std::fs::read_to_string(path).map_err(|e| ScenarioError::Io {
+            path: name.clone(),
+            message: e.to_string(),
+        })?;
+        parse(&text, &name)
+    }
+
+    /// The scenario as TOML (without comments); [`Scenario::from_toml_str`]
+    /// reads it back unchanged.
+    ///
+    /// # Panics
+    ///
+    /// Never for a [`Scenario`]: every field has a TOML representation.
+    pub fn to_toml_string(&self) -> String {
+        toml::to_string_pretty(self).expect("a scenario always serializes to TOML")
+    }
+
+    /// Override one value by its dotted key, as the CLI (`--formulation`,
+    /// `--cable`, `--set key=value`) and parameter sweeps do.
+    ///
+    /// - `key` addresses a field: `controller.kp`, `model.formulation`,
+    ///   `model.literal_map.cond_max`, `trajectory.v_max_m_per_s`;
+    ///   `winch.r0_m` sets the key on all winches, `winch[2].r0_m` on winch 2
+    ///   only (winch numbers are 1-based, 1 to 3).
+    /// - `value` is a TOML value: `40`, `1e-3`, `nan`, `[0.0, 0.12]`,
+    ///   `"paper"`; for string fields the quotes may be left out
+    ///   (`model.formulation=paper`).
+    ///
+    /// Unknown keys and values of the wrong type are errors naming the key;
+    /// on error `self` is unchanged. Ranges are checked by
+    /// [`Scenario::build`], not here.
+    pub fn set(&mut self, key: &str, value: &str) -> Result<(), ScenarioError> {
+        let path = KeyPath::parse(key)?;
+        let trimmed = value.trim();
+        let quoted = trimmed.starts_with('"') || trimmed.starts_with('\'');
+        let parsed = parse_value(trimmed);
+        match self.with_value(&path, key, parsed.clone(), trimmed) {
+            Ok(s) => {
+                *self = s;
+                Ok(())
+            }
+            Err(first) => {
+                // A bare word that TOML reads as a number or boolean may be
+                // meant as a string (e.g. `name=2024`).
+                if quoted || matches!(parsed, toml::Value::String(_)) {
+                    return Err(first);
+                }
+                let as_string = toml::Value::String(trimmed.to_string());
+                match self.with_value(&path, key, as_string, trimmed) {
+                    Ok(s) => {
+                        *self = s;
+                        Ok(())
+                    }
+                    Err(_) => Err(first),
+                }
+            }
+        }
+    }
+
+    /// The scenario with `value` at `path`, through the TOML data model, so
+    /// that unknown keys and wrong types are caught as in a file.
+    fn with_value(
+        &self,
+        path: &KeyPath,
+        key: &str,
+        value: toml::Value,
+        shown: &str,
+    ) -> Result<Self, ScenarioError> {
+        let mut root = toml::Table::try_from(self).map_err(|e| {
+            invalid(
+                key,
+                format!("cannot be set: the scenario does not serialize ({e})"),
+            )
+        })?;
+        if path.head == "winch" {
+            let Some(toml::Value::Array(winches)) = root.get_mut("winch") else {
+                return Err(invalid(
+                    key,
+                    "cannot be set: the scenario has no [[winch]] tables",
+                ));
+            };
+            let n = winches.len();
+            if path.rest.is_empty() {
+                return Err(invalid(
+                    key,
+                    "names a winch, not a key; use e.g. winch[2].r0_m or winch.r0_m (all winches)",
+                ));
+            }
+            let targets: Vec<usize> = match path.index {
+                None => (0..n).collect(),
+                Some(i) if (1..=n).contains(&i) => vec![i - 1],
+                Some(i) => {
+                    return Err(invalid(
+                        key,
+                        format!(
+                            "addresses winch {i}, but winch numbers are 1-based, 1 to 3 (the scenario has {n} winches)"
+                        ),
+                    ))
+                }
+            };
+            for i in targets {
+                let Some(table) = winches[i].as_table_mut() else {
+                    return Err(invalid(
+                        key,
+                        format!("cannot be set: winch[{}] is not a table", i + 1),
+                    ));
+                };
+                set_in_table(table, &path.rest, value.clone(), key)?;
+            }
+        } else {
+            let mut segments = vec![path.head.clone()];
+            segments.extend(path.rest.iter().cloned());
+            set_in_table(&mut root, &segments, value, key)?;
+        }
+        toml::Value::Table(root)
+            .try_into::<Scenario>()
+            .map_err(|e| {
+                let message = one_line(e.message());
+                if message.starts_with("unknown field") {
+                    invalid(key, format!("is not a scenario key ({message})"))
+                } else {
+                    invalid(key, format!("cannot be set to `{shown}`: {message}"))
+                }
+            })
+    }
+}
+
+/// A parsed dotted key: `head[index].rest...`.
+struct KeyPath {
+    head: String,
+    index: Option<usize>,
+    rest: Vec<String>,
+}
+
+impl KeyPath {
+    fn parse(key: &str) -> Result<Self, ScenarioError> {
+        let mut parts = key.split('.');
+        let first = parts.next().unwrap_or_default();
+        let rest: Vec<String> = parts.map(str::to_string).collect();
+        let bad = |why: &str| invalid(key, format!("is not a valid key: {why}"));
+        if first.is_empty() || rest.iter().any(|s| s.is_empty()) {
+            return Err(bad("empty part; write e.g. controller.kp"));
+        }
+        let valid = |s: &str| {
+            s.chars()
+                .all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-')
+        };
+        if let Some(r) = rest.iter().find(|s| !valid(s)) {
+            let why = if r.contains('[') {
+                "indexing `[n]` is only supported as winch[n]".to_string()
+            } else {
+                format!("`{r}` is not a bare key")
+            };
+            return Err(bad(&why));
+        }
+        let (head, index) = match first.split_once('[') {
+            None => (first.to_string(), None),
+            Some((name, idx)) => {
+                if name != "winch" {
+                    return Err(bad("indexing `[n]` is only supported as winch[n]"));
+                }
+                let n = idx
+                    .strip_suffix(']')
+                    .and_then(|s| s.trim().parse::<usize>().ok())
+                    .ok_or_else(|| bad("write winch[n] with n = 1, 2 or 3"))?;
+                if n == 0 {
+                    return Err(invalid(
+                        key,
+                        "addresses winch 0, but winch numbers are 1-based, 1 to 3",
+                    ));
+                }
+                (name.to_string(), Some(n))
+            }
+        };
+        if !valid(&head) {
+            return Err(bad(&format!("`{head}` is not a bare key")));
+        }
+        Ok(Self { head, index, rest })
+    }
+}
+
+fn set_in_table(
+    table: &mut toml::Table,
+    segments: &[String],
+    value: toml::Value,
+    key: &str,
+) -> Result<(), ScenarioError> {
+    let (last, parents) = segments.split_last().expect("a key has at least one part");
+    let mut t = table;
+    for (k, seg) in parents.iter().enumerate() {
+        let entry = t
+            .entry(seg.clone())
+            .or_insert_with(|| toml::Value::Table(toml::Table::new()));
+        t = match entry {
+            toml::Value::Table(inner) => inner,
+            _ => {
+                return Err(invalid(
+                    key,
+                    format!(
+                        "is not a scenario key: `{}` is a value, not a section",
+                        parents[..=k].join(".")
+                    ),
+                ))
+            }
+        };
+    }
+    t.insert(last.clone(), value);
+    Ok(())
+}
+
+/// A command-line value as TOML; a bare word that is not TOML is a string.
+fn parse_value(text: &str) -> toml::Value {
+    toml::from_str::<toml::Table>(&format!("v = {text}"))
+        .ok()
+        .and_then(|mut t| t.remove("v"))
+        .unwrap_or_else(|| toml::Value::String(text.to_string()))
+}
+
+fn parse(text: &str, source_name: &str) -> Result<Scenario, ScenarioError> {
+    toml::from_str::<Scenario>(text).map_err(|e| {
+        let mut message = String::new();
+        let what = one_line(e.message());
+        // A missing field is reported on its whole table: for the root table
+        // the position says nothing, and the key on that line is not the one
+        // missing (the message names it).
+        let missing = what.starts_with("missing field");
+        if let Some(span) = e.span().filter(|s| !(missing && s.start == 0)) {
+            let (line, column) = line_column(text, span.start);
+            message.push_str(&format!("{line}:{column}: "));
+            if let Some(key) = key_at(text, span.start, missing) {
+                message.push_str(&key);
+                message.push_str(": ");
+            }
+        }
+        message.push_str(&what);
+        ScenarioError::Parse {
+            source_name: source_name.to_string(),
+            message,
+        }
+    })
+}
+
+fn one_line(s: &str) -> String {
+    s.trim()
+        .lines()
+        .map(str::trim)
+        .collect::<Vec<_>>()
+        .join("; ")
+}
+
+/// 1-based line and column (in characters) of a byte offset.
+fn line_column(text: &str, offset: usize) -> (usize, usize) {
+    let offset = floor_char_boundary(text, offset);
+    let before = &text[..offset];
+    let line = before.matches('\n').count() + 1;
+    let line_start = before.rfind('\n').map_or(0, |i| i + 1);
+    (line, text[line_start..offset].chars().count() + 1)
+}
+
+fn floor_char_boundary(text: &str, offset: usize) -> usize {
+    let mut o = offset.min(text.len());
+    while !text.is_char_boundary(o) {
+        o -= 1;
+    }
+    o
+}
+
+/// The dotted key (`controller.kp`, `winch[2].r0_m`, `model.literal_map`) of
+/// the line holding byte `offset`: the current table header plus the key
+/// before `=` (on this line or, inside a multi-line array, the last one
+/// above); with `table_only`, just the table. A line-based reading, good
+/// for the files this schema describes; `None` where no key applies.
+fn key_at(text: &str, offset: usize, table_only: bool) -> Option<String> {
+    let offset = floor_char_boundary(text, offset);
+    let mut table: Option<String> = None;
+    let mut key: Option<String> = None;
+    let mut winches = 0usize;
+    let mut start = 0usize;
+    for line in text.split_inclusive('\n') {
+        let end = start + line.len();
+        let t = line.trim();
+        let is_header = t.starts_with('[');
+        if let Some(inner) = t.strip_prefix("[[") {
+            let name = inner
+                .split("]]")
+                .next()
+                .unwrap_or_default()
+                .trim()
+                .to_string();
+            if name == "winch" {
+                winches += 1;
+                table = Some(format!("winch[{winches}]"));
+            } else {
+                table = Some(name);
+            }
+            key = None;
+        } else if let Some(inner) = t.strip_prefix('[') {
+            table = Some(
+                inner
+                    .split(']')
+                    .next()
+                    .unwrap_or_default()
+                    .trim()
+                    .to_string(),
+            );
+            key = None;
+        } else if !t.starts_with('#') {
+            if let Some((k, _)) = t.split_once('=') {
+                key = Some(k.trim().trim_matches(|c| c == '"' || c == '\'').to_string());
+            }
+        }
+        if offset < end || end == text.len() {
+            if is_header || table_only {
+                return table;
+            }
+            return match (table, key) {
+                (Some(t), Some(k)) => Some(format!("{t}.{k}")),
+                (None, Some(k)) => Some(k),
+                (Some(t), None) => Some(t),
+                (None, None) => None,
+            };
+        }
+        start = end;
+    }
+    None
+}
+
+// ---------------------------------------------------------------------------
+// Validation: raw -> model
+// ---------------------------------------------------------------------------
+
+/// A number as the messages show it: TOML's `nan` and `inf`, plain decimals
+/// in the usual range, exponent form outside it.
+fn num(v: f64) -> String {
+    if v.is_nan() {
+        "nan".to_string()
+    } else if v.is_infinite() {
+        if v > 0.0 { "inf" } else { "-inf" }.to_string()
+    } else if v == 0.0 || (1e-4..1e7).contains(&v.abs()) {
+        format!("{v}")
+    } else {
+        format!("{v:e}")
+    }
+}
+
+fn nums(v: &[f64]) -> String {
+    let items: Vec<String> = v.iter().map(|&x| num(x)).collect();
+    format!("[{}]", items.join(", "))
+}
+
+fn finite(key: &str, v: f64) -> Result<f64, ScenarioError> {
+    if v.is_finite() {
+        Ok(v)
+    } else {
+        Err(invalid(key, format!("must be finite, got {}", num(v))))
+    }
+}
+
+fn positive(key: &str, v: f64) -> Result<f64, ScenarioError> {
+    if finite(key, v)? > 0.0 {
+        Ok(v)
+    } else {
+        Err(invalid(key, format!("must be > 0, got {}", num(v))))
+    }
+}
+
+fn non_negative(key: &str, v: f64) -> Result<f64, ScenarioError> {
+    if finite(key, v)? >= 0.0 {
+        Ok(v)
+    } else {
+        Err(invalid(key, format!("must be >= 0, got {}", num(v))))
+    }
+}
+
+fn finite_all(key: &str, v: &[f64]) -> Result<(), ScenarioError> {
+    if v.iter().all(|x| x.is_finite()) {
+        Ok(())
+    } else {
+        Err(invalid(key, format!("must be finite, got {}", nums(v))))
+    }
+}
+
+/// A winch library error as a `winch[n].<key>` error.
+fn winch_error(n: usize, e: WinchError) -> ScenarioError {
+    let key = |k: &str| format!("winch[{n}].{k}");
+    match e {
+        WinchError::InvalidParameter {
+            name,
+            requirement,
+            value,
+        } => invalid(
+            key(name),
+            format!("must be {requirement}, got {}", num(value)),
+        ),
+        WinchError::GuideInsideDrum { guide_m, r_max_m } => invalid(
+            key("guide_point_m"),
+            format!(
+                "is {guide_m:.4} m from the drum axis, inside the full drum \
+                 (outermost moment arm {r_max_m:.4} m); it must be farther out"
+            ),
+        ),
+        WinchError::NonFinite {
+            what: "guide point",
+            value,
+        } => invalid(
+            key("guide_point_m"),
+            format!("must be finite, got {}", num(value)),
+        ),
+        other => invalid(format!("winch[{n}]"), format!("is invalid: {other}")),
+    }
+}
+
+fn trajectory_error(e: TrajectoryError) -> ScenarioError {
+    match e {
+        TrajectoryError::InvalidParameter {
+            name,
+            requirement,
+            value,
+        } => invalid(name, format!("must be {requirement}, got {}", num(value))),
+        TrajectoryError::CoincidentPoints { point } => invalid(
+            "trajectory.end_m",
+            format!(
+                "equals trajectory.start_m = {}; a line needs distinct points",
+                nums(&point)
+            ),
+        ),
+    }
+}
+
+fn actuator_error(e: ActuatorError) -> ScenarioError {
+    match e {
+        ActuatorError::InvalidParameter {
+            name,
+            requirement,
+            value,
+        } => {
+            let name = if name.contains('.') {
+                name.to_string()
+            } else {
+                format!("gear.{name}")
+            };
+            invalid(name, format!("must be {requirement}, got {}", num(value)))
+        }
+    }
+}
+
+fn control_error(e: ControlError) -> ScenarioError {
+    match e {
+        ControlError::InvalidParameter {
+            name,
+            requirement,
+            value,
+        } => {
+            let name = if name == "controller.u_max" {
+                "controller.u_max_v"
+            } else {
+                name
+            };
+            invalid(name, format!("must be {requirement}, got {}", num(value)))
+        }
+    }
+}
+
+impl Scenario {
+    /// Upper estimate of the memory a recorded run takes \[bytes\]:
+    /// `(duration_s / output_interval_s + 1) * size_of::<Sample>()`, rounded
+    /// up; saturates at `u64::MAX` (and is 0 for non-finite inputs).
+    pub fn estimated_trace_bytes(&self) -> u64 {
+        let sim = &self.simulation;
+        // A hair below the quotient, so that 6.3 / 0.001 = 6299.99.. and
+        // 6300.00..1 both count 6300 intervals, as the output grid does.
+        let samples = (sim.duration_s / sim.output_interval_s - 1e-9)
+            .ceil()
+            .max(0.0)
+            + 1.0;
+        // `as` saturates (and maps NaN to 0).
+        (samples * std::mem::size_of::<Sample>() as f64) as u64
+    }
+
+    /// The three drums, checked. Needs only the `[[winch]]` tables, so that a
+    /// file holding only those (and `name`) serves the `cprrm winch` command.
+    ///
+    /// Checks: exactly three tables; `r0_m` and `cable_diameter_m` finite and
+    /// positive; `guide_point_m` finite and outside the full drum; `layers`
+    /// in range; `initial_wound_m` finite, positive and within the drum's
+    /// capacity.
+    pub fn winch_models(&self) -> Result<[Arc<dyn Winch>; 3], ScenarioError> {
+        if self.winch.len() != 3 {
+            return Err(invalid(
+                "winch",
+                format!(
+                    "must have exactly 3 [[winch]] tables (winch i drives cable i), got {}",
+                    self.winch.len()
+                ),
+            ));
+        }
+        Ok([
+            self.winch_model(0)?,
+            self.winch_model(1)?,
+            self.winch_model(2)?,
+        ])
+    }
+
+    /// Drum `i` (0-based) with its initial wound length checked.
+    fn winch_model(&self, i: usize) -> Result<Arc<dyn Winch>, ScenarioError> {
+        let w = &self.winch[i];
+        let n = i + 1;
+        let key = |k: &str| format!("winch[{n}].{k}");
+        positive(&key("r0_m"), w.r0_m)?;
+        positive(&key("cable_diameter_m"), w.cable_diameter_m)?;
+        finite_all(&key("guide_point_m"), &w.guide_point_m)?;
+        if w.layers == 0 {
+            return Err(invalid(key("layers"), "must be >= 1, got 0"));
+        }
+        let wound = positive(&key("initial_wound_m"), self.initial_wound(i))?;
+        let drum: Arc<dyn Winch> = match w.kind {
+            WinchKind::TwoCylinder => Arc::new(
+                TwoCylinderWinch::new(w.r0_m, w.cable_diameter_m, w.guide_point_m, w.layers)
+                    .map_err(|e| winch_error(n, e))?,
+            ),
+            WinchKind::MultiLayer => Arc::new(
+                MultiLayerDrum::new(w.r0_m, w.cable_diameter_m, w.guide_point_m, w.layers)
+                    .map_err(|e| winch_error(n, e))?,
+            ),
+            WinchKind::SingleLayer => Arc::new(
+                SingleLayerDrum::new(w.r0_m, w.guide_point_m, w.layers)
+                    .map_err(|e| winch_error(n, e))?,
+            ),
+        };
+        let capacity = drum
+            .eval(drum.theta_max())
+            .map_err(|e| winch_error(n, e))?
+            .s;
+        if wound > capacity {
+            return Err(invalid(
+                key("initial_wound_m"),
+                format!(
+                    "must be <= the drum's capacity {capacity:.6} m ({} layers), got {}",
+                    w.layers,
+                    num(wound)
+                ),
+            ));
+        }
+        Ok(drum)
+    }
+
+    /// `initial_wound_m` of winch `i` (0-based), with its default.
+    fn initial_wound(&self, i: usize) -> f64 {
+        self.winch[i]
+            .initial_wound_m
+            .unwrap_or(PAPER_INITIAL_WOUND_M[i.min(2)])
+    }
+
+    /// Check every value and build the simulation model. This is the only
+    /// place a scenario is validated; the first problem found (in the order
+    /// of the file) is returned, naming its key, e.g.
+    /// `winch[2].cable_diameter_m must be > 0, got -0.001`.
+    ///
+    /// Checks, besides the per-key ranges documented on each field:
+    /// finiteness everywhere (TOML allows `nan` and `inf`); exactly three
+    /// winches and initial wound lengths within the drums
+    /// ([`Scenario::winch_models`]); start and end points inside the box and
+    /// reachable by the drums; `model.cable = "elastic"` not combined with
+    /// `model.formulation = "paper"`; `output_interval_s <= duration_s`; and
+    /// the trace estimate ([`Scenario::estimated_trace_bytes`]) within
+    /// `simulation.max_trace_mib`.
+    pub fn build(&self) -> Result<Model, ScenarioError> {
+        // [workspace]
+        let ws = &self.workspace;
+        positive("workspace.d_m", ws.d_m)?;
+        positive("workspace.s_m", ws.s_m)?;
+        positive("workspace.v_m", ws.v_m)?;
+        let geometry = Geometry::new(ws.d_m, ws.s_m, ws.v_m)
+            .map_err(|e| invalid("workspace", e.to_string()))?;
+
+        // [carrier]
+        let carrier = Carrier {
+            mass_kg: positive("carrier.mass_kg", self.carrier.mass_kg)?,
+            gravity_m_per_s2: non_negative(
+                "carrier.gravity_m_per_s2",
+                self.carrier.gravity_m_per_s2,
+            )?,
+        };
+
+        // [[winch]]
+        let winches = self.winch_models()?;
+
+        // [motor], [gear]
+        let m = &self.motor;
+        let motor = DcMotor {
+            resistance_ohm: positive("motor.resistance_ohm", m.resistance_ohm)?,
+            torque_constant_nm_per_a: positive(
+                "motor.torque_constant_nm_per_a",
+                m.torque_constant_nm_per_a,
+            )?,
+            back_emf_v_s_per_rad: positive("motor.back_emf_v_s_per_rad", m.back_emf_v_s_per_rad)?,
+            rotor_inertia_kg_m2: positive("motor.rotor_inertia_kg_m2", m.rotor_inertia_kg_m2)?,
+            viscous_friction_nm_s_per_rad: non_negative(
+                "motor.viscous_friction_nm_s_per_rad",
+                m.viscous_friction_nm_s_per_rad,
+            )?,
+            rated_voltage_v: positive("motor.rated_voltage_v", m.rated_voltage_v)?,
+        };
+        let g = &self.gear;
+        positive("gear.ratio", g.ratio)?;
+        let eta = finite("gear.efficiency", g.efficiency)?;
+        if !(eta > 0.0 && eta <= 1.0) {
+            return Err(invalid(
+                "gear.efficiency",
+                format!("must be in (0, 1], got {}", num(eta)),
+            ));
+        }
+        non_negative("gear.drum_inertia_kg_m2", g.drum_inertia_kg_m2)?;
+        let drive = Drive {
+            motor,
+            gear: Gear {
+                ratio: g.ratio,
+                efficiency: g.efficiency,
+            },
+            drum_inertia_kg_m2: g.drum_inertia_kg_m2,
+        };
+        drive.validate().map_err(actuator_error)?;
+
+        // [controller]
+        let c = &self.controller;
+        let pid = Pid {
+            kp: positive("controller.kp", c.kp)?,
+            ki: non_negative("controller.ki", c.ki)?,
+            kd: non_negative("controller.kd", c.kd)?,
+            u_max: match c.u_max_v {
+                Some(u) => positive("controller.u_max_v", u)?,
+                None => motor.rated_voltage_v,
+            },
+        };
+        pid.validate().map_err(control_error)?;
+
+        // [trajectory]
+        let tr = &self.trajectory;
+        let mut points = [Vector3::zeros(); 2];
+        for (k, (key, p)) in [
+            ("trajectory.start_m", tr.start_m),
+            ("trajectory.end_m", tr.end_m),
+        ]
+        .into_iter()
+        .enumerate()
+        {
+            finite_all(key, &p)?;
+            let v = Vector3::from(p);
+            if !geometry.contains(&v) {
+                return Err(invalid(
+                    key,
+                    format!(
+                        "= {} m is outside the workspace box 0 <= x <= {}, 0 <= y <= {}, -{} <= z < 0 m",
+                        nums(&p),
+                        num(ws.d_m),
+                        num(ws.s_m),
+                        num(ws.v_m)
+                    ),
+                ));
+            }
+            points[k] = v;
+        }
+        let [start, end] = points;
+        positive("trajectory.v_max_m_per_s", tr.v_max_m_per_s)?;
+        positive("trajectory.ramp_s", tr.ramp_s)?;
+        let line =
+            StraightLine::new(start, end, tr.v_max_m_per_s, tr.ramp_s).map_err(trajectory_error)?;
+
+        // [model]
+        let md = &self.model;
+        let formulation = md.formulation;
+        let lm = &md.literal_map;
+        non_negative("model.literal_map.eps_m_per_s", lm.eps_m_per_s)?;
+        let cond_max = finite("model.literal_map.cond_max", lm.cond_max)?;
+        if cond_max < 1.0 {
+            return Err(invalid(
+                "model.literal_map.cond_max",
+                format!(
+                    "must be >= 1 (a condition number is never below 1), got {}",
+                    num(cond_max)
+                ),
+            ));
+        }
+        let literal = LiteralMap {
+            pd_source: lm.pd_source,
+            eps_m_per_s: lm.eps_m_per_s,
+            cond_max,
+        };
+        let el = &md.elastic;
+        let elastic = ElasticCable {
+            ea_n: positive("model.elastic.ea_n", el.ea_n)?,
+            damping_time_s: non_negative("model.elastic.damping_time_s", el.damping_time_s)?,
+        };
+        let cable = match md.cable {
+            CableKind::Rigid => CableModel::Rigid,
+            CableKind::Elastic if formulation == Formulation::Paper => {
+                return Err(invalid(
+                    "model.cable",
+                    "= \"elastic\" cannot be combined with model.formulation = \"paper\": \
+                     the literal eq. (41) map needs rigid cables; use formulation \"exact\" or \"paper-vw\"",
+                ))
+            }
+            CableKind::Elastic => CableModel::Elastic(elastic),
+        };
+
+        // [simulation]
+        let sim = &self.simulation;
+        let duration = positive("simulation.duration_s", sim.duration_s)?;
+        let interval = positive("simulation.output_interval_s", sim.output_interval_s)?;
+        if interval > duration {
+            return Err(invalid(
+                "simulation.output_interval_s",
+                format!(
+                    "must be <= simulation.duration_s = {} s, got {}",
+                    num(duration),
+                    num(interval)
+                ),
+            ));
+        }
+        let rk4_step = positive("simulation.rk4_step_s", sim.rk4_step_s)?;
+        let rtol = positive("simulation.rtol", sim.rtol)?;
+        let atol = positive("simulation.atol", sim.atol)?;
+        let max_step = positive("simulation.max_step_s", sim.max_step_s)?;
+        if sim.max_trace_mib == 0 {
+            return Err(invalid("simulation.max_trace_mib", "must be >= 1, got 0"));
+        }
+        let bytes = self.estimated_trace_bytes();
+        if bytes > sim.max_trace_mib.saturating_mul(1 << 20) {
+            return Err(invalid(
+                "simulation.duration_s",
+                format!(
+                    "= {} s at simulation.output_interval_s = {} s needs a trace of about {:.0} MiB, \
+                     more than simulation.max_trace_mib = {}",
+                    num(duration),
+                    num(interval),
+                    bytes as f64 / (1u64 << 20) as f64,
+                    sim.max_trace_mib
+                ),
+            ));
+        }
+        let method = match sim.method {
+            MethodKind::Rk4 => Method::Rk4 { h: rk4_step },
+            MethodKind::Dopri5 => Method::DormandPrince(DpOptions {
+                rtol,
+                atol,
+                h_max: max_step,
+                ..DpOptions::default()
+            }),
+        };
+
+        // Calibration and reach.
+        let wound0 = [
+            self.initial_wound(0),
+            self.initial_wound(1),
+            self.initial_wound(2),
+        ];
+        let (kin, theta0) =
+            Kinematics::calibrate(geometry, winches, formulation.accounting(), &start, wound0)
+                .map_err(|e| match e {
+                    KinematicsError::Winch { winch, source } => invalid(
+                        format!("winch[{winch}].initial_wound_m"),
+                        format!("is invalid: {source}"),
+                    ),
+                    other => invalid(
+                        "trajectory.start_m",
+                        format!("cannot be the initial pose: {other}"),
+                    ),
+                })?;
+        for k in 0..=REACH_SAMPLES {
+            let f = k as f64 / REACH_SAMPLES as f64;
+            let p = line.point_at_fraction(f);
+            if let Err(e) = kin.ik(&p) {
+                let at = nums(p.as_slice());
+                return Err(if k == REACH_SAMPLES {
+                    invalid(
+                        "trajectory.end_m",
+                        format!("= {at} m is out of the drums' reach: {e}"),
+                    )
+                } else {
+                    invalid(
+                        "trajectory",
+                        format!(
+                            "leaves the drums' reach at {at} m ({:.0}% along the line): {e}",
+                            100.0 * f
+                        ),
+                    )
+                });
+            }
+        }
+
+        let dynamics = Dynamics::new(kin, carrier, [drive; 3], formulation, literal);
+        Ok(Model {
+            dynamics,
+            cable,
+            trajectory: Arc::new(line),
+            controller: Arc::new(pid),
+            p0: start,
+            theta0,
+            t_end_s: duration,
+            dt_out_s: interval,
+            method,
+            rated_voltage_v: motor.rated_voltage_v,
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::dynamics::CableModel;
+    use crate::winch::Accounting;
+
+    const WINCHES: &str = "[[winch]]\n[[winch]]\n[[winch]]\n";
+
+    /// `name`, three default winches, then `extra` (which starts on line 5).
+    fn minimal(extra: &str) -> String {
+        format!("name = \"t\"\n{WINCHES}{extra}")
+    }
+
+    fn one_line_message(e: ScenarioError) -> String {
+        let m = e.to_string();
+        assert!(!m.contains('\n'), "error messages are one line: {m:?}");
+        m
+    }
+
+    fn parse_err(text: &str) -> String {
+        one_line_message(Scenario::from_toml_str(text).expect_err("parse must fail"))
+    }
+
+    fn build_err(s: &Scenario) -> String {
+        match s.build() {
+            Ok(_) => panic!("build must fail"),
+            Err(e) => one_line_message(e),
+        }
+    }
+
+    /// The paper scenario with overrides applied.
+    fn paper_with(sets: &[(&str, &str)]) -> Scenario {
+        let mut s = Scenario::paper();
+        for (k, v) in sets {
+            s.set(k, v).unwrap_or_else(|e| panic!("set {k}={v}: {e}"));
+        }
+        s
+    }
+
+    #[test]
+    fn paper_toml_has_the_values_of_model_md_section_6() {
+        let s = Scenario::paper();
+        assert_eq!(s.name, "paper-case-study");
+        let ws = s.workspace;
+        assert_eq!((ws.d_m, ws.s_m, ws.v_m), (0.50, 0.44, 0.50));
+        assert_eq!(s.carrier.mass_kg, 0.319);
+        assert_eq!(s.carrier.gravity_m_per_s2, 9.81);
+        let c = s.controller;
+        assert_eq!((c.kp, c.ki, c.kd, c.u_max_v), (75.5, 10.5, 0.9, Some(12.0)));
+        assert_eq!(s.winch.len(), 3);
+        let wound: Vec<_> = s.winch.iter().map(|w| w.initial_wound_m).collect();
+        assert_eq!(wound, [Some(0.256180), Some(0.241903), Some(0.241903)]);
+        for w in &s.winch {
+            assert_eq!(w.kind, WinchKind::TwoCylinder);
+            assert_eq!(
+                (w.r0_m, w.cable_diameter_m, w.guide_point_m, w.layers),
+                (0.0164, 0.0008, [0.0, 0.12], 12)
+            );
+        }
+        let m = s.motor;
+        assert_eq!(
+            (
+                m.resistance_ohm,
+                m.torque_constant_nm_per_a,
+                m.back_emf_v_s_per_rad
+            ),
+            (1.55, 0.0191, 0.0191)
+        );
+        assert_eq!(
+            (m.rotor_inertia_kg_m2, m.viscous_friction_nm_s_per_rad),
+            (1.3e-6, 2.3e-6)
+        );
+        assert_eq!(m.rated_voltage_v, 12.0);
+        assert_eq!(
+            (s.gear.ratio, s.gear.efficiency, s.gear.drum_inertia_kg_m2),
+            (1.0, 1.0, 0.0)
+        );
+        let t = s.trajectory;
+        assert_eq!((t.start_m, t.end_m), ([0.1, 0.1, -0.3], [0.4, 0.31, -0.1]));
+        assert_eq!((t.v_max_m_per_s, t.ramp_s), (0.083, 1.0));
+        assert_eq!(
+            (s.model.formulation, s.model.cable),
+            (Formulation::Exact, CableKind::Rigid)
+        );
+        assert_eq!(s.model.elastic.ea_n, 2000.0);
+        assert_eq!(
+            (s.simulation.duration_s, s.simulation.output_interval_s),
+            (6.3, 0.001)
+        );
+        assert_eq!(s.simulation.method, MethodKind::Dopri5);
+    }
+
+    #[test]
+    fn paper_builds_the_case_study_model() {
+        let model = Scenario::paper()
+            .build()
+            .expect("the paper scenario builds");
+        assert_eq!(
+            (model.t_end_s, model.dt_out_s, model.rated_voltage_v),
+            (6.3, 1e-3, 12.0)
+        );
+        assert_eq!(model.p0, Vector3::new(0.1, 0.1, -0.3));
+        assert_eq!(model.cable, CableModel::Rigid);
+        assert_eq!(model.dynamics.formulation, Formulation::Exact);
+        assert_eq!(model.dynamics.carrier, Carrier::default());
+        assert_eq!(model.dynamics.drives, [Drive::default(); 3]);
+        assert_eq!(
+            model.method,
+            Method::DormandPrince(DpOptions {
+                rtol: 1e-9,
+                atol: 1e-11,
+                h_max: 0.01,
+                ..DpOptions::default()
+            })
+        );
+        // 0.4173 m at 0.083 m/s with 1 s ramps: 6.03 s of motion.
+        assert!(
+            (model.trajectory.duration() - 6.028).abs() < 1e-3,
+            "{}",
+            model.trajectory.duration()
+        );
+        // The calibration equals one built by hand from the library defaults.
+        let w: Arc<dyn Winch> = Arc::new(TwoCylinderWinch::paper_default());
+        let (kin, theta0) = Kinematics::calibrate(
+            Geometry::default(),
+            [w.clone(), w.clone(), w],
+            Accounting::Exact,
+            &Vector3::new(0.1, 0.1, -0.3),
+            PAPER_INITIAL_WOUND_M,
+        )
+        .unwrap();
+        assert_eq!(model.theta0, theta0);
+        assert_eq!(model.dynamics.kin.lengths, kin.lengths);
+        // The clamp is the rated 12 V.
+        let out = model
+            .controller
+            .output(&Vector3::repeat(1e3), &Vector3::zeros(), &[0.0; 3]);
+        assert_eq!(out.u, Vector3::repeat(12.0));
+    }
+
+    #[test]
+    fn paper_round_trips_through_toml() {
+        let s = Scenario::paper();
+        let text = s.to_toml_string();
+        assert_eq!(Scenario::from_toml_str(&text).unwrap(), s, "{text}");
+        let changed = paper_with(&[
+            ("winch[2].layers", "7"),
+            ("model.cable", "elastic"),
+            ("controller.kp", "1e-7"),
+        ]);
+        assert_eq!(
+            Scenario::from_toml_str(&changed.to_toml_string()).unwrap(),
+            changed
+        );
+    }
+
+    #[test]
+    fn name_and_three_winch_tables_build_with_case_study_defaults() {
+        for text in [
+            minimal(""),
+            "name = \"t\"\n[[winch]]\nkind = \"two-cylinder\"\n[[winch]]\nr0_m = 0.0164\n[[winch]]\nlayers = 12\n".to_string(),
+        ] {
+            let s = Scenario::from_toml_str(&text).unwrap();
+            // The omitted options resolve to the values the file spells out.
+            let mut resolved = s.clone();
+            resolved.name = "paper-case-study".into();
+            resolved.controller.u_max_v = Some(12.0);
+            for (w, s0) in resolved.winch.iter_mut().zip(PAPER_INITIAL_WOUND_M) {
+                w.initial_wound_m = Some(s0);
+            }
+            assert_eq!(resolved, Scenario::paper());
+            let a = s.build().unwrap();
+            let b = Scenario::paper().build().unwrap();
+            assert_eq!((a.theta0, a.dynamics.kin.lengths), (b.theta0, b.dynamics.kin.lengths));
+            assert_eq!((a.t_end_s, a.dt_out_s, a.method), (b.t_end_s, b.dt_out_s, b.method));
+        }
+    }
+
+    #[test]
+    fn a_built_scenario_runs() {
+        let s = paper_with(&[
+            ("simulation.duration_s", "0.05"),
+            ("simulation.output_interval_s", "0.01"),
+        ]);
+        let out = crate::sim::run(&s.build().unwrap(), true);
+        assert!(out.error.is_none(), "{:?}", out.error);
+        assert_eq!(out.trace.samples.len(), 6);
+    }
+
+    #[test]
+    fn every_formulation_cable_method_and_drum_builds() {
+        for f in ["exact", "paper-vw", "paper"] {
+            for c in ["rigid", "elastic"] {
+                for m in ["dopri5", "rk4"] {
+                    let s = paper_with(&[
+                        ("model.formulation", f),
+                        ("model.cable", c),
+                        ("simulation.method", m),
+                    ]);
+                    let built = s.build();
+                    if f == "paper" && c == "elastic" {
+                        assert!(built.is_err());
+                    } else {
+                        let model = built.unwrap_or_else(|e| panic!("{f} {c} {m}: {e}"));
+                        assert_eq!(model.dynamics.formulation.as_str(), f);
+                        assert_eq!(model.cable.as_str(), c);
+                    }
+                }
+            }
+        }
+        for kind in ["multilayer", "single-layer"] {
+            let s = paper_with(&[("winch.kind", kind)]);
+            let w = s.winch_models().unwrap();
+            assert!(w.iter().all(|w| w.kind() == kind));
+            s.build().unwrap_or_else(|e| panic!("{kind}: {e}"));
+        }
+    }
+
+    #[test]
+    fn winch_models_need_only_the_winch_tables() {
+        let s = Scenario::from_toml_str(&minimal("")).unwrap();
+        let w = s.winch_models().unwrap();
+        assert_eq!(w[0].kind(), "two-cylinder");
+        assert_eq!(w[2].layers(), 12);
+        // Other sections are not consulted.
+        let mut bad = s.clone();
+        bad.carrier.mass_kg = f64::NAN;
+        assert!(bad.winch_models().is_ok());
+    }
+
+    #[test]
+    fn unknown_key_names_key_and_line() {
+        assert_eq!(
+            parse_err(&minimal("[carrier]\nmas_kg = 1\n")),
+            "<scenario>: 6:1: carrier.mas_kg: unknown field `mas_kg`, expected `mass_kg` or `gravity_m_per_s2`"
+        );
+        assert_eq!(
+            parse_err("name = \"t\"\n[[winch]]\n[[winch]]\nradius_m = 1\n[[winch]]\n"),
+            "<scenario>: 4:1: winch[2].radius_m: unknown field `radius_m`, expected one of `kind`, `r0_m`, \
+             `cable_diameter_m`, `guide_point_m`, `layers`, `initial_wound_m`"
+        );
+    }
+
+    #[test]
+    fn wrong_type_names_key_and_line() {
+        assert_eq!(
+            parse_err(&minimal("[controller]\nkp = \"fast\"\n")),
+            "<scenario>: 6:6: controller.kp: invalid type: string \"fast\", expected f64"
+        );
+        // Inside a multi-line array, the key is the one above.
+        assert_eq!(
+            parse_err(&minimal("[trajectory]\nstart_m = [\n  0.1,\n  0.2,\n]\n")),
+            "<scenario>: 6:11: trajectory.start_m: invalid length 2, expected an array of length 3"
+        );
+    }
+
+    #[test]
+    fn unknown_names_list_the_allowed_values() {
+        assert_eq!(
+            parse_err(&minimal("[model]\nformulation = \"literal\"\n")),
+            "<scenario>: 6:15: model.formulation: unknown variant `literal`, expected one of `exact`, `paper-vw`, `paper`"
+        );
+        assert_eq!(
+            parse_err(&minimal("[model]\ncable = \"rope\"\n")),
+            "<scenario>: 6:9: model.cable: unknown variant `rope`, expected `rigid` or `elastic`"
+        );
+        assert_eq!(
+            parse_err(&minimal("[simulation]\nmethod = \"euler\"\n")),
+            "<scenario>: 6:10: simulation.method: unknown variant `euler`, expected `dopri5` or `rk4`"
+        );
+        assert_eq!(
+            parse_err("name = \"t\"\n[[winch]]\nkind = \"drum\"\n[[winch]]\n[[winch]]\n"),
+            "<scenario>: 3:8: winch[1].kind: unknown variant `drum`, expected one of `two-cylinder`, `multilayer`, `single-layer`"
+        );
+    }
+
+    #[test]
+    fn missing_required_keys_are_named() {
+        assert_eq!(
+            parse_err("name = \"t\"\n"),
+            "<scenario>: missing field `winch`"
+        );
+        assert_eq!(parse_err(WINCHES), "<scenario>: missing field `name`");
+    }
+
+    #[test]
+    fn file_errors_name_the_file() {
+        let path =
+            std::env::temp_dir().join(format!("cprrm-scenario-test-{}.toml", std::process::id()));
+        std::fs::write(&path, minimal("[carrier]\nmass_kg = \"heavy\"\n")).unwrap();
+        let err = one_line_message(Scenario::from_file(&path).unwrap_err());
+        std::fs::remove_file(&path).unwrap();
+        assert_eq!(
+            err,
+            format!(
+                "{}: 6:11: carrier.mass_kg: invalid type: string \"heavy\", expected f64",
+                path.display()
+            )
+        );
+        let missing = std::env::temp_dir().join("cprrm-no-such-dir/none.toml");
+        let err = one_line_message(Scenario::from_file(&missing).unwrap_err());
+        assert!(
+            err.starts_with(&format!("cannot read scenario {}: ", missing.display())),
+            "{err}"
+        );
+    }
+
+    #[test]
+    fn zero_mass_is_rejected() {
+        assert_eq!(
+            build_err(&paper_with(&[("carrier.mass_kg", "0")])),
+            "carrier.mass_kg must be > 0, got 0"
+        );
+        assert_eq!(
+            build_err(&Scenario::from_toml_str(&minimal("[carrier]\nmass_kg = -0.3\n")).unwrap()),
+            "carrier.mass_kg must be > 0, got -0.3"
+        );
+    }
+
+    #[test]
+    fn negative_cable_diameter_names_the_winch() {
+        let s = Scenario::from_toml_str(
+            "name = \"t\"\n[[winch]]\n[[winch]]\ncable_diameter_m = -0.001\n[[winch]]\n",
+        )
+        .unwrap();
+        assert_eq!(
+            build_err(&s),
+            "winch[2].cable_diameter_m must be > 0, got -0.001"
+        );
+        assert_eq!(
+            one_line_message(s.winch_models().unwrap_err()),
+            "winch[2].cable_diameter_m must be > 0, got -0.001"
+        );
+        assert_eq!(
+            build_err(&paper_with(&[("winch[3].r0_m", "0")])),
+            "winch[3].r0_m must be > 0, got 0"
+        );
+        assert_eq!(
+            build_err(&paper_with(&[("winch[1].layers", "0")])),
+            "winch[1].layers must be >= 1, got 0"
+        );
+        assert_eq!(
+            build_err(&paper_with(&[("winch[1].layers", "20000")])),
+            "winch[1].layers must be between 1 and 10000, got 20000"
+        );
+    }
+
+    #[test]
+    fn non_finite_values_are_rejected() {
+        let s = Scenario::from_toml_str(&minimal("[controller]\nkd = nan\n")).unwrap();
+        assert_eq!(build_err(&s), "controller.kd must be finite, got nan");
+        assert_eq!(
+            build_err(&paper_with(&[("controller.kp", "nan")])),
+            "controller.kp must be finite, got nan"
+        );
+        let s = Scenario::from_toml_str(&minimal("[simulation]\nduration_s = inf\n")).unwrap();
+        assert_eq!(
+            build_err(&s),
+            "simulation.duration_s must be finite, got inf"
+        );
+        assert_eq!(
+            build_err(&paper_with(&[("trajectory.end_m", "[0.4, -inf, -0.1]")])),
+            "trajectory.end_m must be finite, got [0.4, -inf, -0.1]"
+        );
+        assert_eq!(
+            build_err(&paper_with(&[("winch[2].guide_point_m", "[nan, 0.12]")])),
+            "winch[2].guide_point_m must be finite, got [nan, 0.12]"
+        );
+        assert_eq!(
+            build_err(&paper_with(&[("workspace.v_m", "-inf")])),
+            "workspace.v_m must be finite, got -inf"
+        );
+    }
+
+    #[test]
+    fn gains_must_be_positive_or_non_negative() {
+        assert_eq!(
+            build_err(&paper_with(&[("controller.kp", "0")])),
+            "controller.kp must be > 0, got 0"
+        );
+        assert_eq!(
+            build_err(&paper_with(&[("controller.ki", "-1")])),
+            "controller.ki must be >= 0, got -1"
+        );
+        // ki = kd = 0 (a P controller) is allowed.
+        paper_with(&[("controller.ki", "0"), ("controller.kd", "0")])
+            .build()
+            .unwrap();
+        assert_eq!(
+            build_err(&paper_with(&[("gear.efficiency", "1.5")])),
+            "gear.efficiency must be in (0, 1], got 1.5"
+        );
+    }
+
+    #[test]
+    fn start_point_outside_the_box_is_rejected() {
+        assert_eq!(
+            build_err(&paper_with(&[("trajectory.start_m", "[0.1, 0.1, 0.2]")])),
+            "trajectory.start_m = [0.1, 0.1, 0.2] m is outside the workspace box \
+             0 <= x <= 0.5, 0 <= y <= 0.44, -0.5 <= z < 0 m"
+        );
+        assert_eq!(
+            build_err(&paper_with(&[("trajectory.end_m", "[0.6, 0.31, -0.1]")])),
+            "trajectory.end_m = [0.6, 0.31, -0.1] m is outside the workspace box \
+             0 <= x <= 0.5, 0 <= y <= 0.44, -0.5 <= z < 0 m"
+        );
+        assert_eq!(
+            build_err(&paper_with(&[("trajectory.end_m", "[0.1, 0.1, -0.3]")])),
+            "trajectory.end_m equals trajectory.start_m = [0.1, 0.1, -0.3]; a line needs distinct points"
+        );
+    }
+
+    #[test]
+    fn output_interval_longer_than_the_run_is_rejected() {
+        assert_eq!(
+            build_err(&paper_with(&[
+                ("simulation.duration_s", "1"),
+                ("simulation.output_interval_s", "2")
+            ])),
+            "simulation.output_interval_s must be <= simulation.duration_s = 1 s, got 2"
+        );
+    }
+
+    #[test]
+    fn too_long_a_run_is_refused_with_its_trace_estimate() {
+        let size = std::mem::size_of::<Sample>() as u64;
+        assert_eq!(Scenario::paper().estimated_trace_bytes(), 6301 * size);
+        let s = paper_with(&[("simulation.duration_s", "1e9")]);
+        assert_eq!(s.estimated_trace_bytes(), (1_000_000_000_000 + 1) * size);
+        let mib = ((1_000_000_000_000u64 + 1) * size) as f64 / (1u64 << 20) as f64;
+        assert_eq!(
+            build_err(&s),
+            format!(
+                "simulation.duration_s = 1e9 s at simulation.output_interval_s = 0.001 s needs a trace \
+                 of about {mib:.0} MiB, more than simulation.max_trace_mib = 2048"
+            )
+        );
+        // Raising the limit is the way out.
+        let mut big = paper_with(&[("simulation.duration_s", "100")]);
+        assert!(big.build().is_ok(), "a 100 s run fits 2 GiB");
+        big.set("simulation.max_trace_mib", "1").unwrap();
+        assert!(build_err(&big).contains("more than simulation.max_trace_mib = 1"));
+    }
+
+    #[test]
+    fn two_winches_are_rejected() {
+        let s = Scenario::from_toml_str("name = \"t\"\n[[winch]]\n[[winch]]\n").unwrap();
+        let msg = "winch must have exactly 3 [[winch]] tables (winch i drives cable i), got 2";
+        assert_eq!(build_err(&s), msg);
+        assert_eq!(one_line_message(s.winch_models().unwrap_err()), msg);
+    }
+
+    #[test]
+    fn guide_point_inside_the_drum_is_rejected() {
+        // 12 layers of 0.8 mm on r0 = 16.4 mm: the full drum reaches 26 mm.
+        assert_eq!(
+            build_err(&paper_with(&[("winch[3].guide_point_m", "[0.0, 0.02]")])),
+            "winch[3].guide_point_m is 0.0200 m from the drum axis, inside the full drum \
+             (outermost moment arm 0.0260 m); it must be farther out"
+        );
+    }
+
+    #[test]
+    fn initial_wound_length_must_fit_the_drum() {
+        let msg = build_err(&paper_with(&[("winch[1].initial_wound_m", "100")]));
+        assert!(
+            msg.starts_with("winch[1].initial_wound_m must be <= the drum's capacity "),
+            "{msg}"
+        );
+        assert!(msg.ends_with(" m (12 layers), got 100"), "{msg}");
+        assert_eq!(
+            build_err(&paper_with(&[("winch.initial_wound_m", "0")])),
+            "winch[1].initial_wound_m must be > 0, got 0"
+        );
+    }
+
+    #[test]
+    fn unreachable_end_point_is_rejected() {
+        // One turn of cable per drum cannot reach the far corner.
+        let msg = build_err(&paper_with(&[
+            ("winch.layers", "1"),
+            ("winch.initial_wound_m", "0.05"),
+            ("trajectory.end_m", "[0.45, 0.4, -0.45]"),
+        ]));
+        // Cable 1 pays out along the line; with 0.05 m wound, winch 1 runs
+        // out of cable 16% of the way.
+        assert!(
+            msg.starts_with(
+                "trajectory leaves the drums' reach at [0.1546875, 0.146875, -0.3234375] m \
+                 (16% along the line): winch 1: "
+            ),
+            "{msg}"
+        );
+    }
+
+    #[test]
+    fn elastic_cables_with_the_literal_map_are_rejected() {
+        assert_eq!(
+            build_err(&paper_with(&[("model.cable", "elastic"), ("model.formulation", "paper")])),
+            "model.cable = \"elastic\" cannot be combined with model.formulation = \"paper\": the literal \
+             eq. (41) map needs rigid cables; use formulation \"exact\" or \"paper-vw\""
+        );
+    }
+
+    #[test]
+    fn set_changes_the_addressed_field() {
+        let s = paper_with(&[("controller.kp", "40")]);
+        assert_eq!(s.controller.kp, 40.0);
+        let s = paper_with(&[("winch.r0_m", "0.012")]);
+        assert!(s.winch.iter().all(|w| w.r0_m == 0.012));
+        let s = paper_with(&[("winch[2].r0_m", "0.012")]);
+        let r0: Vec<_> = s.winch.iter().map(|w| w.r0_m).collect();
+        assert_eq!(r0, [0.0164, 0.012, 0.0164]);
+        let s = paper_with(&[("model.formulation", "paper")]);
+        assert_eq!(s.model.formulation, Formulation::Paper);
+        let s = paper_with(&[("model.formulation", "\"paper-vw\"")]);
+        assert_eq!(s.model.formulation, Formulation::PaperVw);
+        let s = paper_with(&[
+            ("trajectory.end_m", "[0.3,0.3,-0.2]"),
+            ("model.literal_map.cond_max", "1e8"),
+        ]);
+        assert_eq!(s.trajectory.end_m, [0.3, 0.3, -0.2]);
+        assert_eq!(s.model.literal_map.cond_max, 1e8);
+        let s = paper_with(&[
+            ("controller.u_max_v", "9"),
+            ("name", "2024"),
+            ("winch[1].guide_point_m", "[0.01, 0.1]"),
+        ]);
+        assert_eq!((s.controller.u_max_v, s.name.as_str()), (Some(9.0), "2024"));
+        assert_eq!(s.winch[0].guide_point_m, [0.01, 0.1]);
+    }
+
+    #[test]
+    fn set_errors_name_the_key_and_leave_the_scenario_unchanged() {
+        let mut s = Scenario::paper();
+        let mut err = |k: &str, v: &str| one_line_message(s.set(k, v).unwrap_err());
+        assert_eq!(
+            err("winch[4].r0_m", "0.012"),
+            "winch[4].r0_m addresses winch 4, but winch numbers are 1-based, 1 to 3 (the scenario has 3 winches)"
+        );
+        assert_eq!(
+            err("winch[0].r0_m", "0.012"),
+            "winch[0].r0_m addresses winch 0, but winch numbers are 1-based, 1 to 3"
+        );
+        assert_eq!(
+            err("controller.kq", "1"),
+            "controller.kq is not a scenario key (unknown field `kq`, expected one of `kp`, `ki`, `kd`, `u_max_v`)"
+        );
+        assert!(err("controler.kp", "1")
+            .starts_with("controler.kp is not a scenario key (unknown field `controler`"));
+        assert_eq!(
+            err("controller.kp", "fast"),
+            "controller.kp cannot be set to `fast`: invalid type: string \"fast\", expected f64"
+        );
+        assert_eq!(
+            err("model.formulation", "literal"),
+            "model.formulation cannot be set to `literal`: unknown variant `literal`, expected one of `exact`, `paper-vw`, `paper`"
+        );
+        assert_eq!(
+            err("controller.kp.x", "1"),
+            "controller.kp.x is not a scenario key: `controller.kp` is a value, not a section"
+        );
+        assert_eq!(
+            err("trajectory.start_m[1]", "0.2"),
+            "trajectory.start_m[1] is not a valid key: indexing `[n]` is only supported as winch[n]"
+        );
+        assert_eq!(
+            err("winch[2]", "1"),
+            "winch[2] names a winch, not a key; use e.g. winch[2].r0_m or winch.r0_m (all winches)"
+        );
+        assert_eq!(s, Scenario::paper());
+    }
+}
