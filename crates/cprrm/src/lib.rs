@@ -11,3 +11,4 @@ pub mod scenario;
 pub mod sim;
 pub mod trajectory;
 pub mod winch;
+pub mod workspace;

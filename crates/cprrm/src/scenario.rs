@@ -1595,7 +1595,9 @@ mod tests {
             parse_err("name = \"t\"\n"),
             "<scenario>: missing field `winch`"
         );
-        assert_eq!(parse_err(WINCHES), "<scenario>: missing field `name`");
+        // `name` is optional, so a winch-only file loads (for `cprrm winch`).
+        let sc = Scenario::from_toml_str(WINCHES).unwrap();
+        assert_eq!(sc.name, "unnamed");
     }
 
     #[test]
