@@ -977,12 +977,12 @@ pub(crate) mod tests {
     use super::*;
     use crate::actuator::Drive;
     use crate::control::Pid;
-    use crate::dynamics::{Carrier, LiteralMap};
+    use crate::dynamics::{Carrier, LiteralMap, PdSource};
     use crate::geometry::Geometry;
     use crate::integrate::DpOptions;
     use crate::kinematics::Kinematics;
     use crate::trajectory::StraightLine;
-    use crate::winch::{TwoCylinderWinch, Winch};
+    use crate::winch::{Accounting, TwoCylinderWinch, Winch};
 
     /// The case study, built by hand (independent of the scenario parser).
     pub(crate) fn paper_model(
@@ -1029,12 +1029,234 @@ pub(crate) mod tests {
         })
     }
 
+    fn with_winches(mut m: Model, w: Arc<dyn Winch>) -> Model {
+        let (kin, theta0) = Kinematics::calibrate(
+            m.dynamics.kin.geometry,
+            [w.clone(), w.clone(), w],
+            m.dynamics.formulation.accounting(),
+            &m.p0,
+            [0.256180, 0.241903, 0.241903],
+        )
+        .unwrap();
+        m.dynamics = Dynamics::new(
+            kin,
+            m.dynamics.carrier,
+            m.dynamics.drives,
+            m.dynamics.formulation,
+            m.dynamics.literal,
+        );
+        m.theta0 = theta0;
+        m
+    }
+
     #[test]
-    fn paper_case_runs() {
-        let m = paper_model(Formulation::Exact, CableModel::Rigid, dp(1e-9));
+    fn case_study_facts() {
+        let m = paper_model(Formulation::Exact, CableModel::Rigid, dp(1e-8));
         let out = run(&m, true);
-        println!("{:#?}", out.summary);
         assert!(out.error.is_none(), "{:?}", out.error);
+        let s = &out.summary;
+        assert_eq!(out.trace.samples.len(), 6301, "1 ms trace over 6.3 s");
+        assert!(s.max_abs_voltage_v.iter().all(|u| *u < 12.0), "{:?}", s.max_abs_voltage_v);
+        // Winch 1 starts in con on the 0.018 m layer and leaves it ~0.8 s in.
+        let w1 = &s.regions[0];
+        assert_eq!(w1.initial_region, Region::Con);
+        assert!((w1.initial_r_m - 0.018).abs() < 1e-12);
+        let first = w1.switches[0];
+        assert_eq!(first.region, Region::Smvar);
+        assert!((first.t_s - 0.8).abs() < 0.05, "leaves con at {}", first.t_s);
+        // Cable 3 would have to push over the first part of the path.
+        let iv = s.tension_intervals.iter().find(|iv| iv.cable == 3).expect("T3 < 0 interval");
+        assert!(iv.t_start_s < 0.05 && iv.t_end_s > 0.5 && iv.min_tension_n < -0.5, "{iv:?}");
+        // The region switches in the trace happen where the summary says.
+        let k = out.trace.samples.iter().position(|x| x.region[0] == Region::Smvar).unwrap();
+        assert!((out.trace.samples[k].t - first.t_s).abs() <= 1e-3 + 1e-12);
+    }
+
+    #[test]
+    fn rigid_exact_keeps_the_cable_length_bookkeeping() {
+        let m = paper_model(Formulation::Exact, CableModel::Rigid, dp(1e-8));
+        let out = run(&m, true);
+        assert!(out.error.is_none());
+        assert!(out.summary.max_constraint_residual_m < 1e-9, "{}", out.summary.max_constraint_residual_m);
+        // Independently of the loop's own check: rho(p) + s + lw = L at every sample.
+        let kin = &m.dynamics.kin;
+        for x in out.trace.samples.iter().step_by(97) {
+            let rho = kin.geometry.rho(&Vector3::from(x.p));
+            for i in 0..3 {
+                let st = kin.eval(i, x.theta[i]).unwrap();
+                let res = rho[i] + st.s + st.lw - kin.lengths[i];
+                assert!(res.abs() < 1e-9, "t = {}: cable {} residual {res}", x.t, i + 1);
+            }
+        }
+    }
+
+    #[test]
+    fn power_balance_closes_for_virtual_work_maps() {
+        for f in [Formulation::Exact, Formulation::PaperVw] {
+            let m = paper_model(f, CableModel::Rigid, dp(1e-8));
+            let (out, power) = run_with_power(&m);
+            assert!(out.error.is_none());
+            assert_eq!(power.len(), out.trace.samples.len());
+            let peak = power.iter().map(|p| p.electrical.abs()).fold(0.0, f64::max);
+            assert!(peak > 0.1, "precondition: the motors draw power ({peak} W)");
+            let worst = power.iter().map(|p| p.residual().abs()).fold(0.0, f64::max);
+            assert!(worst < 1e-6 * peak, "{f:?}: residual {worst} W of peak {peak} W");
+        }
+    }
+
+    #[test]
+    fn literal_map_balances_power_only_with_the_actual_velocity() {
+        //! Eq. (41) with `P_d = diag(pdot)` of the actual motion satisfies the
+        //! virtual-work identity (34) by construction, so power balances up to
+        //! the singularity. With the reference velocity in `P_d` it does not:
+        //! the motors then do work that the carrier never receives.
+        let balance = |src: PdSource| {
+            let mut m = paper_model(Formulation::Paper, CableModel::Rigid, dp(1e-8));
+            m.dynamics.literal.pd_source = src;
+            m.t_end_s = 4.0;
+            let (out, power) = run_with_power(&m);
+            assert!(out.error.is_none(), "{src:?}: {:?}", out.error);
+            let peak = power.iter().map(|p| p.electrical.abs()).fold(0.0, f64::max);
+            let worst = power.iter().map(|p| p.residual().abs()).fold(0.0, f64::max);
+            worst / peak
+        };
+        let actual = balance(PdSource::Actual);
+        let reference = balance(PdSource::Reference);
+        assert!(actual < 1e-6, "actual P_d: relative residual {actual}");
+        assert!(reference > 1e-5 && reference > 1e3 * actual, "reference P_d: relative residual {reference} (actual {actual})");
+    }
+
+    #[test]
+    fn rk4_is_fourth_order_against_tight_dopri() {
+        let mut reference = paper_model(Formulation::Exact, CableModel::Rigid, dp(1e-12));
+        reference.t_end_s = 1.5;
+        reference.dt_out_s = 0.5;
+        let end = |m: &Model| {
+            let out = run(m, true);
+            assert!(out.error.is_none(), "{:?}", out.error);
+            let x = out.trace.samples.last().unwrap();
+            assert!((x.t - 1.5).abs() < 1e-12);
+            [x.theta, x.omega].concat()
+        };
+        let y_ref = end(&reference);
+        let err = |h: f64| {
+            let mut m = reference.clone();
+            m.method = Method::Rk4 { h };
+            let y = end(&m);
+            y.iter().zip(&y_ref).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max)
+        };
+        let (e1, e2, e3) = (err(4e-3), err(2e-3), err(1e-3));
+        let (r1, r2) = (e1 / e2, e2 / e3);
+        assert!((12.0..20.0).contains(&r1) && (12.0..20.0).contains(&r2), "errors {e1:e} {e2:e} {e3:e}: ratios {r1} {r2}");
+    }
+
+    #[test]
+    fn single_layer_drum_makes_the_formulations_agree() {
+        let w: Arc<dyn Winch> = Arc::new(crate::winch::SingleLayerDrum::new(0.018, [0.0, 0.12], 40).unwrap());
+        let traces: Vec<Trace> = Formulation::ALL
+            .iter()
+            .map(|&f| {
+                let mut m = with_winches(paper_model(f, CableModel::Rigid, dp(1e-10)), w.clone());
+                m.t_end_s = 3.0;
+                let out = run(&m, true);
+                assert!(out.error.is_none(), "{f:?}: {:?}", out.error);
+                out.trace
+            })
+            .collect();
+        for other in &traces[1..] {
+            assert_eq!(other.samples.len(), traces[0].samples.len());
+            for (a, b) in traces[0].samples.iter().zip(&other.samples) {
+                for i in 0..3 {
+                    assert!((a.theta[i] - b.theta[i]).abs() < 1e-9, "t = {}", a.t);
+                    assert!((a.m[i] - b.m[i]).abs() < 1e-9);
+                    assert!((a.p[i] - b.p[i]).abs() < 1e-9);
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn elastic_converges_to_rigid_as_ea_grows() {
+        // Start at 25 % of the case-study path, where all static tensions are
+        // positive, so that neither model has a slack or pushing cable.
+        let line = StraightLine::paper();
+        let start = line.point_at_fraction(0.25);
+        let mut rigid = paper_model(Formulation::Exact, CableModel::Rigid, dp(1e-9));
+        rigid.trajectory = Arc::new(StraightLine::new(start, line.end(), 0.083, 1.0).unwrap());
+        rigid.p0 = start;
+        let w: Arc<dyn Winch> = Arc::new(TwoCylinderWinch::paper_default());
+        rigid = with_winches(rigid, w);
+        rigid.t_end_s = 3.0;
+        let r = run(&rigid, true);
+        assert!(r.error.is_none(), "{:?}", r.error);
+        assert!(r.summary.tension_intervals.is_empty(), "precondition: tensions positive throughout");
+        let mut errs = Vec::new();
+        for ea in [2e3, 2e4, 2e5] {
+            let mut m = rigid.clone();
+            m.cable = CableModel::Elastic(ElasticCable { ea_n: ea, damping_time_s: 1e-3 });
+            let e = run(&m, true);
+            assert!(e.error.is_none(), "EA {ea}: {:?}", e.error);
+            assert!(e.summary.tension_intervals.is_empty(), "EA {ea}: no slack");
+            let err = r
+                .trace
+                .samples
+                .iter()
+                .zip(&e.trace.samples)
+                .map(|(a, b)| (Vector3::from(a.p) - Vector3::from(b.p)).norm())
+                .fold(0.0, f64::max);
+            errs.push(err);
+        }
+        // Stretch ~ T L / EA: the difference falls about tenfold per decade.
+        assert!(errs[1] < 0.2 * errs[0] && errs[2] < 0.2 * errs[1], "position differences {errs:?}");
+    }
+
+    #[test]
+    fn paper_formulation_stops_at_the_singularity_with_a_partial_trace() {
+        let m = paper_model(Formulation::Paper, CableModel::Rigid, dp(1e-8));
+        let out = run(&m, true);
+        let Some(SimError::Dynamics(DynamicsError::SingularTorqueMap { t, cond })) = out.error else {
+            panic!("expected the singularity, got {:?}", out.error)
+        };
+        assert!((t - 4.29).abs() < 0.05 && cond > 100.0, "t = {t}, cond = {cond}");
+        let s = out.summary.singularity.expect("reported in the summary");
+        assert_eq!(s.t_s, t);
+        let last = out.trace.samples.last().unwrap();
+        assert!(last.t > 4.2 && last.t <= t, "trace up to the singularity, last {}", last.t);
+        assert!(out.trace.samples.iter().all(|x| x.m.iter().all(|v| v.is_finite())));
+    }
+
+    #[test]
+    fn driving_out_of_the_box_is_a_clear_error() {
+        let mut m = paper_model(Formulation::Exact, CableModel::Rigid, dp(1e-8));
+        // A reference that leaves the box through its top face (z > 0); all
+        // cables wind, so the drums hold enough cable.
+        m.trajectory = Arc::new(
+            StraightLine::new(Vector3::new(0.1, 0.1, -0.3), Vector3::new(0.2, 0.15, 0.05), 0.1, 0.5).unwrap(),
+        );
+        let out = run(&m, true);
+        let msg = out.error.expect("must fail").to_string();
+        assert!(msg.contains("outside the workspace box"), "{msg}");
+        assert!(!out.summary.completed);
+    }
+
+    #[test]
+    fn paying_out_past_the_wound_length_is_a_clear_error() {
+        let mut m = paper_model(Formulation::Exact, CableModel::Rigid, dp(1e-8));
+        // Little cable on drum 1; a move away from its hanging point needs more.
+        let w: Arc<dyn Winch> = Arc::new(TwoCylinderWinch::paper_default());
+        let (kin, theta0) = Kinematics::calibrate(
+            m.dynamics.kin.geometry,
+            [w.clone(), w.clone(), w],
+            Accounting::Exact,
+            &m.p0,
+            [0.02, 0.241903, 0.241903],
+        )
+        .unwrap();
+        m.dynamics = Dynamics::new(kin, m.dynamics.carrier, m.dynamics.drives, m.dynamics.formulation, m.dynamics.literal);
+        m.theta0 = theta0;
+        let out = run(&m, true);
+        let msg = out.error.expect("must fail").to_string();
+        assert!(msg.contains("winch 1") && msg.contains("unwound"), "{msg}");
     }
 }
 

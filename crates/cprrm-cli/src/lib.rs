@@ -1,0 +1,12 @@
+//! Library part of the cprrm command-line tool: figures, report, output helpers.
+//!
+//! - [`figures`]: the paper's time plots of a run (or a comparison of runs),
+//!   a sketch of the robot, and generic line plots and heatmaps, each written
+//!   as SVG and PNG.
+//! - [`report`]: one self-contained HTML page per run or sweep.
+//! - [`output`]: atomic file writes and output directories.
+#![warn(missing_docs)]
+
+pub mod figures;
+pub mod output;
+pub mod report;

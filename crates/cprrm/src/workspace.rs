@@ -1,0 +1,1110 @@
+//! Workspace feasibility: where the carrier can be held at all
+//! (`model.md` sections 1, 3, 4 and 7).
+//!
+//! Two questions, both answered from the model without simulating:
+//!
+//! - [`map`]: on a grid over the workspace box, the static tensions solving
+//!   `-A^T T = m g e_z`, whether all of them pull (`T_i > 0`), and the motor
+//!   voltages that hold the carrier at rest, eq. (42) with
+//!   `thetadot = thetaddot = 0`: `u_i = S_v,i M_i`.
+//! - [`path_feasibility`]: along the reference trajectory, the static or
+//!   dynamic tensions, and the stretches of the path where some cable would
+//!   have to push, with their ends located by bisection.
+//!
+//! A rigid, bilateral model lets a cable push; a real cable goes slack. The
+//! case study starts in such a region: at `(0.1, 0.1, -0.3)` m cable 3 would
+//! need `T3 = -0.669` N.
+
+use crate::dynamics::{DynamicsError, Formulation};
+use crate::geometry::{Geometry, GeometryError};
+use crate::kinematics::{Kinematics, KinematicsError, WinchStates};
+use crate::sim::Model;
+use crate::trajectory::Reference;
+use nalgebra::Vector3;
+use rayon::prelude::*;
+use serde::Serialize;
+
+/// Largest number of grid points [`map`] accepts.
+pub const MAX_GRID_POINTS: u128 = 100_000_000;
+
+/// Time tolerance [s] of the bisection that locates the ends of an
+/// infeasible stretch.
+pub const STRETCH_TIME_TOLERANCE_S: f64 = 1e-9;
+
+/// Errors of the workspace analysis.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum WorkspaceError {
+    /// A grid axis has fewer than two points.
+    #[error("resolution must be >= 2 per axis, got {value} ({axis})")]
+    Resolution {
+        /// Axis name (`nx`, `ny`, `nz`).
+        axis: &'static str,
+        /// The value given.
+        value: usize,
+    },
+    /// The grid has more than [`MAX_GRID_POINTS`] points.
+    #[error("grid of {nx} x {ny} x {nz} = {count} points exceeds the limit of {max} points")]
+    TooManyPoints {
+        /// Points along x.
+        nx: usize,
+        /// Points along y.
+        ny: usize,
+        /// Points along z.
+        nz: usize,
+        /// Their product.
+        count: u128,
+        /// The limit ([`MAX_GRID_POINTS`]).
+        max: u128,
+    },
+    /// Too few samples along the path.
+    #[error("path samples must be >= 2, got {0}")]
+    Samples(usize),
+    /// The cable Jacobian `A` is singular (the carrier on a hanging point or
+    /// on the cable plane `z = 0`).
+    #[error(transparent)]
+    Geometry(#[from] GeometryError),
+    /// The reference path leaves the box or the drums' range (dynamic mode).
+    #[error(transparent)]
+    Kinematics(#[from] KinematicsError),
+    /// The torque map failed along the reference (the literal eq. (41) map
+    /// can be singular; `model.md` section 7).
+    #[error(transparent)]
+    Dynamics(#[from] DynamicsError),
+}
+
+/// Grid resolution: points per axis over the workspace box.
+///
+/// The points are cell centres: axis `x` is cut into `nx` equal cells and
+/// sampled at `x_i = (i + 1/2) d / nx`, so no point lies on a box face or on
+/// the cable plane `z = 0`, where `A` is singular. Likewise
+/// `y_j = (j + 1/2) s / ny` and `z_k = -v + (k + 1/2) v / nz` (ascending).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize)]
+pub struct GridSpec {
+    /// Points along x (>= 2).
+    pub nx: usize,
+    /// Points along y (>= 2).
+    pub ny: usize,
+    /// Points along z (>= 2).
+    pub nz: usize,
+}
+
+impl GridSpec {
+    /// The same resolution `n` on every axis.
+    pub fn uniform(n: usize) -> Self {
+        Self {
+            nx: n,
+            ny: n,
+            nz: n,
+        }
+    }
+
+    /// Check the resolution and return the number of points.
+    pub fn validate(&self) -> Result<usize, WorkspaceError> {
+        for (axis, value) in [("nx", self.nx), ("ny", self.ny), ("nz", self.nz)] {
+            if value < 2 {
+                return Err(WorkspaceError::Resolution { axis, value });
+            }
+        }
+        // Saturates (at u128::MAX) only for absurd sizes near usize::MAX.
+        let count = (self.nx as u128)
+            .saturating_mul(self.ny as u128)
+            .saturating_mul(self.nz as u128);
+        if count > MAX_GRID_POINTS {
+            return Err(WorkspaceError::TooManyPoints {
+                nx: self.nx,
+                ny: self.ny,
+                nz: self.nz,
+                count,
+                max: MAX_GRID_POINTS,
+            });
+        }
+        // count <= 1e8 fits in usize on every supported target.
+        Ok(count as usize)
+    }
+}
+
+/// The analysis of one carrier position. Index `i` is cable/winch `i+1`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct PointResult {
+    /// Carrier position [m].
+    pub p: [f64; 3],
+    /// Static tensions [N] solving `-A^T T = m g e_z` (negative: the cable
+    /// would have to push).
+    pub tensions: [f64; 3],
+    /// `min_i T_i` [N].
+    pub min_tension_n: f64,
+    /// Whether all three tensions are positive (static feasibility).
+    pub feasible: bool,
+    /// Motor voltages [V] that hold the carrier at rest, `u_i = S_v,i M_i`;
+    /// `None` when the inverse kinematics fails (a drum does not hold, or
+    /// has paid out, the cable this point needs).
+    pub hold_voltage_v: Option<[f64; 3]>,
+    /// `rated - max_i |u_i|` [V]; `None` with `hold_voltage_v`.
+    pub voltage_margin_v: Option<f64>,
+    /// Whether the point can be held: statically feasible, reachable by the
+    /// drums, and within the rated voltage (`voltage_margin_v >= 0`).
+    pub holdable: bool,
+}
+
+/// Feasibility map over the workspace box.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct WorkspaceMap {
+    /// The grid.
+    pub spec: GridSpec,
+    /// The box that was sampled.
+    pub geometry: Geometry,
+    /// Rated voltage [V] the margins refer to.
+    pub rated_voltage_v: f64,
+    /// x coordinates [m], ascending.
+    pub xs: Vec<f64>,
+    /// y coordinates [m], ascending.
+    pub ys: Vec<f64>,
+    /// z coordinates [m], ascending (from the bottom `-v` up to the top).
+    pub zs: Vec<f64>,
+    /// One result per point, index `ix + nx (iy + ny iz)`.
+    pub points: Vec<PointResult>,
+    /// Fraction of points with all tensions positive; for this uniform grid
+    /// it is the feasible fraction of the box volume.
+    pub feasible_fraction: f64,
+    /// Fraction of points that are [`PointResult::holdable`].
+    pub holdable_fraction: f64,
+}
+
+/// A grid axis.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize)]
+pub enum Axis {
+    /// x (length `d`).
+    X,
+    /// y (width `s`).
+    Y,
+    /// z (height `v`, negative inside the box).
+    Z,
+}
+
+/// A per-point quantity to slice.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize)]
+pub enum Field {
+    /// `min_i T_i` [N].
+    MinTension,
+    /// Tension of one cable, 0-based [N].
+    Tension(usize),
+    /// Hold-voltage margin `rated - max |u|` [V] (`None` where IK fails).
+    VoltageMargin,
+    /// Hold voltage of one motor, 0-based [V] (`None` where IK fails).
+    HoldVoltage(usize),
+}
+
+impl Field {
+    fn of(self, r: &PointResult) -> Option<f64> {
+        match self {
+            Field::MinTension => Some(r.min_tension_n),
+            Field::Tension(i) => Some(r.tensions[i]),
+            Field::VoltageMargin => r.voltage_margin_v,
+            Field::HoldVoltage(i) => r.hold_voltage_v.map(|u| u[i]),
+        }
+    }
+}
+
+/// A plane of the map, normal to `axis` at `level`.
+///
+/// The in-plane axes are the two remaining ones in x, y, z order: a z slice
+/// has `us = xs`, `vs = ys`; a y slice `us = xs`, `vs = zs`; an x slice
+/// `us = ys`, `vs = zs`. `values[iv][iu]`.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Slice {
+    /// The normal axis.
+    pub axis: Axis,
+    /// Index along the normal axis.
+    pub index: usize,
+    /// Coordinate of the plane [m].
+    pub level: f64,
+    /// Coordinates of the first in-plane axis [m].
+    pub us: Vec<f64>,
+    /// Coordinates of the second in-plane axis [m].
+    pub vs: Vec<f64>,
+    /// The field, `values[iv][iu]`.
+    pub values: Vec<Vec<Option<f64>>>,
+}
+
+impl WorkspaceMap {
+    /// Flat index of grid point `(ix, iy, iz)`.
+    pub fn index(&self, ix: usize, iy: usize, iz: usize) -> usize {
+        ix + self.spec.nx * (iy + self.spec.ny * iz)
+    }
+
+    /// The result at grid point `(ix, iy, iz)`.
+    ///
+    /// # Panics
+    /// If an index is out of range.
+    pub fn at(&self, ix: usize, iy: usize, iz: usize) -> &PointResult {
+        assert!(
+            ix < self.spec.nx && iy < self.spec.ny && iz < self.spec.nz,
+            "grid index ({ix}, {iy}, {iz}) out of range {:?}",
+            self.spec
+        );
+        &self.points[self.index(ix, iy, iz)]
+    }
+
+    /// Coordinates [m] along `axis`.
+    pub fn coords(&self, axis: Axis) -> &[f64] {
+        match axis {
+            Axis::X => &self.xs,
+            Axis::Y => &self.ys,
+            Axis::Z => &self.zs,
+        }
+    }
+
+    /// Index of the grid coordinate along `axis` nearest to `value` [m].
+    pub fn nearest(&self, axis: Axis, value: f64) -> usize {
+        let c = self.coords(axis);
+        (0..c.len())
+            .min_by(|&a, &b| (c[a] - value).abs().total_cmp(&(c[b] - value).abs()))
+            .expect("a validated grid has >= 2 points per axis")
+    }
+
+    /// The plane normal to `axis` at grid index `index`, for `field`.
+    ///
+    /// # Panics
+    /// If `index` is out of range along `axis`, or a cable index in `field`
+    /// is not 0-2.
+    pub fn slice(&self, axis: Axis, index: usize, field: Field) -> Slice {
+        let level = self.coords(axis)[index];
+        let (ua, va) = match axis {
+            Axis::X => (Axis::Y, Axis::Z),
+            Axis::Y => (Axis::X, Axis::Z),
+            Axis::Z => (Axis::X, Axis::Y),
+        };
+        let (us, vs) = (self.coords(ua).to_vec(), self.coords(va).to_vec());
+        let values = (0..vs.len())
+            .map(|iv| {
+                (0..us.len())
+                    .map(|iu| {
+                        let r = match axis {
+                            Axis::X => self.at(index, iu, iv),
+                            Axis::Y => self.at(iu, index, iv),
+                            Axis::Z => self.at(iu, iv, index),
+                        };
+                        field.of(r)
+                    })
+                    .collect()
+            })
+            .collect();
+        Slice {
+            axis,
+            index,
+            level,
+            us,
+            vs,
+            values,
+        }
+    }
+
+    /// Minimum tension [N] on the horizontal plane `iz`, `[iy][ix]`.
+    pub fn slice_z(&self, iz: usize) -> Vec<Vec<f64>> {
+        min_tension_grid(self.slice(Axis::Z, iz, Field::MinTension))
+    }
+
+    /// Minimum tension [N] on the vertical plane `iy`, `[iz][ix]`.
+    pub fn slice_y(&self, iy: usize) -> Vec<Vec<f64>> {
+        min_tension_grid(self.slice(Axis::Y, iy, Field::MinTension))
+    }
+}
+
+fn min_tension_grid(s: Slice) -> Vec<Vec<f64>> {
+    s.values
+        .into_iter()
+        .map(|row| {
+            row.into_iter()
+                .map(|v| v.expect("the minimum tension is always defined"))
+                .collect()
+        })
+        .collect()
+}
+
+/// `m g e_z` [N]: the force the cables must exert on the carrier at rest.
+fn gravity_force(model: &Model) -> Vector3<f64> {
+    let c = &model.dynamics.carrier;
+    Vector3::new(0.0, 0.0, c.mass_kg * c.gravity_m_per_s2)
+}
+
+/// Tensions [N] for a required cable force `force` [N]: `-A^T T = F`.
+fn tensions_for_force(
+    geometry: &Geometry,
+    p: &Vector3<f64>,
+    force: &Vector3<f64>,
+) -> Result<Vector3<f64>, GeometryError> {
+    geometry
+        .jacobian(p)
+        .transpose()
+        .lu()
+        .solve(&-force)
+        .filter(|t| t.iter().all(|v| v.is_finite()))
+        .ok_or(GeometryError::Singular {
+            x: p.x,
+            y: p.y,
+            z: p.z,
+        })
+}
+
+/// Winch load torques [N m] that hold the carrier at rest with tensions `t`.
+///
+/// Virtual work gives `M_i = B_i T_i` ([`Formulation::Exact`]: `B = R`;
+/// [`Formulation::PaperVw`]: `B = R + theta R' + lw'`). The literal eq. (41)
+/// map ([`Formulation::Paper`]) at rest has `thetadot = 0`, so `E = 0` and
+/// its `E_d P_d^-1` term is dropped; it reduces to `N = J_M` and
+/// `M_i = R_i T_i`.
+fn hold_torques(
+    formulation: Formulation,
+    kin: &Kinematics,
+    st: &WinchStates,
+    t: &Vector3<f64>,
+) -> Vector3<f64> {
+    let arm = match formulation {
+        Formulation::Paper => Vector3::from_fn(|i, _| st[i].r),
+        Formulation::Exact | Formulation::PaperVw => kin.b(st),
+    };
+    arm.component_mul(t)
+}
+
+/// Rated voltage minus the largest `|u_i|` [V].
+fn margin(model: &Model, u: &[f64; 3]) -> f64 {
+    model.rated_voltage_v - u.iter().fold(0.0, |m: f64, v| m.max(v.abs()))
+}
+
+/// Analyse one carrier position `p` [m]: static tensions and hold voltages.
+///
+/// Errors only when `A` is singular at `p`; a failed inverse kinematics
+/// gives `hold_voltage_v = None`.
+pub fn evaluate(model: &Model, p: &Vector3<f64>) -> Result<PointResult, WorkspaceError> {
+    let dynamics = &model.dynamics;
+    let kin = &dynamics.kin;
+    let t = tensions_for_force(&kin.geometry, p, &gravity_force(model))?;
+    let min_tension_n = t.min();
+    let feasible = t.iter().all(|&v| v > 0.0);
+    let hold_voltage_v = kin
+        .ik(p)
+        .and_then(|theta| kin.eval_all(&theta))
+        .ok()
+        .map(|st| {
+            let m = hold_torques(dynamics.formulation, kin, &st, &t);
+            let c = dynamics.coefficients();
+            [0, 1, 2].map(|i| c[i].s_v * m[i])
+        });
+    let voltage_margin_v = hold_voltage_v.map(|u| margin(model, &u));
+    Ok(PointResult {
+        p: [p.x, p.y, p.z],
+        tensions: [t[0], t[1], t[2]],
+        min_tension_n,
+        feasible,
+        hold_voltage_v,
+        voltage_margin_v,
+        holdable: feasible && voltage_margin_v.is_some_and(|m| m >= 0.0),
+    })
+}
+
+/// Cell-centre coordinates of `n` cells over `[lo, lo + len]`.
+fn cell_centres(lo: f64, len: f64, n: usize) -> Vec<f64> {
+    (0..n)
+        .map(|i| lo + (i as f64 + 0.5) * len / n as f64)
+        .collect()
+}
+
+/// Feasibility map of the whole box on the grid `spec` (see [`GridSpec`] for
+/// the point placement). The points are evaluated in parallel; the order of
+/// [`WorkspaceMap::points`] is deterministic.
+pub fn map(model: &Model, spec: &GridSpec) -> Result<WorkspaceMap, WorkspaceError> {
+    let count = spec.validate()?;
+    let geometry = model.dynamics.kin.geometry;
+    let xs = cell_centres(0.0, geometry.d, spec.nx);
+    let ys = cell_centres(0.0, geometry.s, spec.ny);
+    let zs = cell_centres(-geometry.v, geometry.v, spec.nz);
+    let points = (0..count)
+        .into_par_iter()
+        .map(|idx| {
+            let ix = idx % spec.nx;
+            let iy = (idx / spec.nx) % spec.ny;
+            let iz = idx / (spec.nx * spec.ny);
+            evaluate(model, &Vector3::new(xs[ix], ys[iy], zs[iz]))
+        })
+        .collect::<Result<Vec<_>, _>>()?;
+    let fraction = |pred: fn(&PointResult) -> bool| {
+        points.iter().filter(|r| pred(r)).count() as f64 / count as f64
+    };
+    let feasible_fraction = fraction(|r| r.feasible);
+    let holdable_fraction = fraction(|r| r.holdable);
+    Ok(WorkspaceMap {
+        spec: *spec,
+        geometry,
+        rated_voltage_v: model.rated_voltage_v,
+        xs,
+        ys,
+        zs,
+        points,
+        feasible_fraction,
+        holdable_fraction,
+    })
+}
+
+/// Reference winch motion at one instant: `theta_ref = IK(p_ref)` and its
+/// time derivatives.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct WinchReference {
+    /// Winch angles [rad].
+    pub theta: Vector3<f64>,
+    /// Winch rates [rad/s]: `thetadot = -diag(1/B) A pdot`.
+    pub thetadot: Vector3<f64>,
+    /// Winch accelerations [rad/s^2]: the time derivative of
+    /// `A pdot + B thetadot = 0`,
+    /// `thetaddot_i = -((A pddot + Adot pdot)_i + B_i' thetadot_i^2) / B_i`.
+    pub thetaddot: Vector3<f64>,
+}
+
+fn winch_motion(
+    kin: &Kinematics,
+    r: &Reference,
+) -> Result<(WinchStates, WinchReference), KinematicsError> {
+    let theta = kin.ik(&r.p)?;
+    let st = kin.eval_all(&theta)?;
+    let thetadot = kin.winch_rates(&r.p, &st, &r.pdot);
+    let (_, a, adot_pdot) = kin.geometry.rho_jacobian_curvature(&r.p, &r.pdot);
+    let c = a * r.pddot + adot_pdot;
+    let acc = kin.accounting;
+    let thetaddot =
+        Vector3::from_fn(|i, _| -(c[i] + st[i].db(acc) * thetadot[i] * thetadot[i]) / st[i].b(acc));
+    Ok((
+        st,
+        WinchReference {
+            theta,
+            thetadot,
+            thetaddot,
+        },
+    ))
+}
+
+/// The reference winch motion at time `t` [s] of the model's trajectory,
+/// under the model's accounting.
+pub fn reference_winch_motion(model: &Model, t: f64) -> Result<WinchReference, WorkspaceError> {
+    let r = model.trajectory.eval(t);
+    Ok(winch_motion(&model.dynamics.kin, &r)?.1)
+}
+
+/// One sample of the path analysis. Index `i` is cable/winch `i+1`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct PathSample {
+    /// Path fraction in [0, 1] (distance travelled / path length).
+    pub f: f64,
+    /// Time [s].
+    pub t: f64,
+    /// Reference position [m].
+    pub p: [f64; 3],
+    /// Tensions [N]: static, or with the reference acceleration in dynamic
+    /// mode.
+    pub tensions: [f64; 3],
+    /// `min_i T_i` [N].
+    pub min_tension_n: f64,
+    /// Whether all three tensions are positive.
+    pub feasible: bool,
+    /// Motor voltages [V]: the hold voltage at rest (static mode) or the
+    /// feed-forward voltage of eq. (42) along the reference (dynamic mode).
+    /// `None` when the inverse kinematics fails.
+    pub voltage: Option<[f64; 3]>,
+}
+
+/// A stretch of the path on which some tension is not positive.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct PathStretch {
+    /// Path fraction where it starts, in [0, 1].
+    pub f_start: f64,
+    /// Path fraction where it ends, in [0, 1].
+    pub f_end: f64,
+    /// Start time [s] (0, or located to [`STRETCH_TIME_TOLERANCE_S`]).
+    pub t_start_s: f64,
+    /// End time [s] (the duration, or located to
+    /// [`STRETCH_TIME_TOLERANCE_S`]).
+    pub t_end_s: f64,
+    /// The cables (1-3) with a negative tension at some sample of the
+    /// stretch.
+    pub cables: Vec<usize>,
+    /// The smallest tension at the stretch's samples [N].
+    pub min_tension_n: f64,
+}
+
+/// Feasibility of the reference path.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct PathReport {
+    /// Samples, evenly spaced in time from 0 to the duration.
+    pub samples: Vec<PathSample>,
+    /// The infeasible stretches, in path order.
+    pub infeasible: Vec<PathStretch>,
+    /// Whether the tensions include the reference acceleration.
+    pub dynamic: bool,
+    /// Path length [m] (sum of the chords between samples).
+    pub length_m: f64,
+    /// Duration [s].
+    pub duration_s: f64,
+}
+
+/// Tensions [N] at reference `r`: `T = -A^-T m (pddot + g e_z)` (dynamic) or
+/// the static ones (`pddot = 0`).
+fn path_tensions(
+    model: &Model,
+    r: &Reference,
+    dynamic: bool,
+) -> Result<Vector3<f64>, GeometryError> {
+    let mut force = gravity_force(model);
+    if dynamic {
+        force += model.dynamics.carrier.mass_kg * r.pddot;
+    }
+    tensions_for_force(&model.dynamics.kin.geometry, &r.p, &force)
+}
+
+fn path_sample(
+    model: &Model,
+    t: f64,
+    f: f64,
+    r: &Reference,
+    dynamic: bool,
+) -> Result<PathSample, WorkspaceError> {
+    let tension = path_tensions(model, r, dynamic)?;
+    let dynamics = &model.dynamics;
+    let kin = &dynamics.kin;
+    let voltage = match winch_motion(kin, r) {
+        Err(_) => None,
+        Ok((st, w)) => {
+            let c = dynamics.coefficients();
+            if dynamic {
+                let m = dynamics.reference_torques(t, &r.p, &r.pdot, &r.pddot, &st, &w.thetadot)?;
+                Some([0, 1, 2].map(|i| {
+                    c[i].g_v * w.thetaddot[i] + c[i].l_v * w.thetadot[i] + c[i].s_v * m[i]
+                }))
+            } else {
+                let m = hold_torques(dynamics.formulation, kin, &st, &tension);
+                Some([0, 1, 2].map(|i| c[i].s_v * m[i]))
+            }
+        }
+    };
+    Ok(PathSample {
+        f,
+        t,
+        p: [r.p.x, r.p.y, r.p.z],
+        tensions: [tension[0], tension[1], tension[2]],
+        min_tension_n: tension.min(),
+        feasible: tension.iter().all(|&v| v > 0.0),
+        voltage,
+    })
+}
+
+/// Feasibility of the model's reference path at `n_samples` instants evenly
+/// spaced over `[0, duration]` (`n_samples >= 2`).
+///
+/// With `dynamic = false` the tensions are static (`-A^T T = m g e_z`); with
+/// `dynamic = true` they include the reference acceleration,
+/// `T = -A^-T m (pddot_ref + g e_z)`, and the voltages are eq. (42) along the
+/// reference, `u = G_v thetaddot_ref + L_v thetadot_ref + S_v M_ref`, with
+/// `M_ref` from the formulation's torque map.
+///
+/// The path fraction is the distance travelled over the path length, both
+/// summed over the chords between samples (exact for a straight line).
+/// Between two samples of different feasibility, the switch is located by
+/// bisection on `t` to [`STRETCH_TIME_TOLERANCE_S`]; in dynamic mode it may be
+/// a jump of the acceleration at a breakpoint. A stretch shorter than the
+/// sample spacing, or a second switch between two samples, can be missed.
+pub fn path_feasibility(
+    model: &Model,
+    n_samples: usize,
+    dynamic: bool,
+) -> Result<PathReport, WorkspaceError> {
+    if n_samples < 2 {
+        return Err(WorkspaceError::Samples(n_samples));
+    }
+    let traj = &model.trajectory;
+    let duration = traj.duration();
+    let last = n_samples - 1;
+    let times: Vec<f64> = (0..n_samples)
+        .map(|j| {
+            if j == last {
+                duration
+            } else {
+                duration * j as f64 / last as f64
+            }
+        })
+        .collect();
+    let refs: Vec<Reference> = times.iter().map(|&t| traj.eval(t)).collect();
+    let mut cum = vec![0.0; n_samples];
+    for j in 1..n_samples {
+        cum[j] = cum[j - 1] + (refs[j].p - refs[j - 1].p).norm();
+    }
+    let length = cum[last];
+    // Path fraction of a point p reached after sample j.
+    let fraction = |j: usize, p: &Vector3<f64>| {
+        if length > 0.0 {
+            ((cum[j] + (p - refs[j].p).norm()) / length).min(1.0)
+        } else {
+            0.0
+        }
+    };
+    let samples = (0..n_samples)
+        .into_par_iter()
+        .map(|j| path_sample(model, times[j], fraction(j, &refs[j].p), &refs[j], dynamic))
+        .collect::<Result<Vec<_>, _>>()?;
+
+    // Locate the feasibility switch in (times[j], times[j + 1]): returns its
+    // time and path fraction.
+    let locate = |j: usize| -> Result<(f64, f64), WorkspaceError> {
+        let feasible_lo = samples[j].feasible;
+        let (mut lo, mut hi) = (times[j], times[j + 1]);
+        while hi - lo > STRETCH_TIME_TOLERANCE_S {
+            let mid = 0.5 * (lo + hi);
+            let r = traj.eval(mid);
+            let feasible = path_tensions(model, &r, dynamic)?.iter().all(|&v| v > 0.0);
+            if feasible == feasible_lo {
+                lo = mid;
+            } else {
+                hi = mid;
+            }
+        }
+        let t = 0.5 * (lo + hi);
+        Ok((t, fraction(j, &traj.eval(t).p)))
+    };
+
+    let mut infeasible = Vec::new();
+    let mut j = 0;
+    while j < n_samples {
+        if samples[j].feasible {
+            j += 1;
+            continue;
+        }
+        let first = j;
+        while j < n_samples && !samples[j].feasible {
+            j += 1;
+        }
+        let end = j - 1;
+        let (t_start_s, f_start) = if first == 0 {
+            (times[0], samples[0].f)
+        } else {
+            locate(first - 1)?
+        };
+        let (t_end_s, f_end) = if end == last {
+            (times[last], samples[last].f)
+        } else {
+            locate(end)?
+        };
+        let stretch = &samples[first..=end];
+        let cables = (0..3)
+            .filter(|&i| stretch.iter().any(|s| s.tensions[i] <= 0.0))
+            .map(|i| i + 1)
+            .collect();
+        let min_tension_n = stretch
+            .iter()
+            .map(|s| s.min_tension_n)
+            .fold(f64::INFINITY, f64::min);
+        infeasible.push(PathStretch {
+            f_start,
+            f_end,
+            t_start_s,
+            t_end_s,
+            cables,
+            min_tension_n,
+        });
+    }
+    Ok(PathReport {
+        samples,
+        infeasible,
+        dynamic,
+        length_m: length,
+        duration_s: duration,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::dynamics::CableModel;
+    use crate::sim::tests::{dp, paper_model};
+
+    fn model(formulation: Formulation) -> Model {
+        paper_model(formulation, CableModel::Rigid, dp(1e-8))
+    }
+
+    fn start() -> Vector3<f64> {
+        Vector3::new(0.1, 0.1, -0.3)
+    }
+
+    #[test]
+    fn start_point_needs_cable_3_to_push_until_16_5_percent() {
+        let m = model(Formulation::Exact);
+        let r = evaluate(&m, &start()).unwrap();
+        let expect = [1.6145, 1.6279, -0.6690];
+        let st = m
+            .dynamics
+            .kin
+            .geometry
+            .static_tensions(&start(), 0.319, 9.81)
+            .unwrap();
+        for (i, e) in expect.iter().enumerate() {
+            assert!(
+                (r.tensions[i] - e).abs() < 5e-5,
+                "T{} = {}",
+                i + 1,
+                r.tensions[i]
+            );
+            assert!((r.tensions[i] - st.t[i]).abs() < 1e-12);
+        }
+        assert!(!r.feasible);
+        assert_eq!(r.min_tension_n, r.tensions[2]);
+
+        let rep = path_feasibility(&m, 301, false).unwrap();
+        assert!(!rep.dynamic);
+        assert_eq!(rep.infeasible.len(), 1, "{:#?}", rep.infeasible);
+        let s = &rep.infeasible[0];
+        assert_eq!((s.f_start, s.t_start_s), (0.0, 0.0));
+        assert_eq!(s.cables, vec![3]);
+        assert!((0.160..0.170).contains(&s.f_end), "f_end = {}", s.f_end);
+        assert!((s.min_tension_n - expect[2]).abs() < 5e-5);
+        // At the located end the tension of cable 3 crosses zero.
+        let at_end = traj_tensions(&m, s.t_end_s, false);
+        assert!(at_end[2].abs() < 1e-6, "T3 = {} at the end", at_end[2]);
+        assert!(at_end[0] > 0.0 && at_end[1] > 0.0);
+        assert!(traj_tensions(&m, s.t_end_s - 1e-8, false)[2] < 0.0);
+        assert!(traj_tensions(&m, s.t_end_s + 1e-8, false)[2] > 0.0);
+        // The fraction is the distance travelled over the length.
+        let p_end = m.trajectory.eval(s.t_end_s).p;
+        let f = (p_end - start()).norm() / rep.length_m;
+        assert!((s.f_end - f).abs() < 1e-12);
+        // The end of the path is feasible, the start is not.
+        assert!(!rep.samples[0].feasible && rep.samples.last().unwrap().feasible);
+        assert_eq!(rep.samples.last().unwrap().f, 1.0);
+    }
+
+    fn traj_tensions(m: &Model, t: f64, dynamic: bool) -> Vector3<f64> {
+        path_tensions(m, &m.trajectory.eval(t), dynamic).unwrap()
+    }
+
+    /// The feasible region is a wedge around the mid-plane `y = s/2`, with
+    /// its apex at the wall `x = 0` and widening towards `x = d`; cable 3
+    /// would push below it (`y < s/2`), cable 2 above it.
+    #[test]
+    fn feasible_region_is_a_wedge_about_y_half_s() {
+        let m = model(Formulation::Exact);
+        let mid = evaluate(&m, &Vector3::new(0.25, 0.22, -0.2)).unwrap();
+        assert!(mid.feasible && mid.holdable, "{mid:?}");
+        let below = evaluate(&m, &start()).unwrap();
+        assert!(below.tensions[2] < 0.0 && below.tensions[1] > 0.0);
+        let above = evaluate(&m, &Vector3::new(0.1, 0.34, -0.3)).unwrap();
+        assert!(above.tensions[1] < 0.0 && above.tensions[2] > 0.0);
+
+        let w = map(
+            &m,
+            &GridSpec {
+                nx: 21,
+                ny: 21,
+                nz: 10,
+            },
+        )
+        .unwrap();
+        let iz = w.nearest(Axis::Z, -0.2);
+        assert!((w.zs[iz] + 0.2).abs() <= 0.025 + 1e-12);
+        let s = w.slice(Axis::Z, iz, Field::MinTension);
+        let t = |ix: usize, iy: usize| s.values[iy][ix].unwrap();
+        let ny = w.spec.ny;
+        let centre = ny / 2;
+        assert!(
+            (w.ys[centre] - 0.22).abs() < 1e-12,
+            "precondition: a row on y = s/2"
+        );
+        let mut prev_width = 0;
+        for ix in 0..w.spec.nx {
+            // Mirror symmetry y -> s - y (cables 2 and 3 swap).
+            for iy in 0..ny {
+                assert!((t(ix, iy) - t(ix, ny - 1 - iy)).abs() < 1e-9);
+            }
+            let feasible: Vec<usize> = (0..ny).filter(|&iy| t(ix, iy) > 0.0).collect();
+            assert!(
+                feasible.contains(&centre),
+                "x = {}: y = s/2 infeasible",
+                w.xs[ix]
+            );
+            let width = feasible.len();
+            assert_eq!(
+                feasible.last().unwrap() - feasible[0] + 1,
+                width,
+                "one interval in y"
+            );
+            assert!(width >= prev_width, "the wedge widens with x");
+            prev_width = width;
+        }
+        assert!(t(0, 0) < 0.0 && t(0, ny - 1) < 0.0, "apex at x = 0");
+        assert!(t(5, 0) < 0.0 && t(5, ny - 1) < 0.0);
+        assert_eq!(prev_width, ny, "near x = d the whole width is feasible");
+    }
+
+    #[test]
+    fn grid_indices_and_fractions() {
+        let m = model(Formulation::Exact);
+        let spec = GridSpec {
+            nx: 5,
+            ny: 7,
+            nz: 9,
+        };
+        let w = map(&m, &spec).unwrap();
+        assert_eq!(w.points.len(), 5 * 7 * 9);
+        assert_eq!((w.xs.len(), w.ys.len(), w.zs.len()), (5, 7, 9));
+        let g = w.geometry;
+        // Cell centres: half a cell from every face and from z = 0.
+        assert!((w.xs[0] - g.d / 10.0).abs() < 1e-15 && (w.xs[4] - 0.9 * g.d).abs() < 1e-15);
+        assert!((w.ys[0] - g.s / 14.0).abs() < 1e-15);
+        assert!((w.zs[0] + g.v * (1.0 - 1.0 / 18.0)).abs() < 1e-15);
+        assert!((w.zs[8] + g.v / 18.0).abs() < 1e-15);
+        for iz in 0..9 {
+            for iy in 0..7 {
+                for ix in 0..5 {
+                    let r = w.at(ix, iy, iz);
+                    assert_eq!(r.p, [w.xs[ix], w.ys[iy], w.zs[iz]]);
+                    assert_eq!(*r, evaluate(&m, &Vector3::from(r.p)).unwrap());
+                }
+            }
+        }
+        let n_feasible = w.points.iter().filter(|r| r.feasible).count();
+        assert_eq!(w.feasible_fraction, n_feasible as f64 / 315.0);
+        assert!(w.feasible_fraction > 0.0 && w.feasible_fraction < 1.0);
+        assert!(w.holdable_fraction <= w.feasible_fraction);
+        let s = w.slice(Axis::Y, 2, Field::Tension(2));
+        assert_eq!((s.us.len(), s.vs.len()), (5, 9));
+        assert_eq!(s.values[8][3], Some(w.at(3, 2, 8).tensions[2]));
+        let s = w.slice(Axis::X, 4, Field::VoltageMargin);
+        assert_eq!(s.values[6][1], w.at(4, 1, 6).voltage_margin_v);
+        assert_eq!(w.slice_z(3)[5][1], w.at(1, 5, 3).min_tension_n);
+        assert_eq!(w.slice_y(6)[2][4], w.at(4, 6, 2).min_tension_n);
+        assert_eq!(w.nearest(Axis::X, 10.0), 4);
+    }
+
+    #[test]
+    fn hold_voltage_is_s_v_r_t_for_exact_accounting() {
+        let m = model(Formulation::Exact);
+        let r = evaluate(&m, &start()).unwrap();
+        let u = r.hold_voltage_v.unwrap();
+        // Default motor: S_v = R_r / C_M = 1.55 / 0.0191 V/(N m); winch 1
+        // starts on the 0.018 m layer.
+        let s_v = 1.55 / 0.0191;
+        assert!(
+            (u[0] - s_v * 0.018 * r.tensions[0]).abs() < 1e-12,
+            "u1 = {}",
+            u[0]
+        );
+        assert!((u[0] - 2.358).abs() < 1e-3);
+        let kin = &m.dynamics.kin;
+        let st = kin.eval_all(&kin.ik(&start()).unwrap()).unwrap();
+        for i in 0..3 {
+            assert!((u[i] - s_v * st[i].r * r.tensions[i]).abs() < 1e-12);
+        }
+        assert!(
+            u[2] < 0.0,
+            "cable 3 pushes, so its motor pulls the other way"
+        );
+        assert_eq!(
+            r.voltage_margin_v,
+            Some(12.0 - u[0].abs().max(u[1].abs()).max(u[2].abs()))
+        );
+    }
+
+    #[test]
+    fn hold_voltage_uses_b_for_the_paper_vw_formulation() {
+        let m = model(Formulation::PaperVw);
+        let p = Vector3::new(0.25, 0.22, -0.2);
+        let r = evaluate(&m, &p).unwrap();
+        let kin = &m.dynamics.kin;
+        let st = kin.eval_all(&kin.ik(&p).unwrap()).unwrap();
+        let s_v = m.dynamics.coefficients()[0].s_v;
+        for (i, w) in st.iter().enumerate() {
+            let b = w.r + w.theta * w.dr + w.dlw;
+            assert!((r.hold_voltage_v.unwrap()[i] - s_v * b * r.tensions[i]).abs() < 1e-12);
+        }
+    }
+
+    #[test]
+    fn dynamic_reference_matches_finite_differences() {
+        let m = model(Formulation::Exact);
+        let kin = &m.dynamics.kin;
+        let h = 1e-5;
+        for t in [0.5, 3.0, 5.5] {
+            let w = reference_winch_motion(&m, t).unwrap();
+            let (wp, wm) = (
+                reference_winch_motion(&m, t + h).unwrap(),
+                reference_winch_motion(&m, t - h).unwrap(),
+            );
+            for i in 0..3 {
+                let arc = |th: f64| kin.winches[i].arc_of(th).unwrap();
+                assert_eq!(
+                    arc(wp.theta[i]),
+                    arc(wm.theta[i]),
+                    "precondition: no junction near t = {t}"
+                );
+            }
+            let fd_td = (wp.thetadot - wm.thetadot) / (2.0 * h);
+            let fd_th = (wp.theta - wm.theta) / (2.0 * h);
+            assert!(
+                (fd_td - w.thetaddot).amax() < 1e-6,
+                "t = {t}: {fd_td} vs {}",
+                w.thetaddot
+            );
+            assert!((fd_th - w.thetadot).amax() < 1e-6);
+            assert!(
+                w.thetaddot.amax() > 1e-3,
+                "precondition: a non-trivial acceleration"
+            );
+        }
+    }
+
+    #[test]
+    fn dynamic_tensions_equal_static_ones_in_the_cruise() {
+        let m = model(Formulation::Exact);
+        let stat = path_feasibility(&m, 121, false).unwrap();
+        let dynm = path_feasibility(&m, 121, true).unwrap();
+        assert!(dynm.dynamic);
+        let mut cruise = 0;
+        for (a, b) in stat.samples.iter().zip(&dynm.samples) {
+            assert_eq!((a.t, a.f, a.p), (b.t, b.f, b.p));
+            let diff = (0..3)
+                .map(|i| (a.tensions[i] - b.tensions[i]).abs())
+                .fold(0.0, f64::max);
+            if a.t > 1.1 && a.t < 4.9 {
+                cruise += 1;
+                assert!(diff < 1e-12, "t = {}: {diff}", a.t);
+            } else if a.t > 0.1 && a.t < 0.9 {
+                assert!(
+                    diff > 1e-3,
+                    "t = {}: the acceleration must change the tensions",
+                    a.t
+                );
+            }
+        }
+        assert!(cruise > 50);
+        // In the ramps, Newton's law: m pddot = -A^T T - m g e_z.
+        for t in [0.5, 5.5] {
+            let r = m.trajectory.eval(t);
+            let tension = traj_tensions(&m, t, true);
+            let a = m.dynamics.kin.geometry.jacobian(&r.p);
+            let lhs = 0.319 * r.pddot;
+            let rhs = -a.transpose() * tension - Vector3::new(0.0, 0.0, 0.319 * 9.81);
+            assert!(
+                r.pddot.norm() > 0.05,
+                "precondition: accelerating at t = {t}"
+            );
+            assert!((lhs - rhs).norm() < 1e-12, "t = {t}: {lhs} vs {rhs}");
+        }
+        // The feed-forward voltage in the cruise: L_v thetadot + S_v R T (G_v
+        // thetaddot is small but not zero: Adot pdot).
+        let s = &dynm.samples[60];
+        let c = m.dynamics.coefficients();
+        let w = reference_winch_motion(&m, s.t).unwrap();
+        let kin = &m.dynamics.kin;
+        let st = kin.eval_all(&w.theta).unwrap();
+        for i in 0..3 {
+            let u = c[i].g_v * w.thetaddot[i]
+                + c[i].l_v * w.thetadot[i]
+                + c[i].s_v * st[i].r * s.tensions[i];
+            assert!((s.voltage.unwrap()[i] - u).abs() < 1e-9);
+        }
+        // The initial infeasible stretch ends in the cruise, so at the same point.
+        assert_eq!(dynm.infeasible.len(), 1);
+        assert!((dynm.infeasible[0].t_end_s - stat.infeasible[0].t_end_s).abs() < 2e-9);
+    }
+
+    #[test]
+    fn invalid_grids_are_refused_with_the_numbers() {
+        let m = model(Formulation::Exact);
+        let e = map(
+            &m,
+            &GridSpec {
+                nx: 1,
+                ny: 21,
+                nz: 21,
+            },
+        )
+        .unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "resolution must be >= 2 per axis, got 1 (nx)"
+        );
+        let e = map(
+            &m,
+            &GridSpec {
+                nx: 5,
+                ny: 5,
+                nz: 0,
+            },
+        )
+        .unwrap_err();
+        assert_eq!(
+            e,
+            WorkspaceError::Resolution {
+                axis: "nz",
+                value: 0
+            }
+        );
+        let e = map(&m, &GridSpec::uniform(465)).unwrap_err();
+        assert!(
+            matches!(
+                e,
+                WorkspaceError::TooManyPoints {
+                    count: 100_544_625,
+                    ..
+                }
+            ),
+            "{e}"
+        );
+        assert!(e.to_string().contains("100544625"), "{e}");
+        let e = map(
+            &m,
+            &GridSpec {
+                nx: usize::MAX,
+                ny: usize::MAX,
+                nz: 2,
+            },
+        )
+        .unwrap_err();
+        assert!(
+            matches!(e, WorkspaceError::TooManyPoints { .. }),
+            "no overflow: {e}"
+        );
+        assert_eq!(GridSpec::uniform(464).validate().unwrap(), 99_897_344);
+        assert_eq!(
+            path_feasibility(&m, 1, false).unwrap_err(),
+            WorkspaceError::Samples(1)
+        );
+    }
+
+    /// Run time of a 41^3 map: `cargo test --release -p cprrm --lib
+    /// workspace::tests::map_41_timing -- --ignored --nocapture`.
+    #[test]
+    #[ignore]
+    fn map_41_timing() {
+        let m = model(Formulation::Exact);
+        let w = map(&m, &GridSpec::uniform(41)).unwrap();
+        for z in [-0.45, -0.3, -0.2, -0.1, -0.02] {
+            let iz = w.nearest(Axis::Z, z);
+            let widths: Vec<usize> = (0..41)
+                .map(|ix| (0..41).filter(|&iy| w.at(ix, iy, iz).feasible).count())
+                .collect();
+            let full = (0..41).find(|&ix| widths[ix] == 41).map(|ix| w.xs[ix]);
+            println!(
+                "z = {:.4}: widths {widths:?}, full width from x = {full:?}",
+                w.zs[iz]
+            );
+        }
+        let m = model(Formulation::Exact);
+        for n in [21, 41] {
+            let t0 = std::time::Instant::now();
+            let w = map(&m, &GridSpec::uniform(n)).unwrap();
+            println!(
+                "{n}^3: {:?}, feasible {:.4}, holdable {:.4}",
+                t0.elapsed(),
+                w.feasible_fraction,
+                w.holdable_fraction
+            );
+        }
+        let rep = path_feasibility(&m, 601, false).unwrap();
+        println!("{:#?}", rep.infeasible);
+    }
+}
