@@ -370,7 +370,7 @@ impl Dynamics {
             mat[(i, i)] += c.g_v;
             rhs[i] = u[i] - c.l_v * thetadot[i] - c.s_v * m0[i];
         }
-        let thetaddot = mat.lu().solve(&rhs).ok_or(DynamicsError::Singular {
+        let thetaddot = mat.try_inverse().map(|m| m * rhs).ok_or(DynamicsError::Singular {
             what: "winch mass matrix",
             t,
         })?;

@@ -145,6 +145,21 @@ impl Geometry {
         (rho, a, adot_pdot)
     }
 
+    /// `rho` and `A` in one pass over the segments.
+    pub fn rho_jacobian(&self, p: &Vector3<f64>) -> (Vector3<f64>, Matrix3<f64>) {
+        let mut rho = Vector3::zeros();
+        let mut a = Matrix3::zeros();
+        for (i, anchor) in self.segments() {
+            let d = p - anchor;
+            let l = d.norm();
+            rho[i] += l;
+            for c in 0..3 {
+                a[(i, c)] += d[c] / l;
+            }
+        }
+        (rho, a)
+    }
+
     /// `Adot pdot` [m/s^2].
     pub fn adot_pdot(&self, p: &Vector3<f64>, pdot: &Vector3<f64>) -> Vector3<f64> {
         self.rho_jacobian_curvature(p, pdot).2

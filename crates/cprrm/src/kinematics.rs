@@ -194,7 +194,8 @@ impl Kinematics {
         let mut p = *guess;
         let mut residual = f64::INFINITY;
         for it in 0..MAX_ITER {
-            let r = self.geometry.rho(&p) - target;
+            let (rho, a) = self.geometry.rho_jacobian(&p);
+            let r = rho - target;
             residual = r.amax();
             if !residual.is_finite() {
                 break;
@@ -203,8 +204,8 @@ impl Kinematics {
                 self.check_box(&p)?;
                 return Ok(p);
             }
-            let a = self.geometry.jacobian(&p);
-            let Some(dp) = a.lu().solve(&r) else {
+            // Closed-form 3x3 inverse (cheaper than a general LU).
+            let Some(a_inv) = a.try_inverse() else {
                 return Err(GeometryError::Singular {
                     x: p.x,
                     y: p.y,
@@ -212,6 +213,7 @@ impl Kinematics {
                 }
                 .into());
             };
+            let dp = a_inv * r;
             // Limit the step to a tenth of the box to keep Newton inside it.
             let lim = 0.1 * self.geometry.d.min(self.geometry.s).min(self.geometry.v);
             let n = dp.norm();

@@ -336,6 +336,8 @@ struct System<'m> {
     unstretched: Vector3<f64>,
     arcs: [usize; 3],
     p_guess: Vector3<f64>,
+    pdot_guess: Vector3<f64>,
+    t_guess: f64,
     /// Previous reference winch states (warm start of the reference IK).
     ref_hint: WinchStates,
     /// Previous plant winch states (warm start of `theta -> u`).
@@ -447,9 +449,16 @@ impl System<'_> {
             .output(&(theta_ref - theta), &(thetadot_ref - thetadot), z);
         match self.elastic {
             None => {
-                let p = dynamics.kin.fk_states(&st, &self.p_guess)?;
-                self.p_guess = p;
+                // Predict from the last solution to save a Newton step.
+                let guess = self.p_guess + self.pdot_guess * (t - self.t_guess);
+                let p = match dynamics.kin.fk_states(&st, &guess) {
+                    Ok(p) => p,
+                    Err(_) => dynamics.kin.fk_states(&st, &self.p_guess)?,
+                };
                 let ev = dynamics.rigid(t, &p, &st, &thetadot, &ctrl.u, &r.pdot)?;
+                self.p_guess = p;
+                self.pdot_guess = ev.pdot;
+                self.t_guess = t;
                 let residual = {
                     let rho = dynamics.kin.geometry.rho(&p);
                     (0..3)
@@ -814,6 +823,8 @@ fn new_system(model: &Model) -> Result<System<'_>, SimError> {
         unstretched,
         arcs: [st0[0].arc, st0[1].arc, st0[2].arc],
         p_guess: model.p0,
+        pdot_guess: Vector3::zeros(),
+        t_guess: 0.0,
         ref_hint: st0,
         hint: st0,
         nz,
@@ -1070,6 +1081,21 @@ pub(crate) mod tests {
         // The region switches in the trace happen where the summary says.
         let k = out.trace.samples.iter().position(|x| x.region[0] == Region::Smvar).unwrap();
         assert!((out.trace.samples[k].t - first.t_s).abs() <= 1e-3 + 1e-12);
+    }
+
+    #[test]
+    fn default_tolerance_matches_a_tight_run() {
+        // The scenario default (rtol 1e-6, atol 1e-8) against rtol 1e-11.
+        let default = run(&crate::scenario::Scenario::paper().build().unwrap(), true);
+        let tight = run(&paper_model(Formulation::Exact, CableModel::Rigid, dp(1e-11)), true);
+        assert_eq!(default.trace.samples.len(), tight.trace.samples.len());
+        let mut worst_p = 0.0f64;
+        let mut worst_u = 0.0f64;
+        for (a, b) in default.trace.samples.iter().zip(&tight.trace.samples) {
+            worst_p = worst_p.max((Vector3::from(a.p) - Vector3::from(b.p)).amax());
+            worst_u = worst_u.max((Vector3::from(a.u) - Vector3::from(b.u)).amax());
+        }
+        assert!(worst_p < 1e-9 && worst_u < 1e-5, "position {worst_p:e} m, voltage {worst_u:e} V");
     }
 
     #[test]

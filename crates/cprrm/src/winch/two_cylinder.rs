@@ -37,6 +37,9 @@ pub struct TwoCylinderWinch {
     guide_point: [f64; 2],
     /// Junction angles `theta(j pi)`, `j = 0..=2 layers`.
     junctions: Vec<f64>,
+    /// `asin(r_j/|G|)` per arc: the constant part of `theta(u)` on con arcs
+    /// and the Newton start on smvar arcs.
+    arc_asin: Vec<f64>,
 }
 
 impl TwoCylinderWinch {
@@ -71,7 +74,11 @@ impl TwoCylinderWinch {
             guide,
             guide_point: guide_point_m,
             junctions: Vec::new(),
+            arc_asin: Vec::new(),
         };
+        w.arc_asin = (0..=2 * layers as usize)
+            .map(|j| (w.r_arc(j) / w.guide.dist).asin())
+            .collect();
         w.junctions = (0..=2 * layers as usize)
             .map(|j| w.theta_of_u(j as f64 * PI, j))
             .collect();
@@ -123,9 +130,12 @@ impl TwoCylinderWinch {
 
     /// `theta(u)` on arc `j`.
     fn theta_of_u(&self, u: f64, j: usize) -> f64 {
+        let off = self.arc_asin[0];
+        if j % 2 == 0 {
+            return u - self.arc_asin[j] + off;
+        }
         let (r, _, _) = self.r_of_u(u, j);
-        let g = self.guide.dist;
-        u - (r / g).asin() + (self.r0 / g).asin()
+        u - (r / self.guide.dist).asin() + off
     }
 
     /// Wound length at `u` on arc `j` and the cumulative length at arc start.
@@ -143,15 +153,15 @@ impl TwoCylinderWinch {
     /// [`Self::u_of_theta`] with an optional Newton start `u_start`.
     fn u_of_theta_from(&self, theta: f64, j: usize, u_start: Option<f64>) -> f64 {
         let g = self.guide.dist;
-        let off = (self.r0 / g).asin();
+        let off = self.arc_asin[0];
         if j % 2 == 0 {
-            return theta + (self.r_arc(j) / g).asin() - off;
+            return theta + self.arc_asin[j] - off;
         }
         // theta(u) = u - asin(R/g) + off, d theta/du = 1 - R_u/q in
         // [1 - c/q, 1 + c/q]: Newton converges in a few steps.
         // Start from the mid-arc radius; the fixed point moves by at most
         // asin(2c/|G|) over the arc, so Newton needs 2-4 steps.
-        let mut u = u_start.unwrap_or(theta + (self.r_arc(j) / g).asin() - off);
+        let mut u = u_start.unwrap_or(theta + self.arc_asin[j] - off);
         let mut last = f64::INFINITY;
         for _ in 0..12 {
             let (r, ru, _) = self.r_of_u(u, j);
@@ -183,7 +193,7 @@ impl TwoCylinderWinch {
             (rj, 0.0, 0.0)
         };
         let q = (g * g - r * r).sqrt();
-        let gamma = self.guide.offset + (r / g).asin();
+        let gamma = self.guide.offset + if odd { (r / g).asin() } else { self.arc_asin[j] };
         // lw = -P.t + q; on odd arcs P.t = -c sin u.
         let lw = if odd { c * sin_u + q } else { q };
         // q_u = -R R_u / q.
@@ -265,13 +275,13 @@ impl Winch for TwoCylinderWinch {
             return None;
         }
         let g = self.guide.dist;
-        let off = (self.r0 / g).asin();
+        let off = self.arc_asin[0];
         let rj = self.r_arc(j);
         let odd = j % 2 == 1;
         let mut u = if hint.arc == j {
             hint.u
         } else {
-            hint.theta + (rj / g).asin() - off
+            hint.theta + self.arc_asin[j] - off
         };
         if !odd && acc == Accounting::Exact {
             // s is linear and lw constant on a con arc.
@@ -296,7 +306,8 @@ impl Winch for TwoCylinderWinch {
                 let (f, f_u) = match acc {
                     Accounting::Exact => (self.s_of_u(u, j) + lw - len, rj + lw_u),
                     Accounting::Paper => {
-                        let th = u - (r / g).asin() + off;
+                        let asin_r = if odd { (r / g).asin() } else { self.arc_asin[j] };
+                        let th = u - asin_r + off;
                         let th_u = 1.0 - r_u / q;
                         (th * r + lw - len, th_u * r + th * r_u + lw_u)
                     }
