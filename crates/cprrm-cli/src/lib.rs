@@ -7,6 +7,7 @@
 //! - [`output`]: atomic file writes and output directories.
 #![warn(missing_docs)]
 
+pub mod commands;
 pub mod figures;
 pub mod output;
 pub mod report;

@@ -9,6 +9,7 @@ pub mod integrate;
 pub mod kinematics;
 pub mod scenario;
 pub mod sim;
+pub mod sweep;
 pub mod trajectory;
 pub mod winch;
 pub mod workspace;

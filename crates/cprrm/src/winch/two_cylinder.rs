@@ -314,7 +314,10 @@ impl Winch for TwoCylinderWinch {
                 };
                 let du = f / f_u;
                 u -= du;
-                if du.abs() <= 1e-14 * (1.0 + u.abs()) {
+                // Quadratic convergence: the next error is about K du^2 with
+                // K = |f_uu / 2 f_u| < 0.2 (exact: c/2r_j; paper: ~theta c/2R),
+                // so |du| < 3e-8 leaves an error below 2e-16.
+                if du.abs() <= 3e-8 {
                     converged = true;
                     break;
                 }
