@@ -233,7 +233,8 @@ pub struct Summary {
     /// Largest cable-length bookkeeping residual `|rho + w + lw - L|` over
     /// the samples [m] (rigid cables; for elastic cables, the largest stretch).
     pub max_constraint_residual_m: f64,
-    /// Integrator work counters.
+    /// Integrator work counters (for a run stopped by an error, only
+    /// `rhs_evals` and `events`).
     pub stats: Stats,
 }
 
@@ -344,6 +345,9 @@ struct System<'m> {
     hint: WinchStates,
     nz: usize,
     switches: Vec<(usize, RegionSwitch)>,
+    /// The system's own count of rhs evaluations and events, kept also when
+    /// the integrator stops on an error.
+    work: Stats,
 }
 
 /// Everything computed at one instant.
@@ -532,6 +536,7 @@ impl HybridSystem for System<'_> {
     }
 
     fn rhs(&mut self, t: f64, y: &[f64], dydt: &mut [f64]) -> Result<(), DynamicsError> {
+        self.work.rhs_evals += 1;
         let ev = self.evaluate(t, y)?;
         dydt[..3].copy_from_slice(&y[3..6]);
         dydt[3..6].copy_from_slice(ev.thetaddot.as_slice());
@@ -568,6 +573,7 @@ impl HybridSystem for System<'_> {
     }
 
     fn on_event(&mut self, k: usize, t: f64, y: &mut [f64]) -> Result<EventAction, DynamicsError> {
+        self.work.events += 1;
         let i = k / 2;
         let kin = &self.model.dynamics.kin;
         let w = &kin.winches[i];
@@ -829,6 +835,7 @@ fn new_system(model: &Model) -> Result<System<'_>, SimError> {
         hint: st0,
         nz,
         switches: Vec::new(),
+        work: Stats::default(),
     })
 }
 
@@ -865,7 +872,7 @@ fn run_inner(
     let mut reducer = Reducer::new();
     let elastic = matches!(model.cable, CableModel::Elastic(_));
     let (result, regions0, switches, t_reached) = match new_system(model) {
-        Err(e) => (Err(e), Vec::new(), Vec::new(), 0.0),
+        Err(e) => (Err((e, Stats::default())), Vec::new(), Vec::new(), 0.0),
         Ok(mut sys) => {
             let regions0: Vec<(Region, f64)> = (0..3)
                 .map(|i| {
@@ -900,13 +907,16 @@ fn run_inner(
                 },
             );
             let switches = std::mem::take(&mut sys.switches);
-            (res.map_err(SimError::from), regions0, switches, t_last)
+            let res = res.map_err(|e| (SimError::from(e), sys.work));
+            (res, regions0, switches, t_last)
         }
     };
     let reducer = reducer.finish();
     let (stats, error, t_reached) = match result {
         Ok((_, t, stats)) => (stats, None, t),
-        Err(e) => (Stats::default(), Some(e), t_reached),
+        // On an error only the system's own counters (rhs evaluations,
+        // events) are known; step counts stay 0.
+        Err((e, work)) => (work, Some(e), t_reached),
     };
     let singularity = match &error {
         Some(SimError::Dynamics(DynamicsError::SingularTorqueMap { t, cond })) => {
@@ -1244,6 +1254,7 @@ pub(crate) mod tests {
             panic!("expected the singularity, got {:?}", out.error)
         };
         assert!((t - 4.29).abs() < 0.05 && cond > 100.0, "t = {t}, cond = {cond}");
+        assert!(out.summary.stats.rhs_evals > 1000, "work counted up to the stop");
         let s = out.summary.singularity.expect("reported in the summary");
         assert_eq!(s.t_s, t);
         let last = out.trace.samples.last().unwrap();
