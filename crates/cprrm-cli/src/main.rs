@@ -9,7 +9,7 @@ use cprrm::scenario::Scenario;
 use cprrm::sim::{self, RunOutput, Trace};
 use cprrm_cli::figures::{self, RobotSketch, Run};
 use cprrm_cli::output::{atomic_write, ensure_dir, trace_csv};
-use cprrm_cli::report;
+use cprrm_cli::{commands, report};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -50,6 +50,11 @@ enum Command {
     /// Run one scenario under several variants and overlay them in one
     /// figure set: the three winch kinds, and the three formulations.
     Compare(CompareArgs),
+    /// Sweep scenario parameters over a grid, in parallel, into sweep.csv.
+    Sweep(commands::sweep::SweepArgs),
+    /// Map where in the box the carrier can be held with positive tensions,
+    /// and which stretches of the path are infeasible.
+    Workspace(commands::workspace::WorkspaceArgs),
 }
 
 /// Options shared by commands that load a scenario.
@@ -100,12 +105,17 @@ impl ScenarioArgs {
             let (k, v) = kv
                 .split_once('=')
                 .with_context(|| format!("--set expects KEY=VALUE, got `{kv}`"))?;
-            sc.set(k.trim(), v.trim()).with_context(|| format!("--set {kv}"))?;
+            sc.set(k.trim(), v.trim())
+                .with_context(|| format!("--set {kv}"))?;
             overridden = true;
         }
         // The report shows what was run: with overrides, the effective
         // scenario (without the file's comments).
-        let text = if overridden { sc.to_toml_string() } else { text };
+        let text = if overridden {
+            sc.to_toml_string()
+        } else {
+            text
+        };
         Ok((sc, text))
     }
 }
@@ -182,6 +192,8 @@ fn main() -> ExitCode {
             Ok(())
         }
         Some(Command::Compare(a)) => compare(&a),
+        Some(Command::Sweep(a)) => commands::sweep::run(&a),
+        Some(Command::Workspace(a)) => commands::workspace::run(&a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
@@ -399,7 +411,8 @@ fn compare(args: &CompareArgs) -> Result<()> {
         for v in &variants {
             let mut sc = base.clone();
             for (k, val) in &v.sets {
-                sc.set(k, val).with_context(|| format!("variant {}", v.label))?;
+                sc.set(k, val)
+                    .with_context(|| format!("variant {}", v.label))?;
             }
             let model = sc.build().with_context(|| format!("variant {}", v.label))?;
             let out = run_with_bar(&model, &v.label);
@@ -433,7 +446,11 @@ fn compare(args: &CompareArgs) -> Result<()> {
         for (label, _, o) in &outs {
             let s = &o.summary;
             let umax = s.max_abs_voltage_v.iter().copied().fold(0.0, f64::max);
-            let tmin = s.min_tension_n.iter().copied().fold(f64::INFINITY, f64::min);
+            let tmin = s
+                .min_tension_n
+                .iter()
+                .copied()
+                .fold(f64::INFINITY, f64::min);
             let jump = max_radius_jump(&o.trace);
             rows.push(vec![
                 label.clone(),
@@ -443,7 +460,7 @@ fn compare(args: &CompareArgs) -> Result<()> {
                 format!("{tmin:.4}"),
                 format!("{:.3}", s.time_negative_or_slack_s),
                 s.region_switches.to_string(),
-                format!("{jump:.5}"),
+                format!("{jump:e}"),
                 s.error.clone().unwrap_or_default(),
             ]);
             let _ = writeln!(
@@ -473,12 +490,10 @@ fn compare(args: &CompareArgs) -> Result<()> {
         };
         report::write_page(&dir.join("compare.html"), &page)?;
         let csv = std::iter::once(columns.join(","))
-            .chain(rows.iter().map(|r| {
-                r.iter()
-                    .map(|c| csv_field(c))
-                    .collect::<Vec<_>>()
-                    .join(",")
-            }))
+            .chain(
+                rows.iter()
+                    .map(|r| r.iter().map(|c| csv_field(c)).collect::<Vec<_>>().join(",")),
+            )
             .collect::<Vec<_>>()
             .join("\n")
             + "\n";

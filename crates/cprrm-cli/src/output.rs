@@ -127,6 +127,55 @@ fn create_temp_beside(path: &Path, suffix: &str) -> Result<PathBuf> {
 }
 
 /// A fresh, empty directory under the system temp directory (tests only).
+/// The exact column order of trace.csv.
+pub const TRACE_HEADER: &str = "t,x,y,z,x_ref,y_ref,z_ref,vx,vy,vz,vx_ref,vy_ref,vz_ref,vc,vc_ref,\
+theta1,theta2,theta3,theta1_ref,theta2_ref,theta3_ref,\
+omega1,omega2,omega3,omega1_ref,omega2_ref,omega3_ref,\
+u1,u2,u3,i1,i2,i3,M1,M2,M3,M1_ref,M2_ref,M3_ref,T1,T2,T3,\
+R1,R2,R3,dR1,dR2,dR3,lw1,lw2,lw3,dlw1,dlw2,dlw3,gamma1,gamma2,gamma3,\
+region1,region2,region3";
+
+/// The trace as CSV text, with the [`TRACE_HEADER`] columns (SI units; floats in shortest round-trip form).
+pub fn trace_csv(trace: &Trace) -> String {
+    let mut s = String::with_capacity(64 + trace.samples.len() * 900);
+    s.push_str(TRACE_HEADER);
+    s.push('\n');
+    for x in &trace.samples {
+        let _ = write!(s, "{}", x.t);
+        for arr in [&x.p, &x.p_ref, &x.v, &x.v_ref] {
+            for v in arr {
+                let _ = write!(s, ",{v}");
+            }
+        }
+        let _ = write!(s, ",{},{}", x.vc, x.vc_ref);
+        for arr in [
+            &x.theta,
+            &x.theta_ref,
+            &x.omega,
+            &x.omega_ref,
+            &x.u,
+            &x.i,
+            &x.m,
+            &x.m_ref,
+            &x.tension,
+            &x.r,
+            &x.dr_dt,
+            &x.lw,
+            &x.dlw_dt,
+            &x.gamma,
+        ] {
+            for v in arr {
+                let _ = write!(s, ",{v}");
+            }
+        }
+        for r in &x.region {
+            let _ = write!(s, ",{}", r.as_str());
+        }
+        s.push('\n');
+    }
+    s
+}
+
 #[cfg(test)]
 pub(crate) fn scratch_dir(name: &str) -> PathBuf {
     let n = TEMP_COUNTER.fetch_add(1, Ordering::Relaxed);
@@ -200,58 +249,3 @@ mod tests {
         fs::remove_dir_all(&dir).unwrap();
     }
 }
-
-/// The exact column order of trace.csv.
-pub const TRACE_HEADER: &str = "t,x,y,z,x_ref,y_ref,z_ref,vx,vy,vz,vx_ref,vy_ref,vz_ref,vc,vc_ref,\
-theta1,theta2,theta3,theta1_ref,theta2_ref,theta3_ref,\
-omega1,omega2,omega3,omega1_ref,omega2_ref,omega3_ref,\
-u1,u2,u3,i1,i2,i3,M1,M2,M3,M1_ref,M2_ref,M3_ref,T1,T2,T3,\
-R1,R2,R3,dR1,dR2,dR3,lw1,lw2,lw3,dlw1,dlw2,dlw3,gamma1,gamma2,gamma3,\
-region1,region2,region3";
-
-/// The trace as CSV text, with the [`TRACE_HEADER`] columns (SI units; floats in shortest round-trip form).
-pub fn trace_csv(trace: &Trace) -> String {
-    let mut s = String::with_capacity(64 + trace.samples.len() * 900);
-    s.push_str(TRACE_HEADER);
-    s.push('\n');
-    for x in &trace.samples {
-        let _ = write!(s, "{}", x.t);
-        for arr in [
-            &x.p,
-            &x.p_ref,
-            &x.v,
-            &x.v_ref,
-        ] {
-            for v in arr {
-                let _ = write!(s, ",{v}");
-            }
-        }
-        let _ = write!(s, ",{},{}", x.vc, x.vc_ref);
-        for arr in [
-            &x.theta,
-            &x.theta_ref,
-            &x.omega,
-            &x.omega_ref,
-            &x.u,
-            &x.i,
-            &x.m,
-            &x.m_ref,
-            &x.tension,
-            &x.r,
-            &x.dr_dt,
-            &x.lw,
-            &x.dlw_dt,
-            &x.gamma,
-        ] {
-            for v in arr {
-                let _ = write!(s, ",{v}");
-            }
-        }
-        for r in &x.region {
-            let _ = write!(s, ",{}", r.as_str());
-        }
-        s.push('\n');
-    }
-    s
-}
-

@@ -370,10 +370,13 @@ impl Dynamics {
             mat[(i, i)] += c.g_v;
             rhs[i] = u[i] - c.l_v * thetadot[i] - c.s_v * m0[i];
         }
-        let thetaddot = mat.try_inverse().map(|m| m * rhs).ok_or(DynamicsError::Singular {
-            what: "winch mass matrix",
-            t,
-        })?;
+        let thetaddot = mat
+            .try_inverse()
+            .map(|m| m * rhs)
+            .ok_or(DynamicsError::Singular {
+                what: "winch mass matrix",
+                t,
+            })?;
         let pddot = -(a_inv * (b.component_mul(&thetaddot) + c0));
         let force = m * pddot + self.gravity_force();
         let m_m = k * force;

@@ -271,7 +271,11 @@ impl std::fmt::Display for Summary {
             self.max_abs_voltage_v[1],
             self.max_abs_voltage_v[2],
             self.rated_voltage_v,
-            if umax <= self.rated_voltage_v { "within" } else { "EXCEEDED" },
+            if umax <= self.rated_voltage_v {
+                "within"
+            } else {
+                "EXCEEDED"
+            },
             self.voltage_margin_v
         )?;
         writeln!(
@@ -279,7 +283,11 @@ impl std::fmt::Display for Summary {
             "tensions: min T = {:.4}, {:.4}, {:.4} N",
             self.min_tension_n[0], self.min_tension_n[1], self.min_tension_n[2]
         )?;
-        let what = if self.cable == "elastic" { "slack" } else { "negative tension (the rigid model lets the cable push)" };
+        let what = if self.cable == "elastic" {
+            "slack"
+        } else {
+            "negative tension (the rigid model lets the cable push)"
+        };
         if self.tension_intervals.is_empty() {
             writeln!(f, "  no interval with {what}")?;
         }
@@ -297,7 +305,11 @@ impl std::fmt::Display for Summary {
                 tl.winch, tl.initial_region, tl.initial_r_m
             )?;
             for sw in &tl.switches {
-                write!(f, "; {} at t = {:.3} s (R = {:.4} m)", sw.region, sw.t_s, sw.r_m)?;
+                write!(
+                    f,
+                    "; {} at t = {:.3} s (R = {:.4} m)",
+                    sw.region, sw.t_s, sw.r_m
+                )?;
             }
             writeln!(f)?;
         }
@@ -1077,19 +1089,39 @@ pub(crate) mod tests {
         assert!(out.error.is_none(), "{:?}", out.error);
         let s = &out.summary;
         assert_eq!(out.trace.samples.len(), 6301, "1 ms trace over 6.3 s");
-        assert!(s.max_abs_voltage_v.iter().all(|u| *u < 12.0), "{:?}", s.max_abs_voltage_v);
+        assert!(
+            s.max_abs_voltage_v.iter().all(|u| *u < 12.0),
+            "{:?}",
+            s.max_abs_voltage_v
+        );
         // Winch 1 starts in con on the 0.018 m layer and leaves it ~0.8 s in.
         let w1 = &s.regions[0];
         assert_eq!(w1.initial_region, Region::Con);
         assert!((w1.initial_r_m - 0.018).abs() < 1e-12);
         let first = w1.switches[0];
         assert_eq!(first.region, Region::Smvar);
-        assert!((first.t_s - 0.8).abs() < 0.05, "leaves con at {}", first.t_s);
+        assert!(
+            (first.t_s - 0.8).abs() < 0.05,
+            "leaves con at {}",
+            first.t_s
+        );
         // Cable 3 would have to push over the first part of the path.
-        let iv = s.tension_intervals.iter().find(|iv| iv.cable == 3).expect("T3 < 0 interval");
-        assert!(iv.t_start_s < 0.05 && iv.t_end_s > 0.5 && iv.min_tension_n < -0.5, "{iv:?}");
+        let iv = s
+            .tension_intervals
+            .iter()
+            .find(|iv| iv.cable == 3)
+            .expect("T3 < 0 interval");
+        assert!(
+            iv.t_start_s < 0.05 && iv.t_end_s > 0.5 && iv.min_tension_n < -0.5,
+            "{iv:?}"
+        );
         // The region switches in the trace happen where the summary says.
-        let k = out.trace.samples.iter().position(|x| x.region[0] == Region::Smvar).unwrap();
+        let k = out
+            .trace
+            .samples
+            .iter()
+            .position(|x| x.region[0] == Region::Smvar)
+            .unwrap();
         assert!((out.trace.samples[k].t - first.t_s).abs() <= 1e-3 + 1e-12);
     }
 
@@ -1097,7 +1129,10 @@ pub(crate) mod tests {
     fn default_tolerance_matches_a_tight_run() {
         // The scenario default (rtol 1e-6, atol 1e-8) against rtol 1e-11.
         let default = run(&crate::scenario::Scenario::paper().build().unwrap(), true);
-        let tight = run(&paper_model(Formulation::Exact, CableModel::Rigid, dp(1e-11)), true);
+        let tight = run(
+            &paper_model(Formulation::Exact, CableModel::Rigid, dp(1e-11)),
+            true,
+        );
         assert_eq!(default.trace.samples.len(), tight.trace.samples.len());
         let mut worst_p = 0.0f64;
         let mut worst_u = 0.0f64;
@@ -1105,7 +1140,10 @@ pub(crate) mod tests {
             worst_p = worst_p.max((Vector3::from(a.p) - Vector3::from(b.p)).amax());
             worst_u = worst_u.max((Vector3::from(a.u) - Vector3::from(b.u)).amax());
         }
-        assert!(worst_p < 1e-9 && worst_u < 1e-5, "position {worst_p:e} m, voltage {worst_u:e} V");
+        assert!(
+            worst_p < 1e-9 && worst_u < 1e-5,
+            "position {worst_p:e} m, voltage {worst_u:e} V"
+        );
     }
 
     #[test]
@@ -1113,7 +1151,11 @@ pub(crate) mod tests {
         let m = paper_model(Formulation::Exact, CableModel::Rigid, dp(1e-8));
         let out = run(&m, true);
         assert!(out.error.is_none());
-        assert!(out.summary.max_constraint_residual_m < 1e-9, "{}", out.summary.max_constraint_residual_m);
+        assert!(
+            out.summary.max_constraint_residual_m < 1e-9,
+            "{}",
+            out.summary.max_constraint_residual_m
+        );
         // Independently of the loop's own check: rho(p) + s + lw = L at every sample.
         let kin = &m.dynamics.kin;
         for x in out.trace.samples.iter().step_by(97) {
@@ -1121,7 +1163,12 @@ pub(crate) mod tests {
             for i in 0..3 {
                 let st = kin.eval(i, x.theta[i]).unwrap();
                 let res = rho[i] + st.s + st.lw - kin.lengths[i];
-                assert!(res.abs() < 1e-9, "t = {}: cable {} residual {res}", x.t, i + 1);
+                assert!(
+                    res.abs() < 1e-9,
+                    "t = {}: cable {} residual {res}",
+                    x.t,
+                    i + 1
+                );
             }
         }
     }
@@ -1136,7 +1183,10 @@ pub(crate) mod tests {
             let peak = power.iter().map(|p| p.electrical.abs()).fold(0.0, f64::max);
             assert!(peak > 0.1, "precondition: the motors draw power ({peak} W)");
             let worst = power.iter().map(|p| p.residual().abs()).fold(0.0, f64::max);
-            assert!(worst < 1e-6 * peak, "{f:?}: residual {worst} W of peak {peak} W");
+            assert!(
+                worst < 1e-6 * peak,
+                "{f:?}: residual {worst} W of peak {peak} W"
+            );
         }
     }
 
@@ -1159,7 +1209,10 @@ pub(crate) mod tests {
         let actual = balance(PdSource::Actual);
         let reference = balance(PdSource::Reference);
         assert!(actual < 1e-6, "actual P_d: relative residual {actual}");
-        assert!(reference > 1e-5 && reference > 1e3 * actual, "reference P_d: relative residual {reference} (actual {actual})");
+        assert!(
+            reference > 1e-5 && reference > 1e3 * actual,
+            "reference P_d: relative residual {reference} (actual {actual})"
+        );
     }
 
     #[test]
@@ -1179,16 +1232,23 @@ pub(crate) mod tests {
             let mut m = reference.clone();
             m.method = Method::Rk4 { h };
             let y = end(&m);
-            y.iter().zip(&y_ref).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max)
+            y.iter()
+                .zip(&y_ref)
+                .map(|(a, b)| (a - b).abs())
+                .fold(0.0, f64::max)
         };
         let (e1, e2, e3) = (err(4e-3), err(2e-3), err(1e-3));
         let (r1, r2) = (e1 / e2, e2 / e3);
-        assert!((12.0..20.0).contains(&r1) && (12.0..20.0).contains(&r2), "errors {e1:e} {e2:e} {e3:e}: ratios {r1} {r2}");
+        assert!(
+            (12.0..20.0).contains(&r1) && (12.0..20.0).contains(&r2),
+            "errors {e1:e} {e2:e} {e3:e}: ratios {r1} {r2}"
+        );
     }
 
     #[test]
     fn single_layer_drum_makes_the_formulations_agree() {
-        let w: Arc<dyn Winch> = Arc::new(crate::winch::SingleLayerDrum::new(0.018, [0.0, 0.12], 40).unwrap());
+        let w: Arc<dyn Winch> =
+            Arc::new(crate::winch::SingleLayerDrum::new(0.018, [0.0, 0.12], 40).unwrap());
         let traces: Vec<Trace> = Formulation::ALL
             .iter()
             .map(|&f| {
@@ -1225,11 +1285,17 @@ pub(crate) mod tests {
         rigid.t_end_s = 3.0;
         let r = run(&rigid, true);
         assert!(r.error.is_none(), "{:?}", r.error);
-        assert!(r.summary.tension_intervals.is_empty(), "precondition: tensions positive throughout");
+        assert!(
+            r.summary.tension_intervals.is_empty(),
+            "precondition: tensions positive throughout"
+        );
         let mut errs = Vec::new();
         for ea in [2e3, 2e4, 2e5] {
             let mut m = rigid.clone();
-            m.cable = CableModel::Elastic(ElasticCable { ea_n: ea, damping_time_s: 1e-3 });
+            m.cable = CableModel::Elastic(ElasticCable {
+                ea_n: ea,
+                damping_time_s: 1e-3,
+            });
             let e = run(&m, true);
             assert!(e.error.is_none(), "EA {ea}: {:?}", e.error);
             assert!(e.summary.tension_intervals.is_empty(), "EA {ea}: no slack");
@@ -1243,23 +1309,41 @@ pub(crate) mod tests {
             errs.push(err);
         }
         // Stretch ~ T L / EA: the difference falls about tenfold per decade.
-        assert!(errs[1] < 0.2 * errs[0] && errs[2] < 0.2 * errs[1], "position differences {errs:?}");
+        assert!(
+            errs[1] < 0.2 * errs[0] && errs[2] < 0.2 * errs[1],
+            "position differences {errs:?}"
+        );
     }
 
     #[test]
     fn paper_formulation_stops_at_the_singularity_with_a_partial_trace() {
         let m = paper_model(Formulation::Paper, CableModel::Rigid, dp(1e-8));
         let out = run(&m, true);
-        let Some(SimError::Dynamics(DynamicsError::SingularTorqueMap { t, cond })) = out.error else {
+        let Some(SimError::Dynamics(DynamicsError::SingularTorqueMap { t, cond })) = out.error
+        else {
             panic!("expected the singularity, got {:?}", out.error)
         };
-        assert!((t - 4.29).abs() < 0.05 && cond > 100.0, "t = {t}, cond = {cond}");
-        assert!(out.summary.stats.rhs_evals > 1000, "work counted up to the stop");
+        assert!(
+            (t - 4.29).abs() < 0.05 && cond > 100.0,
+            "t = {t}, cond = {cond}"
+        );
+        assert!(
+            out.summary.stats.rhs_evals > 1000,
+            "work counted up to the stop"
+        );
         let s = out.summary.singularity.expect("reported in the summary");
         assert_eq!(s.t_s, t);
         let last = out.trace.samples.last().unwrap();
-        assert!(last.t > 4.2 && last.t <= t, "trace up to the singularity, last {}", last.t);
-        assert!(out.trace.samples.iter().all(|x| x.m.iter().all(|v| v.is_finite())));
+        assert!(
+            last.t > 4.2 && last.t <= t,
+            "trace up to the singularity, last {}",
+            last.t
+        );
+        assert!(out
+            .trace
+            .samples
+            .iter()
+            .all(|x| x.m.iter().all(|v| v.is_finite())));
     }
 
     #[test]
@@ -1268,7 +1352,13 @@ pub(crate) mod tests {
         // A reference that leaves the box through its top face (z > 0); all
         // cables wind, so the drums hold enough cable.
         m.trajectory = Arc::new(
-            StraightLine::new(Vector3::new(0.1, 0.1, -0.3), Vector3::new(0.2, 0.15, 0.05), 0.1, 0.5).unwrap(),
+            StraightLine::new(
+                Vector3::new(0.1, 0.1, -0.3),
+                Vector3::new(0.2, 0.15, 0.05),
+                0.1,
+                0.5,
+            )
+            .unwrap(),
         );
         let out = run(&m, true);
         let msg = out.error.expect("must fail").to_string();
@@ -1289,7 +1379,13 @@ pub(crate) mod tests {
             [0.02, 0.241903, 0.241903],
         )
         .unwrap();
-        m.dynamics = Dynamics::new(kin, m.dynamics.carrier, m.dynamics.drives, m.dynamics.formulation, m.dynamics.literal);
+        m.dynamics = Dynamics::new(
+            kin,
+            m.dynamics.carrier,
+            m.dynamics.drives,
+            m.dynamics.formulation,
+            m.dynamics.literal,
+        );
         m.theta0 = theta0;
         let out = run(&m, true);
         let msg = out.error.expect("must fail").to_string();
@@ -1319,12 +1415,20 @@ mod timing_probe {
             );
         }
         for cm in [1e2, 3e2, 1e3, 1e4, 1e5] {
-            for src in [crate::dynamics::PdSource::Actual, crate::dynamics::PdSource::Reference] {
+            for src in [
+                crate::dynamics::PdSource::Actual,
+                crate::dynamics::PdSource::Reference,
+            ] {
                 let mut m = paper_model(Formulation::Paper, CableModel::Rigid, dp(1e-7));
                 m.dynamics.literal.cond_max = cm;
                 m.dynamics.literal.pd_source = src;
                 let out = run(&m, true);
-                println!("cond_max {cm:e} {src:?}: err {:?} maxcond {:.3e} t {}", out.error.map(|e| e.to_string()), out.summary.max_torque_map_cond, out.summary.t_reached_s);
+                println!(
+                    "cond_max {cm:e} {src:?}: err {:?} maxcond {:.3e} t {}",
+                    out.error.map(|e| e.to_string()),
+                    out.summary.max_torque_map_cond,
+                    out.summary.t_reached_s
+                );
             }
         }
         for f in [Formulation::PaperVw, Formulation::Paper] {

@@ -193,7 +193,12 @@ impl TwoCylinderWinch {
             (rj, 0.0, 0.0)
         };
         let q = (g * g - r * r).sqrt();
-        let gamma = self.guide.offset + if odd { (r / g).asin() } else { self.arc_asin[j] };
+        let gamma = self.guide.offset
+            + if odd {
+                (r / g).asin()
+            } else {
+                self.arc_asin[j]
+            };
         // lw = -P.t + q; on odd arcs P.t = -c sin u.
         let lw = if odd { c * sin_u + q } else { q };
         // q_u = -R R_u / q.
@@ -256,7 +261,8 @@ impl Winch for TwoCylinderWinch {
 
     fn eval_on_arc_near(&self, theta: f64, arc: usize, hint: &WinchState) -> WinchState {
         // d u/d theta = 1/theta_u = ds/dtheta / r_j: predict u linearly.
-        let start = (hint.arc == arc).then(|| hint.u + (theta - hint.theta) * hint.ds / self.r_arc(arc));
+        let start =
+            (hint.arc == arc).then(|| hint.u + (theta - hint.theta) * hint.ds / self.r_arc(arc));
         self.state_at_u(theta, self.u_of_theta_from(theta, arc, start), arc)
     }
 
@@ -306,7 +312,11 @@ impl Winch for TwoCylinderWinch {
                 let (f, f_u) = match acc {
                     Accounting::Exact => (self.s_of_u(u, j) + lw - len, rj + lw_u),
                     Accounting::Paper => {
-                        let asin_r = if odd { (r / g).asin() } else { self.arc_asin[j] };
+                        let asin_r = if odd {
+                            (r / g).asin()
+                        } else {
+                            self.arc_asin[j]
+                        };
                         let th = u - asin_r + off;
                         let th_u = 1.0 - r_u / q;
                         (th * r + lw - len, th_u * r + th * r_u + lw_u)

@@ -1,0 +1,5 @@
+//! The subcommands of `cprrm` that live in the library, so that they can be
+//! tested and reused; `main.rs` only dispatches to them.
+
+pub mod sweep;
+pub mod workspace;

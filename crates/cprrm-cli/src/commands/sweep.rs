@@ -1,0 +1,913 @@
+//! `cprrm sweep`: run a scenario over a grid of parameter values in
+//! parallel, and `cprrm sweep merge`: join the CSV files of a sharded sweep.
+//!
+//! The numbers come from [`cprrm::sweep`]; this module adds the command
+//! line, the progress bar, the files (CSV, traces, figures, HTML page) and
+//! the printed summary.
+
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+use std::sync::Mutex;
+use std::time::Instant;
+
+use anyhow::{anyhow, bail, Context, Result};
+use clap::{Args, Subcommand};
+use cprrm::scenario::Scenario;
+use cprrm::sweep::{self, Axis, Metrics, Plan, Row, Shard};
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use rayon::prelude::*;
+
+use crate::figures::{self, Figure, HeatmapScale};
+use crate::output::{atomic_write, ensure_dir, trace_csv};
+use crate::report::{self, Page, Section};
+
+/// Most series drawn in one line plot; with more combinations of the other
+/// axes, the line plots are skipped.
+const MAX_SERIES: usize = 8;
+
+/// Most runs listed in the HTML table (all are in the CSV).
+const MAX_TABLE_ROWS: usize = 2000;
+
+/// The long help after the options: axes, outputs, examples and sharding.
+/// (Not `long_about`: the doc comment of the `Sweep` variant in `main.rs`
+/// replaces it.)
+const AFTER_LONG_HELP: &str = "\
+Axes: each --vary KEY=SPEC adds an axis; the runs are the Cartesian product
+of the axes, numbered from 0 with the last axis varying fastest. SPEC is a range
+START:STOP:COUNT (COUNT evenly spaced values, both ends included) or a list
+V1,V2,... of TOML values (bare strings allowed). KEY is any scenario key, as
+for `cprrm simulate --set`; `winch.r0_m` sets all three winches,
+`winch[2].r0_m` only winch 2. Keys and value types are checked before any run;
+a value out of range (e.g. a negative gain) or a run that stops on an error
+(a singular torque map, leaving the box, a cable paid out past its wound
+length) is recorded in its row and does not stop the sweep.
+
+Output in --out: sweep.csv (one row per run: index, the axis values, then
+completed, t_reached_s, max_position_error_m, max_theta_error_rad,
+max_abs_voltage_v, min_tension_n, time_negative_or_slack_s, region_switches,
+rhs_evals, error), the figures in figures/ (metrics against the axes; heatmaps
+for two axes) and sweep.html; with --keep-traces also traces/run-<index>.csv.
+
+Examples:
+    cprrm sweep --vary controller.kp=40:120:9 --vary controller.kd=0.3:1.5:5
+    cprrm sweep --scenario mine.toml --vary winch.r0_m=0.012,0.016,0.020
+    cprrm sweep --vary model.formulation=exact,paper-vw,paper
+
+Sharding: --shard K/N runs only the K-th of N deterministic, contiguous slices
+of the run numbers, [floor((K-1) T / N), floor(K T / N)) of T runs, and writes
+sweep.shard-K-of-N.csv (no figures). Every shard can run on a different
+machine with the same command line, with no coordinator and no code of ours
+running there; for example as a Slurm job array (task ids 1 to 16, as K
+starts at 1):
+
+    #SBATCH --array=1-16
+    cprrm sweep --vary controller.kp=40:120:81 --vary controller.kd=0.3:1.5:41 \\
+        --out shards --shard ${SLURM_ARRAY_TASK_ID}/16 --threads ${SLURM_CPUS_PER_TASK}
+
+Then join the shards (in any order) into one CSV:
+
+    cprrm sweep merge shards/sweep.shard-*-of-16.csv --out all.csv
+
+merge checks that the headers agree, sorts by run number, and refuses
+duplicate or missing runs.";
+
+/// `cprrm sweep`: the run options, or the `merge` subcommand.
+#[derive(Args, Debug)]
+#[command(
+    args_conflicts_with_subcommands = true,
+    subcommand_negates_reqs = true,
+    after_long_help = AFTER_LONG_HELP
+)]
+pub struct SweepArgs {
+    /// `merge`, or none to run a sweep.
+    #[command(subcommand)]
+    pub command: Option<SweepCommand>,
+    /// Options of a sweep run.
+    #[command(flatten)]
+    pub run: RunArgs,
+}
+
+/// Subcommands of `cprrm sweep`.
+#[derive(Subcommand, Debug)]
+pub enum SweepCommand {
+    /// Merge the CSV files of a sharded sweep into one, sorted by run number.
+    Merge(MergeArgs),
+}
+
+/// Options of a sweep run (`cprrm sweep --vary ...`).
+#[derive(Args, Debug, Clone, Default)]
+pub struct RunArgs {
+    /// Base scenario TOML file [default: the embedded paper case study; see
+    /// `cprrm scenario`].
+    #[arg(long, value_name = "FILE")]
+    pub scenario: Option<PathBuf>,
+    /// Override a key of the base scenario for every run, e.g. `--set
+    /// simulation.duration_s=2` or `--set model.formulation=paper-vw`.
+    /// Repeatable.
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    pub set: Vec<String>,
+    /// Sweep a scenario key: `KEY=START:STOP:COUNT` (COUNT evenly spaced
+    /// values, inclusive) or `KEY=V1,V2,...` (a list), e.g. `--vary
+    /// controller.kp=40:120:9`, `--vary winch[2].r0_m=0.012,0.016`, `--vary
+    /// model.formulation=exact,paper`. Values are in the key's unit (the
+    /// unit is in the key's name). Repeatable; runs are the product of all
+    /// axes, the last varying fastest.
+    #[arg(long = "vary", value_name = "KEY=SPEC", required = true)]
+    pub vary: Vec<String>,
+    /// Output directory for sweep.csv (or sweep.shard-K-of-N.csv), the
+    /// figures, sweep.html and traces/.
+    #[arg(long, value_name = "DIR", default_value = "out/sweep")]
+    pub out: PathBuf,
+    /// Run only the K-th of N deterministic, contiguous slices of the runs
+    /// (K = 1..N), e.g. `--shard 3/8`; join the shards' CSV files with
+    /// `cprrm sweep merge` (see `--help` for a Slurm example) [default: all
+    /// runs].
+    #[arg(long, value_name = "K/N", value_parser = parse_shard)]
+    pub shard: Option<Shard>,
+    /// Also write each run's full trace as traces/run-<index>.csv (the
+    /// columns of `cprrm simulate`'s trace.csv; about 3 MB per 6.3 s run).
+    /// Traces are written as runs finish, not held in memory.
+    #[arg(long)]
+    pub keep_traces: bool,
+    /// Number of runs in parallel (worker threads), >= 1 [default: all
+    /// cores].
+    #[arg(long, value_name = "N")]
+    pub threads: Option<usize>,
+    /// Print neither the progress bar nor the summary (errors still go to
+    /// stderr).
+    #[arg(long, short)]
+    pub quiet: bool,
+}
+
+/// Options of `cprrm sweep merge`.
+#[derive(Args, Debug, Clone)]
+pub struct MergeArgs {
+    /// Sweep CSV files to merge, in any order (e.g. every
+    /// `sweep.shard-K-of-N.csv` of one sweep).
+    #[arg(value_name = "FILE", required = true)]
+    pub files: Vec<PathBuf>,
+    /// The merged CSV file (written atomically; its directory is created).
+    #[arg(long, value_name = "FILE")]
+    pub out: PathBuf,
+    /// Number of runs of the whole sweep (the sweep prints it); with it, a
+    /// missing last shard is detected even when the files are not named
+    /// `*shard-K-of-N.csv` [default: runs 0 to the largest run number found
+    /// must all be present].
+    #[arg(long, value_name = "N")]
+    pub total: Option<usize>,
+}
+
+fn parse_shard(s: &str) -> Result<Shard, String> {
+    Shard::parse(s).map_err(|e| e.to_string())
+}
+
+/// Run `cprrm sweep` (a sweep, or `merge`).
+///
+/// # Errors
+/// A malformed option (naming it and the key), an unreadable scenario,
+/// files that cannot be written, shards that do not merge, or a sweep in
+/// which every run failed (after writing its CSV). Single failed runs are
+/// not errors: they are rows of the CSV.
+pub fn run(args: &SweepArgs) -> Result<()> {
+    match &args.command {
+        Some(SweepCommand::Merge(m)) => merge(m),
+        None => sweep_run(&args.run),
+    }
+}
+
+/// The base scenario: the file (or the paper's) with the `--set` overrides.
+fn load_base(a: &RunArgs) -> Result<Scenario> {
+    let mut sc = match &a.scenario {
+        Some(path) => Scenario::from_file(path)?,
+        None => Scenario::paper(),
+    };
+    for kv in &a.set {
+        let (k, v) = kv
+            .split_once('=')
+            .with_context(|| format!("--set expects KEY=VALUE, got `{kv}`"))?;
+        sc.set(k.trim(), v.trim())
+            .with_context(|| format!("--set {kv}"))?;
+    }
+    Ok(sc)
+}
+
+/// The file name of the sweep's CSV.
+fn csv_name(shard: Option<Shard>) -> String {
+    match shard {
+        Some(s) => format!("sweep.shard-{}-of-{}.csv", s.k, s.n),
+        None => "sweep.csv".to_string(),
+    }
+}
+
+fn sweep_run(a: &RunArgs) -> Result<()> {
+    let base = load_base(a)?;
+    let axes = a
+        .vary
+        .iter()
+        .map(|t| Axis::parse(t))
+        .collect::<Result<Vec<_>, _>>()
+        .context("--vary")?;
+    let plan = Plan::new(&base, axes).context("--vary")?;
+    let range = match a.shard {
+        Some(s) => plan.shard(s),
+        None => 0..plan.total,
+    };
+    let indices: Vec<usize> = range.clone().collect();
+    let threads = match a.threads {
+        Some(0) => bail!("--threads must be >= 1, got 0"),
+        Some(n) => n,
+        None => std::thread::available_parallelism().map_or(1, |n| n.get()),
+    };
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .context("cannot start the worker threads")?;
+
+    ensure_dir(&a.out)?;
+    let traces_dir = a.out.join("traces");
+    if a.keep_traces {
+        ensure_dir(&traces_dir)?;
+    }
+
+    let bar = ProgressBar::with_draw_target(
+        Some(indices.len() as u64),
+        if a.quiet {
+            ProgressDrawTarget::hidden()
+        } else {
+            ProgressDrawTarget::stderr()
+        },
+    );
+    bar.set_style(
+        ProgressStyle::with_template(
+            "sweep [{bar:40}] {pos}/{len} runs, {rate} runs/s, {elapsed} (eta {eta})",
+        )
+        .expect("valid template")
+        .with_key(
+            "rate",
+            |s: &indicatif::ProgressState, w: &mut dyn std::fmt::Write| {
+                let _ = write!(w, "{:.1}", s.per_sec());
+            },
+        )
+        .progress_chars("=> "),
+    );
+    let write_error: Mutex<Option<anyhow::Error>> = Mutex::new(None);
+    let start = Instant::now();
+    let rows = pool.install(|| {
+        sweep::run_sweep_streaming(&base, &plan, &indices, a.keep_traces, &|row, trace| {
+            if let Some(t) = trace {
+                let path = traces_dir.join(format!("run-{}.csv", row.index));
+                if let Err(e) = atomic_write(&path, trace_csv(t).as_bytes()) {
+                    let mut slot = write_error.lock().unwrap_or_else(|p| p.into_inner());
+                    slot.get_or_insert(e);
+                }
+            }
+            bar.inc(1);
+        })
+    });
+    bar.finish_and_clear();
+    let wall_s = start.elapsed().as_secs_f64();
+
+    let csv_path = a.out.join(csv_name(a.shard));
+    atomic_write(&csv_path, sweep::csv(&plan, &rows).as_bytes())?;
+    if let Some(e) = write_error.into_inner().unwrap_or_else(|p| p.into_inner()) {
+        return Err(e.context("--keep-traces"));
+    }
+
+    let mut text = summary_text(&plan, a.shard, &range, &rows, wall_s, threads);
+    let mut wrote = vec![csv_path.display().to_string()];
+    if a.shard.is_none() {
+        let fig_dir = a.out.join("figures");
+        let (figs, notes) = pool.install(|| sweep_figures(&fig_dir, &plan, &rows))?;
+        let html = a.out.join("sweep.html");
+        write_html(&html, &base, &plan, &rows, &text, &figs, &notes)?;
+        wrote.push(html.display().to_string());
+        if !figs.is_empty() {
+            wrote.push(format!("{} figures in {}", figs.len(), fig_dir.display()));
+        }
+    }
+    if a.keep_traces {
+        wrote.push(format!("traces in {}", traces_dir.display()));
+    }
+    let _ = write!(text, "wrote {}", wrote.join(", "));
+    if !a.quiet {
+        print_stdout(&format!("{text}\n"))?;
+    }
+    if !rows.is_empty() && rows.iter().all(|r| !r.completed()) {
+        let r = &rows[0];
+        bail!(
+            "all {} runs failed; the first, run {} ({}): {}",
+            rows.len(),
+            r.index,
+            point_label(&plan, r),
+            r.error.as_deref().unwrap_or("did not complete")
+        );
+    }
+    Ok(())
+}
+
+/// `key = value, key = value` of a row.
+fn point_label(plan: &Plan, row: &Row) -> String {
+    plan.axes
+        .iter()
+        .zip(&row.values)
+        .map(|(a, v)| format!("{} = {v}", a.key))
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
+/// The printed summary: runs, failures, wall time, throughput, best run.
+fn summary_text(
+    plan: &Plan,
+    shard: Option<Shard>,
+    range: &std::ops::Range<usize>,
+    rows: &[Row],
+    wall_s: f64,
+    threads: usize,
+) -> String {
+    let mut s = String::new();
+    let failed = rows.iter().filter(|r| !r.completed()).count();
+    let scope = match shard {
+        Some(sh) if range.is_empty() => {
+            format!(" (shard {sh}: no runs; the plan has {})", plan.total)
+        }
+        Some(sh) => format!(
+            " (shard {sh}: runs {} to {} of {})",
+            range.start,
+            range.end - 1,
+            plan.total
+        ),
+        None => String::new(),
+    };
+    let rate = if wall_s > 0.0 {
+        rows.len() as f64 / wall_s
+    } else {
+        0.0
+    };
+    let _ = writeln!(
+        s,
+        "sweep: {} runs{scope}, {failed} failed, {wall_s:.2} s wall, {rate:.2} runs/s on {threads} thread{}",
+        rows.len(),
+        if threads == 1 { "" } else { "s" }
+    );
+    for a in &plan.axes {
+        let _ = writeln!(s, "  {}: {}", a.key, values_list(a));
+    }
+    let best = rows
+        .iter()
+        .filter(|r| r.completed())
+        .filter_map(|r| r.metrics.as_ref().map(|m| (r, m)))
+        .min_by(|a, b| {
+            a.1.max_position_error_m
+                .total_cmp(&b.1.max_position_error_m)
+        });
+    if let Some((r, m)) = best {
+        let _ = writeln!(
+            s,
+            "best by max |p_ref - p|: run {} ({}): {:.4} mm, max |u| {:.3} V, min T {:.4} N",
+            r.index,
+            point_label(plan, r),
+            m.max_position_error_m * 1e3,
+            m.max_abs_voltage_v,
+            m.min_tension_n
+        );
+    }
+    if let Some(r) = rows.iter().find(|r| !r.completed()) {
+        let _ = writeln!(
+            s,
+            "first failure: run {} ({}): {}",
+            r.index,
+            point_label(plan, r),
+            r.error.as_deref().unwrap_or("did not complete")
+        );
+    }
+    s
+}
+
+/// The values of an axis, shortened when long.
+fn values_list(a: &Axis) -> String {
+    if a.len() <= 12 {
+        a.values.join(", ")
+    } else {
+        format!(
+            "{}, {}, {}, ..., {} ({} values)",
+            a.values[0],
+            a.values[1],
+            a.values[2],
+            a.values[a.len() - 1],
+            a.len()
+        )
+    }
+}
+
+// ---------------------------------------------------------------------------
+// Figures
+// ---------------------------------------------------------------------------
+
+/// Where an axis's values go on a plot axis: sorted numbers, or the value
+/// positions 1, 2, ... for non-numeric (or repeated) values.
+struct PlotAxis {
+    /// Plot coordinates, strictly increasing.
+    xs: Vec<f64>,
+    /// `order[j]`: the value index drawn at `xs[j]`.
+    order: Vec<usize>,
+    /// Axis label.
+    label: String,
+}
+
+impl PlotAxis {
+    fn of(axis: &Axis) -> PlotAxis {
+        if let Some(num) = &axis.numeric {
+            let mut order: Vec<usize> = (0..num.len()).collect();
+            order.sort_by(|&a, &b| num[a].total_cmp(&num[b]));
+            let xs: Vec<f64> = order.iter().map(|&j| num[j]).collect();
+            if xs.iter().all(|x| x.is_finite()) && xs.windows(2).all(|w| w[0] < w[1]) {
+                return PlotAxis {
+                    xs,
+                    order,
+                    label: axis.key.clone(),
+                };
+            }
+        }
+        let shown: Vec<String> = axis
+            .values
+            .iter()
+            .take(6)
+            .enumerate()
+            .map(|(j, v)| format!("{} = {v}", j + 1))
+            .collect();
+        let more = if axis.len() > 6 { ", ..." } else { "" };
+        PlotAxis {
+            xs: (1..=axis.len()).map(|j| j as f64).collect(),
+            order: (0..axis.len()).collect(),
+            label: format!("{} ({}{more})", axis.key, shown.join(", ")),
+        }
+    }
+}
+
+/// A metric drawn against the axes.
+struct MetricPlot {
+    /// File stem suffix.
+    stem: &'static str,
+    /// Figure title.
+    title: &'static str,
+    /// Value axis label, with unit.
+    label: &'static str,
+    /// The plotted value.
+    get: fn(&Metrics) -> f64,
+}
+
+const LINE_METRICS: [MetricPlot; 7] = [
+    MetricPlot {
+        stem: "max_position_error",
+        title: "Largest position error",
+        label: "max |p_ref - p| [mm]",
+        get: |m| m.max_position_error_m * 1e3,
+    },
+    MetricPlot {
+        stem: "max_theta_error",
+        title: "Largest winch angle error",
+        label: "max |theta_ref - theta| [rad]",
+        get: |m| m.max_theta_error_rad,
+    },
+    MetricPlot {
+        stem: "max_abs_voltage",
+        title: "Largest motor voltage",
+        label: "max |u| [V]",
+        get: |m| m.max_abs_voltage_v,
+    },
+    MetricPlot {
+        stem: "min_tension",
+        title: "Smallest cable tension",
+        label: "min T [N]",
+        get: |m| m.min_tension_n,
+    },
+    MetricPlot {
+        stem: "time_negative_or_slack",
+        title: "Time with a negative or slack cable",
+        label: "time [s]",
+        get: |m| m.time_negative_or_slack_s,
+    },
+    MetricPlot {
+        stem: "region_switches",
+        title: "Winch region switches",
+        label: "switches [-]",
+        get: |m| m.region_switches as f64,
+    },
+    MetricPlot {
+        stem: "rhs_evals",
+        title: "Integrator work",
+        label: "rhs evaluations [-]",
+        get: |m| m.rhs_evals as f64,
+    },
+];
+
+/// The heatmaps of a two-axis sweep: metric index in [`LINE_METRICS`] and
+/// colour scale.
+const HEATMAPS: [(usize, HeatmapScale); 3] = [
+    (0, HeatmapScale::Sequential),
+    (2, HeatmapScale::Sequential),
+    (3, HeatmapScale::Diverging),
+];
+
+/// One figure to draw.
+enum PlotJob {
+    Line {
+        stem: String,
+        title: String,
+        x_label: String,
+        y_label: &'static str,
+        series: Vec<(String, Vec<(f64, f64)>)>,
+    },
+    Heat {
+        stem: String,
+        title: String,
+        x_label: String,
+        y_label: String,
+        xs: Vec<f64>,
+        ys: Vec<f64>,
+        values: Vec<Vec<f64>>,
+        colorbar: &'static str,
+        scale: HeatmapScale,
+    },
+}
+
+/// The value of a metric in a completed run, NaN otherwise (failed runs are
+/// gaps in lines and grey heatmap cells).
+fn metric_of(row: &Row, get: fn(&Metrics) -> f64) -> f64 {
+    match &row.metrics {
+        Some(m) if row.completed() => get(m),
+        _ => f64::NAN,
+    }
+}
+
+/// Write the figures of an unsharded sweep (`rows[i]` is run `i`): line
+/// plots of each metric against the first axis (one series per combination
+/// of the other axes, if at most [`MAX_SERIES`]), and heatmaps for two axes.
+/// Returns the figures and notes on what was skipped.
+fn sweep_figures(dir: &Path, plan: &Plan, rows: &[Row]) -> Result<(Vec<Figure>, Vec<String>)> {
+    let mut notes = Vec::new();
+    let mut jobs = Vec::new();
+    let first = &plan.axes[0];
+    let x = PlotAxis::of(first);
+    let combos = plan.total / first.len();
+    if combos > MAX_SERIES {
+        notes.push(format!(
+            "Line plots skipped: the axes after {} have {combos} combinations, more than {MAX_SERIES} series per plot.",
+            first.key
+        ));
+    } else {
+        for m in &LINE_METRICS {
+            let series: Vec<(String, Vec<(f64, f64)>)> = (0..combos)
+                .map(|r| {
+                    let label = if combos == 1 {
+                        "completed runs".to_string()
+                    } else {
+                        let row = &rows[r];
+                        plan.axes[1..]
+                            .iter()
+                            .zip(&row.values[1..])
+                            .map(|(a, v)| format!("{} = {v}", a.key))
+                            .collect::<Vec<_>>()
+                            .join(", ")
+                    };
+                    let points = x
+                        .order
+                        .iter()
+                        .zip(&x.xs)
+                        .map(|(&v, &xv)| (xv, metric_of(&rows[v * combos + r], m.get)))
+                        .collect();
+                    (label, points)
+                })
+                .collect();
+            if series
+                .iter()
+                .all(|(_, p)| p.iter().all(|q| !q.1.is_finite()))
+            {
+                notes.push(format!("{}: no completed run to plot.", m.title));
+                continue;
+            }
+            jobs.push(PlotJob::Line {
+                stem: format!("sweep_{}", m.stem),
+                title: format!("{} against {}", m.title, first.key),
+                x_label: x.label.clone(),
+                y_label: m.label,
+                series,
+            });
+        }
+    }
+    if plan.axes.len() == 2 {
+        let second = &plan.axes[1];
+        let y = PlotAxis::of(second);
+        for &(k, scale) in &HEATMAPS {
+            let m = &LINE_METRICS[k];
+            let values: Vec<Vec<f64>> = y
+                .order
+                .iter()
+                .map(|&vy| {
+                    x.order
+                        .iter()
+                        .map(|&vx| metric_of(&rows[vx * second.len() + vy], m.get))
+                        .collect()
+                })
+                .collect();
+            if values.iter().flatten().all(|v| !v.is_finite()) {
+                notes.push(format!("{} map: no completed run to plot.", m.title));
+                continue;
+            }
+            jobs.push(PlotJob::Heat {
+                stem: format!("heatmap_{}", m.stem),
+                title: format!("{} over {} and {}", m.title, first.key, second.key),
+                x_label: x.label.clone(),
+                y_label: y.label.clone(),
+                xs: x.xs.clone(),
+                ys: y.xs.clone(),
+                values,
+                colorbar: m.label,
+                scale,
+            });
+        }
+    } else if plan.axes.len() > 2 {
+        notes.push(format!(
+            "No heatmaps: they need exactly two axes, the sweep has {}.",
+            plan.axes.len()
+        ));
+    }
+    let figs = jobs
+        .par_iter()
+        .map(|job| match job {
+            PlotJob::Line {
+                stem,
+                title,
+                x_label,
+                y_label,
+                series,
+            } => figures::line_plot(dir, stem, title, x_label, y_label, series),
+            PlotJob::Heat {
+                stem,
+                title,
+                x_label,
+                y_label,
+                xs,
+                ys,
+                values,
+                colorbar,
+                scale,
+            } => figures::heatmap(
+                dir,
+                stem,
+                title,
+                x_label,
+                y_label,
+                xs,
+                ys,
+                values,
+                colorbar,
+                &[],
+                *scale,
+            ),
+        })
+        .collect::<Result<Vec<_>>>()?;
+    Ok((figs, notes))
+}
+
+/// Write the sweep's HTML page: summary, plan, notes, figures, the table of
+/// runs and the base scenario.
+fn write_html(
+    path: &Path,
+    base: &Scenario,
+    plan: &Plan,
+    rows: &[Row],
+    summary: &str,
+    figs: &[Figure],
+    notes: &[String],
+) -> Result<()> {
+    let mut plan_text = format!(
+        "{} runs: the product of {} axis value list{} (run numbers from 0, the last axis varying fastest)\n",
+        plan.total,
+        plan.axes.len(),
+        if plan.axes.len() == 1 { "" } else { "s" }
+    );
+    for a in &plan.axes {
+        let _ = writeln!(
+            plan_text,
+            "{} ({} values): {}",
+            a.key,
+            a.len(),
+            a.values.join(", ")
+        );
+    }
+    let mut columns: Vec<String> = vec!["run".into()];
+    columns.extend(plan.axes.iter().map(|a| a.key.clone()));
+    columns.extend(
+        [
+            "completed",
+            "t reached [s]",
+            "max |p err| [mm]",
+            "max |theta err| [rad]",
+            "max |u| [V]",
+            "min T [N]",
+            "negative/slack [s]",
+            "region switches",
+            "rhs evals",
+            "error",
+        ]
+        .iter()
+        .map(|s| s.to_string()),
+    );
+    let table: Vec<Vec<String>> = rows
+        .iter()
+        .take(MAX_TABLE_ROWS)
+        .map(|r| {
+            let mut cells = vec![r.index.to_string()];
+            cells.extend(r.values.iter().cloned());
+            match &r.metrics {
+                Some(m) => cells.extend([
+                    r.completed().to_string(),
+                    format!("{:.4}", m.t_reached_s),
+                    format!("{:.4}", m.max_position_error_m * 1e3),
+                    format!("{:.3e}", m.max_theta_error_rad),
+                    format!("{:.3}", m.max_abs_voltage_v),
+                    format!("{:.4}", m.min_tension_n),
+                    format!("{:.3}", m.time_negative_or_slack_s),
+                    m.region_switches.to_string(),
+                    m.rhs_evals.to_string(),
+                ]),
+                None => {
+                    cells.push("false".into());
+                    cells.extend(std::iter::repeat_n(String::new(), 8));
+                }
+            }
+            cells.push(r.error.clone().unwrap_or_default());
+            cells
+        })
+        .collect();
+    let mut notes_text = notes.join("\n\n");
+    if rows.len() > MAX_TABLE_ROWS {
+        let _ = write!(
+            notes_text,
+            "\n\nThe table lists the first {MAX_TABLE_ROWS} of {} runs; sweep.csv has all.",
+            rows.len()
+        );
+    }
+    let title = format!("cprrm sweep: {}", base.name);
+    let base_toml = base.to_toml_string();
+    let mut sections = vec![
+        Section::Text {
+            heading: "Summary",
+            text: summary,
+        },
+        Section::Text {
+            heading: "Plan",
+            text: &plan_text,
+        },
+    ];
+    if !notes_text.trim().is_empty() {
+        sections.push(Section::Paragraphs {
+            heading: "Notes",
+            text: &notes_text,
+        });
+    }
+    sections.extend([
+        Section::Figures {
+            heading: "Figures",
+            figures: figs,
+        },
+        Section::Table {
+            heading: "Runs",
+            columns: &columns,
+            rows: &table,
+        },
+        Section::Code {
+            heading: "Base scenario",
+            text: &base_toml,
+        },
+    ]);
+    report::write_page(
+        path,
+        &Page {
+            title: &title,
+            sections,
+        },
+    )
+}
+
+// ---------------------------------------------------------------------------
+// Merge
+// ---------------------------------------------------------------------------
+
+/// `(k, n)` of a file named `...shard-K-of-N.csv`.
+fn shard_of_name(path: &Path) -> Option<(usize, usize)> {
+    let name = path.file_name()?.to_str()?;
+    let rest = &name[name.rfind("shard-")? + "shard-".len()..];
+    let rest = rest.strip_suffix(".csv")?;
+    let (k, n) = rest.split_once("-of-")?;
+    Some((k.parse().ok()?, n.parse().ok()?))
+}
+
+/// When every file is named `*shard-K-of-N.csv` with one N, check that all
+/// K in 1..=N are there (this catches a missing last shard, which the run
+/// numbers alone cannot show).
+fn check_shard_names(files: &[PathBuf]) -> Result<()> {
+    let Some(shards) = files
+        .iter()
+        .map(|f| shard_of_name(f))
+        .collect::<Option<Vec<_>>>()
+    else {
+        return Ok(());
+    };
+    let n = shards[0].1;
+    if shards.iter().any(|s| s.1 != n) {
+        return Ok(()); // different splits; the run numbers decide
+    }
+    let missing: Vec<String> = (1..=n)
+        .filter(|k| !shards.iter().any(|s| s.0 == *k))
+        .map(|k| k.to_string())
+        .collect();
+    if !missing.is_empty() {
+        bail!(
+            "shard{} {} of {n} missing: the files are named *shard-K-of-{n}.csv, but no file has K = {}",
+            if missing.len() == 1 { "" } else { "s" },
+            missing.join(", "),
+            missing.join(", ")
+        );
+    }
+    Ok(())
+}
+
+fn merge(m: &MergeArgs) -> Result<()> {
+    let inputs = m
+        .files
+        .iter()
+        .map(|f| {
+            let text = std::fs::read_to_string(f)
+                .with_context(|| format!("cannot read {}", f.display()))?;
+            Ok((f.display().to_string(), text))
+        })
+        .collect::<Result<Vec<_>>>()?;
+    check_shard_names(&m.files)?;
+    let merged = sweep::merge_csv(&inputs, m.total).map_err(|e| anyhow!("sweep merge: {e}"))?;
+    if let Some(dir) = m.out.parent() {
+        ensure_dir(dir)?;
+    }
+    atomic_write(&m.out, merged.as_bytes())?;
+    let runs = merged.lines().count().saturating_sub(1);
+    print_stdout(&format!(
+        "merged {} file{}: {runs} runs -> {}\n",
+        inputs.len(),
+        if inputs.len() == 1 { "" } else { "s" },
+        m.out.display()
+    ))
+}
+
+/// Print to stdout; a closed pipe (`cprrm sweep ... | head -1`) is not an
+/// error.
+fn print_stdout(text: &str) -> Result<()> {
+    use std::io::Write as _;
+    let mut out = std::io::stdout().lock();
+    match out.write_all(text.as_bytes()).and_then(|()| out.flush()) {
+        Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => Ok(()),
+        other => other.context("cannot write to stdout"),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn shard_file_names_round_trip() {
+        let s = Shard { k: 3, n: 12 };
+        let name = csv_name(Some(s));
+        assert_eq!(name, "sweep.shard-3-of-12.csv");
+        assert_eq!(
+            shard_of_name(Path::new(&format!("a/b/{name}"))),
+            Some((3, 12))
+        );
+        assert_eq!(shard_of_name(Path::new("sweep.csv")), None);
+    }
+
+    #[test]
+    fn a_missing_last_shard_is_named() {
+        let files: Vec<PathBuf> = ["sweep.shard-2-of-3.csv", "x/sweep.shard-1-of-3.csv"]
+            .iter()
+            .map(PathBuf::from)
+            .collect();
+        let e = check_shard_names(&files).unwrap_err().to_string();
+        assert_eq!(
+            e,
+            "shard 3 of 3 missing: the files are named *shard-K-of-3.csv, but no file has K = 3"
+        );
+        assert!(check_shard_names(&[PathBuf::from("a.csv"), PathBuf::from("b.csv")]).is_ok());
+    }
+
+    #[test]
+    fn non_numeric_axes_plot_at_value_positions() {
+        let a = Axis::parse("model.formulation=exact,paper").unwrap();
+        let p = PlotAxis::of(&a);
+        assert_eq!(p.xs, [1.0, 2.0]);
+        assert_eq!(p.label, "model.formulation (1 = exact, 2 = paper)");
+        // Unsorted numbers are drawn sorted.
+        let p = PlotAxis::of(&Axis::parse("controller.kp=80,40,60").unwrap());
+        assert_eq!((p.xs, p.order), (vec![40.0, 60.0, 80.0], vec![1, 2, 0]));
+    }
+}

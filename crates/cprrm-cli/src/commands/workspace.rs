@@ -1,0 +1,985 @@
+//! `cprrm workspace`: where the carrier can be held at all, and where the
+//! reference path leaves that region.
+//!
+//! The numbers come from [`cprrm::workspace`] (static tensions and hold
+//! voltages on a grid over the box, and along the path); this module adds the
+//! command line, the CSV and JSON files, the heatmaps, the HTML page and the
+//! printed summary.
+
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+use anyhow::{anyhow, bail, Context, Result};
+use clap::Args;
+use cprrm::scenario::{Scenario, PAPER_TOML};
+use cprrm::sim::Model;
+use cprrm::workspace::{
+    self, Axis, Field, GridSpec, PathReport, PathSample, PathStretch, WorkspaceMap,
+};
+use rayon::prelude::*;
+use serde_json::{json, Value};
+
+use crate::figures::{self, Figure, HeatmapScale};
+use crate::output::{atomic_write, ensure_dir};
+use crate::report::{self, Page, Section};
+
+/// Most grid points the command accepts (`128^3`): the map of that many
+/// points takes a few seconds, a few hundred MB of memory and of `grid.csv`.
+/// The library's own limit ([`workspace::MAX_GRID_POINTS`]) is higher.
+pub const MAX_POINTS: u128 = 128 * 128 * 128;
+
+/// Most path samples the command accepts.
+pub const MAX_SAMPLES: usize = 1_000_000;
+
+/// Header of `grid.csv`.
+pub const GRID_HEADER: &str =
+    "x,y,z,T1,T2,T3,min_tension,feasible,u1_hold,u2_hold,u3_hold,voltage_margin,holdable";
+
+/// Header of `path.csv` and `path_dynamic.csv`.
+pub const PATH_HEADER: &str = "f,t,x,y,z,T1,T2,T3,min_tension,feasible,u1,u2,u3";
+
+const LONG_ABOUT: &str = "\
+Map where the carrier can be held at rest, and check the reference path.
+
+On a grid over the workspace box (cell centres: x_i = (i + 1/2) d / nx, and
+likewise y in [0, s] and z in [-v, 0]) the static cable tensions solve
+-A^T T = m g e_z. A point is feasible when all three tensions pull (T_i > 0;
+the rigid model lets a cable push, a real one goes slack), and holdable when
+it is feasible, the drums reach it (inverse kinematics) and the hold voltages
+u_i = S_v,i M_i are within the rated voltage. The reference path is sampled
+evenly in time; the ends of every infeasible stretch are located by bisection
+to 1e-9 s. With --dynamic the path is checked again with the reference
+accelerations included, T = -A^-T m (pddot_ref + g e_z), together with the
+feed-forward voltage of eq. (42) along it.
+
+Output in --out (SI units: m, s, N, V; path fraction f in [0, 1] is the
+distance travelled over the path length):
+  grid.csv          one row per grid point, x fastest, then y, then z:
+                    x,y,z [m], T1,T2,T3 [N], min_tension [N], feasible,
+                    u1_hold,u2_hold,u3_hold [V], voltage_margin [V] (rated
+                    minus the largest |u_i|), holdable; the voltage cells are
+                    empty where the inverse kinematics fails
+  path.csv          f, t [s], x,y,z [m], T1,T2,T3 [N], min_tension [N],
+                    feasible, u1,u2,u3 [V] (hold voltages at rest)
+  path_dynamic.csv  the same with the accelerations, u = feed-forward voltage
+                    (with --dynamic)
+  workspace.json    grid, feasible and holdable fractions, the infeasible
+                    stretches of the path (f_start, f_end, t_start_s, t_end_s,
+                    cables, min_tension_n), voltages along the path, figures
+  *.svg, *.png      minimum-tension heatmaps (white = zero = the feasibility
+                    boundary) on horizontal planes at the heights of the path
+                    start, middle and end and on vertical planes at y = s/2
+                    and at the start's y, with the path projected onto them;
+                    the hold-voltage margin at the start height; the minimum
+                    tension along the path
+  workspace.html    the summary, the stretches and the figures in one page
+
+Examples:
+    cprrm workspace
+    cprrm workspace --resolution 81,71,41 --dynamic
+    cprrm workspace --set carrier.mass_kg=0.5 --out heavy/";
+
+/// Options of `cprrm workspace`.
+#[derive(Args, Debug, Clone)]
+#[command(long_about = LONG_ABOUT)]
+pub struct WorkspaceArgs {
+    /// Scenario TOML file [default: the embedded paper case study; see
+    /// `cprrm scenario`].
+    #[arg(long, value_name = "FILE")]
+    pub scenario: Option<PathBuf>,
+    /// Override a scenario key, e.g. `--set carrier.mass_kg=0.5` [kg] or
+    /// `--set trajectory.end_m=[0.4,0.22,-0.1]` [m]; the unit is in the
+    /// key's name. Repeatable.
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    pub set: Vec<String>,
+    /// Grid points per axis over the box: `N` for all three axes, or
+    /// `NX,NY,NZ`; each >= 2, at most 2097152 (128^3) points in all.
+    #[arg(long, value_name = "N|NX,NY,NZ", default_value = "41")]
+    pub resolution: String,
+    /// Samples along the reference path, evenly spaced in time over the
+    /// motion, >= 2 (the default samples the case study's 6.03 s every
+    /// 10 ms).
+    #[arg(long, value_name = "N", default_value_t = 601)]
+    pub samples: usize,
+    /// Also check the path with the reference accelerations included, and
+    /// the feed-forward voltage [V] needed along it (writes
+    /// path_dynamic.csv) [default: off].
+    #[arg(long)]
+    pub dynamic: bool,
+    /// Output directory for grid.csv, path.csv, workspace.json, the figures
+    /// and workspace.html.
+    #[arg(long, value_name = "DIR", default_value = "out/workspace")]
+    pub out: PathBuf,
+    /// Do not print the summary [default: off].
+    #[arg(long, short)]
+    pub quiet: bool,
+}
+
+/// Run `cprrm workspace`.
+///
+/// # Errors
+/// If an option is invalid (the message names it), the scenario does not
+/// load or build, the analysis fails (a singular `A` or torque map), or a
+/// file cannot be written.
+pub fn run(args: &WorkspaceArgs) -> Result<()> {
+    let spec = parse_resolution(&args.resolution)?;
+    if args.samples < 2 {
+        bail!("--samples must be >= 2, got {}", args.samples);
+    }
+    if args.samples > MAX_SAMPLES {
+        bail!(
+            "--samples must be at most {MAX_SAMPLES}, got {}",
+            args.samples
+        );
+    }
+    let (scenario, scenario_text) = load_scenario(args)?;
+    let model = scenario.build()?;
+
+    let wmap = workspace::map(&model, &spec).context("workspace map")?;
+    let stat = workspace::path_feasibility(&model, args.samples, false).context("path check")?;
+    let dynm = if args.dynamic {
+        Some(
+            workspace::path_feasibility(&model, args.samples, true)
+                .context("--dynamic path check")?,
+        )
+    } else {
+        None
+    };
+    let start_point = workspace::evaluate(&model, &model.trajectory.eval(0.0).p)?;
+
+    ensure_dir(&args.out)?;
+    let dir = args.out.as_path();
+    atomic_write(&dir.join("grid.csv"), grid_csv(&wmap).as_bytes())?;
+    atomic_write(&dir.join("path.csv"), path_csv(&stat.samples).as_bytes())?;
+    if let Some(d) = &dynm {
+        atomic_write(
+            &dir.join("path_dynamic.csv"),
+            path_csv(&d.samples).as_bytes(),
+        )?;
+    }
+
+    let figures = write_figures(dir, &model, &wmap, &stat, dynm.as_ref())?;
+
+    let text = summary_text(
+        &scenario,
+        &wmap,
+        &stat,
+        dynm.as_ref(),
+        &start_point.tensions,
+    );
+    let summary = summary_json(
+        &scenario,
+        &wmap,
+        &stat,
+        dynm.as_ref(),
+        &start_point.tensions,
+        &figures,
+        dir,
+    );
+    let json_text = serde_json::to_string_pretty(&summary)? + "\n";
+    atomic_write(&dir.join("workspace.json"), json_text.as_bytes())?;
+
+    let (columns, rows) = stretch_table(&stat, dynm.as_ref());
+    let title = format!("Workspace feasibility: {}", scenario.name);
+    let page = Page {
+        title: &title,
+        sections: vec![
+            Section::Text {
+                heading: "Summary",
+                text: &text,
+            },
+            Section::Table {
+                heading: "Infeasible stretches of the path",
+                columns: &columns,
+                rows: &rows,
+            },
+            Section::Figures {
+                heading: "Figures",
+                figures: &figures,
+            },
+            Section::Numbers {
+                heading: "Key numbers",
+                value: &summary,
+            },
+            Section::Code {
+                heading: "Scenario",
+                text: &scenario_text,
+            },
+        ],
+    };
+    report::write_page(&dir.join("workspace.html"), &page)?;
+
+    if !args.quiet {
+        print!("{text}");
+        println!("wrote {}", dir.display());
+    }
+    Ok(())
+}
+
+/// Parse `--resolution`: `N` or `NX,NY,NZ`, each >= 2, at most
+/// [`MAX_POINTS`] points.
+fn parse_resolution(s: &str) -> Result<GridSpec> {
+    let parts: Vec<&str> = s.split(',').map(str::trim).collect();
+    let bad = || anyhow!("--resolution expects N or NX,NY,NZ (integers >= 2), got `{s}`");
+    let values: Vec<usize> = parts
+        .iter()
+        .map(|p| p.parse::<usize>().map_err(|_| bad()))
+        .collect::<Result<_>>()?;
+    let spec = match values[..] {
+        [n] => {
+            if n < 2 {
+                bail!("--resolution must be >= 2 per axis, got {n}");
+            }
+            GridSpec::uniform(n)
+        }
+        [nx, ny, nz] => {
+            for (axis, n) in [("NX", nx), ("NY", ny), ("NZ", nz)] {
+                if n < 2 {
+                    bail!("--resolution must be >= 2 per axis, got {n} for {axis}");
+                }
+            }
+            GridSpec { nx, ny, nz }
+        }
+        _ => return Err(bad()),
+    };
+    let count = (spec.nx as u128)
+        .saturating_mul(spec.ny as u128)
+        .saturating_mul(spec.nz as u128);
+    if count > MAX_POINTS {
+        bail!(
+            "--resolution {s} gives {} x {} x {} = {count} grid points, more than the limit of \
+             {MAX_POINTS} (128^3)",
+            spec.nx,
+            spec.ny,
+            spec.nz
+        );
+    }
+    Ok(spec)
+}
+
+/// The scenario with the `--set` overrides, and its text for the report.
+fn load_scenario(args: &WorkspaceArgs) -> Result<(Scenario, String)> {
+    let (mut sc, text) = match &args.scenario {
+        Some(path) => {
+            let sc = Scenario::from_file(path)?;
+            let text = std::fs::read_to_string(path)
+                .with_context(|| format!("cannot read {}", path.display()))?;
+            (sc, text)
+        }
+        None => (Scenario::paper(), PAPER_TOML.to_string()),
+    };
+    for kv in &args.set {
+        let (k, v) = kv
+            .split_once('=')
+            .with_context(|| format!("--set expects KEY=VALUE, got `{kv}`"))?;
+        sc.set(k.trim(), v.trim())
+            .with_context(|| format!("--set {kv}"))?;
+    }
+    // With overrides, the report shows the effective scenario.
+    let text = if args.set.is_empty() {
+        text
+    } else {
+        sc.to_toml_string()
+    };
+    Ok((sc, text))
+}
+
+// ---------------------------------------------------------------------------
+// CSV
+// ---------------------------------------------------------------------------
+
+fn push_opt(line: &mut String, v: Option<f64>) {
+    line.push(',');
+    if let Some(v) = v {
+        let _ = write!(line, "{v}");
+    }
+}
+
+fn grid_csv(w: &WorkspaceMap) -> String {
+    let mut s = String::with_capacity(160 * (w.points.len() + 1));
+    s.push_str(GRID_HEADER);
+    s.push('\n');
+    for r in &w.points {
+        let [x, y, z] = r.p;
+        let [t1, t2, t3] = r.tensions;
+        let _ = write!(
+            s,
+            "{x},{y},{z},{t1},{t2},{t3},{},{}",
+            r.min_tension_n, r.feasible
+        );
+        for i in 0..3 {
+            push_opt(&mut s, r.hold_voltage_v.map(|u| u[i]));
+        }
+        push_opt(&mut s, r.voltage_margin_v);
+        let _ = writeln!(s, ",{}", r.holdable);
+    }
+    s
+}
+
+fn path_csv(samples: &[PathSample]) -> String {
+    let mut s = String::with_capacity(200 * (samples.len() + 1));
+    s.push_str(PATH_HEADER);
+    s.push('\n');
+    for r in samples {
+        let [x, y, z] = r.p;
+        let [t1, t2, t3] = r.tensions;
+        let _ = write!(
+            s,
+            "{},{},{x},{y},{z},{t1},{t2},{t3},{},{}",
+            r.f, r.t, r.min_tension_n, r.feasible
+        );
+        for i in 0..3 {
+            push_opt(&mut s, r.voltage.map(|u| u[i]));
+        }
+        s.push('\n');
+    }
+    s
+}
+
+// ---------------------------------------------------------------------------
+// Words
+// ---------------------------------------------------------------------------
+
+/// The smallest tension of each cable of `stretch` over the samples inside
+/// it, for the cables it names.
+fn cable_minima(report: &PathReport, stretch: &PathStretch) -> Vec<(usize, f64)> {
+    stretch
+        .cables
+        .iter()
+        .map(|&c| {
+            let m = report
+                .samples
+                .iter()
+                .filter(|s| s.t >= stretch.t_start_s && s.t <= stretch.t_end_s)
+                .map(|s| s.tensions[c - 1])
+                .fold(f64::INFINITY, f64::min);
+            (c, m)
+        })
+        .collect()
+}
+
+fn join_and(items: &[String]) -> String {
+    match items {
+        [] => String::new(),
+        [a] => a.clone(),
+        [rest @ .., last] => format!("{} and {last}", rest.join(", ")),
+    }
+}
+
+/// `infeasible from 0.0 % to 16.45 % of the path (t = ...): cable 3 would
+/// have to push (min T3 = -0.669 N)`.
+fn stretch_words(report: &PathReport, s: &PathStretch) -> String {
+    let minima = cable_minima(report, s);
+    let cables = join_and(&s.cables.iter().map(|c| c.to_string()).collect::<Vec<_>>());
+    let noun = if s.cables.len() == 1 {
+        "cable"
+    } else {
+        "cables"
+    };
+    let mins = minima
+        .iter()
+        .map(|(c, m)| format!("min T{c} = {m:.3} N"))
+        .collect::<Vec<_>>()
+        .join(", ");
+    format!(
+        "infeasible from {} % to {} % of the path (t = {:.3} s to {:.3} s): {noun} {cables} \
+         would have to push ({mins})",
+        percent(s.f_start),
+        percent(s.f_end),
+        s.t_start_s,
+        s.t_end_s
+    )
+}
+
+/// A path fraction in percent: `0.0`, `16.45`.
+fn percent(f: f64) -> String {
+    let p = 100.0 * f;
+    if p == 0.0 || p == 100.0 {
+        format!("{p:.1}")
+    } else {
+        format!("{p:.2}")
+    }
+}
+
+/// Largest `|u_i|` along the path: (value [V], winch 1-3, sample).
+fn max_voltage(report: &PathReport) -> Option<(f64, usize, &PathSample)> {
+    report
+        .samples
+        .iter()
+        .filter_map(|s| s.voltage.map(|u| (s, u)))
+        .flat_map(|(s, u)| (0..3).map(move |i| (u[i].abs(), i + 1, s)))
+        .max_by(|a, b| a.0.total_cmp(&b.0))
+}
+
+fn path_words(out: &mut String, label: &str, report: &PathReport, rated: f64, what_u: &str) {
+    if report.infeasible.is_empty() {
+        let low = report
+            .samples
+            .iter()
+            .min_by(|a, b| a.min_tension_n.total_cmp(&b.min_tension_n))
+            .expect("a path report has >= 2 samples");
+        let _ = writeln!(
+            out,
+            "{label}: feasible along the whole path (smallest tension {:.3} N at {} % of the path)",
+            low.min_tension_n,
+            percent(low.f)
+        );
+    }
+    for s in &report.infeasible {
+        let _ = writeln!(out, "{label}: {}", stretch_words(report, s));
+    }
+    let missing = report
+        .samples
+        .iter()
+        .filter(|s| s.voltage.is_none())
+        .count();
+    match max_voltage(report) {
+        Some((u, i, s)) => {
+            let verdict = if u <= rated {
+                format!("within the rated {rated} V")
+            } else {
+                format!("above the rated {rated} V")
+            };
+            let _ = writeln!(
+                out,
+                "{label}: {what_u} up to |u{i}| = {u:.3} V (at {} % of the path, t = {:.3} s), \
+                 {verdict}",
+                percent(s.f),
+                s.t
+            );
+        }
+        None => {
+            let _ = writeln!(out, "{label}: no {what_u}: the drums do not reach the path");
+        }
+    }
+    if missing > 0 {
+        let _ = writeln!(
+            out,
+            "{label}: the drums do not reach {missing} of {} samples (no voltage there)",
+            report.samples.len()
+        );
+    }
+}
+
+fn summary_text(
+    sc: &Scenario,
+    w: &WorkspaceMap,
+    stat: &PathReport,
+    dynm: Option<&PathReport>,
+    start_tensions: &[f64; 3],
+) -> String {
+    let g = &w.geometry;
+    let s = &w.spec;
+    let p0 = stat.samples[0].p;
+    let mut out = String::new();
+    let _ = writeln!(
+        out,
+        "scenario {}: {} x {} x {} grid ({} points) over the {} x {} x {} m box",
+        sc.name,
+        s.nx,
+        s.ny,
+        s.nz,
+        w.points.len(),
+        g.d,
+        g.s,
+        g.v
+    );
+    let _ = writeln!(
+        out,
+        "feasible (all three cables pull at rest): {:.2} % of the box volume",
+        100.0 * w.feasible_fraction
+    );
+    let _ = writeln!(
+        out,
+        "holdable (feasible, reachable by the drums, hold voltage within {} V): {:.2} % of the \
+         box volume",
+        w.rated_voltage_v,
+        100.0 * w.holdable_fraction
+    );
+    let frac = |pred: &dyn Fn(&workspace::PointResult) -> bool| {
+        100.0 * w.points.iter().filter(|r| r.feasible && pred(r)).count() as f64
+            / w.points.len() as f64
+    };
+    let unreachable = frac(&|r| r.hold_voltage_v.is_none());
+    let over = frac(&|r| r.voltage_margin_v.is_some_and(|m| m < 0.0));
+    let _ = writeln!(
+        out,
+        "feasible but not holdable: {unreachable:.2} % of the box out of the drums' reach \
+         (inverse kinematics fails), {over:.2} % needing more than {} V",
+        w.rated_voltage_v
+    );
+    let _ = writeln!(
+        out,
+        "path start ({}, {}, {}) m: static T = ({:.4}, {:.4}, {:.4}) N",
+        p0[0], p0[1], p0[2], start_tensions[0], start_tensions[1], start_tensions[2]
+    );
+    path_words(&mut out, "path", stat, w.rated_voltage_v, "hold voltage");
+    if let Some(d) = dynm {
+        path_words(
+            &mut out,
+            "path with accelerations",
+            d,
+            w.rated_voltage_v,
+            "feed-forward voltage",
+        );
+    }
+    out
+}
+
+// ---------------------------------------------------------------------------
+// JSON and the table
+// ---------------------------------------------------------------------------
+
+fn stretch_json(report: &PathReport, s: &PathStretch) -> Value {
+    json!({
+        "f_start": s.f_start,
+        "f_end": s.f_end,
+        "t_start_s": s.t_start_s,
+        "t_end_s": s.t_end_s,
+        "cables": s.cables,
+        "min_tension_n": s.min_tension_n,
+        "cable_min_tension_n": cable_minima(report, s).iter().map(|m| m.1).collect::<Vec<_>>(),
+    })
+}
+
+fn path_json(report: &PathReport, rated: f64) -> Value {
+    let infeasible: Vec<Value> = report
+        .infeasible
+        .iter()
+        .map(|s| stretch_json(report, s))
+        .collect();
+    let infeasible_fraction: f64 = report.infeasible.iter().map(|s| s.f_end - s.f_start).sum();
+    let voltage = max_voltage(report).map(|(u, i, s)| {
+        json!({
+            "max_abs_voltage_v": u,
+            "winch": i,
+            "f": s.f,
+            "t_s": s.t,
+            "within_rated": u <= rated,
+        })
+    });
+    json!({
+        "dynamic": report.dynamic,
+        "infeasible": infeasible,
+        "infeasible_fraction": infeasible_fraction,
+        "voltage": voltage,
+        "samples_unreachable": report.samples.iter().filter(|s| s.voltage.is_none()).count(),
+    })
+}
+
+fn summary_json(
+    sc: &Scenario,
+    w: &WorkspaceMap,
+    stat: &PathReport,
+    dynm: Option<&PathReport>,
+    start_tensions: &[f64; 3],
+    figures: &[Figure],
+    dir: &Path,
+) -> Value {
+    let g = &w.geometry;
+    let rel = |p: &Path| {
+        p.strip_prefix(dir)
+            .unwrap_or(p)
+            .to_string_lossy()
+            .into_owned()
+    };
+    let mut files = vec!["grid.csv", "path.csv"];
+    if dynm.is_some() {
+        files.push("path_dynamic.csv");
+    }
+    files.extend(["workspace.json", "workspace.html"]);
+    json!({
+        "scenario": sc.name,
+        "grid": {
+            "nx": w.spec.nx,
+            "ny": w.spec.ny,
+            "nz": w.spec.nz,
+            "points": w.points.len(),
+            "placement": "cell centres",
+            "x_m": [w.xs[0], w.xs[w.xs.len() - 1]],
+            "y_m": [w.ys[0], w.ys[w.ys.len() - 1]],
+            "z_m": [w.zs[0], w.zs[w.zs.len() - 1]],
+        },
+        "box_m": [g.d, g.s, g.v],
+        "rated_voltage_v": w.rated_voltage_v,
+        "feasible_fraction": w.feasible_fraction,
+        "holdable_fraction": w.holdable_fraction,
+        "path": {
+            "samples": stat.samples.len(),
+            "length_m": stat.length_m,
+            "duration_s": stat.duration_s,
+            "start_m": stat.samples[0].p,
+            "end_m": stat.samples[stat.samples.len() - 1].p,
+            "start_static_tensions_n": start_tensions,
+        },
+        "static": path_json(stat, w.rated_voltage_v),
+        "dynamic": dynm.map(|d| path_json(d, w.rated_voltage_v)),
+        "figures": figures.iter().map(|f| json!({
+            "stem": f.stem,
+            "title": f.title,
+            "svg": rel(&f.svg),
+            "png": rel(&f.png),
+        })).collect::<Vec<_>>(),
+        "files": files,
+    })
+}
+
+fn stretch_table(stat: &PathReport, dynm: Option<&PathReport>) -> (Vec<String>, Vec<Vec<String>>) {
+    let columns = [
+        "check",
+        "from [% of path]",
+        "to [% of path]",
+        "from t [s]",
+        "to t [s]",
+        "cables that push",
+        "min tension [N]",
+    ]
+    .map(String::from)
+    .to_vec();
+    let mut rows = Vec::new();
+    for (label, report) in
+        std::iter::once(("static", stat)).chain(dynm.map(|d| ("with accelerations", d)))
+    {
+        if report.infeasible.is_empty() {
+            rows.push(vec![
+                label.to_string(),
+                "feasible along the whole path".into(),
+                String::new(),
+                String::new(),
+                String::new(),
+                String::new(),
+                String::new(),
+            ]);
+        }
+        for s in &report.infeasible {
+            let mins = cable_minima(report, s)
+                .iter()
+                .map(|(c, m)| format!("T{c} = {m:.4}"))
+                .collect::<Vec<_>>()
+                .join(", ");
+            rows.push(vec![
+                label.to_string(),
+                percent(s.f_start),
+                percent(s.f_end),
+                format!("{:.3}", s.t_start_s),
+                format!("{:.3}", s.t_end_s),
+                join_and(&s.cables.iter().map(|c| c.to_string()).collect::<Vec<_>>()),
+                mins,
+            ]);
+        }
+    }
+    (columns, rows)
+}
+
+// ---------------------------------------------------------------------------
+// Figures
+// ---------------------------------------------------------------------------
+
+/// Most points per line of the path plot (it draws a marker at each).
+const PLOT_POINTS: usize = 150;
+
+/// Quantile of `|value|` above which a heatmap's colours saturate, when the
+/// largest `|value|` exceeds it by more than [`CLIP_RATIO`]: near the cable
+/// plane `z = 0` the tensions grow without bound and would wash out the
+/// rest of the plane. The CSV keeps the true values.
+const CLIP_QUANTILE: f64 = 0.9;
+
+/// See [`CLIP_QUANTILE`].
+const CLIP_RATIO: f64 = 2.0;
+
+/// Clamp `values` to `+-c`, `c` the [`CLIP_QUANTILE`] of `|value|`, when the
+/// largest `|value|` exceeds `CLIP_RATIO c`; return `c` if it clipped. NaN
+/// cells stay NaN.
+fn clip_outliers(mut values: Vec<Vec<f64>>) -> (Vec<Vec<f64>>, Option<f64>) {
+    let mut a: Vec<f64> = values
+        .iter()
+        .flatten()
+        .filter(|v| v.is_finite())
+        .map(|v| v.abs())
+        .collect();
+    if a.is_empty() {
+        return (values, None);
+    }
+    a.sort_by(f64::total_cmp);
+    let q = a[((a.len() - 1) as f64 * CLIP_QUANTILE).round() as usize];
+    let max = a[a.len() - 1];
+    if !(q > 0.0) || max <= CLIP_RATIO * q {
+        return (values, None);
+    }
+    let c = q * 1.25;
+    for v in values.iter_mut().flatten() {
+        if v.is_finite() {
+            *v = v.clamp(-c, c);
+        }
+    }
+    (values, Some(c))
+}
+
+/// A number with 2 significant digits: `3.1`, `12`, `0.047`.
+fn short_number(x: f64) -> String {
+    let digits = (1 - x.abs().log10().floor() as i32).max(0) as usize;
+    format!("{x:.digits$}")
+}
+
+/// A heatmap to draw: a plane of the map, its field and overlays.
+struct HeatJob {
+    stem: String,
+    title: String,
+    axis: Axis,
+    index: usize,
+    field: Field,
+    colorbar: String,
+}
+
+/// The path points inside `[t0, t1]`, with the located ends, as 3-D points.
+fn stretch_points(model: &Model, report: &PathReport, s: &PathStretch) -> Vec<[f64; 3]> {
+    let p = |t: f64| {
+        let p = model.trajectory.eval(t).p;
+        [p.x, p.y, p.z]
+    };
+    let mut pts = vec![p(s.t_start_s)];
+    pts.extend(
+        report
+            .samples
+            .iter()
+            .filter(|x| x.t > s.t_start_s && x.t < s.t_end_s)
+            .map(|x| x.p),
+    );
+    pts.push(p(s.t_end_s));
+    pts
+}
+
+/// All infeasible stretches of `report` as one polyline broken by NaN.
+fn stretches_polyline(model: &Model, report: &PathReport) -> Vec<[f64; 3]> {
+    let mut out = Vec::new();
+    for (k, s) in report.infeasible.iter().enumerate() {
+        if k > 0 {
+            out.push([f64::NAN; 3]);
+        }
+        out.extend(stretch_points(model, report, s));
+    }
+    out
+}
+
+/// Whether two reports have the same infeasible stretches (to 1e-6 of the
+/// path), so that one overlay line shows both.
+fn same_stretches(a: &PathReport, b: &PathReport) -> bool {
+    a.infeasible.len() == b.infeasible.len()
+        && a.infeasible.iter().zip(&b.infeasible).all(|(x, y)| {
+            (x.f_start - y.f_start).abs() < 1e-6
+                && (x.f_end - y.f_end).abs() < 1e-6
+                && x.cables == y.cables
+        })
+}
+
+fn cables_phrase(report: &PathReport) -> String {
+    let mut cables: Vec<usize> = report
+        .infeasible
+        .iter()
+        .flat_map(|s| s.cables.iter().copied())
+        .collect();
+    cables.sort_unstable();
+    cables.dedup();
+    let list = join_and(&cables.iter().map(|c| c.to_string()).collect::<Vec<_>>());
+    if cables.len() == 1 {
+        format!("cable {list} pushes")
+    } else {
+        format!("cables {list} push")
+    }
+}
+
+fn write_figures(
+    dir: &Path,
+    model: &Model,
+    w: &WorkspaceMap,
+    stat: &PathReport,
+    dynm: Option<&PathReport>,
+) -> Result<Vec<Figure>> {
+    let first = stat.samples[0].p;
+    let last = stat.samples[stat.samples.len() - 1].p;
+    let z_mid = 0.5 * (first[2] + last[2]);
+    let half_s = 0.5 * w.geometry.s;
+
+    let mut jobs = Vec::new();
+    for (stem, what, z) in [
+        ("min_tension_z_start", "start", first[2]),
+        ("min_tension_z_mid", "mid", z_mid),
+        ("min_tension_z_end", "end", last[2]),
+    ] {
+        let index = w.nearest(Axis::Z, z);
+        jobs.push(HeatJob {
+            stem: stem.into(),
+            title: format!(
+                "Minimum tension at rest, plane z = {:.3} m (path {what} height)",
+                w.zs[index]
+            ),
+            axis: Axis::Z,
+            index,
+            field: Field::MinTension,
+            colorbar: "minimum tension [N]".into(),
+        });
+    }
+    for (stem, what, y) in [
+        ("min_tension_y_mid", "y = s/2", half_s),
+        ("min_tension_y_start", "the start's y", first[1]),
+    ] {
+        let index = w.nearest(Axis::Y, y);
+        jobs.push(HeatJob {
+            stem: stem.into(),
+            title: format!(
+                "Minimum tension at rest, plane y = {:.3} m ({what})",
+                w.ys[index]
+            ),
+            axis: Axis::Y,
+            index,
+            field: Field::MinTension,
+            colorbar: "minimum tension [N]".into(),
+        });
+    }
+    let index = w.nearest(Axis::Z, first[2]);
+    jobs.push(HeatJob {
+        stem: "voltage_margin_z_start".into(),
+        title: format!(
+            "Hold-voltage margin, plane z = {:.3} m (path start height)",
+            w.zs[index]
+        ),
+        axis: Axis::Z,
+        index,
+        field: Field::VoltageMargin,
+        colorbar: format!("margin {} V - max |u| [V]", w.rated_voltage_v),
+    });
+
+    let path3: Vec<[f64; 3]> = stat.samples.iter().map(|s| s.p).collect();
+    let stat_bad = stretches_polyline(model, stat);
+    let dyn_bad = dynm.map(|d| stretches_polyline(model, d));
+
+    let mut figs: Vec<Figure> = jobs
+        .par_iter()
+        .map(|job| {
+            let slice = w.slice(job.axis, job.index, job.field);
+            let values: Vec<Vec<f64>> = slice
+                .values
+                .iter()
+                .map(|row| row.iter().map(|v| v.unwrap_or(f64::NAN)).collect())
+                .collect();
+            let (values, clip) = clip_outliers(values);
+            let colorbar = match clip {
+                Some(c) => format!("{} (clipped at ±{})", job.colorbar, short_number(c)),
+                None => job.colorbar.clone(),
+            };
+            let (iu, iv, xl, yl) = match job.axis {
+                Axis::Z => (0, 1, "x [m]", "y [m]"),
+                Axis::Y => (0, 2, "x [m]", "z [m]"),
+                Axis::X => (1, 2, "y [m]", "z [m]"),
+            };
+            let project = |pts: &[[f64; 3]]| -> Vec<(f64, f64)> {
+                pts.iter().map(|p| (p[iu], p[iv])).collect()
+            };
+            let mut overlay = vec![("path (projected)".to_string(), project(&path3))];
+            let same = dynm.is_some_and(|d| same_stretches(stat, d));
+            if !stat.infeasible.is_empty() {
+                let when = if same {
+                    "at rest and with accelerations"
+                } else {
+                    "at rest"
+                };
+                overlay.push((
+                    format!("infeasible {when} ({})", cables_phrase(stat)),
+                    project(&stat_bad),
+                ));
+            }
+            if let (Some(d), Some(bad)) = (dynm, &dyn_bad) {
+                if !d.infeasible.is_empty() && !same {
+                    overlay.push((
+                        format!("infeasible with accelerations ({})", cables_phrase(d)),
+                        project(bad),
+                    ));
+                }
+            }
+            figures::heatmap(
+                dir,
+                &job.stem,
+                &job.title,
+                xl,
+                yl,
+                &slice.us,
+                &slice.vs,
+                &values,
+                &colorbar,
+                &overlay,
+                HeatmapScale::Diverging,
+            )
+        })
+        .collect::<Result<_>>()?;
+
+    // At most about PLOT_POINTS markers per line, and always the last sample.
+    let pct = |r: &PathReport| -> Vec<(f64, f64)> {
+        let n = r.samples.len();
+        let step = n.div_ceil(PLOT_POINTS).max(1);
+        (0..n)
+            .filter(|&j| j % step == 0 || j == n - 1)
+            .map(|j| (100.0 * r.samples[j].f, r.samples[j].min_tension_n))
+            .collect()
+    };
+    let mut series = vec![("at rest (static)".to_string(), pct(stat))];
+    if let Some(d) = dynm {
+        series.push(("with the reference accelerations".to_string(), pct(d)));
+    }
+    series.push((
+        "zero (below: a cable pushes)".to_string(),
+        vec![(0.0, 0.0), (100.0, 0.0)],
+    ));
+    figs.push(figures::line_plot(
+        dir,
+        "path_min_tension",
+        "Minimum cable tension along the path",
+        "path fraction [%]",
+        "minimum tension [N]",
+        &series,
+    )?);
+    Ok(figs)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn resolution_forms_and_errors_name_the_option() {
+        assert_eq!(parse_resolution("41").unwrap(), GridSpec::uniform(41));
+        assert_eq!(
+            parse_resolution("5, 6,7").unwrap(),
+            GridSpec {
+                nx: 5,
+                ny: 6,
+                nz: 7
+            }
+        );
+        let e = parse_resolution("1").unwrap_err().to_string();
+        assert_eq!(e, "--resolution must be >= 2 per axis, got 1");
+        let e = parse_resolution("4,1,4").unwrap_err().to_string();
+        assert_eq!(e, "--resolution must be >= 2 per axis, got 1 for NY");
+        for bad in ["", "a", "4,4", "4,4,4,4", "-3", "2.5"] {
+            let e = parse_resolution(bad).unwrap_err().to_string();
+            assert!(e.starts_with("--resolution expects"), "{bad}: {e}");
+        }
+        assert!(parse_resolution("128").is_ok());
+        let e = parse_resolution("129").unwrap_err().to_string();
+        assert!(e.contains("2146689") && e.contains("--resolution"), "{e}");
+        let e = parse_resolution(&format!("{0},{0},2", usize::MAX))
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("more than the limit"), "{e}");
+    }
+
+    #[test]
+    fn percent_and_lists_read_as_words() {
+        assert_eq!(percent(0.0), "0.0");
+        assert_eq!(percent(0.16449), "16.45");
+        assert_eq!(percent(1.0), "100.0");
+        assert_eq!(
+            join_and(&["1".into(), "2".into(), "3".into()]),
+            "1, 2 and 3"
+        );
+    }
+}

@@ -1,0 +1,237 @@
+//! `cprrm workspace`: the feasibility map and the path check of the case
+//! study, end to end through the binary.
+
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicU32, Ordering};
+
+use assert_cmd::Command;
+
+/// A fresh, unique output directory under the system's temp dir.
+fn temp_out(tag: &str) -> PathBuf {
+    static N: AtomicU32 = AtomicU32::new(0);
+    let n = N.fetch_add(1, Ordering::Relaxed);
+    let nanos = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0, |d| d.subsec_nanos());
+    let dir = std::env::temp_dir().join(format!(
+        "cprrm-workspace-{tag}-{}-{n}-{nanos}",
+        std::process::id()
+    ));
+    let _ = std::fs::remove_dir_all(&dir);
+    dir
+}
+
+fn cprrm() -> Command {
+    Command::cargo_bin("cprrm").expect("the cprrm binary is built")
+}
+
+fn read(path: &Path) -> String {
+    std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
+}
+
+#[test]
+fn case_study_map_finds_cable_3_pushing_until_16_5_percent() {
+    let dir = temp_out("default");
+    let out = cprrm()
+        .args(["workspace", "--resolution", "11", "--out"])
+        .arg(&dir)
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "stdout:\n{stdout}\nstderr:\n{stderr}");
+
+    // The words: the fractions and the stretch, from the start to ~16.5 %.
+    assert!(stdout.contains("feasible"), "{stdout}");
+    assert!(stdout.contains("holdable"), "{stdout}");
+    let line = stdout
+        .lines()
+        .find(|l| l.starts_with("path: infeasible from 0.0 % to"))
+        .unwrap_or_else(|| panic!("no infeasible stretch reported:\n{stdout}"));
+    assert!(
+        line.contains("to 16.4") || line.contains("to 16.5"),
+        "{line}"
+    );
+    assert!(line.contains("cable 3"), "{line}");
+    assert!(line.contains("T3 = -0.669 N"), "{line}");
+    assert!(
+        stdout.contains("T = (1.6145, 1.6279, -0.6690) N"),
+        "{stdout}"
+    );
+
+    // grid.csv: a header and 11^3 rows of 13 cells.
+    let grid = read(&dir.join("grid.csv"));
+    let mut lines = grid.lines();
+    assert_eq!(
+        lines.next().unwrap(),
+        "x,y,z,T1,T2,T3,min_tension,feasible,u1_hold,u2_hold,u3_hold,voltage_margin,holdable"
+    );
+    let rows: Vec<&str> = lines.collect();
+    assert_eq!(rows.len(), 1331);
+    assert!(rows.iter().all(|r| r.split(',').count() == 13));
+    assert!(rows.iter().any(|r| r.contains(",true,")));
+    assert!(rows.iter().any(|r| r.contains(",false,")));
+
+    let path = read(&dir.join("path.csv"));
+    assert!(path.starts_with("f,t,x,y,z,T1,T2,T3,min_tension,feasible,u1,u2,u3\n"));
+    assert_eq!(path.lines().count(), 602, "default --samples 601");
+    assert!(!dir.join("path_dynamic.csv").exists());
+
+    // workspace.json: the first stretch ends near 16.5 % of the path.
+    let json: serde_json::Value =
+        serde_json::from_str(&read(&dir.join("workspace.json"))).expect("workspace.json parses");
+    let stretch = &json["static"]["infeasible"][0];
+    let f_end = stretch["f_end"].as_f64().unwrap();
+    assert!((0.160..0.170).contains(&f_end), "f_end = {f_end}");
+    assert_eq!(stretch["f_start"].as_f64(), Some(0.0));
+    assert_eq!(stretch["cables"], serde_json::json!([3]));
+    assert_eq!(json["grid"]["nx"], 11);
+    assert_eq!(json["grid"]["points"], 1331);
+    let feasible = json["feasible_fraction"].as_f64().unwrap();
+    let holdable = json["holdable_fraction"].as_f64().unwrap();
+    assert!(feasible > 0.0 && feasible < 1.0 && holdable <= feasible);
+    assert!(json["dynamic"].is_null());
+
+    // Every figure listed exists, complete.
+    let figures = json["figures"].as_array().unwrap();
+    assert!(figures.len() >= 7, "{figures:?}");
+    for f in figures {
+        let svg = dir.join(f["svg"].as_str().unwrap());
+        let png = dir.join(f["png"].as_str().unwrap());
+        assert!(read(&svg).contains("</svg>"), "{}", svg.display());
+        let bytes = std::fs::read(&png).unwrap();
+        assert!(
+            bytes.starts_with(b"\x89PNG\r\n\x1a\n"),
+            "{} is not a PNG",
+            png.display()
+        );
+    }
+    for f in json["files"].as_array().unwrap() {
+        assert!(dir.join(f.as_str().unwrap()).is_file(), "{f}");
+    }
+    let html = read(&dir.join("workspace.html"));
+    assert!(html.contains("data:image/png;base64,"));
+    assert!(html.contains("16.4") || html.contains("16.5"));
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn resolution_below_two_is_refused_in_one_line() {
+    let dir = temp_out("bad-resolution");
+    let out = cprrm()
+        .args(["workspace", "--resolution", "1", "--out"])
+        .arg(&dir)
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(stderr.trim_end().lines().count(), 1, "{stderr}");
+    assert!(stderr.contains("--resolution"), "{stderr}");
+    assert!(stderr.contains("got 1"), "{stderr}");
+    assert!(!dir.exists(), "nothing is written on a bad option");
+}
+
+#[test]
+fn bad_options_name_themselves() {
+    for (args, needle) in [
+        (vec!["--resolution", "200"], "--resolution"),
+        (vec!["--resolution", "4,4"], "--resolution"),
+        (vec!["--samples", "1"], "--samples"),
+        (vec!["--set", "carrier.mass_kg"], "--set"),
+        (vec!["--set", "carrier.no_such_key=1"], "no_such_key"),
+    ] {
+        let out = cprrm()
+            .arg("workspace")
+            .args(&args)
+            .args(["--out"])
+            .arg(temp_out("bad"))
+            .output()
+            .unwrap();
+        assert!(!out.status.success(), "{args:?}");
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(stderr.trim_end().lines().count(), 1, "{args:?}: {stderr}");
+        assert!(stderr.contains(needle), "{args:?}: {stderr}");
+    }
+}
+
+#[test]
+fn dynamic_writes_the_path_with_accelerations() {
+    let dir = temp_out("dynamic");
+    let out = cprrm()
+        .args([
+            "workspace",
+            "--resolution",
+            "5,6,7",
+            "--samples",
+            "121",
+            "--dynamic",
+            "--quiet",
+            "--out",
+        ])
+        .arg(&dir)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(out.stdout.is_empty(), "--quiet prints nothing");
+    let text = read(&dir.join("path_dynamic.csv"));
+    assert!(text.starts_with("f,t,x,y,z,T1,T2,T3,min_tension,feasible,u1,u2,u3\n"));
+    assert_eq!(text.lines().count(), 122);
+    assert_eq!(read(&dir.join("grid.csv")).lines().count(), 5 * 6 * 7 + 1);
+    let json: serde_json::Value = serde_json::from_str(&read(&dir.join("workspace.json"))).unwrap();
+    let d = &json["dynamic"];
+    assert_eq!(d["dynamic"], true);
+    let f_end = d["infeasible"][0]["f_end"].as_f64().unwrap();
+    assert!((0.160..0.170).contains(&f_end), "f_end = {f_end}");
+    assert!(d["voltage"]["max_abs_voltage_v"].as_f64().unwrap() > 0.0);
+    assert!(json["files"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .any(|f| f == "path_dynamic.csv"));
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn heavier_carrier_via_set_changes_no_static_feasibility() {
+    // Static feasibility is a direction question: -A^T T = m g e_z scales T
+    // with m, so the map's fractions do not depend on the mass.
+    let run = |extra: &[&str]| {
+        let dir = temp_out("mass");
+        let out = cprrm()
+            .args([
+                "workspace",
+                "--resolution",
+                "6",
+                "--samples",
+                "51",
+                "--quiet",
+            ])
+            .args(extra)
+            .arg("--out")
+            .arg(&dir)
+            .output()
+            .unwrap();
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let json: serde_json::Value =
+            serde_json::from_str(&read(&dir.join("workspace.json"))).unwrap();
+        let _ = std::fs::remove_dir_all(&dir);
+        json
+    };
+    let base = run(&[]);
+    let heavy = run(&["--set", "carrier.mass_kg=0.638"]);
+    assert_eq!(base["feasible_fraction"], heavy["feasible_fraction"]);
+    let t = |j: &serde_json::Value| {
+        j["static"]["infeasible"][0]["min_tension_n"]
+            .as_f64()
+            .unwrap()
+    };
+    assert!((t(&heavy) - 2.0 * t(&base)).abs() < 1e-9, "T scales with m");
+}
