@@ -385,6 +385,18 @@ fn invert_monotone<W: Winch + ?Sized>(
     Ok(x)
 }
 
+/// Capacity of a layered drum: 1 to 10000 layers.
+pub(crate) fn check_layers(layers: u32) -> Result<(), WinchError> {
+    if layers == 0 || layers > 10_000 {
+        return Err(WinchError::InvalidParameter {
+            name: "layers",
+            requirement: "between 1 and 10000",
+            value: layers as f64,
+        });
+    }
+    Ok(())
+}
+
 /// A checked, strictly positive, finite parameter.
 pub(crate) fn positive(name: &'static str, value: f64) -> Result<f64, WinchError> {
     if value.is_finite() && value > 0.0 {

@@ -5,7 +5,7 @@
 //! is constant too. At each layer change `R`, `lw` and `gamma` jump: this is the
 //! "jumpy" winch that the paper rejects. The wound length `s` is continuous.
 
-use super::{positive, Guide, Region, Winch, WinchError, WinchState};
+use super::{check_layers, positive, Guide, Region, Winch, WinchError, WinchState};
 use std::f64::consts::TAU;
 
 /// Standard circular drum wound in radial layers of one turn each.
@@ -29,13 +29,7 @@ impl MultiLayerDrum {
     ) -> Result<Self, WinchError> {
         let r0 = positive("r0_m", r0_m)?;
         let dc = positive("cable_diameter_m", cable_diameter_m)?;
-        if layers == 0 || layers > 10_000 {
-            return Err(WinchError::InvalidParameter {
-                name: "layers",
-                requirement: "between 1 and 10000",
-                value: layers as f64,
-            });
-        }
+        check_layers(layers)?;
         let guide = Guide::new(guide_point_m, r0 + layers as f64 * dc)?;
         Ok(Self {
             r0,

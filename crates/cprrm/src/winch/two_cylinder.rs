@@ -20,7 +20,7 @@
 //! From these, `d theta/du = 1 - R_u / sqrt(|G|^2 - R^2)` and the identity
 //! `d(s + lw)/d theta = R` holds exactly.
 
-use super::{positive, Accounting, Guide, Region, Winch, WinchError, WinchState};
+use super::{check_layers, positive, Accounting, Guide, Region, Winch, WinchError, WinchState};
 use std::f64::consts::PI;
 
 /// The paper's two-cylinder winch.
@@ -58,13 +58,7 @@ impl TwoCylinderWinch {
     ) -> Result<Self, WinchError> {
         let r0 = positive("r0_m", r0_m)?;
         let dc = positive("cable_diameter_m", cable_diameter_m)?;
-        if layers == 0 || layers > 10_000 {
-            return Err(WinchError::InvalidParameter {
-                name: "layers",
-                requirement: "between 1 and 10000",
-                value: layers as f64,
-            });
-        }
+        check_layers(layers)?;
         let r_max = r0 + layers as f64 * dc;
         let guide = Guide::new(guide_point_m, r_max)?;
         let mut w = Self {
