@@ -341,9 +341,25 @@ impl Dynamics {
         u: &Vector3<f64>,
         pdot_ref: &Vector3<f64>,
     ) -> Result<RigidEval, DynamicsError> {
-        let acc = self.kin.accounting;
         let a = self.kin.geometry.jacobian(p);
-        let a_inv = self.a_inverse(t, &a)?;
+        self.rigid_with_jacobian(t, p, &a, st, thetadot, u, pdot_ref)
+    }
+
+    /// [`Dynamics::rigid`] with `A = d rho/dp` at `p` already known (the
+    /// forward kinematics returns it).
+    #[allow(clippy::too_many_arguments)]
+    pub fn rigid_with_jacobian(
+        &self,
+        t: f64,
+        p: &Vector3<f64>,
+        a: &Matrix3<f64>,
+        st: &WinchStates,
+        thetadot: &Vector3<f64>,
+        u: &Vector3<f64>,
+        pdot_ref: &Vector3<f64>,
+    ) -> Result<RigidEval, DynamicsError> {
+        let acc = self.kin.accounting;
+        let a_inv = self.a_inverse(t, a)?;
         let b = Vector3::from_fn(|i, _| st[i].b(acc));
         let db = Vector3::from_fn(|i, _| st[i].db(acc));
         let pdot = -(a_inv * b.component_mul(thetadot));

@@ -175,12 +175,21 @@ impl Kinematics {
         st: &WinchStates,
         guess: &Vector3<f64>,
     ) -> Result<Vector3<f64>, KinematicsError> {
+        self.fk_states_jacobian(st, guess).map(|(p, _)| p)
+    }
+
+    /// [`Kinematics::fk_states`] that also returns `A` at the solution.
+    pub fn fk_states_jacobian(
+        &self,
+        st: &WinchStates,
+        guess: &Vector3<f64>,
+    ) -> Result<(Vector3<f64>, Matrix3<f64>), KinematicsError> {
         let target = Vector3::new(
             self.lengths[0] - st[0].taken_up(self.accounting),
             self.lengths[1] - st[1].taken_up(self.accounting),
             self.lengths[2] - st[2].taken_up(self.accounting),
         );
-        self.fk_lengths(&target, guess)
+        self.fk_lengths_jacobian(&target, guess)
     }
 
     /// Solve `rho(p) = target` [m] by Newton from `guess`, with a step limit
@@ -190,6 +199,15 @@ impl Kinematics {
         target: &Vector3<f64>,
         guess: &Vector3<f64>,
     ) -> Result<Vector3<f64>, KinematicsError> {
+        self.fk_lengths_jacobian(target, guess).map(|(p, _)| p)
+    }
+
+    /// [`Kinematics::fk_lengths`] that also returns `A` at the solution.
+    pub fn fk_lengths_jacobian(
+        &self,
+        target: &Vector3<f64>,
+        guess: &Vector3<f64>,
+    ) -> Result<(Vector3<f64>, Matrix3<f64>), KinematicsError> {
         const MAX_ITER: usize = 50;
         let mut p = *guess;
         let mut residual = f64::INFINITY;
@@ -202,7 +220,7 @@ impl Kinematics {
             }
             if residual <= FK_TOLERANCE_M {
                 self.check_box(&p)?;
-                return Ok(p);
+                return Ok((p, a));
             }
             // Closed-form 3x3 inverse (cheaper than a general LU).
             let Some(a_inv) = a.try_inverse() else {
@@ -221,7 +239,7 @@ impl Kinematics {
             if it > 5 && residual < 1e-11 && dp.norm() < 1e-15 {
                 // Round-off floor: accept.
                 self.check_box(&p)?;
-                return Ok(p);
+                return Ok((p, self.geometry.jacobian(&p)));
             }
         }
         Err(KinematicsError::NotConverged {

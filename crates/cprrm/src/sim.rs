@@ -414,10 +414,10 @@ impl System<'_> {
     fn reference_angles(
         &mut self,
         p_ref: &Vector3<f64>,
+        rho: &Vector3<f64>,
     ) -> Result<(Vector3<f64>, WinchStates), DynamicsError> {
         let kin = &self.model.dynamics.kin;
         kin.check_box(p_ref)?;
-        let rho = kin.geometry.rho(p_ref);
         let acc = kin.accounting;
         let mut out = [None; 3];
         for i in 0..3 {
@@ -456,8 +456,12 @@ impl System<'_> {
         let st = self.states(y)?;
         self.hint = st;
         let r = model.trajectory.eval(t);
-        let (theta_ref, st_ref) = self.reference_angles(&r.p)?;
-        let thetadot_ref = dynamics.kin.winch_rates(&r.p, &st_ref, &r.pdot);
+        let (rho_ref, a_ref) = dynamics.kin.geometry.rho_jacobian(&r.p);
+        let (theta_ref, st_ref) = self.reference_angles(&r.p, &rho_ref)?;
+        // thetadot_ref = -diag(1/B) A pdot_ref (`Kinematics::winch_rates`).
+        let ap_ref = a_ref * r.pdot;
+        let thetadot_ref =
+            Vector3::from_fn(|i, _| -ap_ref[i] / st_ref[i].b(dynamics.kin.accounting));
         let zoff = if self.elastic.is_some() { 12 } else { 6 };
         let z = &y[zoff..zoff + self.nz];
         let ctrl = model
@@ -467,24 +471,18 @@ impl System<'_> {
             None => {
                 // Predict from the last solution to save a Newton step.
                 let guess = self.p_guess + self.pdot_guess * (t - self.t_guess);
-                let p = match dynamics.kin.fk_states(&st, &guess) {
-                    Ok(p) => p,
-                    Err(_) => dynamics.kin.fk_states(&st, &self.p_guess)?,
+                let (p, a) = match dynamics.kin.fk_states_jacobian(&st, &guess) {
+                    Ok(pa) => pa,
+                    Err(_) => dynamics.kin.fk_states_jacobian(&st, &self.p_guess)?,
                 };
-                let ev = dynamics.rigid(t, &p, &st, &thetadot, &ctrl.u, &r.pdot)?;
+                let ev =
+                    dynamics.rigid_with_jacobian(t, &p, &a, &st, &thetadot, &ctrl.u, &r.pdot)?;
                 self.p_guess = p;
                 self.pdot_guess = ev.pdot;
                 self.t_guess = t;
-                let residual = {
-                    let rho = dynamics.kin.geometry.rho(&p);
-                    (0..3)
-                        .map(|i| {
-                            (rho[i] + st[i].taken_up(dynamics.kin.accounting)
-                                - dynamics.kin.lengths[i])
-                                .abs()
-                        })
-                        .fold(0.0, f64::max)
-                };
+                // The bookkeeping residual is a diagnostic of the samples
+                // only (see `bookkeeping_residual`), not of every stage.
+                let residual = f64::NAN;
                 Ok(Eval {
                     st,
                     p,
@@ -731,6 +729,16 @@ impl Reducer {
     }
 }
 
+/// `max_i |rho_i(p) + w_i + lw_i - L_i|` [m]: how well a rigid-cable
+/// sample keeps the cable-length bookkeeping.
+fn bookkeeping_residual(model: &Model, ev: &Eval) -> f64 {
+    let kin = &model.dynamics.kin;
+    let rho = kin.geometry.rho(&ev.p);
+    (0..3)
+        .map(|i| (rho[i] + ev.st[i].taken_up(kin.accounting) - kin.lengths[i]).abs())
+        .fold(0.0, f64::max)
+}
+
 fn sample_of(model: &Model, t: f64, y: &[f64], ev: &Eval) -> Result<Sample, DynamicsError> {
     let dynamics = &model.dynamics;
     let r = model.trajectory.eval(t);
@@ -881,6 +889,10 @@ fn run_inner(
     progress: &mut dyn FnMut(f64),
 ) -> RunOutput {
     let mut trace = Trace::default();
+    if record {
+        let n = (model.t_end_s / model.dt_out_s).ceil() as usize + 2;
+        trace.samples.reserve(n.min(1 << 24));
+    }
     let mut reducer = Reducer::new();
     let elastic = matches!(model.cable, CableModel::Elastic(_));
     let (result, regions0, switches, t_reached) = match new_system(model) {
@@ -902,7 +914,10 @@ fn run_inner(
                 model.t_end_s,
                 model.dt_out_s,
                 |sys, t, y| {
-                    let ev = sys.evaluate(t, y)?;
+                    let mut ev = sys.evaluate(t, y)?;
+                    if !elastic {
+                        ev.residual = bookkeeping_residual(sys.model, &ev);
+                    }
                     let s = sample_of(sys.model, t, y, &ev)?;
                     reducer.push(&s, ev.cond, ev.residual, elastic);
                     if let Some(pw) = power.as_deref_mut() {

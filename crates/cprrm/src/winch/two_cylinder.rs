@@ -23,6 +23,19 @@
 use super::{check_layers, positive, Accounting, Guide, Region, Winch, WinchError, WinchState};
 use std::f64::consts::PI;
 
+/// `(sin, cos)` of `u + d` from those of `u`, for a tiny `d` (a Newton
+/// correction): second order in `d`, so the error is below `d^3/6`. Falls back
+/// to `sin_cos` when `d` is not tiny.
+fn rotate(sin_u: f64, cos_u: f64, d: f64) -> (f64, f64) {
+    if d.abs() > 1e-5 {
+        // Not reached from converged Newton steps; kept exact regardless.
+        let (sd, cd) = d.sin_cos();
+        return (sin_u * cd + cos_u * sd, cos_u * cd - sin_u * sd);
+    }
+    let h = 0.5 * d * d;
+    (sin_u * (1.0 - h) + cos_u * d, cos_u * (1.0 - h) - sin_u * d)
+}
+
 /// The paper's two-cylinder winch.
 #[derive(Debug, Clone, PartialEq)]
 pub struct TwoCylinderWinch {
@@ -146,19 +159,28 @@ impl TwoCylinderWinch {
 
     /// [`Self::u_of_theta`] with an optional Newton start `u_start`.
     fn u_of_theta_from(&self, theta: f64, j: usize, u_start: Option<f64>) -> f64 {
+        self.u_of_theta_sc(theta, j, u_start).0
+    }
+
+    /// `u(theta)` on arc `j` with `(sin u, cos u)` (on even arcs `(0, 1)`,
+    /// unused). On odd arcs: Newton on `theta(u) = u - asin(R/|G|) + off`,
+    /// whose slope `1 - R_u/q` lies in `[1 - c/q, 1 + c/q]`.
+    fn u_of_theta_sc(&self, theta: f64, j: usize, u_start: Option<f64>) -> (f64, f64, f64) {
         let g = self.guide.dist;
         let off = self.arc_asin[0];
         if j % 2 == 0 {
-            return theta + self.arc_asin[j] - off;
+            return (theta + self.arc_asin[j] - off, 0.0, 1.0);
         }
-        // theta(u) = u - asin(R/g) + off, d theta/du = 1 - R_u/q in
-        // [1 - c/q, 1 + c/q]: Newton converges in a few steps.
-        // Start from the mid-arc radius; the fixed point moves by at most
-        // asin(2c/|G|) over the arc, so Newton needs 2-4 steps.
+        let c = self.c();
+        let rj = self.r_arc(j);
+        // The fixed point moves by at most asin(2c/|G|) over the arc from the
+        // start guess, so a cold Newton needs 2-4 steps, a warm one 1.
         let mut u = u_start.unwrap_or(theta + self.arc_asin[j] - off);
         let mut last = f64::INFINITY;
         for _ in 0..12 {
-            let (r, ru, _) = self.r_of_u(u, j);
+            let (sn, co) = u.sin_cos();
+            let r = rj + c * co;
+            let ru = -c * sn;
             let q = (g * g - r * r).sqrt();
             let f = u - (r / g).asin() + off - theta;
             let du = f / (1.0 - ru / q);
@@ -166,21 +188,36 @@ impl TwoCylinderWinch {
             // The next error is about (c/2q) du^2 <= 1e-3 du^2: below 1e-16
             // once |du| < 3e-7. Also stop at the round-off floor.
             if du.abs() <= 3e-7 || du.abs() >= last {
-                break;
+                let (sn, co) = rotate(sn, co, -du);
+                return (u, sn, co);
             }
             last = du.abs();
         }
-        u
+        let (sn, co) = u.sin_cos();
+        (u, sn, co)
     }
 
     /// The full state at spiral parameter `u` on arc `j` (with `theta` =
     /// `theta(u)` already known).
     fn state_at_u(&self, theta: f64, u: f64, j: usize) -> WinchState {
+        let (sn, co) = if j % 2 == 1 { u.sin_cos() } else { (0.0, 1.0) };
+        self.state_at_u_sc(theta, u, j, (sn, co), None)
+    }
+
+    /// [`Self::state_at_u`] with `(sin u, cos u)` known and, optionally,
+    /// `asin(R/|G|)` (which `theta(u)` already holds: `u + off - theta`).
+    fn state_at_u_sc(
+        &self,
+        theta: f64,
+        u: f64,
+        j: usize,
+        (sin_u, cos_u): (f64, f64),
+        asin_r: Option<f64>,
+    ) -> WinchState {
         let c = self.c();
         let rj = self.r_arc(j);
         let odd = j % 2 == 1;
         let g = self.guide.dist;
-        let (sin_u, cos_u) = if odd { u.sin_cos() } else { (0.0, 1.0) };
         let (r, r_u, r_uu) = if odd {
             (rj + c * cos_u, -c * sin_u, -c * cos_u)
         } else {
@@ -189,7 +226,7 @@ impl TwoCylinderWinch {
         let q = (g * g - r * r).sqrt();
         let gamma = self.guide.offset
             + if odd {
-                (r / g).asin()
+                asin_r.unwrap_or_else(|| (r / g).asin())
             } else {
                 self.arc_asin[j]
             };
@@ -250,7 +287,9 @@ impl Winch for TwoCylinderWinch {
     }
 
     fn eval_on_arc(&self, theta: f64, arc: usize) -> WinchState {
-        self.state_at_u(theta, self.u_of_theta(theta, arc), arc)
+        let (u, sn, co) = self.u_of_theta_sc(theta, arc, None);
+        let asin_r = u + self.arc_asin[0] - theta;
+        self.state_at_u_sc(theta, u, arc, (sn, co), Some(asin_r))
     }
 
     fn eval_on_arc_near(&self, theta: f64, arc: usize, hint: &WinchState) -> WinchState {
@@ -283,6 +322,7 @@ impl Winch for TwoCylinderWinch {
         } else {
             hint.theta + self.arc_asin[j] - off
         };
+        let mut sc = (0.0, 1.0);
         if !odd && acc == Accounting::Exact {
             // s is linear and lw constant on a con arc.
             let lw = (g * g - rj * rj).sqrt();
@@ -292,6 +332,7 @@ impl Winch for TwoCylinderWinch {
             let mut converged = false;
             for _ in 0..20 {
                 let (sn, co) = if odd { u.sin_cos() } else { (0.0, 1.0) };
+                sc = (sn, co);
                 let (r, r_u) = if odd {
                     (rj + c * co, -c * sn)
                 } else {
@@ -323,6 +364,7 @@ impl Winch for TwoCylinderWinch {
                 // so |du| < 3e-8 leaves an error below 2e-16.
                 if du.abs() <= 3e-8 {
                     converged = true;
+                    sc = rotate(sc.0, sc.1, -du);
                     break;
                 }
             }
@@ -335,8 +377,12 @@ impl Winch for TwoCylinderWinch {
         if !(u >= lo - tol && u <= hi + tol) {
             return None;
         }
-        let theta = self.theta_of_u(u, j);
-        Some(self.state_at_u(theta, u, j))
+        if !odd {
+            return Some(self.state_at_u(self.theta_of_u(u, j), u, j));
+        }
+        let asin_r = ((rj + self.c() * sc.1) / g).asin();
+        let theta = u - asin_r + off;
+        Some(self.state_at_u_sc(theta, u, j, sc, Some(asin_r)))
     }
 
     fn theta_from_wound(&self, s: f64) -> Result<f64, WinchError> {
