@@ -151,17 +151,6 @@ impl TwoCylinderWinch {
         PI * (jf * self.r0 + self.c() * jf * (jf - 1.0) / 2.0) + self.r_arc(j) * (u - jf * PI)
     }
 
-    /// `u` for a given `theta` on arc `j` (safeguarded Newton; explicit on
-    /// even arcs).
-    fn u_of_theta(&self, theta: f64, j: usize) -> f64 {
-        self.u_of_theta_from(theta, j, None)
-    }
-
-    /// [`Self::u_of_theta`] with an optional Newton start `u_start`.
-    fn u_of_theta_from(&self, theta: f64, j: usize, u_start: Option<f64>) -> f64 {
-        self.u_of_theta_sc(theta, j, u_start).0
-    }
-
     /// `u(theta)` on arc `j` with `(sin u, cos u)` (on even arcs `(0, 1)`,
     /// unused). On odd arcs: Newton on `theta(u) = u - asin(R/|G|) + off`,
     /// whose slope `1 - R_u/q` lies in `[1 - c/q, 1 + c/q]`.
@@ -296,7 +285,10 @@ impl Winch for TwoCylinderWinch {
         // d u/d theta = 1/theta_u = ds/dtheta / r_j: predict u linearly.
         let start =
             (hint.arc == arc).then(|| hint.u + (theta - hint.theta) * hint.ds / self.r_arc(arc));
-        self.state_at_u(theta, self.u_of_theta_from(theta, arc, start), arc)
+        let (u, sn, co) = self.u_of_theta_sc(theta, arc, start);
+        // At the converged u, theta = u - asin(R/|G|) + off holds.
+        let asin_r = u + self.arc_asin[0] - theta;
+        self.state_at_u_sc(theta, u, arc, (sn, co), Some(asin_r))
     }
 
     /// Newton in the spiral parameter `u` (no inner inversion of
