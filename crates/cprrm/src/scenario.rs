@@ -455,10 +455,10 @@ pub struct SimulationSection {
     pub method: MethodKind,
     /// RK4 step \[s\], > 0 (default 1e-4); used only by `rk4`.
     pub rk4_step_s: f64,
-    /// Dormand-Prince relative tolerance [-], > 0 (default 1e-6: carrier
-    /// positions agree with an rtol 1e-11 run to 2e-10 m).
+    /// Dormand-Prince relative tolerance [-], > 0 (default 1e-5: carrier
+    /// positions agree with an rtol 1e-11 run to 2e-9 m, voltages to 3e-5 V).
     pub rtol: f64,
-    /// Dormand-Prince absolute tolerance [state units], > 0 (default 1e-8).
+    /// Dormand-Prince absolute tolerance [state units], > 0 (default 1e-7).
     pub atol: f64,
     /// Dormand-Prince largest step \[s\], > 0 (default 0.01).
     pub max_step_s: f64,
@@ -474,8 +474,8 @@ impl Default for SimulationSection {
             output_interval_s: 1e-3,
             method: MethodKind::Dopri5,
             rk4_step_s: 1e-4,
-            rtol: 1e-6,
-            atol: 1e-8,
+            rtol: 1e-5,
+            atol: 1e-7,
             max_step_s: DpOptions::default().h_max,
             max_trace_mib: 2048,
         }
@@ -1423,8 +1423,8 @@ mod tests {
         assert_eq!(
             model.method,
             Method::DormandPrince(DpOptions {
-                rtol: 1e-6,
-                atol: 1e-8,
+                rtol: 1e-5,
+                atol: 1e-7,
                 h_max: 0.01,
                 ..DpOptions::default()
             })

@@ -1142,7 +1142,7 @@ pub(crate) mod tests {
 
     #[test]
     fn default_tolerance_matches_a_tight_run() {
-        // The scenario default (rtol 1e-6, atol 1e-8) against rtol 1e-11.
+        // The scenario default (rtol 1e-5, atol 1e-7) against rtol 1e-11.
         let default = run(&crate::scenario::Scenario::paper().build().unwrap(), true);
         let tight = run(
             &paper_model(Formulation::Exact, CableModel::Rigid, dp(1e-11)),
@@ -1156,7 +1156,7 @@ pub(crate) mod tests {
             worst_u = worst_u.max((Vector3::from(a.u) - Vector3::from(b.u)).amax());
         }
         assert!(
-            worst_p < 1e-9 && worst_u < 1e-5,
+            worst_p < 1e-8 && worst_u < 1e-4,
             "position {worst_p:e} m, voltage {worst_u:e} V"
         );
     }

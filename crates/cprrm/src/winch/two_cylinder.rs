@@ -310,7 +310,9 @@ impl Winch for TwoCylinderWinch {
         let rj = self.r_arc(j);
         let odd = j % 2 == 1;
         let mut u = if hint.arc == j {
-            hint.u
+            // Predict from the hint: d(w + lw)/du = B dtheta/du = B r_j / s'.
+            let slope = hint.b(acc) * rj / hint.ds;
+            hint.u + (len - hint.taken_up(acc)) / slope
         } else {
             hint.theta + self.arc_asin[j] - off
         };
