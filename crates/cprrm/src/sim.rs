@@ -739,11 +739,22 @@ fn bookkeeping_residual(model: &Model, ev: &Eval) -> f64 {
         .fold(0.0, f64::max)
 }
 
-fn sample_of(model: &Model, t: f64, y: &[f64], ev: &Eval) -> Result<Sample, DynamicsError> {
+/// The sample at `t`. Without `full`, the reference torques (which only the
+/// trace shows) are left at zero.
+fn sample_of(
+    model: &Model,
+    t: f64,
+    y: &[f64],
+    ev: &Eval,
+    full: bool,
+) -> Result<Sample, DynamicsError> {
     let dynamics = &model.dynamics;
     let r = model.trajectory.eval(t);
-    let m_ref =
-        dynamics.reference_torques(t, &r.p, &r.pdot, &r.pddot, &ev.st_ref, &ev.thetadot_ref)?;
+    let m_ref = if full {
+        dynamics.reference_torques(t, &r.p, &r.pdot, &r.pddot, &ev.st_ref, &ev.thetadot_ref)?
+    } else {
+        Vector3::zeros()
+    };
     let a3 = |v: &Vector3<f64>| [v[0], v[1], v[2]];
     let f3 = |f: &dyn Fn(usize) -> f64| [f(0), f(1), f(2)];
     let omega = [y[3], y[4], y[5]];
@@ -918,7 +929,7 @@ fn run_inner(
                     if !elastic {
                         ev.residual = bookkeeping_residual(sys.model, &ev);
                     }
-                    let s = sample_of(sys.model, t, y, &ev)?;
+                    let s = sample_of(sys.model, t, y, &ev, record)?;
                     reducer.push(&s, ev.cond, ev.residual, elastic);
                     if let Some(pw) = power.as_deref_mut() {
                         if !elastic {

@@ -53,6 +53,8 @@ pub struct TwoCylinderWinch {
     /// `asin(r_j/|G|)` per arc: the constant part of `theta(u)` on con arcs
     /// and the Newton start on smvar arcs.
     arc_asin: Vec<f64>,
+    /// `sqrt(|G|^2 - r_j^2)` per arc: the free length on con arcs.
+    arc_q: Vec<f64>,
 }
 
 impl TwoCylinderWinch {
@@ -82,7 +84,11 @@ impl TwoCylinderWinch {
             guide_point: guide_point_m,
             junctions: Vec::new(),
             arc_asin: Vec::new(),
+            arc_q: Vec::new(),
         };
+        w.arc_q = (0..=2 * layers as usize)
+            .map(|j| (w.guide.dist.powi(2) - w.r_arc(j).powi(2)).sqrt())
+            .collect();
         w.arc_asin = (0..=2 * layers as usize)
             .map(|j| (w.r_arc(j) / w.guide.dist).asin())
             .collect();
@@ -203,32 +209,39 @@ impl TwoCylinderWinch {
         (sin_u, cos_u): (f64, f64),
         asin_r: Option<f64>,
     ) -> WinchState {
-        let c = self.c();
         let rj = self.r_arc(j);
-        let odd = j % 2 == 1;
-        let g = self.guide.dist;
-        let (r, r_u, r_uu) = if odd {
-            (rj + c * cos_u, -c * sin_u, -c * cos_u)
-        } else {
-            (rj, 0.0, 0.0)
-        };
-        let q = (g * g - r * r).sqrt();
-        let gamma = self.guide.offset
-            + if odd {
-                asin_r.unwrap_or_else(|| (r / g).asin())
-            } else {
-                self.arc_asin[j]
+        if j % 2 == 0 {
+            // con: everything but the wound length is constant.
+            return WinchState {
+                theta,
+                u,
+                r: rj,
+                dr: 0.0,
+                ddr: 0.0,
+                lw: self.arc_q[j],
+                dlw: 0.0,
+                ddlw: 0.0,
+                gamma: self.guide.offset + self.arc_asin[j],
+                dgamma: 0.0,
+                s: self.s_of_u(u, j),
+                ds: rj,
+                dds: 0.0,
+                region: Region::Con,
+                arc: j,
             };
+        }
+        // smvar (odd arc): centre (c, 0).
+        let c = self.c();
+        let g = self.guide.dist;
+        let (r, r_u, r_uu) = (rj + c * cos_u, -c * sin_u, -c * cos_u);
+        let q = (g * g - r * r).sqrt();
+        let gamma = self.guide.offset + asin_r.unwrap_or_else(|| (r / g).asin());
         // lw = -P.t + q; on odd arcs P.t = -c sin u.
-        let lw = if odd { c * sin_u + q } else { q };
+        let lw = c * sin_u + q;
         // q_u = -R R_u / q.
         let q_u = -r * r_u / q;
         let q_uu = -(r_u * r_u + r * r_uu) / q - r * r * r_u * r_u / (q * q * q);
-        let (lw_u, lw_uu) = if odd {
-            (c * cos_u + q_u, -c * sin_u + q_uu)
-        } else {
-            (0.0, 0.0)
-        };
+        let (lw_u, lw_uu) = (c * cos_u + q_u, -c * sin_u + q_uu);
         // theta_u = 1 - R_u/q, theta_uu = -(R_uu/q + R R_u^2/q^3).
         let th_u = 1.0 - r_u / q;
         let th_uu = -(r_uu / q + r * r_u * r_u / (q * q * q));
@@ -248,7 +261,7 @@ impl TwoCylinderWinch {
             s: self.s_of_u(u, j),
             ds: d1(rj),
             dds: d2(rj, 0.0),
-            region: if odd { Region::Smvar } else { Region::Con },
+            region: Region::Smvar,
             arc: j,
         }
     }
@@ -319,7 +332,7 @@ impl Winch for TwoCylinderWinch {
         let mut sc = (0.0, 1.0);
         if !odd && acc == Accounting::Exact {
             // s is linear and lw constant on a con arc.
-            let lw = (g * g - rj * rj).sqrt();
+            let lw = self.arc_q[j];
             u = j as f64 * PI + (len - lw - self.s_of_u(j as f64 * PI, j)) / rj;
         } else {
             let c = self.c();
