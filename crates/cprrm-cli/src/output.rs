@@ -5,7 +5,6 @@
 //! interrupted run never leaves a truncated one under the final name.
 
 use cprrm::sim::Trace;
-use std::fmt::Write as _;
 use std::fs::{self, File, OpenOptions};
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -137,17 +136,32 @@ region1,region2,region3";
 
 /// The trace as CSV text, with the [`TRACE_HEADER`] columns (SI units; floats in shortest round-trip form).
 pub fn trace_csv(trace: &Trace) -> String {
-    let mut s = String::with_capacity(64 + trace.samples.len() * 900);
+    let mut s = String::with_capacity(64 + trace.samples.len() * 1100);
     s.push_str(TRACE_HEADER);
     s.push('\n');
+    let mut buf = ryu::Buffer::new();
+    // Shortest round-trip form (ryu), as std's `Display` gives, but faster;
+    // non-finite values (never produced by a completed sample) as `nan`/`inf`.
+    let mut num = |s: &mut String, v: f64| {
+        if v.is_finite() {
+            // `+ 0.0` turns -0.0 into 0.0.
+            s.push_str(buf.format_finite(v + 0.0));
+        } else {
+            s.push_str(&format!("{v}").to_lowercase());
+        }
+    };
     for x in &trace.samples {
-        let _ = write!(s, "{}", x.t);
+        num(&mut s, x.t);
         for arr in [&x.p, &x.p_ref, &x.v, &x.v_ref] {
-            for v in arr {
-                let _ = write!(s, ",{v}");
+            for &v in arr {
+                s.push(',');
+                num(&mut s, v);
             }
         }
-        let _ = write!(s, ",{},{}", x.vc, x.vc_ref);
+        for v in [x.vc, x.vc_ref] {
+            s.push(',');
+            num(&mut s, v);
+        }
         for arr in [
             &x.theta,
             &x.theta_ref,
@@ -164,12 +178,14 @@ pub fn trace_csv(trace: &Trace) -> String {
             &x.dlw_dt,
             &x.gamma,
         ] {
-            for v in arr {
-                let _ = write!(s, ",{v}");
+            for &v in arr {
+                s.push(',');
+                num(&mut s, v);
             }
         }
         for r in &x.region {
-            let _ = write!(s, ",{}", r.as_str());
+            s.push(',');
+            s.push_str(r.as_str());
         }
         s.push('\n');
     }
