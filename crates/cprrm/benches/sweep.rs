@@ -1,5 +1,6 @@
-//! Sweep throughput: a batch of full case-study runs (the paper's scenario,
-//! exact formulation, rigid cables, no trace) on one worker thread and on
+//! Sweep throughput: the 45-run sweep over `controller.kp` and
+//! `controller.kd` (the paper's scenario, exact formulation, rigid cables, no
+//! trace) on one worker thread and on
 //! all cores. Criterion reports runs/s (`Throughput::Elements`).
 //!
 //! `cargo bench -p cprrm --bench sweep`
@@ -10,16 +11,16 @@ use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 use std::hint::black_box;
 use std::time::Duration;
 
-/// Runs per batch.
-const BATCH: usize = 16;
+/// The acceptance sweep: 9 x 5 = 45 full case-study runs.
+const BATCH: usize = 45;
 
-/// The case study sixteen times over (a sweep of `name`, which changes
-/// nothing in the physics), so every run costs the same.
 fn batch() -> (Scenario, Plan) {
     let base = Scenario::paper();
-    let names: Vec<String> = (0..BATCH).map(|i| format!("run-{i}")).collect();
-    let axis = Axis::parse(&format!("name={}", names.join(","))).expect("a list of names");
-    let plan = Plan::new(&base, vec![axis]).expect("`name` is a scenario key");
+    let axes = vec![
+        Axis::parse("controller.kp=40:120:9").expect("a range"),
+        Axis::parse("controller.kd=0.3:1.5:5").expect("a range"),
+    ];
+    let plan = Plan::new(&base, axes).expect("controller keys exist");
     assert_eq!(plan.total, BATCH);
     (base, plan)
 }

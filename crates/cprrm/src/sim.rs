@@ -355,6 +355,8 @@ struct System<'m> {
     ref_hint: WinchStates,
     /// Previous plant winch states (warm start of `theta -> u`).
     hint: WinchStates,
+    /// The last reference: time [s], angles, winch states, rates.
+    ref_cache: Option<(f64, Vector3<f64>, WinchStates, Vector3<f64>)>,
     nz: usize,
     switches: Vec<(usize, RegionSwitch)>,
     /// The system's own count of rhs evaluations and events, kept also when
@@ -456,12 +458,21 @@ impl System<'_> {
         let st = self.states(y)?;
         self.hint = st;
         let r = model.trajectory.eval(t);
-        let (rho_ref, a_ref) = dynamics.kin.geometry.rho_jacobian(&r.p);
-        let (theta_ref, st_ref) = self.reference_angles(&r.p, &rho_ref)?;
-        // thetadot_ref = -diag(1/B) A pdot_ref (`Kinematics::winch_rates`).
-        let ap_ref = a_ref * r.pdot;
-        let thetadot_ref =
-            Vector3::from_fn(|i, _| -ap_ref[i] / st_ref[i].b(dynamics.kin.accounting));
+        // The reference depends on t only; Dormand-Prince evaluates its last
+        // two stages at the same t, so keep the last one.
+        let (theta_ref, st_ref, thetadot_ref) = match &self.ref_cache {
+            Some((tc, th, st, td)) if *tc == t => (*th, *st, *td),
+            _ => {
+                let (rho_ref, a_ref) = dynamics.kin.geometry.rho_jacobian(&r.p);
+                let (theta_ref, st_ref) = self.reference_angles(&r.p, &rho_ref)?;
+                // thetadot_ref = -diag(1/B) A pdot_ref (`Kinematics::winch_rates`).
+                let ap_ref = a_ref * r.pdot;
+                let thetadot_ref =
+                    Vector3::from_fn(|i, _| -ap_ref[i] / st_ref[i].b(dynamics.kin.accounting));
+                self.ref_cache = Some((t, theta_ref, st_ref, thetadot_ref));
+                (theta_ref, st_ref, thetadot_ref)
+            }
+        };
         let zoff = if self.elastic.is_some() { 12 } else { 6 };
         let z = &y[zoff..zoff + self.nz];
         let ctrl = model
@@ -864,6 +875,7 @@ fn new_system(model: &Model) -> Result<System<'_>, SimError> {
         t_guess: 0.0,
         ref_hint: st0,
         hint: st0,
+        ref_cache: None,
         nz,
         switches: Vec::new(),
         work: Stats::default(),
