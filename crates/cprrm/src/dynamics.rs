@@ -360,7 +360,7 @@ impl Dynamics {
     ) -> Result<RigidEval, DynamicsError> {
         let acc = self.kin.accounting;
         let a_inv = self.a_inverse(t, a)?;
-        let b = Vector3::from_fn(|i, _| st[i].b(acc));
+        let b = self.kin.b(st);
         let db = Vector3::from_fn(|i, _| st[i].db(acc));
         let pdot = -(a_inv * b.component_mul(thetadot));
         let adot_pdot = self.kin.geometry.adot_pdot(p, &pdot);
@@ -421,7 +421,7 @@ impl Dynamics {
     ) -> Result<Vector3<f64>, DynamicsError> {
         let a = self.kin.geometry.jacobian(p);
         let a_inv = self.a_inverse(t, &a)?;
-        let b = Vector3::from_fn(|i, _| st[i].b(self.kin.accounting));
+        let b = self.kin.b(st);
         let (k, _) = self.torque_map(t, p, &a_inv, st, &b, thetadot, pdot)?;
         Ok(k * (self.carrier.mass_kg * pddot + self.gravity_force()))
     }

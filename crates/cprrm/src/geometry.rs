@@ -109,15 +109,7 @@ impl Geometry {
     /// `A = d rho / d p` (3x3): row i sums the unit vectors `(p - a)/|p - a|`
     /// over cable i's segments. The cables pull the carrier with `-A^T T`.
     pub fn jacobian(&self, p: &Vector3<f64>) -> Matrix3<f64> {
-        let mut a = Matrix3::zeros();
-        for (i, anchor) in self.segments() {
-            let e = p - anchor;
-            let l = e.norm();
-            for c in 0..3 {
-                a[(i, c)] += e[c] / l;
-            }
-        }
-        a
+        self.rho_jacobian(p).1
     }
 
     /// `rho`, `A` and `Adot pdot` together; `(Adot pdot)_i` sums

@@ -300,7 +300,18 @@ impl Kinematics {
         st: &WinchStates,
         pdot: &Vector3<f64>,
     ) -> Vector3<f64> {
-        let ap = self.geometry.jacobian(p) * pdot;
+        self.winch_rates_with_jacobian(&self.geometry.jacobian(p), st, pdot)
+    }
+
+    /// [`Kinematics::winch_rates`] with `A` at the carrier position already
+    /// known.
+    pub fn winch_rates_with_jacobian(
+        &self,
+        a: &Matrix3<f64>,
+        st: &WinchStates,
+        pdot: &Vector3<f64>,
+    ) -> Vector3<f64> {
+        let ap = a * pdot;
         let b = self.b(st);
         Vector3::from_fn(|i, _| -ap[i] / b[i])
     }

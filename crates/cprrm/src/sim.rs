@@ -465,10 +465,9 @@ impl System<'_> {
             _ => {
                 let (rho_ref, a_ref) = dynamics.kin.geometry.rho_jacobian(&r.p);
                 let (theta_ref, st_ref) = self.reference_angles(&r.p, &rho_ref)?;
-                // thetadot_ref = -diag(1/B) A pdot_ref (`Kinematics::winch_rates`).
-                let ap_ref = a_ref * r.pdot;
-                let thetadot_ref =
-                    Vector3::from_fn(|i, _| -ap_ref[i] / st_ref[i].b(dynamics.kin.accounting));
+                let thetadot_ref = dynamics
+                    .kin
+                    .winch_rates_with_jacobian(&a_ref, &st_ref, &r.pdot);
                 self.ref_cache = Some((t, theta_ref, st_ref, thetadot_ref));
                 (theta_ref, st_ref, thetadot_ref)
             }
