@@ -374,6 +374,23 @@ impl OutputGrid {
     }
 }
 
+impl Iterator for OutputGrid {
+    type Item = f64;
+
+    fn next(&mut self) -> Option<f64> {
+        let t = self.peek()?;
+        self.next += 1;
+        Some(t)
+    }
+}
+
+/// The output times after `t0` at which [`integrate`] calls its observer
+/// (it also calls it at `t0`): `t0 + k dt_out`, then `t_end`, exactly as the
+/// integrator computes them.
+pub fn output_times(t0: f64, t_end: f64, dt_out: f64) -> impl Iterator<Item = f64> {
+    OutputGrid::new(t0, t_end, dt_out)
+}
+
 /// Whether event `k` triggers between `g0` and `g1`.
 #[inline]
 fn triggers(dir: Direction, g0: f64, g1: f64) -> bool {

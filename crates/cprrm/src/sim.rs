@@ -10,11 +10,11 @@
 use crate::control::Controller;
 use crate::dynamics::{CableModel, Dynamics, DynamicsError, ElasticCable, Formulation};
 use crate::integrate::{
-    integrate, Direction, EventAction, HybridSystem, IntegrateError, Method, Stats,
+    integrate, output_times, Direction, EventAction, HybridSystem, IntegrateError, Method, Stats,
 };
 use crate::kinematics::{KinematicsError, WinchStates};
-use crate::trajectory::Trajectory;
-use crate::winch::{Region, WinchError};
+use crate::trajectory::{Reference, Trajectory};
+use crate::winch::{Accounting, Region, WinchError};
 use nalgebra::Vector3;
 use serde::Serialize;
 use std::sync::Arc;
@@ -341,6 +341,102 @@ pub struct RunOutput {
     pub error: Option<SimError>,
 }
 
+/// The reference in winch coordinates at one instant: `theta_ref =
+/// IK(p_ref)` and `thetadot_ref`, with the winch states.
+#[derive(Debug, Clone, Copy)]
+struct RefPoint {
+    /// Time [s].
+    t: f64,
+    /// `p_ref(t)` [m], the point the angles belong to.
+    p: Vector3<f64>,
+    /// Reference winch angles [rad].
+    theta: Vector3<f64>,
+    /// Reference winch rates [rad/s].
+    thetadot: Vector3<f64>,
+    /// Reference winch states.
+    st: WinchStates,
+}
+
+/// The reference motion in winch coordinates (`theta_ref = IK(p_ref)`,
+/// `thetadot_ref` and the winch states) at a model's output times.
+///
+/// Every run computes these at each output sample. Runs that share the box,
+/// the winches and their calibration, the path, the duration and the output
+/// interval (a sweep over controller, motor, gear or carrier parameters) can
+/// share one table through [`run_with_reference`] instead: each run then
+/// solves the reference inverse kinematics only at its integration stages.
+/// The table holds the same Newton solutions, so results agree with [`run`]
+/// to round-off.
+///
+/// The table stops at the first output time where the reference cannot be
+/// solved (for example, a path that leaves the box); a run computes what
+/// lies beyond, and reports that error itself.
+#[derive(Debug, Clone)]
+pub struct ReferenceSamples {
+    points: Vec<RefPoint>,
+    /// Model fingerprint: calibrated lengths [m], start angles [rad],
+    /// accounting, output interval and duration [s].
+    lengths: Vector3<f64>,
+    theta0: Vector3<f64>,
+    accounting: Accounting,
+    dt_out_s: f64,
+    t_end_s: f64,
+}
+
+impl ReferenceSamples {
+    /// Solve the reference of `model` at its output times.
+    pub fn new(model: &Model) -> Result<Self, SimError> {
+        let mut sys = new_system(model)?;
+        let kin = &model.dynamics.kin;
+        let mut points = Vec::new();
+        let times = std::iter::once(0.0).chain(output_times(0.0, model.t_end_s, model.dt_out_s));
+        for t in times {
+            let r = model.trajectory.eval(t);
+            if sys.reference(t, &r.p, &r.pdot, None).is_err() {
+                break;
+            }
+            points.push(RefPoint {
+                t,
+                p: r.p,
+                theta: sys.ref_theta,
+                thetadot: sys.ref_thetadot,
+                st: sys.ref_st,
+            });
+        }
+        Ok(Self {
+            points,
+            lengths: kin.lengths,
+            theta0: model.theta0,
+            accounting: kin.accounting,
+            dt_out_s: model.dt_out_s,
+            t_end_s: model.t_end_s,
+        })
+    }
+
+    /// Number of output times covered (from `t = 0`).
+    pub fn len(&self) -> usize {
+        self.points.len()
+    }
+
+    /// Whether no output time is covered (the reference fails at `t = 0`).
+    pub fn is_empty(&self) -> bool {
+        self.points.is_empty()
+    }
+
+    /// Whether the table was made for a model like `model`: the same
+    /// calibrated cable lengths, start angles, accounting, output interval
+    /// and duration. (At each use, the point `p_ref` is also compared
+    /// exactly.)
+    pub fn fits(&self, model: &Model) -> bool {
+        let kin = &model.dynamics.kin;
+        self.lengths == kin.lengths
+            && self.theta0 == model.theta0
+            && self.accounting == kin.accounting
+            && self.dt_out_s == model.dt_out_s
+            && self.t_end_s == model.t_end_s
+    }
+}
+
 /// The closed loop as an ODE system.
 struct System<'m> {
     model: &'m Model,
@@ -351,12 +447,17 @@ struct System<'m> {
     p_guess: Vector3<f64>,
     pdot_guess: Vector3<f64>,
     t_guess: f64,
-    /// Previous reference winch states (warm start of the reference IK).
-    ref_hint: WinchStates,
-    /// Previous plant winch states (warm start of `theta -> u`).
-    hint: WinchStates,
-    /// The last reference: time [s], angles, winch states, rates.
-    ref_cache: Option<(f64, Vector3<f64>, WinchStates, Vector3<f64>)>,
+    /// Plant winch states of the last evaluation (also the warm start of
+    /// `theta -> u`).
+    st: WinchStates,
+    /// Time [s] of the last reference (NaN: none); Dormand-Prince evaluates
+    /// its last two stages at the same time.
+    ref_t: f64,
+    /// Reference angles [rad], rates [rad/s] and winch states at `ref_t`
+    /// (the states are also the warm start of the next reference IK).
+    ref_theta: Vector3<f64>,
+    ref_thetadot: Vector3<f64>,
+    ref_st: WinchStates,
     nz: usize,
     switches: Vec<(usize, RegionSwitch)>,
     /// The system's own count of rhs evaluations and events, kept also when
@@ -364,16 +465,16 @@ struct System<'m> {
     work: Stats,
 }
 
-/// Everything computed at one instant.
+/// Everything computed at one instant besides the winch states (which stay
+/// in [`System::st`] and [`System::ref_st`]).
 struct Eval {
-    st: WinchStates,
+    r: Reference,
     p: Vector3<f64>,
     pdot: Vector3<f64>,
     pddot: Vector3<f64>,
     thetaddot: Vector3<f64>,
     theta_ref: Vector3<f64>,
     thetadot_ref: Vector3<f64>,
-    st_ref: WinchStates,
     u: Vector3<f64>,
     dz: [f64; 3],
     m_m: Vector3<f64>,
@@ -394,38 +495,54 @@ impl System<'_> {
         })
     }
 
-    /// Winch states on the held arcs, with the drum's range checked.
-    fn states(&self, theta: &[f64]) -> Result<WinchStates, DynamicsError> {
-        let kin = self.kin();
-        let one = |i: usize| -> Result<_, DynamicsError> {
+    /// Winch states on the held arcs, with the drum's range checked, into
+    /// `self.st`.
+    fn update_states(&mut self, theta: &[f64]) -> Result<(), DynamicsError> {
+        let kin = &self.model.dynamics.kin;
+        for (i, &th) in theta[..3].iter().enumerate() {
             let w = &kin.winches[i];
             // Allow the held arc's extension a hair beyond the drum ends only
             // within an integration stage; a real excursion is an error.
             let slack = 1e-9;
-            if theta[i] < -slack || theta[i] > w.theta_max() + slack || !theta[i].is_finite() {
-                w.check_theta(theta[i]).map_err(|e| Self::winch_err(i, e))?;
+            if th < -slack || th > w.theta_max() + slack || !th.is_finite() {
+                w.check_theta(th).map_err(|e| Self::winch_err(i, e))?;
             }
-            Ok(w.eval_on_arc_near(theta[i], self.arcs[i], &self.hint[i]))
-        };
-        let st = [one(0)?, one(1)?, one(2)?];
-        Ok(st)
+            self.st[i] = w.eval_on_arc_near(th, self.arcs[i], &self.st[i]);
+        }
+        Ok(())
     }
 
-    /// `theta_ref = IK(p_ref)` with a warm-started Newton per winch, falling
-    /// back to the drum's safeguarded inversion.
-    fn reference_angles(
+    /// The reference at `t` (point `p_ref`, velocity `pdot_ref`) into
+    /// `ref_*`: from `shared` when it holds this instant, else `theta_ref =
+    /// IK(p_ref)` with a warm-started Newton per winch, falling back to the
+    /// drum's safeguarded inversion.
+    fn reference(
         &mut self,
+        t: f64,
         p_ref: &Vector3<f64>,
-        rho: &Vector3<f64>,
-    ) -> Result<(Vector3<f64>, WinchStates), DynamicsError> {
+        pdot_ref: &Vector3<f64>,
+        shared: Option<&RefPoint>,
+    ) -> Result<(), DynamicsError> {
+        if self.ref_t == t {
+            return Ok(());
+        }
+        if let Some(rp) = shared.filter(|rp| rp.t == t && rp.p == *p_ref) {
+            self.ref_theta = rp.theta;
+            self.ref_thetadot = rp.thetadot;
+            self.ref_st = rp.st;
+            self.ref_t = t;
+            return Ok(());
+        }
+        // Invalid until all three winches are solved.
+        self.ref_t = f64::NAN;
         let kin = &self.model.dynamics.kin;
         kin.check_box(p_ref)?;
+        let (rho, a) = kin.geometry.rho_jacobian(p_ref);
         let acc = kin.accounting;
-        let mut out = [None; 3];
         for i in 0..3 {
             let target = kin.lengths[i] - rho[i];
             let w = &kin.winches[i];
-            let guess = &self.ref_hint[i];
+            let guess = &self.ref_st[i];
             let arc = guess.arc;
             let warm = w
                 .solve_taken_up_on_arc(target, acc, arc, guess)
@@ -434,7 +551,7 @@ impl System<'_> {
                         .and_then(|a| w.solve_taken_up_on_arc(target, acc, a, guess))
                 })
                 .or_else(|| w.solve_taken_up_on_arc(target, acc, arc + 1, guess));
-            let st = match warm {
+            self.ref_st[i] = match warm {
                 Some(st) => st,
                 None => {
                     let th = w
@@ -443,50 +560,45 @@ impl System<'_> {
                     w.eval(th).map_err(|e| Self::winch_err(i, e))?
                 }
             };
-            self.ref_hint[i] = st;
-            out[i] = Some(st);
+            self.ref_theta[i] = self.ref_st[i].theta;
         }
-        let st_ref = out.map(|s| s.expect("set above"));
-        Ok((Vector3::from_fn(|i, _| st_ref[i].theta), st_ref))
+        self.ref_thetadot = kin.winch_rates_with_jacobian(&a, &self.ref_st, pdot_ref);
+        self.ref_t = t;
+        Ok(())
     }
 
-    fn evaluate(&mut self, t: f64, y: &[f64]) -> Result<Eval, DynamicsError> {
+    /// The closed loop at `(t, y)`; the reference from `shared` when it holds
+    /// `t`.
+    fn evaluate(
+        &mut self,
+        t: f64,
+        y: &[f64],
+        shared: Option<&RefPoint>,
+    ) -> Result<Eval, DynamicsError> {
         let model = self.model;
         let dynamics = &model.dynamics;
         let theta = Vector3::new(y[0], y[1], y[2]);
         let thetadot = Vector3::new(y[3], y[4], y[5]);
-        let st = self.states(y)?;
-        self.hint = st;
+        self.update_states(y)?;
         let r = model.trajectory.eval(t);
-        // The reference depends on t only; Dormand-Prince evaluates its last
-        // two stages at the same t, so keep the last one.
-        let (theta_ref, st_ref, thetadot_ref) = match &self.ref_cache {
-            Some((tc, th, st, td)) if *tc == t => (*th, *st, *td),
-            _ => {
-                let (rho_ref, a_ref) = dynamics.kin.geometry.rho_jacobian(&r.p);
-                let (theta_ref, st_ref) = self.reference_angles(&r.p, &rho_ref)?;
-                let thetadot_ref = dynamics
-                    .kin
-                    .winch_rates_with_jacobian(&a_ref, &st_ref, &r.pdot);
-                self.ref_cache = Some((t, theta_ref, st_ref, thetadot_ref));
-                (theta_ref, st_ref, thetadot_ref)
-            }
-        };
+        self.reference(t, &r.p, &r.pdot, shared)?;
+        let (theta_ref, thetadot_ref) = (self.ref_theta, self.ref_thetadot);
         let zoff = if self.elastic.is_some() { 12 } else { 6 };
         let z = &y[zoff..zoff + self.nz];
         let ctrl = model
             .controller
             .output(&(theta_ref - theta), &(thetadot_ref - thetadot), z);
+        let st = &self.st;
         match self.elastic {
             None => {
                 // Predict from the last solution to save a Newton step.
                 let guess = self.p_guess + self.pdot_guess * (t - self.t_guess);
-                let (p, a) = match dynamics.kin.fk_states_jacobian(&st, &guess) {
+                let (p, a) = match dynamics.kin.fk_states_jacobian(st, &guess) {
                     Ok(pa) => pa,
-                    Err(_) => dynamics.kin.fk_states_jacobian(&st, &self.p_guess)?,
+                    Err(_) => dynamics.kin.fk_states_jacobian(st, &self.p_guess)?,
                 };
                 let ev =
-                    dynamics.rigid_with_jacobian(t, &p, &a, &st, &thetadot, &ctrl.u, &r.pdot)?;
+                    dynamics.rigid_with_jacobian(t, &p, &a, st, &thetadot, &ctrl.u, &r.pdot)?;
                 self.p_guess = p;
                 self.pdot_guess = ev.pdot;
                 self.t_guess = t;
@@ -494,14 +606,13 @@ impl System<'_> {
                 // only (see `bookkeeping_residual`), not of every stage.
                 let residual = f64::NAN;
                 Ok(Eval {
-                    st,
+                    r,
                     p,
                     pdot: ev.pdot,
                     pddot: ev.pddot,
                     thetaddot: ev.thetaddot,
                     theta_ref,
                     thetadot_ref,
-                    st_ref,
                     u: ctrl.u,
                     dz: ctrl.dz,
                     m_m: ev.m_m,
@@ -514,24 +625,16 @@ impl System<'_> {
                 let p = Vector3::new(y[6], y[7], y[8]);
                 let pdot = Vector3::new(y[9], y[10], y[11]);
                 dynamics.kin.check_box(&p)?;
-                let ev = dynamics.elastic(
-                    &cable,
-                    &self.unstretched,
-                    &p,
-                    &pdot,
-                    &st,
-                    &thetadot,
-                    &ctrl.u,
-                );
+                let ev =
+                    dynamics.elastic(&cable, &self.unstretched, &p, &pdot, st, &thetadot, &ctrl.u);
                 Ok(Eval {
-                    st,
+                    r,
                     p,
                     pdot,
                     pddot: ev.pddot,
                     thetaddot: ev.thetaddot,
                     theta_ref,
                     thetadot_ref,
-                    st_ref,
                     u: ctrl.u,
                     dz: ctrl.dz,
                     m_m: ev.m_m,
@@ -557,7 +660,7 @@ impl HybridSystem for System<'_> {
 
     fn rhs(&mut self, t: f64, y: &[f64], dydt: &mut [f64]) -> Result<(), DynamicsError> {
         self.work.rhs_evals += 1;
-        let ev = self.evaluate(t, y)?;
+        let ev = self.evaluate(t, y, None)?;
         dydt[..3].copy_from_slice(&y[3..6]);
         dydt[3..6].copy_from_slice(ev.thetaddot.as_slice());
         let zoff = if self.elastic.is_some() {
@@ -677,30 +780,31 @@ impl Reducer {
         }
     }
 
-    fn push(&mut self, s: &Sample, cond: f64, residual: f64, elastic: bool) {
-        let dp = Vector3::from(s.p_ref) - Vector3::from(s.p);
+    /// Fold in the sample at `t` with plant angles `theta` [rad].
+    fn push(&mut self, t: f64, theta: &[f64], ev: &Eval, elastic: bool) {
+        let dp = ev.r.p - ev.p;
         self.max_pos_err = self.max_pos_err.max(dp.norm());
         for i in 0..3 {
             self.max_pos_err_xyz[i] = self.max_pos_err_xyz[i].max(dp[i].abs());
-            self.max_theta_err[i] = self.max_theta_err[i].max((s.theta_ref[i] - s.theta[i]).abs());
-            self.max_u[i] = self.max_u[i].max(s.u[i].abs());
-            self.min_t[i] = self.min_t[i].min(s.tension[i]);
+            self.max_theta_err[i] = self.max_theta_err[i].max((ev.theta_ref[i] - theta[i]).abs());
+            self.max_u[i] = self.max_u[i].max(ev.u[i].abs());
+            self.min_t[i] = self.min_t[i].min(ev.tension[i]);
             let bad = if elastic {
-                s.tension[i] <= 0.0
+                ev.tension[i] <= 0.0
             } else {
-                s.tension[i] < 0.0
+                ev.tension[i] < 0.0
             };
             match (&mut self.open[i], bad) {
                 (Some(iv), true) => {
-                    iv.t_end_s = s.t;
-                    iv.min_tension_n = iv.min_tension_n.min(s.tension[i]);
+                    iv.t_end_s = t;
+                    iv.min_tension_n = iv.min_tension_n.min(ev.tension[i]);
                 }
                 (None, true) => {
                     self.open[i] = Some(TensionInterval {
                         cable: i + 1,
-                        t_start_s: s.t,
-                        t_end_s: s.t,
-                        min_tension_n: s.tension[i],
+                        t_start_s: t,
+                        t_end_s: t,
+                        min_tension_n: ev.tension[i],
                     })
                 }
                 (Some(_), false) => self.intervals.push(self.open[i].take().expect("open")),
@@ -709,16 +813,16 @@ impl Reducer {
         }
         let any_bad = self.open.iter().any(Option::is_some);
         match (self.any_bad_since, any_bad) {
-            (None, true) => self.any_bad_since = Some(s.t),
+            (None, true) => self.any_bad_since = Some(t),
             (Some(t0), false) => {
                 self.bad_time += self.last_t - t0;
                 self.any_bad_since = None;
             }
             _ => {}
         }
-        self.last_t = s.t;
-        self.max_cond = self.max_cond.max(cond);
-        self.max_residual = self.max_residual.max(residual);
+        self.last_t = t;
+        self.max_cond = self.max_cond.max(ev.cond);
+        self.max_residual = self.max_residual.max(ev.residual);
     }
 
     fn finish(mut self) -> Self {
@@ -741,30 +845,21 @@ impl Reducer {
 
 /// `max_i |rho_i(p) + w_i + lw_i - L_i|` [m]: how well a rigid-cable
 /// sample keeps the cable-length bookkeeping.
-fn bookkeeping_residual(model: &Model, ev: &Eval) -> f64 {
-    let kin = &model.dynamics.kin;
+fn bookkeeping_residual(sys: &System, ev: &Eval) -> f64 {
+    let kin = sys.kin();
     let rho = kin.geometry.rho(&ev.p);
     (0..3)
-        .map(|i| (rho[i] + ev.st[i].taken_up(kin.accounting) - kin.lengths[i]).abs())
+        .map(|i| (rho[i] + sys.st[i].taken_up(kin.accounting) - kin.lengths[i]).abs())
         .fold(0.0, f64::max)
 }
 
-/// The sample at `t`. Without `full`, the reference torques (which only the
-/// trace shows) are left at zero.
-fn sample_of(
-    model: &Model,
-    t: f64,
-    y: &[f64],
-    ev: &Eval,
-    full: bool,
-) -> Result<Sample, DynamicsError> {
-    let dynamics = &model.dynamics;
-    let r = model.trajectory.eval(t);
-    let m_ref = if full {
-        dynamics.reference_torques(t, &r.p, &r.pdot, &r.pddot, &ev.st_ref, &ev.thetadot_ref)?
-    } else {
-        Vector3::zeros()
-    };
+/// The sample at `t`, after `sys.evaluate(t, y)` gave `ev`.
+fn sample_of(sys: &System, t: f64, y: &[f64], ev: &Eval) -> Result<Sample, DynamicsError> {
+    let dynamics = &sys.model.dynamics;
+    let r = &ev.r;
+    let m_ref =
+        dynamics.reference_torques(t, &r.p, &r.pdot, &r.pddot, &sys.ref_st, &ev.thetadot_ref)?;
+    let st = &sys.st;
     let a3 = |v: &Vector3<f64>| [v[0], v[1], v[2]];
     let f3 = |f: &dyn Fn(usize) -> f64| [f(0), f(1), f(2)];
     let omega = [y[3], y[4], y[5]];
@@ -786,12 +881,12 @@ fn sample_of(
         m: a3(&ev.m_m),
         m_ref: a3(&m_ref),
         tension: a3(&ev.tension),
-        r: f3(&|i| ev.st[i].r),
-        dr_dt: f3(&|i| ev.st[i].dr * omega[i]),
-        lw: f3(&|i| ev.st[i].lw),
-        dlw_dt: f3(&|i| ev.st[i].dlw * omega[i]),
-        gamma: f3(&|i| ev.st[i].gamma),
-        region: [ev.st[0].region, ev.st[1].region, ev.st[2].region],
+        r: f3(&|i| st[i].r),
+        dr_dt: f3(&|i| st[i].dr * omega[i]),
+        lw: f3(&|i| st[i].lw),
+        dlw_dt: f3(&|i| st[i].dlw * omega[i]),
+        gamma: f3(&|i| st[i].gamma),
+        region: [st[0].region, st[1].region, st[2].region],
     })
 }
 
@@ -872,9 +967,11 @@ fn new_system(model: &Model) -> Result<System<'_>, SimError> {
         p_guess: model.p0,
         pdot_guess: Vector3::zeros(),
         t_guess: 0.0,
-        ref_hint: st0,
-        hint: st0,
-        ref_cache: None,
+        st: st0,
+        ref_t: f64::NAN,
+        ref_theta: model.theta0,
+        ref_thetadot: Vector3::zeros(),
+        ref_st: st0,
         nz,
         switches: Vec::new(),
         work: Stats::default(),
@@ -883,24 +980,29 @@ fn new_system(model: &Model) -> Result<System<'_>, SimError> {
 
 /// Simulate `model`. With `record = false` no trace is kept (the summary is
 /// still complete), so memory does not grow with the run length.
-///
-/// With `power` set, the power-balance terms are also returned per sample
-/// (rigid cables only).
 pub fn run(model: &Model, record: bool) -> RunOutput {
-    run_inner(model, record, None, &mut |_| {})
+    run_inner(model, record, None, None, &mut |_| {})
 }
 
 /// [`run`] that reports the simulated time [s] reached at each output sample
 /// to `progress` (for progress bars).
 pub fn run_with_progress(model: &Model, record: bool, progress: &mut dyn FnMut(f64)) -> RunOutput {
-    run_inner(model, record, None, progress)
+    run_inner(model, record, None, None, progress)
+}
+
+/// [`run`] with the reference at the output samples taken from a shared
+/// [`ReferenceSamples`] table, made for a model like this one (see
+/// [`ReferenceSamples::fits`]). A table that does not fit stops the run with
+/// [`SimError::Invalid`] before it starts.
+pub fn run_with_reference(model: &Model, record: bool, reference: &ReferenceSamples) -> RunOutput {
+    run_inner(model, record, None, Some(reference), &mut |_| {})
 }
 
 /// [`run`] that also returns the power balance at every output sample (rigid
 /// cables only; empty for elastic ones).
 pub fn run_with_power(model: &Model) -> (RunOutput, Vec<PowerBalance>) {
     let mut power = Vec::new();
-    let out = run_inner(model, true, Some(&mut power), &mut |_| {});
+    let out = run_inner(model, true, Some(&mut power), None, &mut |_| {});
     (out, power)
 }
 
@@ -908,6 +1010,7 @@ fn run_inner(
     model: &Model,
     record: bool,
     mut power: Option<&mut Vec<PowerBalance>>,
+    shared: Option<&ReferenceSamples>,
     progress: &mut dyn FnMut(f64),
 ) -> RunOutput {
     let mut trace = Trace::default();
@@ -917,7 +1020,15 @@ fn run_inner(
     }
     let mut reducer = Reducer::new();
     let elastic = matches!(model.cable, CableModel::Elastic(_));
-    let (result, regions0, switches, t_reached) = match new_system(model) {
+    let started = match shared {
+        Some(table) if !table.fits(model) => Err(SimError::Invalid(
+            "the shared reference table was made for another robot, path or output grid".into(),
+        )),
+        _ => new_system(model),
+    };
+    let table: &[RefPoint] = shared.map_or(&[], |s| &s.points);
+    let mut cursor = 0;
+    let (result, regions0, switches, t_reached) = match started {
         Err(e) => (Err((e, Stats::default())), Vec::new(), Vec::new(), 0.0),
         Ok(mut sys) => {
             let regions0: Vec<(Region, f64)> = (0..3)
@@ -936,19 +1047,25 @@ fn run_inner(
                 model.t_end_s,
                 model.dt_out_s,
                 |sys, t, y| {
-                    let mut ev = sys.evaluate(t, y)?;
+                    // Output times only increase; the table holds them in order.
+                    while cursor < table.len() && table[cursor].t < t {
+                        cursor += 1;
+                    }
+                    let mut ev = sys.evaluate(t, y, table.get(cursor))?;
                     if !elastic {
-                        ev.residual = bookkeeping_residual(sys.model, &ev);
+                        ev.residual = bookkeeping_residual(sys, &ev);
                     }
-                    let s = sample_of(sys.model, t, y, &ev, record)?;
-                    reducer.push(&s, ev.cond, ev.residual, elastic);
-                    if let Some(pw) = power.as_deref_mut() {
-                        if !elastic {
-                            pw.push(power_balance(sys.model, &s, &ev));
+                    reducer.push(t, y, &ev, elastic);
+                    if record || power.is_some() {
+                        let s = sample_of(sys, t, y, &ev)?;
+                        if let Some(pw) = power.as_deref_mut() {
+                            if !elastic {
+                                pw.push(power_balance(sys.model, &s, &ev));
+                            }
                         }
-                    }
-                    if record {
-                        trace.samples.push(s);
+                        if record {
+                            trace.samples.push(s);
+                        }
                     }
                     t_last = t;
                     progress(t);
@@ -1250,6 +1367,108 @@ pub(crate) mod tests {
             reference > 1e-5 && reference > 1e3 * actual,
             "reference P_d: relative residual {reference} (actual {actual})"
         );
+    }
+
+    #[test]
+    fn a_shared_reference_table_is_used_and_changes_nothing() {
+        let mut m = paper_model(Formulation::Exact, CableModel::Rigid, dp(1e-6));
+        m.t_end_s = 2.0;
+        let table = ReferenceSamples::new(&m).unwrap();
+        assert_eq!(table.len(), 2001, "t = 0 and every 1 ms to 2 s");
+        assert!(table.fits(&m));
+        let a = run(&m, true);
+        let b = run_with_reference(&m, true, &table);
+        assert!(
+            a.error.is_none() && b.error.is_none(),
+            "{:?} {:?}",
+            a.error,
+            b.error
+        );
+        assert_eq!(a.trace.samples.len(), b.trace.samples.len());
+        let max_diff = |f: &dyn Fn(&Sample) -> [f64; 3]| {
+            a.trace
+                .samples
+                .iter()
+                .zip(&b.trace.samples)
+                .flat_map(|(x, y)| (0..3).map(move |i| (f(x)[i] - f(y)[i]).abs()))
+                .fold(0.0, f64::max)
+        };
+        // Same Newton solutions, reached from other warm starts: round-off.
+        assert!(max_diff(&|s| s.theta_ref) < 1e-13, "theta_ref");
+        assert!(max_diff(&|s| s.omega_ref) < 1e-11, "omega_ref");
+        assert!(max_diff(&|s| s.p) < 1e-12, "p");
+        assert!(max_diff(&|s| s.u) < 1e-9, "u");
+        assert!(max_diff(&|s| s.tension) < 1e-9, "tension");
+
+        // The samples really come from the table: a tampered entry shows.
+        let mut tampered = table.clone();
+        tampered.points[1000].theta[0] += 1e-3;
+        let c = run_with_reference(&m, true, &tampered);
+        let s = &c.trace.samples[1000];
+        assert!((s.t - 1.0).abs() < 1e-12);
+        let honest = b.trace.samples[1000].theta_ref[0];
+        assert!((s.theta_ref[0] - honest - 1e-3).abs() < 1e-12, "{s:?}");
+
+        // Other gains share the robot, path and grid, so the table fits.
+        let mut other = m.clone();
+        other.controller = Arc::new(Pid {
+            kp: 40.0,
+            ..Pid::default()
+        });
+        assert!(table.fits(&other));
+        let d = run_with_reference(&other, false, &table);
+        assert!(d.error.is_none(), "{:?}", d.error);
+        assert!(d.summary.max_position_error_m > a.summary.max_position_error_m);
+    }
+
+    #[test]
+    fn a_reference_table_of_another_robot_or_grid_is_refused() {
+        let m = paper_model(Formulation::Exact, CableModel::Rigid, dp(1e-6));
+        let table = ReferenceSamples::new(&m).unwrap();
+        let w: Arc<dyn Winch> =
+            Arc::new(TwoCylinderWinch::new(0.015, 0.0008, [0.0, 0.12], 12).unwrap());
+        let mut coarse = m.clone();
+        coarse.dt_out_s = 2e-3;
+        let paper_acc = paper_model(Formulation::PaperVw, CableModel::Rigid, dp(1e-6));
+        for other in [with_winches(m.clone(), w), coarse, paper_acc] {
+            assert!(!table.fits(&other));
+            let out = run_with_reference(&other, false, &table);
+            match out.error {
+                Some(SimError::Invalid(msg)) => {
+                    assert!(msg.contains("another robot, path or output grid"), "{msg}")
+                }
+                e => panic!("expected a refusal, got {e:?}"),
+            }
+            assert!(!out.summary.completed);
+        }
+    }
+
+    #[test]
+    fn a_reference_table_stops_where_the_path_leaves_the_box() {
+        let mut m = paper_model(Formulation::Exact, CableModel::Rigid, dp(1e-6));
+        // Run the line on past its end, out of the box (y > s = 0.44 m).
+        m.trajectory = Arc::new(
+            StraightLine::new(
+                Vector3::new(0.1, 0.1, -0.3),
+                Vector3::new(0.1, 1.0, -0.3),
+                0.2,
+                0.5,
+            )
+            .unwrap(),
+        );
+        m.t_end_s = 4.0;
+        let table = ReferenceSamples::new(&m).unwrap();
+        assert!(table.len() > 100 && table.len() < 4001, "{}", table.len());
+        let last = table.points.last().unwrap();
+        assert!(last.p.y <= 0.44 && last.p.y > 0.43, "{:?}", last.p);
+        // The run reports the box error itself, as without a table.
+        let a = run(&m, false);
+        let b = run_with_reference(&m, false, &table);
+        assert_eq!(
+            a.error.as_ref().map(|e| e.to_string()),
+            b.error.as_ref().map(|e| e.to_string())
+        );
+        assert!(b.error.is_some());
     }
 
     #[test]

@@ -30,10 +30,13 @@
 //! batch system), and joined again with [`merge_csv`].
 
 use crate::scenario::{Scenario, ScenarioError};
-use crate::sim::{self, Summary, Trace};
+use crate::sim::{self, ReferenceSamples, Summary, Trace};
 use rayon::prelude::*;
+use std::collections::HashMap;
 use std::fmt::Write as _;
 use std::ops::Range;
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::{Arc, Mutex};
 
 /// Largest number of values of one range axis (`START:STOP:COUNT`).
 pub const MAX_AXIS_VALUES: usize = 1_000_000;
@@ -551,9 +554,20 @@ impl Row {
 /// # Panics
 /// If `index >= plan.total`.
 pub fn run_point(base: &Scenario, plan: &Plan, index: usize, record: bool) -> (Row, Option<Trace>) {
+    run_built(plan, index, plan.scenario(base, index), record, None)
+}
+
+/// Run point `index` from its scenario, with the shared reference table of
+/// its group if it has one.
+fn run_built(
+    plan: &Plan,
+    index: usize,
+    scenario: Result<Scenario, ScenarioError>,
+    record: bool,
+    shared: Option<&SharedReference>,
+) -> (Row, Option<Trace>) {
     let values: Vec<String> = plan.point(index).iter().map(|v| v.to_string()).collect();
-    let built = plan.scenario(base, index).and_then(|s| s.build());
-    let model = match built {
+    let model = match scenario.and_then(|s| s.build()) {
         Ok(m) => m,
         Err(e) => {
             let row = Row {
@@ -565,7 +579,11 @@ pub fn run_point(base: &Scenario, plan: &Plan, index: usize, record: bool) -> (R
             return (row, None);
         }
     };
-    let out = sim::run(&model, record);
+    let table = shared.and_then(|s| s.acquire(&model));
+    let out = match table.as_deref() {
+        Some(t) if t.fits(&model) => sim::run_with_reference(&model, record, t),
+        _ => sim::run(&model, record),
+    };
     // `regions` is filled once the initial state is set up, i.e. the run
     // started; a failure before that leaves no metrics worth reporting.
     let started = !out.summary.regions.is_empty();
@@ -578,12 +596,140 @@ pub fn run_point(base: &Scenario, plan: &Plan, index: usize, record: bool) -> (R
     (row, record.then_some(out.trace))
 }
 
+/// Everything the reference motion in winch coordinates depends on: the box,
+/// the winches (with their initial wound lengths), the path, the accounting
+/// (from the formulation), the duration and the output interval. Runs with
+/// equal keys share one [`ReferenceSamples`] table.
+fn reference_key(s: &Scenario) -> String {
+    // `Debug` prints every f64 exactly (shortest round-trip form).
+    format!(
+        "{:?}|{:?}|{:?}|{:?}|{:?}|{:?}",
+        s.workspace,
+        s.winch,
+        s.trajectory,
+        s.model.formulation.accounting(),
+        s.simulation.duration_s.to_bits(),
+        s.simulation.output_interval_s.to_bits(),
+    )
+}
+
+/// The reference table of a group of runs: built by the group's first run,
+/// dropped when its last run ends, so a sweep holds at most about one table
+/// per worker thread.
+struct SharedReference {
+    state: Mutex<SharedState>,
+    left: AtomicUsize,
+}
+
+enum SharedState {
+    Unbuilt,
+    /// `None`: the table could not be made, or the group is done.
+    Built(Option<Arc<ReferenceSamples>>),
+}
+
+impl SharedReference {
+    fn new(runs: usize) -> Self {
+        Self {
+            state: Mutex::new(SharedState::Unbuilt),
+            left: AtomicUsize::new(runs),
+        }
+    }
+
+    /// The group's table, made from `model` on first use.
+    fn acquire(&self, model: &sim::Model) -> Option<Arc<ReferenceSamples>> {
+        let mut state = self.state.lock().unwrap_or_else(|e| e.into_inner());
+        if let SharedState::Unbuilt = *state {
+            *state = SharedState::Built(ReferenceSamples::new(model).ok().map(Arc::new));
+        }
+        match &*state {
+            SharedState::Built(table) => table.clone(),
+            SharedState::Unbuilt => None,
+        }
+    }
+
+    /// One run of the group is done; the last one drops the table.
+    fn release(&self) {
+        if self.left.fetch_sub(1, Ordering::AcqRel) == 1 {
+            *self.state.lock().unwrap_or_else(|e| e.into_inner()) = SharedState::Built(None);
+        }
+    }
+}
+
+/// Run `indices` in parallel; `finish` turns each run into the caller's item.
+/// Runs whose reference motion is the same (see [`reference_key`]) share one
+/// table of it; they are started group by group, so few tables are alive at
+/// once. Results come back in the order of `indices`.
+fn run_grouped<T: Send>(
+    base: &Scenario,
+    plan: &Plan,
+    indices: &[usize],
+    record: bool,
+    finish: &(dyn Fn(Row, Option<Trace>) -> T + Sync),
+) -> Vec<T> {
+    let scenarios: Vec<Result<Scenario, ScenarioError>> = indices
+        .par_iter()
+        .map(|&i| plan.scenario(base, i))
+        .collect();
+    // Group the positions by reference key, in order of first appearance.
+    let mut group_of_key: HashMap<String, usize> = HashMap::new();
+    let mut members: Vec<Vec<usize>> = Vec::new();
+    let mut solo: Vec<usize> = Vec::new();
+    for (pos, s) in scenarios.iter().enumerate() {
+        match s {
+            Ok(s) => {
+                let next = members.len();
+                let g = *group_of_key.entry(reference_key(s)).or_insert(next);
+                if g == next {
+                    members.push(Vec::new());
+                }
+                members[g].push(pos);
+            }
+            Err(_) => solo.push(pos),
+        }
+    }
+    let mut order: Vec<(usize, Option<usize>)> = Vec::with_capacity(indices.len());
+    let mut shared: Vec<SharedReference> = Vec::new();
+    for m in &members {
+        if m.len() >= 2 {
+            order.extend(m.iter().map(|&pos| (pos, Some(shared.len()))));
+            shared.push(SharedReference::new(m.len()));
+        } else {
+            solo.extend(m);
+        }
+    }
+    order.extend(solo.iter().map(|&pos| (pos, None)));
+    let mut scenarios: Vec<Option<Result<Scenario, ScenarioError>>> =
+        scenarios.into_iter().map(Some).collect();
+    let jobs: Vec<(usize, Option<usize>, Result<Scenario, ScenarioError>)> = order
+        .into_iter()
+        .map(|(pos, g)| (pos, g, scenarios[pos].take().expect("each position once")))
+        .collect();
+    let mut done: Vec<(usize, T)> = jobs
+        .into_par_iter()
+        .map(|(pos, group, scenario)| {
+            let g = group.map(|g| &shared[g]);
+            let (row, trace) = run_built(plan, indices[pos], scenario, record, g);
+            if let Some(g) = g {
+                g.release();
+            }
+            (pos, finish(row, trace))
+        })
+        .collect();
+    done.sort_unstable_by_key(|(pos, _)| *pos);
+    done.into_iter().map(|(_, t)| t).collect()
+}
+
 /// Run the points `indices` of `plan` on the current rayon pool (the global
 /// one, or the pool of an enclosing `ThreadPool::install`), in parallel.
 /// `on_done` is called from the worker threads as each run finishes (for a
 /// progress bar). Results come back in the order of `indices`. Traces are
 /// recorded and returned only with `keep_traces`; otherwise memory does not
 /// grow with the length of the runs.
+///
+/// Runs that share the robot, the path and the output grid (a sweep over
+/// controller, motor, gear or carrier keys) share one table of the reference
+/// at the output samples ([`sim::ReferenceSamples`]); their results agree
+/// with [`sim::run`] to round-off.
 ///
 /// With `keep_traces`, every trace is held until the sweep ends; to write
 /// traces as they come, use [`run_sweep_streaming`].
@@ -597,14 +743,10 @@ pub fn run_sweep(
     keep_traces: bool,
     on_done: &(dyn Fn(&Row) + Sync),
 ) -> Vec<(Row, Option<Trace>)> {
-    indices
-        .par_iter()
-        .map(|&i| {
-            let (row, trace) = run_point(base, plan, i, keep_traces);
-            on_done(&row);
-            (row, trace)
-        })
-        .collect()
+    run_grouped(base, plan, indices, keep_traces, &|row, trace| {
+        on_done(&row);
+        (row, trace)
+    })
 }
 
 /// [`run_sweep`] that hands each run's trace (recorded only with `record`)
@@ -620,14 +762,10 @@ pub fn run_sweep_streaming(
     record: bool,
     on_done: &(dyn Fn(&Row, Option<&Trace>) + Sync),
 ) -> Vec<Row> {
-    indices
-        .par_iter()
-        .map(|&i| {
-            let (row, trace) = run_point(base, plan, i, record);
-            on_done(&row, trace.as_ref());
-            row
-        })
-        .collect()
+    run_grouped(base, plan, indices, record, &|row, trace| {
+        on_done(&row, trace.as_ref());
+        row
+    })
 }
 
 // ---------------------------------------------------------------------------
@@ -1103,6 +1241,94 @@ mod tests {
             bad.error.as_deref(),
             Some("controller.kp must be > 0, got -1")
         );
+    }
+
+    #[test]
+    fn shared_reference_rows_equal_single_runs() {
+        // kp and kd share the reference (one group); r0 changes it (groups
+        // of one per value of r0 along the first axis).
+        let base = short_base();
+        for axes in [
+            &["controller.kp=40:120:3", "controller.kd=0.3,0.9"][..],
+            &["winch.r0_m=0.0160,0.0164", "controller.kp=60,80"][..],
+        ] {
+            let p = plan(axes);
+            let all: Vec<usize> = (0..p.total).collect();
+            let rows = run_sweep(&base, &p, &all, false, &|_| {});
+            assert_eq!(rows.len(), p.total);
+            for (i, (row, _)) in rows.iter().enumerate() {
+                let (alone, _) = run_point(&base, &p, i, false);
+                assert_eq!(row.index, i);
+                assert_eq!(row.values, alone.values);
+                let (a, b) = (
+                    row.metrics.as_ref().unwrap(),
+                    alone.metrics.as_ref().unwrap(),
+                );
+                assert!(a.completed && b.completed, "{row:?}");
+                let close = |x: f64, y: f64| (x - y).abs() <= 1e-9 * y.abs().max(1e-6);
+                assert!(
+                    close(a.max_position_error_m, b.max_position_error_m),
+                    "{a:?} {b:?}"
+                );
+                assert!(
+                    close(a.max_abs_voltage_v, b.max_abs_voltage_v),
+                    "{a:?} {b:?}"
+                );
+                assert!(close(a.min_tension_n, b.min_tension_n), "{a:?} {b:?}");
+                assert_eq!(a.region_switches, b.region_switches);
+            }
+            // Within a group, the first run's table fits every member.
+            let models: Vec<sim::Model> = all
+                .iter()
+                .map(|&i| p.scenario(&base, i).unwrap().build().unwrap())
+                .collect();
+            let keys: Vec<String> = all
+                .iter()
+                .map(|&i| reference_key(&p.scenario(&base, i).unwrap()))
+                .collect();
+            let table = ReferenceSamples::new(&models[0]).unwrap();
+            for (m, k) in models.iter().zip(&keys) {
+                assert_eq!(table.fits(m), *k == keys[0]);
+            }
+            // Different values give different runs (the table is not mixed up).
+            let m0 = rows[0].0.metrics.as_ref().unwrap();
+            let m1 = rows[p.total - 1].0.metrics.as_ref().unwrap();
+            assert!(m0.max_position_error_m != m1.max_position_error_m);
+        }
+    }
+
+    #[test]
+    fn reference_keys_separate_what_changes_the_reference() {
+        let base = Scenario::paper();
+        let key = |k: &str, v: &str| {
+            let mut s = base.clone();
+            s.set(k, v).unwrap();
+            reference_key(&s)
+        };
+        let k0 = reference_key(&base);
+        for (k, v) in [
+            ("controller.kp", "50"),
+            ("carrier.mass_kg", "0.5"),
+            ("model.cable", "\"elastic\""),
+            ("model.formulation", "\"paper\""),
+        ] {
+            // paper and paper-vw share the paper accounting; exact differs.
+            let same = k != "model.formulation";
+            assert_eq!(key(k, v) == k0, same, "{k}");
+        }
+        assert_eq!(
+            key("model.formulation", "\"paper\""),
+            key("model.formulation", "\"paper-vw\"")
+        );
+        for (k, v) in [
+            ("winch[2].r0_m", "0.016"),
+            ("trajectory.ramp_s", "0.5"),
+            ("workspace.d_m", "0.6"),
+            ("simulation.output_interval_s", "0.002"),
+            ("simulation.duration_s", "5"),
+        ] {
+            assert_ne!(key(k, v), k0, "{k}");
+        }
     }
 
     #[test]
