@@ -615,7 +615,8 @@ fn reference_key(s: &Scenario) -> String {
 
 /// The reference table of a group of runs: built by the group's first run,
 /// dropped when its last run ends, so a sweep holds at most about one table
-/// per worker thread.
+/// per worker thread. Runs that start while the table is being built do not
+/// wait for it; they solve their own reference.
 struct SharedReference {
     state: Mutex<SharedState>,
     left: AtomicUsize,
@@ -623,6 +624,7 @@ struct SharedReference {
 
 enum SharedState {
     Unbuilt,
+    Building,
     /// `None`: the table could not be made, or the group is done.
     Built(Option<Arc<ReferenceSamples>>),
 }
@@ -635,22 +637,30 @@ impl SharedReference {
         }
     }
 
-    /// The group's table, made from `model` on first use.
+    fn lock(&self) -> std::sync::MutexGuard<'_, SharedState> {
+        self.state.lock().unwrap_or_else(|e| e.into_inner())
+    }
+
+    /// The group's table: made from `model` by the first caller; `None`
+    /// while it is being made or if it could not be.
     fn acquire(&self, model: &sim::Model) -> Option<Arc<ReferenceSamples>> {
-        let mut state = self.state.lock().unwrap_or_else(|e| e.into_inner());
-        if let SharedState::Unbuilt = *state {
-            *state = SharedState::Built(ReferenceSamples::new(model).ok().map(Arc::new));
+        {
+            let mut state = self.lock();
+            match &*state {
+                SharedState::Built(table) => return table.clone(),
+                SharedState::Building => return None,
+                SharedState::Unbuilt => *state = SharedState::Building,
+            }
         }
-        match &*state {
-            SharedState::Built(table) => table.clone(),
-            SharedState::Unbuilt => None,
-        }
+        let table = ReferenceSamples::new(model).ok().map(Arc::new);
+        *self.lock() = SharedState::Built(table.clone());
+        table
     }
 
     /// One run of the group is done; the last one drops the table.
     fn release(&self) {
         if self.left.fetch_sub(1, Ordering::AcqRel) == 1 {
-            *self.state.lock().unwrap_or_else(|e| e.into_inner()) = SharedState::Built(None);
+            *self.lock() = SharedState::Built(None);
         }
     }
 }
