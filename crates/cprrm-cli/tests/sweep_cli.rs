@@ -133,6 +133,8 @@ fn grid_writes_six_rows_heatmaps_and_a_page_and_shards_merge_back() {
     let shard2 = dir.join("shards/sweep.shard-2-of-2.csv");
     assert_eq!(read(&shard1).lines().count(), 4);
     let merged = dir.join("merged/all.csv");
+    let renamed = dir.join("shards/first.csv");
+    fs::copy(&shard1, &renamed).unwrap();
     cprrm()
         .args(["sweep", "merge"])
         .arg(&shard2)
@@ -143,6 +145,56 @@ fn grid_writes_six_rows_heatmaps_and_a_page_and_shards_merge_back() {
         .success();
     assert_eq!(read(&merged), csv);
 
+    // The merged CSV draws the unsharded sweep's figures and page.
+    let out = cprrm()
+        .args(["sweep", "merge"])
+        .arg(&shard1)
+        .arg(&shard2)
+        .arg("--out")
+        .arg(&merged)
+        .arg("--figures")
+        .arg(dir.join("merged"))
+        .arg("--scenario")
+        .arg(dir.join("short.toml"))
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let stdout = String::from_utf8(out.stdout).unwrap();
+    assert!(stdout.contains("sweep: 6 runs, 0 failed\n"), "{stdout}");
+    assert!(stdout.contains("best by max |p_ref - p|: run "), "{stdout}");
+    let names = |d: PathBuf| {
+        let mut v: Vec<String> = fs::read_dir(d)
+            .unwrap()
+            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+            .collect();
+        v.sort();
+        v
+    };
+    assert_eq!(
+        names(dir.join("merged/figures")),
+        names(dir.join("all/figures"))
+    );
+    let page = read(dir.join("merged/sweep.html"));
+    assert!(page.contains("sweep-test") && page.contains("data:image/png;base64,"));
+    // Rows that are not the whole product have no figures.
+    let err = one_line_error(&[
+        "sweep",
+        "merge",
+        renamed.to_str().unwrap(),
+        "--out",
+        merged.to_str().unwrap(),
+        "--figures",
+        dir.join("merged").to_str().unwrap(),
+    ]);
+    assert!(
+        err.contains("sweep merge --figures: 3 rows, but their values span a product of 4 runs"),
+        "{err}"
+    );
+
     // A missing shard is refused, by name and by count.
     let err = one_line_error(&[
         "sweep",
@@ -152,8 +204,6 @@ fn grid_writes_six_rows_heatmaps_and_a_page_and_shards_merge_back() {
         merged.to_str().unwrap(),
     ]);
     assert!(err.contains("shard 2 of 2 missing"), "{err}");
-    let renamed = dir.join("shards/first.csv");
-    fs::copy(&shard1, &renamed).unwrap();
     let err = one_line_error(&[
         "sweep",
         "merge",

@@ -101,8 +101,9 @@ pub enum SweepError {
         /// What is wrong.
         reason: String,
     },
-    /// Sweep CSV files cannot be merged (different headers, duplicate or
-    /// missing runs, a malformed line).
+    /// Sweep CSV files cannot be read or merged (different headers,
+    /// duplicate or missing runs, a malformed line, rows that are not a
+    /// whole sweep).
     #[error("{0}")]
     Merge(String),
 }
@@ -951,6 +952,203 @@ pub fn merge_csv(
     Ok(out)
 }
 
+/// Split one line of a sweep CSV into its fields, undoing the quoting of
+/// [`csv_row`] (RFC 4180: a quoted field may hold commas and doubled quotes).
+fn split_csv_line(line: &str) -> Result<Vec<String>, &'static str> {
+    let mut fields = Vec::new();
+    let mut chars = line.chars().peekable();
+    loop {
+        let mut field = String::new();
+        if chars.peek() == Some(&'"') {
+            chars.next();
+            loop {
+                match chars.next() {
+                    Some('"') if chars.peek() == Some(&'"') => {
+                        chars.next();
+                        field.push('"');
+                    }
+                    Some('"') => break,
+                    Some(c) => field.push(c),
+                    None => return Err("a quoted field is not closed"),
+                }
+            }
+            match chars.next() {
+                None => {
+                    fields.push(field);
+                    return Ok(fields);
+                }
+                Some(',') => {}
+                Some(_) => return Err("text after a closing quote"),
+            }
+        } else {
+            loop {
+                match chars.next() {
+                    None => {
+                        fields.push(field);
+                        return Ok(fields);
+                    }
+                    Some(',') => break,
+                    Some(c) => field.push(c),
+                }
+            }
+        }
+        fields.push(field);
+    }
+}
+
+/// Read a sweep CSV, as [`csv`] or [`merge_csv`] write it: the axis keys of
+/// its header and one [`Row`] per line, in file order. `name` names the
+/// file in errors.
+///
+/// # Errors
+/// [`SweepError::Merge`] naming the file and line, for a header that is not
+/// a sweep CSV's, a line with the wrong number of fields, or a cell that is
+/// not a number of its column.
+pub fn parse_csv(name: &str, text: &str) -> Result<(Vec<String>, Vec<Row>), SweepError> {
+    let err = |ln: usize, m: String| SweepError::Merge(format!("{name}:{ln}: {m}"));
+    let mut lines = text.lines().map(|l| l.trim_end_matches('\r'));
+    let header = lines
+        .next()
+        .ok_or_else(|| SweepError::Merge(format!("{name}: empty file, not a sweep CSV")))?;
+    let cols = split_csv_line(header).map_err(|e| err(1, e.into()))?;
+    let n_axes = cols.len().saturating_sub(1 + METRIC_COLUMNS.len());
+    if cols.first().map(String::as_str) != Some("index")
+        || cols.len() < 2 + METRIC_COLUMNS.len()
+        || cols[1 + n_axes..] != METRIC_COLUMNS
+    {
+        return Err(err(
+            1,
+            format!(
+                "not a sweep CSV header: expected `index`, the axis keys, then {}",
+                METRIC_COLUMNS.join(",")
+            ),
+        ));
+    }
+    let keys = cols[1..1 + n_axes].to_vec();
+    let mut rows = Vec::new();
+    for (k, line) in lines.enumerate() {
+        let ln = k + 2;
+        if line.is_empty() {
+            continue;
+        }
+        let f = split_csv_line(line).map_err(|e| err(ln, e.into()))?;
+        if f.len() != cols.len() {
+            return Err(err(
+                ln,
+                format!("{} fields where the header has {}", f.len(), cols.len()),
+            ));
+        }
+        let m = &f[1 + n_axes..];
+        let cell = |i: usize| -> Result<f64, SweepError> {
+            m[i].parse::<f64>().map_err(|_| {
+                err(
+                    ln,
+                    format!("{} = `{}` is not a number", METRIC_COLUMNS[i], m[i]),
+                )
+            })
+        };
+        let count = |i: usize| -> Result<u64, SweepError> {
+            m[i].parse::<u64>().map_err(|_| {
+                err(
+                    ln,
+                    format!("{} = `{}` is not a count", METRIC_COLUMNS[i], m[i]),
+                )
+            })
+        };
+        let index = f[0]
+            .parse::<usize>()
+            .map_err(|_| err(ln, format!("`{}` is not a run number", f[0])))?;
+        let completed = match m[0].as_str() {
+            "true" => true,
+            "false" => false,
+            other => {
+                return Err(err(
+                    ln,
+                    format!("completed = `{other}` is not true or false"),
+                ))
+            }
+        };
+        // A run that never started has empty metric cells.
+        let metrics = if m[1].is_empty() {
+            None
+        } else {
+            Some(Metrics {
+                completed,
+                t_reached_s: cell(1)?,
+                max_position_error_m: cell(2)?,
+                max_theta_error_rad: cell(3)?,
+                max_abs_voltage_v: cell(4)?,
+                min_tension_n: cell(5)?,
+                time_negative_or_slack_s: cell(6)?,
+                region_switches: count(7)? as usize,
+                rhs_evals: count(8)?,
+            })
+        };
+        let error = m[9].clone();
+        rows.push(Row {
+            index,
+            values: f[1..1 + n_axes].to_vec(),
+            metrics,
+            error: (!error.is_empty()).then_some(error),
+        });
+    }
+    Ok((keys, rows))
+}
+
+impl Plan {
+    /// The plan that numbered `rows`, a whole sweep sorted by run number (as
+    /// [`merge_csv`] gives it): each axis takes its values in order of first
+    /// appearance, and every row must then hold exactly the values the plan
+    /// gives its run number. Keys and values are checked against `base` as
+    /// in [`Plan::new`].
+    ///
+    /// # Errors
+    /// [`SweepError::Merge`] when the rows are not the whole product of their
+    /// values in row-major order; errors of [`Plan::new`].
+    pub fn from_rows(base: &Scenario, keys: &[String], rows: &[Row]) -> Result<Plan, SweepError> {
+        let axes: Vec<Axis> = keys
+            .iter()
+            .enumerate()
+            .map(|(k, key)| {
+                let mut values: Vec<String> = Vec::new();
+                for r in rows {
+                    if let Some(v) = r.values.get(k) {
+                        if !values.contains(v) {
+                            values.push(v.clone());
+                        }
+                    }
+                }
+                let numeric = values.iter().map(|v| v.parse::<f64>().ok()).collect();
+                Axis {
+                    key: key.clone(),
+                    values,
+                    numeric,
+                }
+            })
+            .collect();
+        let plan = Plan::new(base, axes)?;
+        if plan.total != rows.len() {
+            return Err(SweepError::Merge(format!(
+                "{} rows, but their values span a product of {} runs: not a whole sweep",
+                rows.len(),
+                plan.total
+            )));
+        }
+        for (i, r) in rows.iter().enumerate() {
+            if r.index != i || r.values != plan.point(i) {
+                return Err(SweepError::Merge(format!(
+                    "row {} (run {}, values {}) is not run {i} of the product of the values ({})",
+                    i + 1,
+                    r.index,
+                    r.values.join(", "),
+                    plan.point(i).join(", ")
+                )));
+            }
+        }
+        Ok(plan)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -1164,6 +1362,69 @@ mod tests {
             let unquoted = line.split('"').step_by(2).collect::<String>();
             assert_eq!(unquoted.split(',').count(), n, "{line}");
         }
+    }
+
+    #[test]
+    fn csv_reads_back_into_the_same_rows_and_plan() {
+        let p = plan(&[
+            "controller.kp=40:60:3",
+            "trajectory.end_m=[0.4,0.31,-0.1],[0.3,0.3,-0.2]",
+            "model.formulation=exact,paper",
+        ]);
+        let rows = fake_rows(&p);
+        let text = csv(&p, &rows);
+        let (keys, back) = parse_csv("s.csv", &text).unwrap();
+        let want: Vec<String> = p.axes.iter().map(|a| a.key.clone()).collect();
+        assert_eq!(keys, want);
+        assert_eq!(back, rows);
+        let q = Plan::from_rows(&Scenario::paper(), &keys, &back).unwrap();
+        assert_eq!(q, p);
+        // CRLF line ends (a CSV saved on Windows) read the same.
+        let crlf = text.replace('\n', "\r\n");
+        assert_eq!(parse_csv("s.csv", &crlf).unwrap().1, rows);
+    }
+
+    #[test]
+    fn unreadable_csv_names_the_file_line_and_cell() {
+        let p = plan(&["controller.kp=40,60"]);
+        let text = csv(&p, &fake_rows(&p));
+        let e = |t: &str| parse_csv("s.csv", t).unwrap_err().to_string();
+        assert_eq!(e(""), "s.csv: empty file, not a sweep CSV");
+        assert!(
+            e("a,b\n").starts_with("s.csv:1: not a sweep CSV header"),
+            "{}",
+            e("a,b\n")
+        );
+        let short = text.replace("1,60,true,6.3,0.0001", "1,60,true,6.3");
+        assert_eq!(e(&short), "s.csv:3: 11 fields where the header has 12");
+        let bad = text.replace("1,60,true,6.3,0.0001", "1,60,true,6.3,x");
+        assert_eq!(
+            e(&bad),
+            "s.csv:3: max_position_error_m = `x` is not a number"
+        );
+        let open = text.replace("\"failed, \"\"run\"\" 0\"", "\"failed");
+        assert_eq!(e(&open), "s.csv:2: a quoted field is not closed");
+    }
+
+    #[test]
+    fn rows_that_are_not_a_whole_product_have_no_plan() {
+        let base = Scenario::paper();
+        let p = plan(&["controller.kp=40,60", "controller.kd=0.3,0.9"]);
+        let keys: Vec<String> = p.axes.iter().map(|a| a.key.clone()).collect();
+        let rows = fake_rows(&p);
+        let e = Plan::from_rows(&base, &keys, &rows[..3]).unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "3 rows, but their values span a product of 4 runs: not a whole sweep"
+        );
+        let mut swapped = rows.clone();
+        swapped[1].values = rows[2].values.clone();
+        swapped[2].values = rows[1].values.clone();
+        let e = Plan::from_rows(&base, &keys, &swapped).unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "row 2 (run 1, values 60, 0.3) is not run 1 of the product of the values (40, 0.9)"
+        );
     }
 
     #[test]

@@ -64,9 +64,11 @@ starts at 1):
     cprrm sweep --vary controller.kp=40:120:81 --vary controller.kd=0.3:1.5:41 \\
         --out shards --shard ${SLURM_ARRAY_TASK_ID}/16 --threads ${SLURM_CPUS_PER_TASK}
 
-Then join the shards (in any order) into one CSV:
+Then join the shards (in any order) into one CSV, and draw the figures and
+sweep.html of the whole sweep from it (give the sweep's --scenario and --set,
+if it had any, for the keys' checks and the page):
 
-    cprrm sweep merge shards/sweep.shard-*-of-16.csv --out all.csv
+    cprrm sweep merge shards/sweep.shard-*-of-16.csv --out all.csv --figures all
 
 merge checks that the headers agree, sorts by run number, and refuses
 duplicate or missing runs.";
@@ -155,6 +157,18 @@ pub struct MergeArgs {
     /// must all be present].
     #[arg(long, value_name = "N")]
     pub total: Option<usize>,
+    /// Also draw the sweep's figures and sweep.html into DIR, as an unsharded
+    /// sweep does (the merged runs must be the whole product of the axes).
+    #[arg(long, value_name = "DIR")]
+    pub figures: Option<PathBuf>,
+    /// The sweep's base scenario TOML file, for `--figures` (checks the keys
+    /// and is shown in sweep.html) [default: the embedded paper case study].
+    #[arg(long, value_name = "FILE", requires = "figures")]
+    pub scenario: Option<PathBuf>,
+    /// The sweep's `--set KEY=VALUE` overrides of the base scenario, for
+    /// `--figures`. Repeatable.
+    #[arg(long = "set", value_name = "KEY=VALUE", requires = "figures")]
+    pub set: Vec<String>,
 }
 
 fn parse_shard(s: &str) -> Result<Shard, String> {
@@ -176,12 +190,12 @@ pub fn run(args: &SweepArgs) -> Result<()> {
 }
 
 /// The base scenario: the file (or the paper's) with the `--set` overrides.
-fn load_base(a: &RunArgs) -> Result<Scenario> {
-    let mut sc = match &a.scenario {
+fn load_base(scenario: Option<&Path>, set: &[String]) -> Result<Scenario> {
+    let mut sc = match scenario {
         Some(path) => Scenario::from_file(path)?,
         None => Scenario::paper(),
     };
-    for kv in &a.set {
+    for kv in set {
         let (k, v) = kv
             .split_once('=')
             .with_context(|| format!("--set expects KEY=VALUE, got `{kv}`"))?;
@@ -200,7 +214,7 @@ fn csv_name(shard: Option<Shard>) -> String {
 }
 
 fn sweep_run(a: &RunArgs) -> Result<()> {
-    let base = load_base(a)?;
+    let base = load_base(a.scenario.as_deref(), &a.set)?;
     let axes = a
         .vary
         .iter()
@@ -273,7 +287,7 @@ fn sweep_run(a: &RunArgs) -> Result<()> {
         return Err(e.context("--keep-traces"));
     }
 
-    let mut text = summary_text(&plan, a.shard, &range, &rows, wall_s, threads);
+    let mut text = summary_text(&plan, a.shard, &range, &rows, Some((wall_s, threads)));
     let mut wrote = vec![csv_path.display().to_string()];
     if a.shard.is_none() {
         let fig_dir = a.out.join("figures");
@@ -321,8 +335,7 @@ fn summary_text(
     shard: Option<Shard>,
     range: &std::ops::Range<usize>,
     rows: &[Row],
-    wall_s: f64,
-    threads: usize,
+    timing: Option<(f64, usize)>,
 ) -> String {
     let mut s = String::new();
     let failed = rows.iter().filter(|r| !r.completed()).count();
@@ -338,16 +351,24 @@ fn summary_text(
         ),
         None => String::new(),
     };
-    let rate = if wall_s > 0.0 {
-        rows.len() as f64 / wall_s
-    } else {
-        0.0
+    let timing = match timing {
+        Some((wall_s, threads)) => {
+            let rate = if wall_s > 0.0 {
+                rows.len() as f64 / wall_s
+            } else {
+                0.0
+            };
+            format!(
+                ", {wall_s:.2} s wall, {rate:.2} runs/s on {threads} thread{}",
+                if threads == 1 { "" } else { "s" }
+            )
+        }
+        None => String::new(),
     };
     let _ = writeln!(
         s,
-        "sweep: {} runs{scope}, {failed} failed, {wall_s:.2} s wall, {rate:.2} runs/s on {threads} thread{}",
-        rows.len(),
-        if threads == 1 { "" } else { "s" }
+        "sweep: {} runs{scope}, {failed} failed{timing}",
+        rows.len()
     );
     for a in &plan.axes {
         let _ = writeln!(s, "  {}: {}", a.key, values_list(a));
@@ -851,12 +872,33 @@ fn merge(m: &MergeArgs) -> Result<()> {
     }
     atomic_write(&m.out, merged.as_bytes())?;
     let runs = merged.lines().count().saturating_sub(1);
-    print_stdout(&format!(
+    let mut text = format!(
         "merged {} file{}: {runs} runs -> {}\n",
         inputs.len(),
         if inputs.len() == 1 { "" } else { "s" },
         m.out.display()
-    ))
+    );
+    if let Some(dir) = &m.figures {
+        let base = load_base(m.scenario.as_deref(), &m.set)?;
+        let name = m.out.display().to_string();
+        let (keys, rows) =
+            sweep::parse_csv(&name, &merged).map_err(|e| anyhow!("sweep merge: {e}"))?;
+        let plan = Plan::from_rows(&base, &keys, &rows)
+            .map_err(|e| anyhow!("sweep merge --figures: {e}"))?;
+        let summary = summary_text(&plan, None, &(0..plan.total), &rows, None);
+        let fig_dir = dir.join("figures");
+        let (figs, notes) = sweep_figures(&fig_dir, &plan, &rows)?;
+        let html = dir.join("sweep.html");
+        write_html(&html, &base, &plan, &rows, &summary, &figs, &notes)?;
+        let _ = writeln!(
+            text,
+            "{summary}wrote {}, {} figures in {}",
+            html.display(),
+            figs.len(),
+            fig_dir.display()
+        );
+    }
+    print_stdout(&text)
 }
 
 /// Print to stdout; a closed pipe (`cprrm sweep ... | head -1`) is not an
