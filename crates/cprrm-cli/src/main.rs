@@ -5,7 +5,7 @@
 
 use anyhow::{bail, Context, Result};
 use clap::{Args, Parser, Subcommand};
-use cprrm::scenario::Scenario;
+use cprrm::scenario::{format_number, Scenario};
 use cprrm::sim::{self, RunOutput, Trace};
 use cprrm_cli::figures::{self, RobotSketch, Run};
 use cprrm_cli::output::{atomic_write, ensure_dir, trace_csv};
@@ -304,10 +304,16 @@ fn winch_table(args: &WinchArgs) -> Result<()> {
     if !(1..=3).contains(&args.winch) {
         bail!("--winch must be 1, 2 or 3, got {}", args.winch);
     }
-    if !args.from.is_finite() || args.from < 0.0 {
+    if !args.from.is_finite() {
+        bail!(
+            "--from must be a finite angle [rad], got {}",
+            format_number(args.from)
+        );
+    }
+    if args.from < 0.0 {
         bail!(
             "--from must be >= 0 rad (the cable's attachment point; 0 = fully unwound), got {}",
-            args.from
+            format_number(args.from)
         );
     }
     if args.points < 2 {
@@ -320,8 +326,18 @@ fn winch_table(args: &WinchArgs) -> Result<()> {
     let winches = sc.winch_models()?;
     let w = &winches[args.winch - 1];
     let to = args.to.unwrap_or_else(|| w.theta_max());
-    if !to.is_finite() || to <= args.from {
-        bail!("--to must be > --from ({}), got {to}", args.from);
+    if !to.is_finite() {
+        bail!(
+            "--to must be a finite angle [rad], got {}",
+            format_number(to)
+        );
+    }
+    if to <= args.from {
+        bail!(
+            "--to must be > --from ({}), got {}",
+            format_number(args.from),
+            format_number(to)
+        );
     }
     if to > w.theta_max() {
         bail!(

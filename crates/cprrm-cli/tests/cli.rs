@@ -377,6 +377,15 @@ fn winch_option_errors_name_the_option() {
         refuse(&["--from", "6", "--to", "5"]),
         "--to must be > --from (6), got 5"
     );
+    // Non-finite angles are named as the scenario messages name them.
+    assert_eq!(
+        refuse(&["--from", "nan"]),
+        "--from must be a finite angle [rad], got nan"
+    );
+    assert_eq!(
+        refuse(&["--to", "inf"]),
+        "--to must be a finite angle [rad], got inf"
+    );
 }
 
 #[test]

@@ -839,9 +839,9 @@ fn key_at(text: &str, offset: usize, table_only: bool) -> Option<String> {
 // Validation: raw -> model
 // ---------------------------------------------------------------------------
 
-/// A number as the messages show it: TOML's `nan` and `inf`, plain decimals
-/// in the usual range, exponent form outside it.
-fn num(v: f64) -> String {
+/// A number as the error messages show it: TOML's `nan` and `inf`, plain
+/// decimals in the usual range, exponent form outside it (`1e-5`).
+pub fn format_number(v: f64) -> String {
     if v.is_nan() {
         "nan".to_string()
     } else if v.is_infinite() {
@@ -851,6 +851,10 @@ fn num(v: f64) -> String {
     } else {
         format!("{v:e}")
     }
+}
+
+fn num(v: f64) -> String {
+    format_number(v)
 }
 
 fn nums(v: &[f64]) -> String {
