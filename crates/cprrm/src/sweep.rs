@@ -32,8 +32,10 @@
 use crate::scenario::{Scenario, ScenarioError};
 use crate::sim::{self, ReferenceSamples, Summary, Trace};
 use rayon::prelude::*;
+use std::collections::hash_map::DefaultHasher;
 use std::collections::HashMap;
 use std::fmt::Write as _;
+use std::hash::{Hash, Hasher};
 use std::ops::Range;
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex};
@@ -677,27 +679,38 @@ fn run_grouped<T: Send>(
     record: bool,
     finish: &(dyn Fn(Row, Option<Trace>) -> T + Sync),
 ) -> Vec<T> {
-    let scenarios: Vec<Result<Scenario, ScenarioError>> = indices
-        .par_iter()
-        .map(|&i| plan.scenario(base, i))
-        .collect();
     // Group the positions by reference key, in order of first appearance.
-    let mut group_of_key: HashMap<String, usize> = HashMap::new();
+    // Keys are hashed, so the grouping costs a few words per run whatever
+    // the scenario's size; in the unlikely case of a collision,
+    // `ReferenceSamples::fits` and the check of `p_ref` at every sample still
+    // keep a mismatched table from being used.
+    let keys: Vec<Option<u64>> = indices
+        .par_iter()
+        .map(|&i| {
+            plan.scenario(base, i).ok().map(|s| {
+                let mut h = DefaultHasher::new();
+                reference_key(&s).hash(&mut h);
+                h.finish()
+            })
+        })
+        .collect();
+    let mut group_of_key: HashMap<u64, usize> = HashMap::new();
     let mut members: Vec<Vec<usize>> = Vec::new();
     let mut solo: Vec<usize> = Vec::new();
-    for (pos, s) in scenarios.iter().enumerate() {
-        match s {
-            Ok(s) => {
+    for (pos, key) in keys.iter().enumerate() {
+        match key {
+            Some(k) => {
                 let next = members.len();
-                let g = *group_of_key.entry(reference_key(s)).or_insert(next);
+                let g = *group_of_key.entry(*k).or_insert(next);
                 if g == next {
                     members.push(Vec::new());
                 }
                 members[g].push(pos);
             }
-            Err(_) => solo.push(pos),
+            None => solo.push(pos),
         }
     }
+    drop((keys, group_of_key));
     let mut order: Vec<(usize, Option<usize>)> = Vec::with_capacity(indices.len());
     let mut shared: Vec<SharedReference> = Vec::new();
     for m in &members {
@@ -708,18 +721,14 @@ fn run_grouped<T: Send>(
             solo.extend(m);
         }
     }
+    drop(members);
     order.extend(solo.iter().map(|&pos| (pos, None)));
-    let mut scenarios: Vec<Option<Result<Scenario, ScenarioError>>> =
-        scenarios.into_iter().map(Some).collect();
-    let jobs: Vec<(usize, Option<usize>, Result<Scenario, ScenarioError>)> = order
-        .into_iter()
-        .map(|(pos, g)| (pos, g, scenarios[pos].take().expect("each position once")))
-        .collect();
-    let mut done: Vec<(usize, T)> = jobs
+    let mut done: Vec<(usize, T)> = order
         .into_par_iter()
-        .map(|(pos, group, scenario)| {
+        .map(|(pos, group)| {
             let g = group.map(|g| &shared[g]);
-            let (row, trace) = run_built(plan, indices[pos], scenario, record, g);
+            let i = indices[pos];
+            let (row, trace) = run_built(plan, i, plan.scenario(base, i), record, g);
             if let Some(g) = g {
                 g.release();
             }
