@@ -723,8 +723,12 @@ fn run_grouped<T: Send>(
     }
     drop(members);
     order.extend(solo.iter().map(|&pos| (pos, None)));
+    // One task per run (runs take milliseconds, so the overhead is nil): a
+    // worker that runs out of work can then take any single run left, which
+    // keeps the tail of a small sweep short.
     let mut done: Vec<(usize, T)> = order
         .into_par_iter()
+        .with_max_len(1)
         .map(|(pos, group)| {
             let g = group.map(|g| &shared[g]);
             let i = indices[pos];
