@@ -451,6 +451,7 @@ fn compare(args: &CompareArgs) -> Result<()> {
             "min T [N]",
             "negative/slack [s]",
             "region switches",
+            "layer changes",
             "max R jump [m]",
             "error",
         ]
@@ -476,6 +477,7 @@ fn compare(args: &CompareArgs) -> Result<()> {
                 format!("{tmin:.4}"),
                 format!("{:.3}", s.time_negative_or_slack_s),
                 s.region_switches.to_string(),
+                s.layer_changes.to_string(),
                 format!("{jump:e}"),
                 s.error.clone().unwrap_or_default(),
             ]);

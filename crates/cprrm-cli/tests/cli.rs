@@ -659,11 +659,15 @@ fn compare_winches_shows_the_jump_of_a_standard_drum() {
     let header = csv.headers().unwrap().clone();
     let at = |name: &str| header.iter().position(|h| h == name).unwrap();
     let (variant, completed, jump) = (at("variant"), at("completed"), at("max R jump [m]"));
+    let (switches, layers) = (at("region switches"), at("layer changes"));
     let mut jumps = Vec::new();
+    let mut counts = Vec::new();
     for rec in csv.records() {
         let rec = rec.unwrap();
         assert_eq!(&rec[completed], "true", "{rec:?}");
         jumps.push((rec[variant].to_string(), parse_f64(&rec[jump], "jump")));
+        let n = |i: usize| rec[i].parse::<usize>().unwrap();
+        counts.push((n(switches), n(layers)));
     }
     let labels: Vec<&str> = jumps.iter().map(|(l, _)| l.as_str()).collect();
     assert_eq!(
@@ -674,6 +678,11 @@ fn compare_winches_shows_the_jump_of_a_standard_drum() {
     // two-cylinder winch's changes smoothly.
     assert!((jumps[1].1 - 0.0008).abs() < 1e-9, "{jumps:?}");
     assert!(jumps[0].1 < 1e-4, "{jumps:?}");
+    // The two-cylinder winch switches region at every arc change; the
+    // standard drum changes layer within con; the single layer does neither.
+    assert!(counts[0].0 > 0 && counts[0].1 == 0, "{counts:?}");
+    assert!(counts[1].0 == 0 && counts[1].1 > 0, "{counts:?}");
+    assert_eq!(counts[2], (0, 0), "{counts:?}");
 }
 
 // ---------------------------------------------------------------------------

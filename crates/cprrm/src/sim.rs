@@ -168,6 +168,21 @@ pub struct RegionSwitch {
     pub r_m: f64,
 }
 
+/// A change of cable layer within one region: a standard multi-layer drum's
+/// step from one layer to the next, where `R` jumps by one cable diameter
+/// (on the two-cylinder winch every arc change is a region switch instead).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct LayerChange {
+    /// Time [s] (located as an integration event).
+    pub t_s: f64,
+    /// Arc (layer) entered.
+    pub arc: usize,
+    /// Moment arm `R` just before the change [m].
+    pub r_before_m: f64,
+    /// Moment arm `R` just after the change [m].
+    pub r_m: f64,
+}
+
 /// The region timeline of one winch.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct RegionTimeline {
@@ -179,6 +194,8 @@ pub struct RegionTimeline {
     pub initial_r_m: f64,
     /// Switches in time order.
     pub switches: Vec<RegionSwitch>,
+    /// Layer changes within a region, in time order.
+    pub layer_changes: Vec<LayerChange>,
 }
 
 /// A singularity of the literal torque map.
@@ -226,6 +243,9 @@ pub struct Summary {
     pub regions: Vec<RegionTimeline>,
     /// Number of region switches over all winches.
     pub region_switches: usize,
+    /// Number of layer changes within a region over all winches (standard
+    /// multi-layer drums; 0 for two-cylinder winches).
+    pub layer_changes: usize,
     /// The literal map's singularity, if one stopped the run.
     pub singularity: Option<Singularity>,
     /// Largest condition number of the torque map met (1 for virtual work).
@@ -309,6 +329,22 @@ impl std::fmt::Display for Summary {
                     f,
                     "; {} at t = {:.3} s (R = {:.4} m)",
                     sw.region, sw.t_s, sw.r_m
+                )?;
+            }
+            if let Some(first) = tl.layer_changes.first() {
+                let n = tl.layer_changes.len();
+                let step = tl
+                    .layer_changes
+                    .iter()
+                    .map(|c| (c.r_m - c.r_before_m).abs())
+                    .fold(0.0, f64::max);
+                write!(
+                    f,
+                    "; {n} layer change{}, R jumping by up to {step:.4} m (first at t = {:.3} s, R {:.4} -> {:.4} m)",
+                    if n == 1 { "" } else { "s" },
+                    first.t_s,
+                    first.r_before_m,
+                    first.r_m
                 )?;
             }
             writeln!(f)?;
@@ -460,6 +496,7 @@ struct System<'m> {
     ref_st: WinchStates,
     nz: usize,
     switches: Vec<(usize, RegionSwitch)>,
+    layer_changes: Vec<(usize, LayerChange)>,
     /// The system's own count of rhs evaluations and events, kept also when
     /// the integrator stops on an error.
     work: Stats,
@@ -737,6 +774,16 @@ impl HybridSystem for System<'_> {
                     r_m: st.r,
                 },
             ));
+        } else {
+            self.layer_changes.push((
+                i,
+                LayerChange {
+                    t_s: t,
+                    arc: new_arc,
+                    r_before_m: prev.r,
+                    r_m: st.r,
+                },
+            ));
         }
         Ok(EventAction::Continue)
     }
@@ -974,6 +1021,7 @@ fn new_system(model: &Model) -> Result<System<'_>, SimError> {
         ref_st: st0,
         nz,
         switches: Vec::new(),
+        layer_changes: Vec::new(),
         work: Stats::default(),
     })
 }
@@ -1028,8 +1076,13 @@ fn run_inner(
     };
     let table: &[RefPoint] = shared.map_or(&[], |s| &s.points);
     let mut cursor = 0;
-    let (result, regions0, switches, t_reached) = match started {
-        Err(e) => (Err((e, Stats::default())), Vec::new(), Vec::new(), 0.0),
+    let (result, regions0, (switches, layer_changes), t_reached) = match started {
+        Err(e) => (
+            Err((e, Stats::default())),
+            Vec::new(),
+            (Vec::new(), Vec::new()),
+            0.0,
+        ),
         Ok(mut sys) => {
             let regions0: Vec<(Region, f64)> = (0..3)
                 .map(|i| {
@@ -1073,8 +1126,9 @@ fn run_inner(
                 },
             );
             let switches = std::mem::take(&mut sys.switches);
+            let layer_changes = std::mem::take(&mut sys.layer_changes);
             let res = res.map_err(|e| (SimError::from(e), sys.work));
-            (res, regions0, switches, t_last)
+            (res, regions0, (switches, layer_changes), t_last)
         }
     };
     let reducer = reducer.finish();
@@ -1105,6 +1159,11 @@ fn run_inner(
                 .filter(|(w, _)| *w == i)
                 .map(|(_, s)| *s)
                 .collect(),
+            layer_changes: layer_changes
+                .iter()
+                .filter(|(w, _)| *w == i)
+                .map(|(_, c)| *c)
+                .collect(),
         })
         .collect();
     let max_u_all = reducer.max_u.iter().copied().fold(0.0, f64::max);
@@ -1124,6 +1183,7 @@ fn run_inner(
         tension_intervals: reducer.intervals,
         time_negative_or_slack_s: reducer.bad_time,
         region_switches: switches.len(),
+        layer_changes: layer_changes.len(),
         regions,
         singularity,
         max_torque_map_cond: reducer.max_cond,
@@ -1242,6 +1302,9 @@ pub(crate) mod tests {
         let out = run(&m, true);
         assert!(out.error.is_none(), "{:?}", out.error);
         let s = &out.summary;
+        // On the two-cylinder winch every arc change is a region switch.
+        assert_eq!(s.layer_changes, 0);
+        assert!(s.regions.iter().all(|tl| tl.layer_changes.is_empty()));
         assert_eq!(out.trace.samples.len(), 6301, "1 ms trace over 6.3 s");
         assert!(
             s.max_abs_voltage_v.iter().all(|u| *u < 12.0),
@@ -1498,6 +1561,42 @@ pub(crate) mod tests {
         assert!(
             (12.0..20.0).contains(&r1) && (12.0..20.0).contains(&r2),
             "errors {e1:e} {e2:e} {e3:e}: ratios {r1} {r2}"
+        );
+    }
+
+    #[test]
+    fn a_standard_drum_reports_its_layer_changes() {
+        let dc = 0.0008;
+        let w: Arc<dyn Winch> =
+            Arc::new(crate::winch::MultiLayerDrum::new(0.0164, dc, [0.0, 0.12], 12).unwrap());
+        let m = with_winches(
+            paper_model(Formulation::Exact, CableModel::Rigid, dp(1e-6)),
+            w,
+        );
+        let out = run(&m, true);
+        assert!(out.error.is_none(), "{:?}", out.error);
+        let s = &out.summary;
+        assert_eq!(s.region_switches, 0, "one region: con");
+        let n: usize = s.regions.iter().map(|tl| tl.layer_changes.len()).sum();
+        assert_eq!(s.layer_changes, n);
+        assert!(n >= 3, "{n} layer changes");
+        for tl in &s.regions {
+            for c in &tl.layer_changes {
+                // R jumps by one cable diameter, and the trace shows it.
+                assert!(((c.r_m - c.r_before_m).abs() - dc).abs() < 1e-12, "{c:?}");
+                let k = out.trace.samples.iter().position(|x| x.t > c.t_s).unwrap();
+                let r = |x: &Sample| x.r[tl.winch - 1];
+                let before = r(&out.trace.samples[k - 1]);
+                assert!(
+                    (before - c.r_before_m).abs() < 1e-12
+                        && (r(&out.trace.samples[k]) - c.r_m).abs() < 1e-12
+                );
+            }
+        }
+        let text = s.to_string();
+        assert!(
+            text.contains("layer changes, R jumping by up to 0.0008 m"),
+            "{text}"
         );
     }
 

@@ -1537,7 +1537,10 @@ mod tests {
             &["winch.r0_m=0.0160,0.0164", "controller.kp=60,80"][..],
             // Elastic cables and the literal map use the same reference.
             &["model.cable=rigid,elastic", "model.elastic.ea_n=1000,4000"][..],
-            &["model.formulation=paper-vw,paper", "simulation.method=dopri5,rk4"][..],
+            &[
+                "model.formulation=paper-vw,paper",
+                "simulation.method=dopri5,rk4",
+            ][..],
         ] {
             let p = plan(axes);
             let all: Vec<usize> = (0..p.total).collect();
