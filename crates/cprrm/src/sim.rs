@@ -14,7 +14,7 @@ use crate::integrate::{
 };
 use crate::kinematics::{KinematicsError, WinchStates};
 use crate::trajectory::{Reference, Trajectory};
-use crate::winch::{Accounting, Region, WinchError};
+use crate::winch::{Accounting, Region, Winch, WinchError, WinchState};
 use nalgebra::Vector3;
 use serde::Serialize;
 use std::sync::Arc;
@@ -183,6 +183,26 @@ pub struct LayerChange {
     pub r_m: f64,
 }
 
+/// An interval in which a winch's reference cannot be followed: the target
+/// cable length lies inside a jump of the taken-up length `w + lw`, so no
+/// winch angle gives it. This happens on a standard multi-layer drum under
+/// the paper's accounting `w = theta R`: `R` jumps by one cable diameter at
+/// each layer change, so `w` jumps by `theta dc` (about 15 mm at 19 rad).
+/// Over the interval the reference angle holds at the junction, with zero
+/// rate, until the target leaves the jump. Intervals are resolved to the
+/// output samples.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct ReferenceGap {
+    /// Winch number (1-3).
+    pub winch: usize,
+    /// First sample in the jump [s].
+    pub t_start_s: f64,
+    /// Last sample in the jump [s].
+    pub t_end_s: f64,
+    /// The junction angle the reference holds at [rad].
+    pub theta_rad: f64,
+}
+
 /// The region timeline of one winch.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct RegionTimeline {
@@ -239,6 +259,10 @@ pub struct Summary {
     pub tension_intervals: Vec<TensionInterval>,
     /// Total time in which any cable had a negative tension or was slack [s].
     pub time_negative_or_slack_s: f64,
+    /// Intervals in which a reference cable length lies in a jump of the
+    /// taken-up length (see [`ReferenceGap`]); empty unless a drum's `R`
+    /// jumps under the paper's accounting.
+    pub reference_gaps: Vec<ReferenceGap>,
     /// Region timeline per winch.
     pub regions: Vec<RegionTimeline>,
     /// Number of region switches over all winches.
@@ -318,6 +342,13 @@ impl std::fmt::Display for Summary {
                 iv.cable, iv.t_start_s, iv.t_end_s, iv.min_tension_n
             )?;
         }
+        for g in &self.reference_gaps {
+            writeln!(
+                f,
+                "winch {}: the reference cable length lies in the jump of w + lw at the layer change at theta = {:.4} rad from t = {:.3} s to {:.3} s; no angle reaches it, so the reference holds at the junction",
+                g.winch, g.theta_rad, g.t_start_s, g.t_end_s
+            )?;
+        }
         for tl in &self.regions {
             write!(
                 f,
@@ -391,6 +422,8 @@ struct RefPoint {
     thetadot: Vector3<f64>,
     /// Reference winch states.
     st: WinchStates,
+    /// Per winch: the target length lies in a jump of `w + lw`.
+    gap: [bool; 3],
 }
 
 /// The reference motion in winch coordinates (`theta_ref = IK(p_ref)`,
@@ -437,6 +470,7 @@ impl ReferenceSamples {
                 theta: sys.ref_theta,
                 thetadot: sys.ref_thetadot,
                 st: sys.ref_st,
+                gap: sys.ref_gap,
             });
         }
         Ok(Self {
@@ -473,6 +507,21 @@ impl ReferenceSamples {
     }
 }
 
+/// If `len` lies inside an upward jump of the taken-up length `w + lw` at
+/// either end of `arc` (so that no angle gives it), the state at that
+/// junction on the arc below it.
+fn jump_at(w: &dyn Winch, len: f64, acc: Accounting, arc: usize) -> Option<WinchState> {
+    [arc, arc + 1]
+        .into_iter()
+        .filter(|&j| j >= 1 && j < w.n_arcs())
+        .find_map(|j| {
+            let th = w.arc_start(j);
+            let below = w.eval_on_arc(th, j - 1);
+            let above = w.eval_on_arc(th, j);
+            (below.taken_up(acc) < len && len < above.taken_up(acc)).then_some(below)
+        })
+}
+
 /// The closed loop as an ODE system.
 struct System<'m> {
     model: &'m Model,
@@ -494,6 +543,9 @@ struct System<'m> {
     ref_theta: Vector3<f64>,
     ref_thetadot: Vector3<f64>,
     ref_st: WinchStates,
+    /// Per winch: the reference at `ref_t` lies in a jump of `w + lw` (see
+    /// [`ReferenceGap`]).
+    ref_gap: [bool; 3],
     nz: usize,
     switches: Vec<(usize, RegionSwitch)>,
     layer_changes: Vec<(usize, LayerChange)>,
@@ -566,6 +618,7 @@ impl System<'_> {
         if let Some(rp) = shared.filter(|rp| rp.t == t && rp.p == *p_ref) {
             self.ref_theta = rp.theta;
             self.ref_thetadot = rp.thetadot;
+            self.ref_gap = rp.gap;
             self.ref_st = rp.st;
             self.ref_t = t;
             return Ok(());
@@ -588,18 +641,34 @@ impl System<'_> {
                         .and_then(|a| w.solve_taken_up_on_arc(target, acc, a, guess))
                 })
                 .or_else(|| w.solve_taken_up_on_arc(target, acc, arc + 1, guess));
-            self.ref_st[i] = match warm {
-                Some(st) => st,
-                None => {
-                    let th = w
-                        .theta_from_taken_up(target, acc)
-                        .map_err(|e| Self::winch_err(i, e))?;
-                    w.eval(th).map_err(|e| Self::winch_err(i, e))?
-                }
+            let (st, gap) = match warm {
+                Some(st) => (st, false),
+                None => match jump_at(w.as_ref(), target, acc, arc) {
+                    Some(st) => (st, true),
+                    None => {
+                        let th = w
+                            .theta_from_taken_up(target, acc)
+                            .map_err(|e| Self::winch_err(i, e))?;
+                        let st = w.eval(th).map_err(|e| Self::winch_err(i, e))?;
+                        // A value inside a jump maps to the junction angle.
+                        match jump_at(w.as_ref(), target, acc, st.arc) {
+                            Some(held) => (held, true),
+                            None => (st, false),
+                        }
+                    }
+                },
             };
-            self.ref_theta[i] = self.ref_st[i].theta;
+            self.ref_st[i] = st;
+            self.ref_gap[i] = gap;
+            self.ref_theta[i] = st.theta;
         }
         self.ref_thetadot = kin.winch_rates_with_jacobian(&a, &self.ref_st, pdot_ref);
+        for i in 0..3 {
+            if self.ref_gap[i] {
+                // The angle holds at the junction: its rate is zero.
+                self.ref_thetadot[i] = 0.0;
+            }
+        }
         self.ref_t = t;
         Ok(())
     }
@@ -807,6 +876,8 @@ struct Reducer {
     any_bad_since: Option<f64>,
     bad_time: f64,
     last_t: f64,
+    gap_open: [Option<ReferenceGap>; 3],
+    gaps: Vec<ReferenceGap>,
 }
 
 impl Reducer {
@@ -824,6 +895,8 @@ impl Reducer {
             any_bad_since: None,
             bad_time: 0.0,
             last_t: 0.0,
+            gap_open: [None; 3],
+            gaps: Vec::new(),
         }
     }
 
@@ -872,7 +945,36 @@ impl Reducer {
         self.max_residual = self.max_residual.max(ev.residual);
     }
 
+    /// Fold in which winches' references lie in a jump at sample `t`.
+    fn push_gaps(&mut self, t: f64, gap: [bool; 3], theta_ref: &Vector3<f64>) {
+        for (i, &in_gap) in gap.iter().enumerate() {
+            match (&mut self.gap_open[i], in_gap) {
+                (Some(g), true) => g.t_end_s = t,
+                (None, true) => {
+                    self.gap_open[i] = Some(ReferenceGap {
+                        winch: i + 1,
+                        t_start_s: t,
+                        t_end_s: t,
+                        theta_rad: theta_ref[i],
+                    })
+                }
+                (Some(_), false) => self.gaps.push(self.gap_open[i].take().expect("open")),
+                (None, false) => {}
+            }
+        }
+    }
+
     fn finish(mut self) -> Self {
+        for i in 0..3 {
+            if let Some(g) = self.gap_open[i].take() {
+                self.gaps.push(g);
+            }
+        }
+        self.gaps.sort_by(|a, b| {
+            a.t_start_s
+                .total_cmp(&b.t_start_s)
+                .then(a.winch.cmp(&b.winch))
+        });
         for i in 0..3 {
             if let Some(iv) = self.open[i].take() {
                 self.intervals.push(iv);
@@ -1018,6 +1120,7 @@ fn new_system(model: &Model) -> Result<System<'_>, SimError> {
         ref_t: f64::NAN,
         ref_theta: model.theta0,
         ref_thetadot: Vector3::zeros(),
+        ref_gap: [false; 3],
         ref_st: st0,
         nz,
         switches: Vec::new(),
@@ -1109,6 +1212,7 @@ fn run_inner(
                         ev.residual = bookkeeping_residual(sys, &ev);
                     }
                     reducer.push(t, y, &ev, elastic);
+                    reducer.push_gaps(t, sys.ref_gap, &ev.theta_ref);
                     if record || power.is_some() {
                         let s = sample_of(sys, t, y, &ev)?;
                         if let Some(pw) = power.as_deref_mut() {
@@ -1182,6 +1286,7 @@ fn run_inner(
         min_tension_n: reducer.min_t,
         tension_intervals: reducer.intervals,
         time_negative_or_slack_s: reducer.bad_time,
+        reference_gaps: reducer.gaps,
         region_switches: switches.len(),
         layer_changes: layer_changes.len(),
         regions,
@@ -1302,8 +1407,10 @@ pub(crate) mod tests {
         let out = run(&m, true);
         assert!(out.error.is_none(), "{:?}", out.error);
         let s = &out.summary;
-        // On the two-cylinder winch every arc change is a region switch.
+        // On the two-cylinder winch every arc change is a region switch, and
+        // every reference length has its angle.
         assert_eq!(s.layer_changes, 0);
+        assert!(s.reference_gaps.is_empty(), "{:?}", s.reference_gaps);
         assert!(s.regions.iter().all(|tl| tl.layer_changes.is_empty()));
         assert_eq!(out.trace.samples.len(), 6301, "1 ms trace over 6.3 s");
         assert!(
@@ -1596,6 +1703,55 @@ pub(crate) mod tests {
         let text = s.to_string();
         assert!(
             text.contains("layer changes, R jumping by up to 0.0008 m"),
+            "{text}"
+        );
+        // Exact accounting: w + lw steps down by the change of lw only, so
+        // every length has an angle.
+        assert!(s.reference_gaps.is_empty(), "{:?}", s.reference_gaps);
+    }
+
+    #[test]
+    fn paper_accounting_on_a_standard_drum_holds_the_reference_in_the_jumps() {
+        let dc = 0.0008;
+        let w: Arc<dyn Winch> =
+            Arc::new(crate::winch::MultiLayerDrum::new(0.0164, dc, [0.0, 0.12], 12).unwrap());
+        let m = with_winches(
+            paper_model(Formulation::PaperVw, CableModel::Rigid, dp(1e-5)),
+            w.clone(),
+        );
+        let out = run(&m, true);
+        assert!(out.error.is_none(), "{:?}", out.error);
+        let s = &out.summary;
+        assert!(s.reference_gaps.len() >= 3, "{:?}", s.reference_gaps);
+        let junctions: Vec<f64> = (1..w.n_arcs()).map(|j| w.arc_start(j)).collect();
+        for g in &s.reference_gaps {
+            assert!(
+                junctions.iter().any(|j| (j - g.theta_rad).abs() < 1e-12),
+                "{g:?}"
+            );
+            let k = g.winch - 1;
+            let inside: Vec<&Sample> = out
+                .trace
+                .samples
+                .iter()
+                .filter(|x| x.t >= g.t_start_s && x.t <= g.t_end_s)
+                .collect();
+            assert!(!inside.is_empty());
+            for x in inside {
+                assert_eq!(x.theta_ref[k], g.theta_rad, "held at t = {}", x.t);
+                assert_eq!(x.omega_ref[k], 0.0, "zero rate at t = {}", x.t);
+            }
+            // The sample after is outside the jump.
+            let after = out.trace.samples.iter().find(|x| x.t > g.t_end_s).unwrap();
+            assert!(after.theta_ref[k] != g.theta_rad);
+        }
+        // A held reference is continuous in time, so the integrator takes an
+        // ordinary number of steps (a reference switching between the two
+        // sides of the jump took 600 times as many).
+        assert!(s.stats.rhs_evals < 30_000, "{}", s.stats.rhs_evals);
+        let text = s.to_string();
+        assert!(
+            text.contains("lies in the jump of w + lw at the layer change"),
             "{text}"
         );
     }
