@@ -26,6 +26,25 @@ pub enum DynamicsError {
         /// Condition number (1-norm) of `J_M + E_d P_d^-1`.
         cond: f64,
     },
+    /// A winch crosses one drum junction back and forth without end (a
+    /// sliding mode the model cannot resolve): the right-hand side jumps
+    /// there, as when elastic cables meet the jump of `w = theta R` of a
+    /// standard drum under the paper's accounting.
+    #[error(
+        "winch {winch} chatters across the drum junction at theta = {theta:.4} rad: {crossings} crossings between t = {t_start:.4} s and {t:.4} s; the taken-up length w + lw jumps there, and the model has no unique motion at such a jump (with a standard drum use formulation `exact`)"
+    )]
+    Chattering {
+        /// Winch number (1-3).
+        winch: usize,
+        /// The junction angle [rad].
+        theta: f64,
+        /// Crossings counted.
+        crossings: usize,
+        /// Time of the first counted crossing [s].
+        t_start: f64,
+        /// Time of the last [s].
+        t: f64,
+    },
     /// The cable Jacobian or the mass matrix of the winch equations is singular.
     #[error("singular {what} at t = {t:.4} s")]
     Singular {

@@ -522,6 +522,15 @@ fn jump_at(w: &dyn Winch, len: f64, acc: Accounting, arc: usize) -> Option<Winch
         })
 }
 
+/// Crossings of one drum junction within [`CHATTER_WINDOW_S`] that stop a
+/// run as chattering. A winch crosses a junction once per pass (every `pi`
+/// rad on the two-cylinder winch: about twice a second in the case study),
+/// or twice when it turns back there; fifty within 10 ms is a sliding mode.
+pub const CHATTER_CROSSINGS: usize = 50;
+
+/// The window [s] of [`CHATTER_CROSSINGS`].
+pub const CHATTER_WINDOW_S: f64 = 0.01;
+
 /// The closed loop as an ODE system.
 struct System<'m> {
     model: &'m Model,
@@ -549,6 +558,9 @@ struct System<'m> {
     nz: usize,
     switches: Vec<(usize, RegionSwitch)>,
     layer_changes: Vec<(usize, LayerChange)>,
+    /// Per winch: the junction crossed last, how often in a row, and the
+    /// time of the first of those crossings [s] (chattering detection).
+    crossings: [(usize, usize, f64); 3],
     /// The system's own count of rhs evaluations and events, kept also when
     /// the integrator stops on an error.
     work: Stats,
@@ -830,6 +842,24 @@ impl HybridSystem for System<'_> {
             y[i] = w.arc_start(arc + 1);
             arc + 1
         };
+        // Chattering: the same junction crossed back and forth many times
+        // within a short window.
+        let junction = arc.max(new_arc);
+        let c = &mut self.crossings[i];
+        if c.0 == junction && t - c.2 <= CHATTER_WINDOW_S {
+            c.1 += 1;
+        } else {
+            *c = (junction, 1, t);
+        }
+        if c.1 >= CHATTER_CROSSINGS {
+            return Err(DynamicsError::Chattering {
+                winch: i + 1,
+                theta: w.arc_start(junction),
+                crossings: c.1,
+                t_start: c.2,
+                t,
+            });
+        }
         self.arcs[i] = new_arc;
         let st = w.eval_on_arc(y[i], new_arc);
         let prev = w.eval_on_arc(y[i], arc);
@@ -1125,6 +1155,7 @@ fn new_system(model: &Model) -> Result<System<'_>, SimError> {
         nz,
         switches: Vec::new(),
         layer_changes: Vec::new(),
+        crossings: [(usize::MAX, 0, 0.0); 3],
         work: Stats::default(),
     })
 }
@@ -1754,6 +1785,46 @@ pub(crate) mod tests {
             text.contains("lies in the jump of w + lw at the layer change"),
             "{text}"
         );
+    }
+
+    #[test]
+    fn chattering_across_a_jump_stops_the_run_with_the_junction() {
+        // Elastic cables turn the jump of w = theta R (standard drum, paper
+        // accounting) into a force jump; the winch slides along the junction.
+        let w: Arc<dyn Winch> =
+            Arc::new(crate::winch::MultiLayerDrum::new(0.0164, 0.0008, [0.0, 0.12], 12).unwrap());
+        let cable = CableModel::Elastic(ElasticCable {
+            ea_n: 2000.0,
+            damping_time_s: 1e-3,
+        });
+        let m = with_winches(
+            paper_model(Formulation::PaperVw, cable, dp(1e-5)),
+            w.clone(),
+        );
+        let out = run(&m, false);
+        match &out.error {
+            Some(SimError::Dynamics(DynamicsError::Chattering {
+                winch,
+                theta,
+                crossings,
+                t_start,
+                t,
+            })) => {
+                let junctions: Vec<f64> = (1..w.n_arcs()).map(|j| w.arc_start(j)).collect();
+                assert!(junctions.contains(theta), "{theta}");
+                assert!((1..=3).contains(winch));
+                assert_eq!(*crossings, CHATTER_CROSSINGS);
+                assert!(t - t_start <= CHATTER_WINDOW_S, "{t_start} {t}");
+            }
+            e => panic!("expected chattering, got {e:?}"),
+        }
+        assert!(!out.summary.completed);
+        let msg = out.summary.error.as_deref().unwrap();
+        assert!(msg.contains("chatters across the drum junction"), "{msg}");
+        // The same drum with exact accounting runs through.
+        let m = with_winches(paper_model(Formulation::Exact, cable, dp(1e-5)), w);
+        let out = run(&m, false);
+        assert!(out.error.is_none(), "{:?}", out.error);
     }
 
     #[test]
