@@ -21,7 +21,7 @@ pub enum DynamicsError {
     /// The literal torque map of eq. (41) is singular.
     #[error("torque map of eq. (41) singular at t = {t:.4} s (condition number {cond:.2e})")]
     SingularTorqueMap {
-        /// Time [s].
+        /// Time \[s\].
         t: f64,
         /// Condition number (1-norm) of `J_M + E_d P_d^-1`.
         cond: f64,
@@ -36,13 +36,13 @@ pub enum DynamicsError {
     Chattering {
         /// Winch number (1-3).
         winch: usize,
-        /// The junction angle [rad].
+        /// The junction angle \[rad\].
         theta: f64,
         /// Crossings counted.
         crossings: usize,
-        /// Time of the first counted crossing [s].
+        /// Time of the first counted crossing \[s\].
         t_start: f64,
-        /// Time of the last [s].
+        /// Time of the last \[s\].
         t: f64,
     },
     /// The cable Jacobian or the mass matrix of the winch equations is singular.
@@ -50,7 +50,7 @@ pub enum DynamicsError {
     Singular {
         /// Which matrix.
         what: &'static str,
-        /// Time [s].
+        /// Time \[s\].
         t: f64,
     },
 }
@@ -58,7 +58,7 @@ pub enum DynamicsError {
 /// The carrier: a point mass under gravity.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Carrier {
-    /// Mass `m` [kg] (paper: 0.319).
+    /// Mass `m` \[kg\] (paper: 0.319).
     pub mass_kg: f64,
     /// Gravity `g` [m/s^2] (9.81).
     pub gravity_m_per_s2: f64,
@@ -156,10 +156,10 @@ impl Default for LiteralMap {
 /// Elastic cable parameters.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct ElasticCable {
-    /// Axial stiffness `EA` [N] (default 2000, a 0.8 mm polymer cable);
+    /// Axial stiffness `EA` \[N\] (default 2000, a 0.8 mm polymer cable);
     /// cable `i` has `k_i = EA / L_i`.
     pub ea_n: f64,
-    /// Stiffness-proportional damping time `beta` [s]: `c_i = beta k_i`
+    /// Stiffness-proportional damping time `beta` \[s\]: `c_i = beta k_i`
     /// (default 1e-3 s).
     pub damping_time_s: f64,
 }
@@ -221,7 +221,7 @@ pub struct RigidEval {
     pub thetaddot: Vector3<f64>,
     /// Load torques `M_M` [N m].
     pub m_m: Vector3<f64>,
-    /// Cable tensions `T = -A^-T F` [N].
+    /// Cable tensions `T = -A^-T F` \[N\].
     pub tension: Vector3<f64>,
     /// Condition number of the torque map (1 for virtual work).
     pub cond: f64,
@@ -236,9 +236,9 @@ pub struct ElasticEval {
     pub thetaddot: Vector3<f64>,
     /// Load torques `M_M = B T` [N m].
     pub m_m: Vector3<f64>,
-    /// Cable tensions [N] (>= 0).
+    /// Cable tensions \[N\] (>= 0).
     pub tension: Vector3<f64>,
-    /// Cable stretch `rho + w + lw - L` [m].
+    /// Cable stretch `rho + w + lw - L` \[m\].
     pub stretch: Vector3<f64>,
 }
 
@@ -344,7 +344,7 @@ impl Dynamics {
         })
     }
 
-    /// Rigid-cable forward dynamics at time `t` [s]: given the carrier
+    /// Rigid-cable forward dynamics at time `t` \[s\]: given the carrier
     /// position `p` (from the forward kinematics), the winch states, winch
     /// rates `thetadot` and voltages `u`, solve eq. (42) with
     /// `pdot = -A^-1 B thetadot` and
@@ -447,7 +447,7 @@ impl Dynamics {
 
     /// Elastic-cable dynamics: tensions `T_i = max(0, k_i s_i + c_i sdot_i)`
     /// with stretch `s = rho + w + lw - L0` over the unstretched lengths `L0`
-    /// [m], `k_i = EA/L0_i`, `c_i = beta k_i`;
+    /// \[m\], `k_i = EA/L0_i`, `c_i = beta k_i`;
     /// `m pddot = -A^T T - m g e_z`; eq. (42) with `M_M = B T`.
     #[allow(clippy::too_many_arguments)]
     pub fn elastic(

@@ -29,11 +29,11 @@ pub enum GeometryError {
     /// is undefined or singular.
     #[error("cable Jacobian A is singular at p = ({x:.6}, {y:.6}, {z:.6}) m")]
     Singular {
-        /// Position [m].
+        /// Position \[m\].
         x: f64,
-        /// Position [m].
+        /// Position \[m\].
         y: f64,
-        /// Position [m].
+        /// Position \[m\].
         z: f64,
     },
 }
@@ -41,11 +41,11 @@ pub enum GeometryError {
 /// The CPRRM frame: workspace box and the cable routing of Figure 2.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Geometry {
-    /// Box length `d` along x [m] (paper: 0.50).
+    /// Box length `d` along x \[m\] (paper: 0.50).
     pub d: f64,
-    /// Box width `s` along y [m] (paper: 0.44).
+    /// Box width `s` along y \[m\] (paper: 0.44).
     pub s: f64,
-    /// Box height `v` along -z [m] (paper: 0.50).
+    /// Box height `v` along -z \[m\] (paper: 0.50).
     pub v: f64,
 }
 
@@ -62,7 +62,7 @@ impl Default for Geometry {
 /// Static equilibrium of the carrier at a point.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct StaticTensions {
-    /// Cable tensions [N] solving `-A^T T = m g e_z`.
+    /// Cable tensions \[N\] solving `-A^T T = m g e_z`.
     pub t: Vector3<f64>,
     /// Whether all three tensions are positive (a real cable can only pull).
     pub feasible: bool,
@@ -79,7 +79,7 @@ impl Geometry {
         Ok(Self { d, s, v })
     }
 
-    /// The four hanging points (guide pulleys) [m]: `(0,0,0)`, `(0,s,0)`,
+    /// The four hanging points (guide pulleys) \[m\]: `(0,0,0)`, `(0,s,0)`,
     /// `(d,0,0)`, `(d,s,0)`.
     pub fn hanging_points(&self) -> [Vector3<f64>; 4] {
         [
@@ -97,7 +97,7 @@ impl Geometry {
         [(0, h[0]), (0, h[1]), (1, h[2]), (2, h[3])]
     }
 
-    /// Cable lengths in the workspace, `rho = (k + n, h, m)` [m] (eq. 1-7).
+    /// Cable lengths in the workspace, `rho = (k + n, h, m)` \[m\] (eq. 1-7).
     pub fn rho(&self, p: &Vector3<f64>) -> Vector3<f64> {
         let mut rho = Vector3::zeros();
         for (i, a) in self.segments() {
@@ -157,7 +157,7 @@ impl Geometry {
         self.rho_jacobian_curvature(p, pdot).2
     }
 
-    /// Static tensions at `p` for a carrier of mass `mass_kg` [kg] under
+    /// Static tensions at `p` for a carrier of mass `mass_kg` \[kg\] under
     /// gravity `g` [m/s^2]: the solution of `-A^T T = m g e_z`.
     pub fn static_tensions(
         &self,

@@ -87,10 +87,10 @@ pub trait HybridSystem {
 /// Integration method.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub enum Method {
-    /// Classical 4th-order Runge-Kutta with step `h` [s]. Steps are shortened
+    /// Classical 4th-order Runge-Kutta with step `h` \[s\]. Steps are shortened
     /// to land exactly on output times, breakpoints and located events.
     Rk4 {
-        /// Step size [s], > 0.
+        /// Step size \[s\], > 0.
         h: f64,
     },
     /// Adaptive Dormand-Prince 5(4) with dense output.
@@ -104,13 +104,13 @@ pub struct DpOptions {
     pub rtol: f64,
     /// Absolute tolerance [state units], > 0 (default 1e-10).
     pub atol: f64,
-    /// Initial step [s]; `None` uses Hairer's heuristic (one extra rhs
+    /// Initial step \[s\]; `None` uses Hairer's heuristic (one extra rhs
     /// evaluation). Default `None`.
     pub h_init: Option<f64>,
-    /// Largest step [s] (default 0.01).
+    /// Largest step \[s\] (default 0.01).
     pub h_max: f64,
     /// Smallest step the controller may propose before giving up with
-    /// [`IntegrateError::StepTooSmall`] [s] (default 1e-12). Steps shortened to
+    /// [`IntegrateError::StepTooSmall`] \[s\] (default 1e-12). Steps shortened to
     /// land on an event, breakpoint or `t_end` may be shorter.
     pub h_min: f64,
     /// Largest number of attempted steps (accepted + rejected) (default 10^7).
@@ -168,7 +168,7 @@ pub enum IntegrateError<E> {
     /// A state or derivative component is NaN or infinite.
     #[error("non-finite state at t = {t:.6} s (state index {index})")]
     NonFinite {
-        /// Time [s] of the evaluation that produced it.
+        /// Time \[s\] of the evaluation that produced it.
         t: f64,
         /// Index of the first non-finite component.
         index: usize,
@@ -176,15 +176,15 @@ pub enum IntegrateError<E> {
     /// The step controller wants a step below `h_min`.
     #[error("step size {h:.3e} s below the minimum at t = {t:.6} s")]
     StepTooSmall {
-        /// Time [s] of the step start.
+        /// Time \[s\] of the step start.
         t: f64,
-        /// Proposed step [s].
+        /// Proposed step \[s\].
         h: f64,
     },
     /// More than `max_steps` attempted steps.
     #[error("more than {max_steps} steps before t = {t:.6} s")]
     TooManySteps {
-        /// Time [s] reached.
+        /// Time \[s\] reached.
         t: f64,
         /// The limit.
         max_steps: usize,
@@ -194,7 +194,7 @@ pub enum IntegrateError<E> {
     InvalidOption(String),
 }
 
-/// Result of [`integrate`]: final state, final time [s], counters.
+/// Result of [`integrate`]: final state, final time \[s\], counters.
 pub type IntegrateResult<E> = Result<(Vec<f64>, f64, Stats), IntegrateError<E>>;
 
 /// Integrate from t0 to t_end.

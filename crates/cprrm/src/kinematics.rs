@@ -29,17 +29,17 @@ pub enum KinematicsError {
     /// A point is outside the workspace box.
     #[error("carrier position ({x:.4}, {y:.4}, {z:.4}) m is outside the workspace box {d} x {s} x {v} m")]
     OutsideBox {
-        /// Position [m].
+        /// Position \[m\].
         x: f64,
-        /// Position [m].
+        /// Position \[m\].
         y: f64,
-        /// Position [m].
+        /// Position \[m\].
         z: f64,
-        /// Box length [m].
+        /// Box length \[m\].
         d: f64,
-        /// Box width [m].
+        /// Box width \[m\].
         s: f64,
-        /// Box height [m].
+        /// Box height \[m\].
         v: f64,
     },
     /// Newton's method for the forward kinematics did not converge.
@@ -47,7 +47,7 @@ pub enum KinematicsError {
     NotConverged {
         /// Iterations taken.
         iterations: usize,
-        /// Final length residual [m].
+        /// Final length residual \[m\].
         residual: f64,
     },
 }
@@ -62,20 +62,20 @@ pub struct Kinematics {
     pub winches: [Arc<dyn Winch>; 3],
     /// Wound-length accounting.
     pub accounting: Accounting,
-    /// Total cable lengths `L_i` [m].
+    /// Total cable lengths `L_i` \[m\].
     pub lengths: Vector3<f64>,
 }
 
 /// Geometry of the three winches at a configuration.
 pub type WinchStates = [WinchState; 3];
 
-/// Tolerance of the forward kinematics on the cable lengths [m].
+/// Tolerance of the forward kinematics on the cable lengths \[m\].
 pub const FK_TOLERANCE_M: f64 = 1e-13;
 
 impl Kinematics {
-    /// Calibrate the bookkeeping: with the carrier at `p0` [m] and the wound
-    /// lengths `wound0` [m] on the drums, fix `L_i = rho_i + w_i + lw_i`.
-    /// Returns the model and the initial winch angles [rad].
+    /// Calibrate the bookkeeping: with the carrier at `p0` \[m\] and the wound
+    /// lengths `wound0` \[m\] on the drums, fix `L_i = rho_i + w_i + lw_i`.
+    /// Returns the model and the initial winch angles \[rad\].
     pub fn calibrate(
         geometry: Geometry,
         winches: [Arc<dyn Winch>; 3],
@@ -142,7 +142,7 @@ impl Kinematics {
         ])
     }
 
-    /// Inverse kinematics `p -> theta` [rad]: solve
+    /// Inverse kinematics `p -> theta` \[rad\]: solve
     /// `w_i + lw_i = L_i - rho_i(p)` per winch.
     pub fn ik(&self, p: &Vector3<f64>) -> Result<Vector3<f64>, KinematicsError> {
         self.check_box(p)?;
@@ -159,7 +159,7 @@ impl Kinematics {
         Ok(theta)
     }
 
-    /// Forward kinematics `theta -> p` [m] by Newton from `guess`.
+    /// Forward kinematics `theta -> p` \[m\] by Newton from `guess`.
     pub fn fk(
         &self,
         theta: &Vector3<f64>,
@@ -192,7 +192,7 @@ impl Kinematics {
         self.fk_lengths_jacobian(&target, guess)
     }
 
-    /// Solve `rho(p) = target` [m] by Newton from `guess`, with a step limit
+    /// Solve `rho(p) = target` \[m\] by Newton from `guess`, with a step limit
     /// and a box check on the result.
     pub fn fk_lengths(
         &self,

@@ -23,11 +23,11 @@ use std::sync::Arc;
 /// `i+1`. `dr_dt` and `dlw_dt` are time derivatives.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Sample {
-    /// Time [s].
+    /// Time \[s\].
     pub t: f64,
-    /// Carrier position `p` [m].
+    /// Carrier position `p` \[m\].
     pub p: [f64; 3],
-    /// Reference position [m].
+    /// Reference position \[m\].
     pub p_ref: [f64; 3],
     /// Carrier velocity [m/s].
     pub v: [f64; 3],
@@ -37,33 +37,33 @@ pub struct Sample {
     pub vc: f64,
     /// Reference composite speed [m/s].
     pub vc_ref: f64,
-    /// Winch angles [rad].
+    /// Winch angles \[rad\].
     pub theta: [f64; 3],
-    /// Reference winch angles [rad].
+    /// Reference winch angles \[rad\].
     pub theta_ref: [f64; 3],
     /// Winch angular velocities [rad/s].
     pub omega: [f64; 3],
     /// Reference winch angular velocities [rad/s].
     pub omega_ref: [f64; 3],
-    /// Motor voltages [V].
+    /// Motor voltages \[V\].
     pub u: [f64; 3],
-    /// Motor currents [A].
+    /// Motor currents \[A\].
     pub i: [f64; 3],
     /// Winch load torques `M_M` [N m].
     pub m: [f64; 3],
     /// Reference load torques [N m].
     pub m_ref: [f64; 3],
-    /// Cable tensions [N] (negative = the rigid model lets the cable push).
+    /// Cable tensions \[N\] (negative = the rigid model lets the cable push).
     pub tension: [f64; 3],
-    /// Moment arms `R` [m].
+    /// Moment arms `R` \[m\].
     pub r: [f64; 3],
     /// `dR/dt` [m/s].
     pub dr_dt: [f64; 3],
-    /// Free lengths `lw` [m].
+    /// Free lengths `lw` \[m\].
     pub lw: [f64; 3],
     /// `dlw/dt` [m/s].
     pub dlw_dt: [f64; 3],
-    /// Inclinations `gamma` [rad].
+    /// Inclinations `gamma` \[rad\].
     pub gamma: [f64; 3],
     /// Winch regions.
     pub region: [Region; 3],
@@ -112,17 +112,17 @@ pub struct Model {
     pub trajectory: Arc<dyn Trajectory>,
     /// Controller of the winch angles.
     pub controller: Arc<dyn Controller>,
-    /// Initial carrier position [m] (at rest).
+    /// Initial carrier position \[m\] (at rest).
     pub p0: Vector3<f64>,
-    /// Initial winch angles [rad] (from the calibration).
+    /// Initial winch angles \[rad\] (from the calibration).
     pub theta0: Vector3<f64>,
-    /// Simulated time [s] (paper: 6.3).
+    /// Simulated time \[s\] (paper: 6.3).
     pub t_end_s: f64,
-    /// Output (trace) interval [s] (default 1e-3).
+    /// Output (trace) interval \[s\] (default 1e-3).
     pub dt_out_s: f64,
     /// Integration method.
     pub method: Method,
-    /// Rated motor voltage [V] (for the summary's margin).
+    /// Rated motor voltage \[V\] (for the summary's margin).
     pub rated_voltage_v: f64,
 }
 
@@ -141,30 +141,30 @@ impl std::fmt::Debug for Model {
     }
 }
 
-/// A closed time interval `[t_start, t_end]` [s] in which cable `cable`
+/// A closed time interval `[t_start, t_end]` \[s\] in which cable `cable`
 /// (1-3) had a negative tension (rigid) or was slack (elastic).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct TensionInterval {
     /// Cable number (1-3).
     pub cable: usize,
-    /// Start [s].
+    /// Start \[s\].
     pub t_start_s: f64,
-    /// End [s].
+    /// End \[s\].
     pub t_end_s: f64,
-    /// Smallest tension in the interval [N].
+    /// Smallest tension in the interval \[N\].
     pub min_tension_n: f64,
 }
 
 /// One region change of a winch.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct RegionSwitch {
-    /// Time [s] (located as an integration event).
+    /// Time \[s\] (located as an integration event).
     pub t_s: f64,
     /// The region entered.
     pub region: Region,
     /// Arc entered.
     pub arc: usize,
-    /// Moment arm `R` at the switch [m].
+    /// Moment arm `R` at the switch \[m\].
     pub r_m: f64,
 }
 
@@ -173,13 +173,13 @@ pub struct RegionSwitch {
 /// (on the two-cylinder winch every arc change is a region switch instead).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct LayerChange {
-    /// Time [s] (located as an integration event).
+    /// Time \[s\] (located as an integration event).
     pub t_s: f64,
     /// Arc (layer) entered.
     pub arc: usize,
-    /// Moment arm `R` just before the change [m].
+    /// Moment arm `R` just before the change \[m\].
     pub r_before_m: f64,
-    /// Moment arm `R` just after the change [m].
+    /// Moment arm `R` just after the change \[m\].
     pub r_m: f64,
 }
 
@@ -195,11 +195,11 @@ pub struct LayerChange {
 pub struct ReferenceGap {
     /// Winch number (1-3).
     pub winch: usize,
-    /// First sample in the jump [s].
+    /// First sample in the jump \[s\].
     pub t_start_s: f64,
-    /// Last sample in the jump [s].
+    /// Last sample in the jump \[s\].
     pub t_end_s: f64,
-    /// The junction angle the reference holds at [rad].
+    /// The junction angle the reference holds at \[rad\].
     pub theta_rad: f64,
 }
 
@@ -210,7 +210,7 @@ pub struct RegionTimeline {
     pub winch: usize,
     /// Region at t = 0.
     pub initial_region: Region,
-    /// `R` at t = 0 [m].
+    /// `R` at t = 0 \[m\].
     pub initial_r_m: f64,
     /// Switches in time order.
     pub switches: Vec<RegionSwitch>,
@@ -221,7 +221,7 @@ pub struct RegionTimeline {
 /// A singularity of the literal torque map.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct Singularity {
-    /// Time [s].
+    /// Time \[s\].
     pub t_s: f64,
     /// Condition number.
     pub cond: f64,
@@ -238,26 +238,26 @@ pub struct Summary {
     pub completed: bool,
     /// The error that stopped the run, if any.
     pub error: Option<String>,
-    /// Time reached [s].
+    /// Time reached \[s\].
     pub t_reached_s: f64,
-    /// Largest `|p_ref - p|` (Euclidean) [m].
+    /// Largest `|p_ref - p|` (Euclidean) \[m\].
     pub max_position_error_m: f64,
-    /// Largest `|p_ref - p|` per axis [m].
+    /// Largest `|p_ref - p|` per axis \[m\].
     pub max_position_error_xyz_m: [f64; 3],
-    /// Largest `|theta_ref - theta|` per winch [rad].
+    /// Largest `|theta_ref - theta|` per winch \[rad\].
     pub max_theta_error_rad: [f64; 3],
-    /// Largest `|u|` per motor [V].
+    /// Largest `|u|` per motor \[V\].
     pub max_abs_voltage_v: [f64; 3],
-    /// Rated voltage [V].
+    /// Rated voltage \[V\].
     pub rated_voltage_v: f64,
-    /// `rated - max |u|` over all motors [V]; negative means the rating was
+    /// `rated - max |u|` over all motors \[V\]; negative means the rating was
     /// exceeded (the controller clamps at its own limit).
     pub voltage_margin_v: f64,
-    /// Smallest tension per cable [N].
+    /// Smallest tension per cable \[N\].
     pub min_tension_n: [f64; 3],
     /// Intervals of negative tension (rigid) or slack cable (elastic).
     pub tension_intervals: Vec<TensionInterval>,
-    /// Total time in which any cable had a negative tension or was slack [s].
+    /// Total time in which any cable had a negative tension or was slack \[s\].
     pub time_negative_or_slack_s: f64,
     /// Intervals in which a reference cable length lies in a jump of the
     /// taken-up length (see [`ReferenceGap`]); empty unless a drum's `R`
@@ -275,7 +275,7 @@ pub struct Summary {
     /// Largest condition number of the torque map met (1 for virtual work).
     pub max_torque_map_cond: f64,
     /// Largest cable-length bookkeeping residual `|rho + w + lw - L|` over
-    /// the samples [m] (rigid cables; for elastic cables, the largest stretch).
+    /// the samples \[m\] (rigid cables; for elastic cables, the largest stretch).
     pub max_constraint_residual_m: f64,
     /// Integrator work counters (for a run stopped by an error, only
     /// `rhs_evals` and `events`).
@@ -412,11 +412,11 @@ pub struct RunOutput {
 /// IK(p_ref)` and `thetadot_ref`, with the winch states.
 #[derive(Debug, Clone, Copy)]
 struct RefPoint {
-    /// Time [s].
+    /// Time \[s\].
     t: f64,
-    /// `p_ref(t)` [m], the point the angles belong to.
+    /// `p_ref(t)` \[m\], the point the angles belong to.
     p: Vector3<f64>,
-    /// Reference winch angles [rad].
+    /// Reference winch angles \[rad\].
     theta: Vector3<f64>,
     /// Reference winch rates [rad/s].
     thetadot: Vector3<f64>,
@@ -443,8 +443,8 @@ struct RefPoint {
 #[derive(Debug, Clone)]
 pub struct ReferenceSamples {
     points: Vec<RefPoint>,
-    /// Model fingerprint: calibrated lengths [m], start angles [rad],
-    /// accounting, output interval and duration [s].
+    /// Model fingerprint: calibrated lengths \[m\], start angles \[rad\],
+    /// accounting, output interval and duration \[s\].
     lengths: Vector3<f64>,
     theta0: Vector3<f64>,
     accounting: Accounting,
@@ -528,14 +528,14 @@ fn jump_at(w: &dyn Winch, len: f64, acc: Accounting, arc: usize) -> Option<Winch
 /// or twice when it turns back there; fifty within 10 ms is a sliding mode.
 pub const CHATTER_CROSSINGS: usize = 50;
 
-/// The window [s] of [`CHATTER_CROSSINGS`].
+/// The window \[s\] of [`CHATTER_CROSSINGS`].
 pub const CHATTER_WINDOW_S: f64 = 0.01;
 
 /// The closed loop as an ODE system.
 struct System<'m> {
     model: &'m Model,
     elastic: Option<ElasticCable>,
-    /// Unstretched cable lengths for the elastic model [m].
+    /// Unstretched cable lengths for the elastic model \[m\].
     unstretched: Vector3<f64>,
     arcs: [usize; 3],
     p_guess: Vector3<f64>,
@@ -544,10 +544,10 @@ struct System<'m> {
     /// Plant winch states of the last evaluation (also the warm start of
     /// `theta -> u`).
     st: WinchStates,
-    /// Time [s] of the last reference (NaN: none); Dormand-Prince evaluates
+    /// Time \[s\] of the last reference (NaN: none); Dormand-Prince evaluates
     /// its last two stages at the same time.
     ref_t: f64,
-    /// Reference angles [rad], rates [rad/s] and winch states at `ref_t`
+    /// Reference angles \[rad\], rates [rad/s] and winch states at `ref_t`
     /// (the states are also the warm start of the next reference IK).
     ref_theta: Vector3<f64>,
     ref_thetadot: Vector3<f64>,
@@ -559,7 +559,7 @@ struct System<'m> {
     switches: Vec<(usize, RegionSwitch)>,
     layer_changes: Vec<(usize, LayerChange)>,
     /// Per winch: the junction crossed last, how often in a row, and the
-    /// time of the first of those crossings [s] (chattering detection).
+    /// time of the first of those crossings \[s\] (chattering detection).
     crossings: [(usize, usize, f64); 3],
     /// The system's own count of rhs evaluations and events, kept also when
     /// the integrator stops on an error.
@@ -930,7 +930,7 @@ impl Reducer {
         }
     }
 
-    /// Fold in the sample at `t` with plant angles `theta` [rad].
+    /// Fold in the sample at `t` with plant angles `theta` \[rad\].
     fn push(&mut self, t: f64, theta: &[f64], ev: &Eval, elastic: bool) {
         let dp = ev.r.p - ev.p;
         self.max_pos_err = self.max_pos_err.max(dp.norm());
@@ -1022,7 +1022,7 @@ impl Reducer {
     }
 }
 
-/// `max_i |rho_i(p) + w_i + lw_i - L_i|` [m]: how well a rigid-cable
+/// `max_i |rho_i(p) + w_i + lw_i - L_i|` \[m\]: how well a rigid-cable
 /// sample keeps the cable-length bookkeeping.
 fn bookkeeping_residual(sys: &System, ev: &Eval) -> f64 {
     let kin = sys.kin();
@@ -1069,25 +1069,25 @@ fn sample_of(sys: &System, t: f64, y: &[f64], ev: &Eval) -> Result<Sample, Dynam
     })
 }
 
-/// Instantaneous power terms of a rigid-cable sample [W], for checking the
+/// Instantaneous power terms of a rigid-cable sample \[W\], for checking the
 /// power balance: electrical input = resistive + friction + gear loss +
 /// kinetic-energy rate (drives and carrier) + potential-energy rate.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PowerBalance {
-    /// Time [s].
+    /// Time \[s\].
     pub t: f64,
-    /// `sum u i` [W].
+    /// `sum u i` \[W\].
     pub electrical: f64,
-    /// Resistive, friction and gear losses [W].
+    /// Resistive, friction and gear losses \[W\].
     pub losses: f64,
-    /// Rate of kinetic energy of drives and carrier [W].
+    /// Rate of kinetic energy of drives and carrier \[W\].
     pub kinetic_rate: f64,
-    /// Rate of potential energy `m g zdot` [W].
+    /// Rate of potential energy `m g zdot` \[W\].
     pub potential_rate: f64,
 }
 
 impl PowerBalance {
-    /// `electrical - (losses + kinetic_rate + potential_rate)` [W].
+    /// `electrical - (losses + kinetic_rate + potential_rate)` \[W\].
     pub fn residual(&self) -> f64 {
         self.electrical - (self.losses + self.kinetic_rate + self.potential_rate)
     }
@@ -1166,7 +1166,7 @@ pub fn run(model: &Model, record: bool) -> RunOutput {
     run_inner(model, record, None, None, &mut |_| {})
 }
 
-/// [`run`] that reports the simulated time [s] reached at each output sample
+/// [`run`] that reports the simulated time \[s\] reached at each output sample
 /// to `progress` (for progress bars).
 pub fn run_with_progress(model: &Model, record: bool, progress: &mut dyn FnMut(f64)) -> RunOutput {
     run_inner(model, record, None, None, progress)

@@ -27,7 +27,7 @@ use serde::Serialize;
 /// Largest number of grid points [`map`] accepts.
 pub const MAX_GRID_POINTS: u128 = 100_000_000;
 
-/// Time tolerance [s] of the bisection that locates the ends of an
+/// Time tolerance \[s\] of the bisection that locates the ends of an
 /// infeasible stretch.
 pub const STRETCH_TIME_TOLERANCE_S: f64 = 1e-9;
 
@@ -127,20 +127,20 @@ impl GridSpec {
 /// The analysis of one carrier position. Index `i` is cable/winch `i+1`.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct PointResult {
-    /// Carrier position [m].
+    /// Carrier position \[m\].
     pub p: [f64; 3],
-    /// Static tensions [N] solving `-A^T T = m g e_z` (negative: the cable
+    /// Static tensions \[N\] solving `-A^T T = m g e_z` (negative: the cable
     /// would have to push).
     pub tensions: [f64; 3],
-    /// `min_i T_i` [N].
+    /// `min_i T_i` \[N\].
     pub min_tension_n: f64,
     /// Whether all three tensions are positive (static feasibility).
     pub feasible: bool,
-    /// Motor voltages [V] that hold the carrier at rest, `u_i = S_v,i M_i`;
+    /// Motor voltages \[V\] that hold the carrier at rest, `u_i = S_v,i M_i`;
     /// `None` when the inverse kinematics fails (a drum does not hold, or
     /// has paid out, the cable this point needs).
     pub hold_voltage_v: Option<[f64; 3]>,
-    /// `rated - max_i |u_i|` [V]; `None` with `hold_voltage_v`.
+    /// `rated - max_i |u_i|` \[V\]; `None` with `hold_voltage_v`.
     pub voltage_margin_v: Option<f64>,
     /// Whether the point can be held: statically feasible, reachable by the
     /// drums, and within the rated voltage (`voltage_margin_v >= 0`).
@@ -154,13 +154,13 @@ pub struct WorkspaceMap {
     pub spec: GridSpec,
     /// The box that was sampled.
     pub geometry: Geometry,
-    /// Rated voltage [V] the margins refer to.
+    /// Rated voltage \[V\] the margins refer to.
     pub rated_voltage_v: f64,
-    /// x coordinates [m], ascending.
+    /// x coordinates \[m\], ascending.
     pub xs: Vec<f64>,
-    /// y coordinates [m], ascending.
+    /// y coordinates \[m\], ascending.
     pub ys: Vec<f64>,
-    /// z coordinates [m], ascending (from the bottom `-v` up to the top).
+    /// z coordinates \[m\], ascending (from the bottom `-v` up to the top).
     pub zs: Vec<f64>,
     /// One result per point, index `ix + nx (iy + ny iz)`.
     pub points: Vec<PointResult>,
@@ -185,13 +185,13 @@ pub enum Axis {
 /// A per-point quantity to slice.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize)]
 pub enum Field {
-    /// `min_i T_i` [N].
+    /// `min_i T_i` \[N\].
     MinTension,
-    /// Tension of one cable, 0-based [N].
+    /// Tension of one cable, 0-based \[N\].
     Tension(usize),
-    /// Hold-voltage margin `rated - max |u|` [V] (`None` where IK fails).
+    /// Hold-voltage margin `rated - max |u|` \[V\] (`None` where IK fails).
     VoltageMargin,
-    /// Hold voltage of one motor, 0-based [V] (`None` where IK fails).
+    /// Hold voltage of one motor, 0-based \[V\] (`None` where IK fails).
     HoldVoltage(usize),
 }
 
@@ -217,11 +217,11 @@ pub struct Slice {
     pub axis: Axis,
     /// Index along the normal axis.
     pub index: usize,
-    /// Coordinate of the plane [m].
+    /// Coordinate of the plane \[m\].
     pub level: f64,
-    /// Coordinates of the first in-plane axis [m].
+    /// Coordinates of the first in-plane axis \[m\].
     pub us: Vec<f64>,
-    /// Coordinates of the second in-plane axis [m].
+    /// Coordinates of the second in-plane axis \[m\].
     pub vs: Vec<f64>,
     /// The field, `values[iv][iu]`.
     pub values: Vec<Vec<Option<f64>>>,
@@ -246,7 +246,7 @@ impl WorkspaceMap {
         &self.points[self.index(ix, iy, iz)]
     }
 
-    /// Coordinates [m] along `axis`.
+    /// Coordinates \[m\] along `axis`.
     pub fn coords(&self, axis: Axis) -> &[f64] {
         match axis {
             Axis::X => &self.xs,
@@ -255,7 +255,7 @@ impl WorkspaceMap {
         }
     }
 
-    /// Index of the grid coordinate along `axis` nearest to `value` [m].
+    /// Index of the grid coordinate along `axis` nearest to `value` \[m\].
     pub fn nearest(&self, axis: Axis, value: f64) -> usize {
         let c = self.coords(axis);
         (0..c.len())
@@ -300,12 +300,12 @@ impl WorkspaceMap {
         }
     }
 
-    /// Minimum tension [N] on the horizontal plane `iz`, `[iy][ix]`.
+    /// Minimum tension \[N\] on the horizontal plane `iz`, `[iy][ix]`.
     pub fn slice_z(&self, iz: usize) -> Vec<Vec<f64>> {
         min_tension_grid(self.slice(Axis::Z, iz, Field::MinTension))
     }
 
-    /// Minimum tension [N] on the vertical plane `iy`, `[iz][ix]`.
+    /// Minimum tension \[N\] on the vertical plane `iy`, `[iz][ix]`.
     pub fn slice_y(&self, iy: usize) -> Vec<Vec<f64>> {
         min_tension_grid(self.slice(Axis::Y, iy, Field::MinTension))
     }
@@ -322,13 +322,13 @@ fn min_tension_grid(s: Slice) -> Vec<Vec<f64>> {
         .collect()
 }
 
-/// `m g e_z` [N]: the force the cables must exert on the carrier at rest.
+/// `m g e_z` \[N\]: the force the cables must exert on the carrier at rest.
 fn gravity_force(model: &Model) -> Vector3<f64> {
     let c = &model.dynamics.carrier;
     Vector3::new(0.0, 0.0, c.mass_kg * c.gravity_m_per_s2)
 }
 
-/// Tensions [N] for a required cable force `force` [N]: `-A^T T = F`.
+/// Tensions \[N\] for a required cable force `force` \[N\]: `-A^T T = F`.
 fn tensions_for_force(
     geometry: &Geometry,
     p: &Vector3<f64>,
@@ -367,12 +367,12 @@ fn hold_torques(
     arm.component_mul(t)
 }
 
-/// Rated voltage minus the largest `|u_i|` [V].
+/// Rated voltage minus the largest `|u_i|` \[V\].
 fn margin(model: &Model, u: &[f64; 3]) -> f64 {
     model.rated_voltage_v - u.iter().fold(0.0, |m: f64, v| m.max(v.abs()))
 }
 
-/// Analyse one carrier position `p` [m]: static tensions and hold voltages.
+/// Analyse one carrier position `p` \[m\]: static tensions and hold voltages.
 ///
 /// Errors only when `A` is singular at `p`; a failed inverse kinematics
 /// gives `hold_voltage_v = None`.
@@ -450,7 +450,7 @@ pub fn map(model: &Model, spec: &GridSpec) -> Result<WorkspaceMap, WorkspaceErro
 /// time derivatives.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct WinchReference {
-    /// Winch angles [rad].
+    /// Winch angles \[rad\].
     pub theta: Vector3<f64>,
     /// Winch rates [rad/s]: `thetadot = -diag(1/B) A pdot`.
     pub thetadot: Vector3<f64>,
@@ -482,7 +482,7 @@ fn winch_motion(
     ))
 }
 
-/// The reference winch motion at time `t` [s] of the model's trajectory,
+/// The reference winch motion at time `t` \[s\] of the model's trajectory,
 /// under the model's accounting.
 pub fn reference_winch_motion(model: &Model, t: f64) -> Result<WinchReference, WorkspaceError> {
     let r = model.trajectory.eval(t);
@@ -494,18 +494,18 @@ pub fn reference_winch_motion(model: &Model, t: f64) -> Result<WinchReference, W
 pub struct PathSample {
     /// Path fraction in [0, 1] (distance travelled / path length).
     pub f: f64,
-    /// Time [s].
+    /// Time \[s\].
     pub t: f64,
-    /// Reference position [m].
+    /// Reference position \[m\].
     pub p: [f64; 3],
-    /// Tensions [N]: static, or with the reference acceleration in dynamic
+    /// Tensions \[N\]: static, or with the reference acceleration in dynamic
     /// mode.
     pub tensions: [f64; 3],
-    /// `min_i T_i` [N].
+    /// `min_i T_i` \[N\].
     pub min_tension_n: f64,
     /// Whether all three tensions are positive.
     pub feasible: bool,
-    /// Motor voltages [V]: the hold voltage at rest (static mode) or the
+    /// Motor voltages \[V\]: the hold voltage at rest (static mode) or the
     /// feed-forward voltage of eq. (42) along the reference (dynamic mode).
     /// `None` when the inverse kinematics fails.
     pub voltage: Option<[f64; 3]>,
@@ -518,15 +518,15 @@ pub struct PathStretch {
     pub f_start: f64,
     /// Path fraction where it ends, in [0, 1].
     pub f_end: f64,
-    /// Start time [s] (0, or located to [`STRETCH_TIME_TOLERANCE_S`]).
+    /// Start time \[s\] (0, or located to [`STRETCH_TIME_TOLERANCE_S`]).
     pub t_start_s: f64,
-    /// End time [s] (the duration, or located to
+    /// End time \[s\] (the duration, or located to
     /// [`STRETCH_TIME_TOLERANCE_S`]).
     pub t_end_s: f64,
     /// The cables (1-3) with a negative tension at some sample of the
     /// stretch.
     pub cables: Vec<usize>,
-    /// The smallest tension at the stretch's samples [N].
+    /// The smallest tension at the stretch's samples \[N\].
     pub min_tension_n: f64,
 }
 
@@ -539,13 +539,13 @@ pub struct PathReport {
     pub infeasible: Vec<PathStretch>,
     /// Whether the tensions include the reference acceleration.
     pub dynamic: bool,
-    /// Path length [m] (sum of the chords between samples).
+    /// Path length \[m\] (sum of the chords between samples).
     pub length_m: f64,
-    /// Duration [s].
+    /// Duration \[s\].
     pub duration_s: f64,
 }
 
-/// Tensions [N] at reference `r`: `T = -A^-T m (pddot + g e_z)` (dynamic) or
+/// Tensions \[N\] at reference `r`: `T = -A^-T m (pddot + g e_z)` (dynamic) or
 /// the static ones (`pddot = 0`).
 fn path_tensions(
     model: &Model,

@@ -6,7 +6,7 @@
 //! dynamics, simulation) sees a drum only through that trait.
 //!
 //! Conventions (see `docs/model.md`, section 2):
-//! - `theta` [rad] is the winch angle measured from the cable's attachment
+//! - `theta` \[rad\] is the winch angle measured from the cable's attachment
 //!   point; it grows as cable is wound on. `theta = 0` means fully unwound.
 //! - A drum is a sequence of *arcs* (index `arc`). On each arc the geometry is
 //!   an analytic function of `theta`; arcs meet at *junctions*, where some
@@ -44,16 +44,16 @@ pub enum WinchError {
          (outermost moment arm {r_max_m} m); it must be farther out"
     )]
     GuideInsideDrum {
-        /// Distance of the guide point from the axis [m].
+        /// Distance of the guide point from the axis \[m\].
         guide_m: f64,
-        /// Largest moment arm of the full drum [m].
+        /// Largest moment arm of the full drum \[m\].
         r_max_m: f64,
     },
     /// The angle is below the attachment point: the cable would be more than
     /// fully unwound.
     #[error("winch angle {theta} rad is below the attachment point (theta >= 0): the cable is fully unwound")]
     BelowAttachment {
-        /// The requested angle [rad].
+        /// The requested angle \[rad\].
         theta: f64,
     },
     /// The angle asks for more cable than the drum holds.
@@ -61,9 +61,9 @@ pub enum WinchError {
         "winch angle {theta} rad exceeds the drum capacity ({theta_max} rad, {layers} layers)"
     )]
     OverCapacity {
-        /// The requested angle [rad].
+        /// The requested angle \[rad\].
         theta: f64,
-        /// The largest angle the drum holds [rad].
+        /// The largest angle the drum holds \[rad\].
         theta_max: f64,
         /// Capacity in layers.
         layers: u32,
@@ -73,11 +73,11 @@ pub enum WinchError {
     LengthOutOfRange {
         /// Which length (`wound length`, `w + lw`).
         what: &'static str,
-        /// The requested length [m].
+        /// The requested length \[m\].
         value: f64,
-        /// Smallest representable value [m].
+        /// Smallest representable value \[m\].
         min: f64,
-        /// Largest representable value [m].
+        /// Largest representable value \[m\].
         max: f64,
     },
     /// A non-finite input.
@@ -143,27 +143,27 @@ impl Accounting {
 /// `theta`.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct WinchState {
-    /// Winch angle [rad] from the attachment point.
+    /// Winch angle \[rad\] from the attachment point.
     pub theta: f64,
-    /// Spiral parameter `u` [rad] of the cable's leaving point.
+    /// Spiral parameter `u` \[rad\] of the cable's leaving point.
     pub u: f64,
-    /// Moment arm `R` [m]: distance from the axis to the free cable line.
+    /// Moment arm `R` \[m\]: distance from the axis to the free cable line.
     pub r: f64,
     /// `dR/dtheta` [m/rad].
     pub dr: f64,
     /// `d^2R/dtheta^2` [m/rad^2].
     pub ddr: f64,
-    /// Free cable length `lw` [m] from the drum to the guide point.
+    /// Free cable length `lw` \[m\] from the drum to the guide point.
     pub lw: f64,
     /// `dlw/dtheta` [m/rad].
     pub dlw: f64,
     /// `d^2lw/dtheta^2` [m/rad^2].
     pub ddlw: f64,
-    /// Inclination `gamma` [rad] of the free cable to the winch's `y_w` axis.
+    /// Inclination `gamma` \[rad\] of the free cable to the winch's `y_w` axis.
     pub gamma: f64,
-    /// `dgamma/dtheta` [1].
+    /// `dgamma/dtheta` \[1\].
     pub dgamma: f64,
-    /// Wound length `s` [m] (arc length of cable on the drum).
+    /// Wound length `s` \[m\] (arc length of cable on the drum).
     pub s: f64,
     /// `ds/dtheta` [m/rad].
     pub ds: f64,
@@ -177,7 +177,7 @@ pub struct WinchState {
 }
 
 impl WinchState {
-    /// Wound length `w` [m] under an accounting.
+    /// Wound length `w` \[m\] under an accounting.
     pub fn w(&self, acc: Accounting) -> f64 {
         match acc {
             Accounting::Exact => self.s,
@@ -203,7 +203,7 @@ impl WinchState {
         }
     }
 
-    /// Cable taken up by the winch, `w + lw` [m], under an accounting.
+    /// Cable taken up by the winch, `w + lw` \[m\], under an accounting.
     pub fn taken_up(&self, acc: Accounting) -> f64 {
         self.w(acc) + self.lw
     }
@@ -215,7 +215,7 @@ pub trait Winch: std::fmt::Debug + Send + Sync {
     /// Short kind name (`two-cylinder`, `multilayer`, `single-layer`).
     fn kind(&self) -> &'static str;
 
-    /// Largest angle the drum holds [rad].
+    /// Largest angle the drum holds \[rad\].
     fn theta_max(&self) -> f64;
 
     /// Capacity in layers.
@@ -224,7 +224,7 @@ pub trait Winch: std::fmt::Debug + Send + Sync {
     /// Number of arcs of the drum.
     fn n_arcs(&self) -> usize;
 
-    /// Angle of the junction at the start of `arc` [rad]; `arc_start(0) == 0`
+    /// Angle of the junction at the start of `arc` \[rad\]; `arc_start(0) == 0`
     /// and `arc_start(n_arcs()) == theta_max()`.
     fn arc_start(&self, arc: usize) -> f64;
 
@@ -271,7 +271,7 @@ pub trait Winch: std::fmt::Debug + Send + Sync {
         Ok(())
     }
 
-    /// Evaluate the geometry at `theta` [rad], with a range check.
+    /// Evaluate the geometry at `theta` \[rad\], with a range check.
     fn eval(&self, theta: f64) -> Result<WinchState, WinchError> {
         let arc = self.arc_of(theta)?;
         Ok(self.eval_on_arc(theta, arc))
@@ -285,7 +285,7 @@ pub trait Winch: std::fmt::Debug + Send + Sync {
         self.eval_on_arc(theta, arc)
     }
 
-    /// Solve `w + lw = len` [m] under `acc` on one `arc`, by Newton from the
+    /// Solve `w + lw = len` \[m\] under `acc` on one `arc`, by Newton from the
     /// nearby state `hint`. `None` when the root is not on this arc or Newton
     /// fails; callers then try a neighbouring arc or
     /// [`Winch::theta_from_taken_up`]. Used for warm-started inverse
@@ -319,12 +319,12 @@ pub trait Winch: std::fmt::Debug + Send + Sync {
         None
     }
 
-    /// Invert the wound length: the angle at which `s(theta) = s` [m].
+    /// Invert the wound length: the angle at which `s(theta) = s` \[m\].
     fn theta_from_wound(&self, s: f64) -> Result<f64, WinchError> {
         invert_monotone(self, s, "wound length", |st| st.s, |st| st.ds)
     }
 
-    /// Invert the taken-up length: the angle at which `w + lw = len` [m]
+    /// Invert the taken-up length: the angle at which `w + lw = len` \[m\]
     /// under `acc`. Where the function jumps (the multi-layer drum), a value
     /// inside the jump maps to the junction angle.
     fn theta_from_taken_up(&self, len: f64, acc: Accounting) -> Result<f64, WinchError> {
@@ -410,14 +410,14 @@ pub(crate) fn positive(name: &'static str, value: f64) -> Result<f64, WinchError
     }
 }
 
-/// The guide point's position in the winch plane: distance from the axis [m]
-/// and its angle to `y_w` [rad]; the inclination of a free cable with moment
+/// The guide point's position in the winch plane: distance from the axis \[m\]
+/// and its angle to `y_w` \[rad\]; the inclination of a free cable with moment
 /// arm `R` is `gamma = offset + asin(R/|G|)`.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub(crate) struct Guide {
-    /// `|G|` [m].
+    /// `|G|` \[m\].
     pub dist: f64,
-    /// Angle of `G` from `y_w` towards `-x_w` [rad] (0 for the defaults).
+    /// Angle of `G` from `y_w` towards `-x_w` \[rad\] (0 for the defaults).
     pub offset: f64,
 }
 

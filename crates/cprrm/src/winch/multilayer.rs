@@ -18,8 +18,8 @@ pub struct MultiLayerDrum {
 }
 
 impl MultiLayerDrum {
-    /// Build a multi-layer drum: first-layer radius `r0_m` [m] (cable
-    /// centreline), cable diameter [m], guide point [m] in the winch plane and
+    /// Build a multi-layer drum: first-layer radius `r0_m` \[m\] (cable
+    /// centreline), cable diameter \[m\], guide point \[m\] in the winch plane and
     /// capacity in layers.
     pub fn new(
         r0_m: f64,
@@ -39,7 +39,7 @@ impl MultiLayerDrum {
         })
     }
 
-    /// Moment arm of layer `k` [m].
+    /// Moment arm of layer `k` \[m\].
     pub fn layer_radius(&self, k: usize) -> f64 {
         self.r0 + k as f64 * self.dc
     }

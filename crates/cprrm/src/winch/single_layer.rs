@@ -14,8 +14,8 @@ pub struct SingleLayerDrum {
 }
 
 impl SingleLayerDrum {
-    /// Build a single-layer drum: cable-centreline radius `r0_m` [m], guide
-    /// point [m] in the winch plane and capacity in turns.
+    /// Build a single-layer drum: cable-centreline radius `r0_m` \[m\], guide
+    /// point \[m\] in the winch plane and capacity in turns.
     pub fn new(r0_m: f64, guide_point_m: [f64; 2], turns: u32) -> Result<Self, WinchError> {
         let r0 = positive("r0_m", r0_m)?;
         if turns == 0 || turns > 1_000_000 {

@@ -39,10 +39,10 @@ fn rotate(sin_u: f64, cos_u: f64, d: f64) -> (f64, f64) {
 /// The paper's two-cylinder winch.
 #[derive(Debug, Clone, PartialEq)]
 pub struct TwoCylinderWinch {
-    /// Bare-drum radius `r0` [m] (default 0.0164): radius of the first cable
+    /// Bare-drum radius `r0` \[m\] (default 0.0164): radius of the first cable
     /// layer's centreline on the centred half-cylinder.
     r0: f64,
-    /// Cable diameter `dc` [m] (default 0.0008).
+    /// Cable diameter `dc` \[m\] (default 0.0008).
     dc: f64,
     /// Capacity in layers (turns); each layer is two arcs.
     layers: u32,
@@ -60,9 +60,9 @@ pub struct TwoCylinderWinch {
 impl TwoCylinderWinch {
     /// Build a two-cylinder winch.
     ///
-    /// - `r0_m`: bare-drum radius [m], > 0;
-    /// - `cable_diameter_m`: cable diameter [m], > 0;
-    /// - `guide_point_m`: guide point `G` in the winch plane [m] from the drum
+    /// - `r0_m`: bare-drum radius \[m\], > 0;
+    /// - `cable_diameter_m`: cable diameter \[m\], > 0;
+    /// - `guide_point_m`: guide point `G` in the winch plane \[m\] from the drum
     ///   axis, `(x_w, y_w)`; must lie outside the full drum;
     /// - `layers`: capacity in layers, >= 1.
     pub fn new(
@@ -104,27 +104,27 @@ impl TwoCylinderWinch {
         Self::new(0.0164, 0.0008, [0.0, 0.12], 12).expect("default parameters are valid")
     }
 
-    /// Bare-drum radius `r0` [m].
+    /// Bare-drum radius `r0` \[m\].
     pub fn r0(&self) -> f64 {
         self.r0
     }
 
-    /// Cable diameter [m].
+    /// Cable diameter \[m\].
     pub fn cable_diameter(&self) -> f64 {
         self.dc
     }
 
-    /// Guide point [m] in the winch plane.
+    /// Guide point \[m\] in the winch plane.
     pub fn guide_point(&self) -> [f64; 2] {
         self.guide_point
     }
 
-    /// Half the cable diameter, `c` [m].
+    /// Half the cable diameter, `c` \[m\].
     fn c(&self) -> f64 {
         0.5 * self.dc
     }
 
-    /// Radius `r_j` [m] of arc `j`.
+    /// Radius `r_j` \[m\] of arc `j`.
     fn r_arc(&self, j: usize) -> f64 {
         self.r0 + j as f64 * self.c()
     }
