@@ -616,7 +616,9 @@ impl System<'_> {
     /// The reference at `t` (point `p_ref`, velocity `pdot_ref`) into
     /// `ref_*`: from `shared` when it holds this instant, else `theta_ref =
     /// IK(p_ref)` with a warm-started Newton per winch, falling back to the
-    /// drum's safeguarded inversion.
+    /// drum's safeguarded inversion. A length inside a jump of `w + lw` has
+    /// no angle: the reference holds at the junction, with zero rate, and
+    /// `ref_gap` says so (see [`ReferenceGap`]).
     fn reference(
         &mut self,
         t: f64,
