@@ -416,11 +416,9 @@ struct RefPoint {
     t: f64,
     /// `p_ref(t)` \[m\], the point the angles belong to.
     p: Vector3<f64>,
-    /// Reference winch angles \[rad\].
-    theta: Vector3<f64>,
     /// Reference winch rates [rad/s].
     thetadot: Vector3<f64>,
-    /// Reference winch states.
+    /// Reference winch states (with the angles).
     st: WinchStates,
     /// Per winch: the target length lies in a jump of `w + lw`.
     gap: [bool; 3],
@@ -467,7 +465,6 @@ impl ReferenceSamples {
             points.push(RefPoint {
                 t,
                 p: r.p,
-                theta: sys.ref_theta,
                 thetadot: sys.ref_thetadot,
                 st: sys.ref_st,
                 gap: sys.ref_gap,
@@ -547,9 +544,8 @@ struct System<'m> {
     /// Time \[s\] of the last reference (NaN: none); Dormand-Prince evaluates
     /// its last two stages at the same time.
     ref_t: f64,
-    /// Reference angles \[rad\], rates [rad/s] and winch states at `ref_t`
-    /// (the states are also the warm start of the next reference IK).
-    ref_theta: Vector3<f64>,
+    /// Reference rates [rad/s] and winch states (with the angles) at
+    /// `ref_t`; the states are also the warm start of the next reference IK.
     ref_thetadot: Vector3<f64>,
     ref_st: WinchStates,
     /// Per winch: the reference at `ref_t` lies in a jump of `w + lw` (see
@@ -630,7 +626,6 @@ impl System<'_> {
             return Ok(());
         }
         if let Some(rp) = shared.filter(|rp| rp.t == t && rp.p == *p_ref) {
-            self.ref_theta = rp.theta;
             self.ref_thetadot = rp.thetadot;
             self.ref_gap = rp.gap;
             self.ref_st = rp.st;
@@ -674,7 +669,6 @@ impl System<'_> {
             };
             self.ref_st[i] = st;
             self.ref_gap[i] = gap;
-            self.ref_theta[i] = st.theta;
         }
         self.ref_thetadot = kin.winch_rates_with_jacobian(&a, &self.ref_st, pdot_ref);
         for i in 0..3 {
@@ -702,7 +696,8 @@ impl System<'_> {
         self.update_states(y)?;
         let r = model.trajectory.eval(t);
         self.reference(t, &r.p, &r.pdot, shared)?;
-        let (theta_ref, thetadot_ref) = (self.ref_theta, self.ref_thetadot);
+        let theta_ref = Vector3::from_fn(|i, _| self.ref_st[i].theta);
+        let thetadot_ref = self.ref_thetadot;
         let zoff = if self.elastic.is_some() { 12 } else { 6 };
         let z = &y[zoff..zoff + self.nz];
         let ctrl = model
@@ -1150,7 +1145,6 @@ fn new_system(model: &Model) -> Result<System<'_>, SimError> {
         t_guess: 0.0,
         st: st0,
         ref_t: f64::NAN,
-        ref_theta: model.theta0,
         ref_thetadot: Vector3::zeros(),
         ref_gap: [false; 3],
         ref_st: st0,
@@ -1605,7 +1599,7 @@ pub(crate) mod tests {
 
         // The samples really come from the table: a tampered entry shows.
         let mut tampered = table.clone();
-        tampered.points[1000].theta[0] += 1e-3;
+        tampered.points[1000].st[0].theta += 1e-3;
         let c = run_with_reference(&m, true, &tampered);
         let s = &c.trace.samples[1000];
         assert!((s.t - 1.0).abs() < 1e-12);
