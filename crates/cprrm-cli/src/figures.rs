@@ -48,12 +48,23 @@ const SIZE_ROBOT: (u32, u32) = (1250, 640);
 /// Size of a heatmap [px].
 const SIZE_HEATMAP: (u32, u32) = (1100, 720);
 
-/// Colours of winch (cable) 1, 2, 3: blue, orange, green.
-const WINCH_COLORS: [RGBColor; 3] = [
+/// Colours of winch (cable) 1, 2, 3, ...: blue, orange, green, then
+/// purple, brown, pink, grey, olive (cycled beyond eight cables).
+const WINCH_COLORS: [RGBColor; 8] = [
     RGBColor(31, 119, 180),
     RGBColor(255, 127, 14),
     RGBColor(44, 160, 44),
+    RGBColor(148, 103, 189),
+    RGBColor(140, 86, 75),
+    RGBColor(227, 119, 194),
+    RGBColor(127, 127, 127),
+    RGBColor(188, 189, 34),
 ];
+
+/// Colour of winch (cable) `w` (0-based).
+fn winch_color(w: usize) -> RGBColor {
+    WINCH_COLORS[w % WINCH_COLORS.len()]
+}
 
 /// Colours of compared runs and generic series.
 const RUN_COLORS: [RGBColor; 8] = [
@@ -403,24 +414,54 @@ enum Layout {
     Stacked,
 }
 
-/// A three-component quantity of the trace.
+/// Names of a quantity's components.
+#[derive(Clone, Copy)]
+enum Names {
+    /// The three Cartesian components (`x`, `y`, `z`).
+    Axes([&'static str; 3]),
+    /// One per cable, numbered 1..n (`θ` gives `θ1`, `dR/dt` gives `dR1/dt`).
+    Cables(&'static str),
+}
+
+impl Names {
+    fn list(self, n: usize) -> Vec<String> {
+        match self {
+            Names::Axes(a) => a.iter().map(|s| s.to_string()).collect(),
+            Names::Cables(sym) => (1..=n)
+                .map(|i| match sym.split_once('/') {
+                    Some((head, tail)) => format!("{head}{i}/{tail}"),
+                    None => format!("{sym}{i}"),
+                })
+                .collect(),
+        }
+    }
+}
+
+/// A quantity of the trace with one component per axis or per cable.
 struct Quantity {
     number: u32,
     stem: &'static str,
+    /// Title; `{}` stands for the list of component names.
     title: &'static str,
     /// Axis label of the one-chart layout, without unit (`θ`).
     symbol: &'static str,
     /// Names of the components (`θ1`, `x`).
-    names: [&'static str; 3],
+    names: Names,
     unit: &'static str,
-    real: fn(&Sample) -> [f64; 3],
-    reference: Option<fn(&Sample) -> [f64; 3]>,
+    real: fn(&Sample) -> Vec<f64>,
+    reference: Option<fn(&Sample) -> Vec<f64>>,
     layout: Layout,
     shade_smvar: bool,
 }
 
-fn sub3(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
-    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
+impl Quantity {
+    fn title(&self, n: usize) -> String {
+        self.title.replace("{}", &self.names.list(n).join(", "))
+    }
+}
+
+fn sub(a: &[f64], b: &[f64]) -> Vec<f64> {
+    a.iter().zip(b).map(|(x, y)| x - y).collect()
 }
 
 fn quantities() -> Vec<Quantity> {
@@ -436,30 +477,17 @@ fn quantities() -> Vec<Quantity> {
         layout: Layout::Auto,
         shade_smvar: false,
     };
-    let w = |s: &'static str| -> [&'static str; 3] {
-        match s {
-            "θ" => ["θ1", "θ2", "θ3"],
-            "Δθ" => ["Δθ1", "Δθ2", "Δθ3"],
-            "ω" => ["ω1", "ω2", "ω3"],
-            "M" => ["M1", "M2", "M3"],
-            "R" => ["R1", "R2", "R3"],
-            "dR/dt" => ["dR1/dt", "dR2/dt", "dR3/dt"],
-            "lw" => ["lw1", "lw2", "lw3"],
-            "dlw/dt" => ["dlw1/dt", "dlw2/dt", "dlw3/dt"],
-            "γ" => ["γ1", "γ2", "γ3"],
-            _ => ["i1", "i2", "i3"],
-        }
-    };
+    let w = Names::Cables;
     vec![
         q(
             5,
             "fig05_theta",
-            "Winch angles θ1, θ2, θ3",
+            "Winch angles {}",
             "θ",
             w("θ"),
             "rad",
-            |s| s.theta,
-            Some(|s| s.theta_ref),
+            |s| s.theta.clone(),
+            Some(|s| s.theta_ref.clone()),
         ),
         q(
             6,
@@ -468,58 +496,58 @@ fn quantities() -> Vec<Quantity> {
             "θref − θ",
             w("Δθ"),
             "rad",
-            |s| sub3(s.theta_ref, s.theta),
+            |s| sub(&s.theta_ref, &s.theta),
             None,
         ),
         q(
             7,
             "fig07_omega",
-            "Winch angular velocities ω1, ω2, ω3",
+            "Winch angular velocities {}",
             "ω",
             w("ω"),
             "rad/s",
-            |s| s.omega,
-            Some(|s| s.omega_ref),
+            |s| s.omega.clone(),
+            Some(|s| s.omega_ref.clone()),
         ),
         q(
             8,
             "fig08_position",
-            "Camera carrier position x, y, z",
+            "Camera carrier position {}",
             "position",
-            ["x", "y", "z"],
+            Names::Axes(["x", "y", "z"]),
             "m",
-            |s| s.p,
-            Some(|s| s.p_ref),
+            |s| s.p.to_vec(),
+            Some(|s| s.p_ref.to_vec()),
         ),
         q(
             9,
             "fig09_position_error",
             "Position error pref − p",
             "pref − p",
-            ["Δx", "Δy", "Δz"],
+            Names::Axes(["Δx", "Δy", "Δz"]),
             "m",
-            |s| sub3(s.p_ref, s.p),
+            |s| sub(&s.p_ref, &s.p),
             None,
         ),
         q(
             10,
             "fig10_velocity",
-            "Camera carrier velocity vx, vy, vz",
+            "Camera carrier velocity {}",
             "velocity",
-            ["vx", "vy", "vz"],
+            Names::Axes(["vx", "vy", "vz"]),
             "m/s",
-            |s| s.v,
-            Some(|s| s.v_ref),
+            |s| s.v.to_vec(),
+            Some(|s| s.v_ref.to_vec()),
         ),
         q(
             11,
             "fig11_torque",
-            "Winch load torques M1, M2, M3",
+            "Winch load torques {}",
             "M",
             w("M"),
             "N m",
-            |s| s.m,
-            Some(|s| s.m_ref),
+            |s| s.m.clone(),
+            Some(|s| s.m_ref.clone()),
         ),
         Quantity {
             layout: Layout::Stacked,
@@ -527,11 +555,11 @@ fn quantities() -> Vec<Quantity> {
             ..q(
                 12,
                 "fig12_radius",
-                "Winding radii (moment arms) R1, R2, R3",
+                "Winding radii (moment arms) {}",
                 "R",
                 w("R"),
                 "m",
-                |s| s.r,
+                |s| s.r.clone(),
                 None,
             )
         },
@@ -541,11 +569,11 @@ fn quantities() -> Vec<Quantity> {
             ..q(
                 13,
                 "fig13_radius_rate",
-                "Radius rates dR1/dt, dR2/dt, dR3/dt",
+                "Radius rates {}",
                 "dR/dt",
                 w("dR/dt"),
                 "m/s",
-                |s| s.dr_dt,
+                |s| s.dr_dt.clone(),
                 None,
             )
         },
@@ -554,11 +582,11 @@ fn quantities() -> Vec<Quantity> {
             ..q(
                 14,
                 "fig14_free_length",
-                "Free cable lengths lw1, lw2, lw3",
+                "Free cable lengths {}",
                 "lw",
                 w("lw"),
                 "m",
-                |s| s.lw,
+                |s| s.lw.clone(),
                 None,
             )
         },
@@ -567,11 +595,11 @@ fn quantities() -> Vec<Quantity> {
             ..q(
                 15,
                 "fig15_free_length_rate",
-                "Free length rates dlw1/dt, dlw2/dt, dlw3/dt",
+                "Free length rates {}",
                 "dlw/dt",
                 w("dlw/dt"),
                 "m/s",
-                |s| s.dlw_dt,
+                |s| s.dlw_dt.clone(),
                 None,
             )
         },
@@ -580,22 +608,22 @@ fn quantities() -> Vec<Quantity> {
             ..q(
                 16,
                 "fig16_gamma",
-                "Cable inclinations γ1, γ2, γ3",
+                "Cable inclinations {}",
                 "γ",
                 w("γ"),
                 "rad",
-                |s| s.gamma,
+                |s| s.gamma.clone(),
                 None,
             )
         },
         q(
             18,
             "fig18_current",
-            "Motor currents i1, i2, i3",
+            "Motor currents {}",
             "i",
             w("i"),
             "A",
-            |s| s.i,
+            |s| s.i.clone(),
             None,
         ),
     ]
@@ -621,6 +649,8 @@ fn run_jobs(runs: &[Run], sketch: &RobotSketch) -> Result<Vec<Job>> {
         bail!("run '{}' has no finite sample time", first.label);
     }
     let x_range = padded_range(t0, t1, 0.0);
+    let n = first.trace.n_cables();
+    let cables = |sym: &str| Names::Cables("").list(n).iter().map(|i| format!("{sym}{i}")).collect::<Vec<_>>().join(", ");
     let panels = |panels: Vec<Panel>| {
         Chart::Panels(PanelChart {
             x_label: "t [s]".to_string(),
@@ -640,7 +670,8 @@ fn run_jobs(runs: &[Run], sketch: &RobotSketch) -> Result<Vec<Job>> {
         number: Some(4),
         stem: "fig04_voltage".into(),
         title: format!(
-            "Control signals (motor voltages) u1, u2, u3, rating ±{} V",
+            "Control signals (motor voltages) {}, rating ±{} V",
+            cables("u"),
             fmt_num(sketch.rated_voltage_v)
         ),
         chart: panels(voltage_panels(runs, sketch.rated_voltage_v)),
@@ -650,14 +681,14 @@ fn run_jobs(runs: &[Run], sketch: &RobotSketch) -> Result<Vec<Job>> {
             jobs.push(Job {
                 number: Some(17),
                 stem: "fig17_tension".into(),
-                title: "Cable tensions T1, T2, T3".into(),
+                title: format!("Cable tensions {}", cables("T")),
                 chart: panels(tension_panels(runs)),
             });
         }
         jobs.push(Job {
             number: Some(q.number),
             stem: q.stem.into(),
-            title: q.title.into(),
+            title: q.title(n),
             chart: panels(quantity_panels(&q, runs)),
         });
     }
@@ -782,17 +813,17 @@ fn voltage_panels(runs: &[Run], rated: f64) -> Vec<Panel> {
             y_label: "u [V]".into(),
             ..Panel::default()
         };
-        for (w, &color) in WINCH_COLORS.iter().enumerate() {
+        for w in 0..runs[0].trace.n_cables() {
             panel.lines.push(real_line(
                 format!("u{}", w + 1),
-                color,
+                winch_color(w),
                 trace_line(runs[0].trace, |s| s.u[w]),
             ));
         }
         rules(&mut panel);
         vec![panel]
     } else {
-        (0..3)
+        (0..runs[0].trace.n_cables())
             .map(|w| {
                 let mut panel = Panel {
                     y_label: format!("u{} [V]", w + 1),
@@ -835,17 +866,17 @@ fn tension_panels(runs: &[Run]) -> Vec<Panel> {
                 intervals: negative,
             });
         }
-        for (w, &color) in WINCH_COLORS.iter().enumerate() {
+        for w in 0..trace.n_cables() {
             panel.lines.push(real_line(
                 format!("T{}", w + 1),
-                color,
+                winch_color(w),
                 trace_line(trace, |s| s.tension[w]),
             ));
         }
         panel.rules.push(zero());
         vec![panel]
     } else {
-        (0..3)
+        (0..runs[0].trace.n_cables())
             .map(|w| {
                 let mut panel = Panel {
                     y_label: format!("T{} [N]", w + 1),
@@ -880,7 +911,7 @@ fn tension_panels(runs: &[Run]) -> Vec<Panel> {
 
 /// Whether three components are better drawn in one chart: every
 /// component's own span is a fair share of the common span.
-fn ranges_overlap(lines: &[Vec<&Line>; 3]) -> bool {
+fn ranges_overlap(lines: &[Vec<&Line>]) -> bool {
     let spans: Vec<(f64, f64)> = lines
         .iter()
         .map(|ls| {
@@ -904,6 +935,10 @@ fn ranges_overlap(lines: &[Vec<&Line>; 3]) -> bool {
 
 fn quantity_panels(q: &Quantity, runs: &[Run]) -> Vec<Panel> {
     let single = runs.len() == 1;
+    let names = q.names.list(runs[0].trace.n_cables());
+    let per_cable = matches!(q.names, Names::Cables(_));
+    // Colour of component w: the winch's for cables, else by axis.
+    let color_of = |w: usize| winch_color(w);
     let smvar_band = |w: usize| -> Option<Band> {
         let iv = intervals(runs[0].trace, |s| s.region[w] == Region::Smvar);
         (q.shade_smvar && !iv.is_empty()).then(|| Band {
@@ -912,7 +947,7 @@ fn quantity_panels(q: &Quantity, runs: &[Run]) -> Vec<Panel> {
             } else {
                 format!("smvar, winch {} ({})", w + 1, runs[0].label)
             },
-            color: WINCH_COLORS[w],
+            color: winch_color(w),
             intervals: iv,
         })
     };
@@ -922,20 +957,20 @@ fn quantity_panels(q: &Quantity, runs: &[Run]) -> Vec<Panel> {
         for (k, run) in runs.iter().enumerate() {
             let real = trace_line(run.trace, |s| (q.real)(s)[w]);
             let (label, color) = match (single, stacked, q.reference.is_some()) {
-                (true, _, true) => (format!("{} real", q.names[w]), WINCH_COLORS[w]),
-                (true, _, false) => (q.names[w].to_string(), WINCH_COLORS[w]),
+                (true, _, true) => (format!("{} real", names[w]), color_of(w)),
+                (true, _, false) => (names[w].to_string(), color_of(w)),
                 (false, _, _) => (run.label.to_string(), run_color(k)),
             };
             lines.push(run_line(label, color, real, k, runs.len()));
         }
         if let Some(reference) = q.reference {
             let color = if single && !stacked {
-                darker(WINCH_COLORS[w])
+                darker(color_of(w))
             } else {
                 REFERENCE_COLOR
             };
             lines.push(reference_line(
-                format!("{} reference", q.names[w]),
+                format!("{} reference", names[w]),
                 color,
                 trace_line(runs[0].trace, |s| reference(s)[w]),
             ));
@@ -943,24 +978,20 @@ fn quantity_panels(q: &Quantity, runs: &[Run]) -> Vec<Panel> {
         lines
     };
 
-    let stacked: [Vec<Line>; 3] = [component(0, true), component(1, true), component(2, true)];
+    let stacked: Vec<Vec<Line>> = (0..names.len()).map(|w| component(w, true)).collect();
+    let refs: Vec<Vec<&Line>> = stacked.iter().map(|ls| ls.iter().collect()).collect();
     let one_chart = single
         && match q.layout {
             Layout::Stacked => false,
-            Layout::Auto => {
-                ranges_overlap(&[
-                    stacked[0].iter().collect(),
-                    stacked[1].iter().collect(),
-                    stacked[2].iter().collect(),
-                ]) && !q.shade_smvar
-            }
+            Layout::Auto => ranges_overlap(&refs) && !q.shade_smvar,
         };
+    let _ = per_cable;
     if one_chart {
         let mut panel = Panel {
             y_label: format!("{} [{}]", q.symbol, q.unit),
             ..Panel::default()
         };
-        for w in 0..3 {
+        for w in 0..names.len() {
             panel.lines.extend(component(w, false));
         }
         vec![panel]
@@ -969,7 +1000,7 @@ fn quantity_panels(q: &Quantity, runs: &[Run]) -> Vec<Panel> {
             .into_iter()
             .enumerate()
             .map(|(w, lines)| Panel {
-                y_label: format!("{} [{}]", q.names[w], q.unit),
+                y_label: format!("{} [{}]", names[w], q.unit),
                 lines,
                 bands: smvar_band(w).into_iter().collect(),
                 rules: Vec::new(),
@@ -2115,21 +2146,21 @@ pub mod synthetic {
                     v_ref: [0.0; 3],
                     vc: 0.0,
                     vc_ref: 0.0,
-                    theta: [0.0; 3],
-                    theta_ref: [0.0; 3],
-                    omega: [0.0; 3],
-                    omega_ref: [0.0; 3],
-                    u: [0.0; 3],
-                    i: [0.0; 3],
-                    m: [0.0; 3],
-                    m_ref: [0.0; 3],
-                    tension: [0.0; 3],
-                    r: [0.0; 3],
-                    dr_dt: [0.0; 3],
-                    lw: [0.0; 3],
-                    dlw_dt: [0.0; 3],
-                    gamma: [0.0; 3],
-                    region: [Region::Con; 3],
+                    theta: vec![0.0; 3],
+                    theta_ref: vec![0.0; 3],
+                    omega: vec![0.0; 3],
+                    omega_ref: vec![0.0; 3],
+                    u: vec![0.0; 3],
+                    i: vec![0.0; 3],
+                    m: vec![0.0; 3],
+                    m_ref: vec![0.0; 3],
+                    tension: vec![0.0; 3],
+                    r: vec![0.0; 3],
+                    dr_dt: vec![0.0; 3],
+                    lw: vec![0.0; 3],
+                    dlw_dt: vec![0.0; 3],
+                    gamma: vec![0.0; 3],
+                    region: vec![Region::Con; 3],
                 };
                 for a in 0..3 {
                     let d = p1[a] - p0[a];

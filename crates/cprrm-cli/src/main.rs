@@ -45,8 +45,9 @@ enum Command {
     Simulate(SimulateArgs),
     /// Tabulate a winch's geometry over an angle range as CSV on stdout.
     Winch(WinchArgs),
-    /// Print the default scenario (the paper's case study) as commented TOML.
-    Scenario,
+    /// Print a scenario as commented TOML: the default (the paper's case
+    /// study) or a preset (`--preset camera4`).
+    Scenario(PresetArgs),
     /// Run one scenario under several variants and overlay them in one
     /// figure set: the three winch kinds, and the three formulations.
     Compare(CompareArgs),
@@ -57,13 +58,26 @@ enum Command {
     Workspace(commands::workspace::WorkspaceArgs),
 }
 
+/// Options of `cprrm scenario`.
+#[derive(Args, Debug, Clone, Default)]
+struct PresetArgs {
+    /// The preset to print: `paper` (default) or `camera4`.
+    #[arg(long, value_name = "NAME")]
+    preset: Option<String>,
+}
+
 /// Options shared by commands that load a scenario.
 #[derive(Args, Debug, Clone, Default)]
 pub struct ScenarioArgs {
     /// Scenario TOML file [default: the embedded paper case study; see
     /// `cprrm scenario`].
-    #[arg(long, value_name = "FILE")]
+    #[arg(long, value_name = "FILE", conflicts_with = "preset")]
     scenario: Option<PathBuf>,
+    /// A built-in scenario instead of a file: `paper` (the default, the
+    /// paper's 3-cable case study) or `camera4` (a 4-cable point-mass camera
+    /// robot). `cprrm scenario --preset NAME` prints it.
+    #[arg(long, value_name = "NAME")]
+    preset: Option<String>,
     /// Model formulation: `exact` (exact wound length, M = R T), `paper-vw`
     /// (the paper's w = theta R with the virtual-work map) or `paper` (the
     /// literal eq. 30, 41, 42) [default: the scenario's, `exact`].
@@ -90,7 +104,11 @@ impl ScenarioArgs {
                     .with_context(|| format!("cannot read {}", path.display()))?;
                 (sc, text)
             }
-            None => (Scenario::paper(), cprrm::scenario::PAPER_TOML.to_string()),
+            None => {
+                let name = self.preset.as_deref().unwrap_or("paper");
+                let (sc, text) = Scenario::preset(name)?;
+                (sc, text.to_string())
+            }
         };
         let mut overridden = false;
         if let Some(f) = &self.formulation {
@@ -140,8 +158,13 @@ struct SimulateArgs {
 struct WinchArgs {
     /// Scenario TOML file with `[[winch]]` tables [default: the case-study
     /// winches]. The file may hold only the winch tables.
-    #[arg(long, value_name = "FILE")]
+    #[arg(long, value_name = "FILE", conflicts_with = "preset")]
     scenario: Option<PathBuf>,
+    /// A built-in scenario instead of a file: `paper` (the default, the
+    /// paper's 3-cable case study) or `camera4` (a 4-cable point-mass camera
+    /// robot). `cprrm scenario --preset NAME` prints it.
+    #[arg(long, value_name = "NAME")]
+    preset: Option<String>,
     /// Winch number, 1-3.
     #[arg(long, default_value_t = 1)]
     winch: usize,
@@ -187,8 +210,15 @@ fn main() -> ExitCode {
         }),
         Some(Command::Simulate(a)) => simulate(&a),
         Some(Command::Winch(a)) => winch_table(&a),
-        Some(Command::Scenario) => {
-            print!("{}", cprrm::scenario::PAPER_TOML);
+        Some(Command::Scenario(a)) => {
+            let name = a.preset.as_deref().unwrap_or("paper");
+            match Scenario::preset(name) {
+                Ok((_, text)) => print!("{text}"),
+                Err(e) => {
+                    eprintln!("error: {e}");
+                    return ExitCode::FAILURE;
+                }
+            }
             Ok(())
         }
         Some(Command::Compare(a)) => compare(&a),
@@ -208,8 +238,9 @@ fn main() -> ExitCode {
 /// The sketch of the robot for the figures.
 fn sketch_of(model: &sim::Model) -> RobotSketch {
     let g = &model.dynamics.kin.geometry;
+    let ext = g.extent();
     RobotSketch {
-        box_m: [g.d, g.s, g.v],
+        box_m: [ext.x, ext.y, ext.z],
         anchors: g.hanging_points().iter().map(|a| [a.x, a.y, a.z]).collect(),
         rated_voltage_v: model.rated_voltage_v,
     }
@@ -231,7 +262,7 @@ fn run_with_bar(model: &sim::Model, label: &str) -> RunOutput {
     bar.set_message(label.to_string());
     let start = Instant::now();
     let mut shown = false;
-    let out = sim::run_with_progress(model, true, &mut |t| {
+    let progress = sim::Progress(|t: f64| {
         if !shown && start.elapsed() > Duration::from_secs(1) {
             shown = true;
             bar.set_draw_target(indicatif::ProgressDrawTarget::stderr());
@@ -240,6 +271,9 @@ fn run_with_bar(model: &sim::Model, label: &str) -> RunOutput {
             bar.set_position((t * 1e3) as u64);
         }
     });
+    let mut observer = (sim::TraceRecorder::default(), progress);
+    let mut out = sim::run_observed(model, None, &mut observer);
+    out.trace = std::mem::take(&mut observer.0.trace);
     bar.finish_and_clear();
     out
 }

@@ -6,7 +6,6 @@
 //! its ODE state, so the integrator (with its step control and event
 //! location) integrates the controller too.
 
-use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 
 /// Errors of controller parameters.
@@ -25,31 +24,42 @@ pub enum ControlError {
     },
 }
 
-/// What a controller asks for at one instant.
-#[derive(Debug, Clone, Copy, PartialEq)]
+/// What a controller asks for at one instant, for `n` cables.
+#[derive(Debug, Clone, PartialEq)]
 pub struct ControlOutput {
     /// Motor voltages \[V\], already clamped to the controller's limit.
-    pub u: Vector3<f64>,
-    /// Time derivatives of the controller states `z` (first
-    /// [`Controller::n_states`] entries; the rest are 0).
-    pub dz: [f64; 3],
+    pub u: Vec<f64>,
+    /// Time derivatives of the controller states `z` (one per state).
+    pub dz: Vec<f64>,
     /// Whether each voltage was clamped.
-    pub saturated: [bool; 3],
+    pub saturated: Vec<bool>,
 }
 
-/// A controller of the three winch angles.
+impl ControlOutput {
+    /// Zero output for `n` cables and `nz` controller states.
+    pub fn new(n: usize, nz: usize) -> Self {
+        Self {
+            u: vec![0.0; n],
+            dz: vec![0.0; nz],
+            saturated: vec![false; n],
+        }
+    }
+}
+
+/// A controller of the winch angles of an `n`-cable robot.
 pub trait Controller: Send + Sync {
-    /// Number of internal states `z` (at most 3), integrated by the simulator
-    /// from `ControlOutput::dz`; they start at 0.
-    fn n_states(&self) -> usize;
+    /// Number of internal states `z` for `n` cables, integrated by the
+    /// simulator from `ControlOutput::dz`; they start at 0.
+    fn n_states(&self, n: usize) -> usize;
 
-    /// Voltages and state derivatives from the angle error
-    /// `e = theta_ref - theta` \[rad\], its rate `edot` [rad/s] and the states
-    /// `z` (`z.len() == n_states()`).
-    fn output(&self, e: &Vector3<f64>, edot: &Vector3<f64>, z: &[f64]) -> ControlOutput;
+    /// Voltages and state derivatives into `out` (sized by
+    /// [`ControlOutput::new`]) from the angle error `e = theta_ref - theta`
+    /// \[rad\], its rate `edot` [rad/s] (one entry per cable) and the states
+    /// `z` (`z.len() == n_states(n)`).
+    fn output(&self, e: &[f64], edot: &[f64], z: &[f64], out: &mut ControlOutput);
 }
 
-/// PID on each winch angle with the same gains, clamped to `+-u_max`, with
+/// PID on each winch angle (any number of cables) with the same gains, clamped to `+-u_max`, with
 /// conditional-integration anti-windup:
 /// `u = clamp(Kp e + Ki z + Kd edot, -u_max, u_max)`, `dz/dt = e`, except
 /// `dz/dt = 0` while the output is clamped and `e` would drive it further
@@ -109,20 +119,15 @@ impl Pid {
 }
 
 impl Controller for Pid {
-    fn n_states(&self) -> usize {
-        3
+    fn n_states(&self, n: usize) -> usize {
+        n
     }
 
     /// # Panics
     ///
-    /// If `z.len() < 3`.
-    fn output(&self, e: &Vector3<f64>, edot: &Vector3<f64>, z: &[f64]) -> ControlOutput {
-        let mut out = ControlOutput {
-            u: Vector3::zeros(),
-            dz: [0.0; 3],
-            saturated: [false; 3],
-        };
-        for k in 0..3 {
+    /// If `z` or `out` are shorter than `e`.
+    fn output(&self, e: &[f64], edot: &[f64], z: &[f64], out: &mut ControlOutput) {
+        for k in 0..e.len() {
             let v = self.kp * e[k] + self.ki * z[k] + self.kd * edot[k];
             let clamped = v.abs() > self.u_max;
             out.u[k] = v.clamp(-self.u_max, self.u_max);
@@ -130,7 +135,6 @@ impl Controller for Pid {
             // With ki >= 0, integrating e of the sign of v grows |v|.
             out.dz[k] = if clamped && e[k] * v > 0.0 { 0.0 } else { e[k] };
         }
-        out
     }
 }
 
@@ -139,15 +143,22 @@ mod tests {
     use super::*;
     use crate::actuator::Drive;
 
-    fn v3(x: f64) -> Vector3<f64> {
-        Vector3::new(x, -x, 0.5 * x)
+    fn v3(x: f64) -> [f64; 3] {
+        [x, -x, 0.5 * x]
+    }
+
+    /// The PID's output for 3 cables.
+    fn out3(pid: &Pid, e: &[f64; 3], edot: &[f64; 3], z: &[f64; 3]) -> ControlOutput {
+        let mut out = ControlOutput::new(3, pid.n_states(3));
+        pid.output(e, edot, z, &mut out);
+        out
     }
 
     #[test]
     fn unclamped_output_is_the_pid_formula() {
         let pid = Pid::default();
         let (e, edot, z) = (v3(0.01), v3(-0.2), [0.05, -0.03, 0.0]);
-        let out = pid.output(&e, &edot, &z);
+        let out = out3(&pid, &e, &edot, &z);
         for k in 0..3 {
             let expected = 75.5 * e[k] + 10.5 * z[k] + 0.9 * edot[k];
             assert!((out.u[k] - expected).abs() < 1e-14, "winch {k}");
@@ -160,26 +171,26 @@ mod tests {
     #[test]
     fn output_is_clamped_to_rated_voltage() {
         let pid = Pid::default();
-        let out = pid.output(&v3(1.0), &Vector3::zeros(), &[0.0; 3]);
-        assert_eq!(out.u, Vector3::new(12.0, -12.0, 12.0));
-        assert_eq!(out.saturated, [true; 3]);
+        let out = out3(&pid, &v3(1.0), &[0.0; 3], &[0.0; 3]);
+        assert_eq!(out.u, vec![12.0, -12.0, 12.0]);
+        assert_eq!(out.saturated, vec![true; 3]);
     }
 
     #[test]
     fn anti_windup_stops_integration_only_into_the_limit() {
         let pid = Pid::default();
-        let zero = Vector3::zeros();
+        let zero = [0.0; 3];
         // Saturated high, e > 0 pushes further: hold.
-        let out = pid.output(&Vector3::new(1.0, 0.0, 0.0), &zero, &[0.0; 3]);
+        let out = out3(&pid, &[1.0, 0.0, 0.0], &zero, &[0.0; 3]);
         assert!(out.saturated[0] && out.dz[0] == 0.0);
         // Saturated high by the integral, e < 0 pulls out: integrate.
-        let out = pid.output(&Vector3::new(-0.01, 0.0, 0.0), &zero, &[5.0, 0.0, 0.0]);
+        let out = out3(&pid, &[-0.01, 0.0, 0.0], &zero, &[5.0, 0.0, 0.0]);
         assert!(out.u[0] == 12.0 && out.saturated[0]);
         assert_eq!(out.dz[0], -0.01);
         // Saturated low, e < 0: hold; e > 0: integrate.
-        let out = pid.output(&Vector3::new(-1.0, 0.0, 0.0), &zero, &[0.0; 3]);
+        let out = out3(&pid, &[-1.0, 0.0, 0.0], &zero, &[0.0; 3]);
         assert!(out.u[0] == -12.0 && out.dz[0] == 0.0);
-        let out = pid.output(&Vector3::new(0.01, 0.0, 0.0), &zero, &[-5.0, 0.0, 0.0]);
+        let out = out3(&pid, &[0.01, 0.0, 0.0], &zero, &[-5.0, 0.0, 0.0]);
         assert!(out.u[0] == -12.0 && out.dz[0] == 0.01);
     }
 
@@ -250,11 +261,7 @@ mod tests {
         for _ in 0..(t_end / dt).round() as usize {
             let (e, edot) = (theta_ref - theta, -w);
             let (u, dz) = if anti_windup {
-                let out = pid.output(
-                    &Vector3::new(e, 0.0, 0.0),
-                    &Vector3::new(edot, 0.0, 0.0),
-                    &[z, 0.0, 0.0],
-                );
+                let out = out3(&pid, &[e, 0.0, 0.0], &[edot, 0.0, 0.0], &[z, 0.0, 0.0]);
                 (out.u[0], out.dz[0])
             } else {
                 let v = pid.kp * e + pid.ki * z + pid.kd * edot;

@@ -6,8 +6,9 @@
 //! `u = G_v thetaddot + L_v thetadot + S_v M_M` per winch.
 
 use crate::actuator::{Drive, DriveCoefficients};
-use crate::kinematics::{Kinematics, KinematicsError, WinchStates};
-use crate::winch::Accounting;
+use crate::geometry::{CableJacobian, CableVector, DOF_3T};
+use crate::kinematics::{Kinematics, KinematicsError};
+use crate::winch::{Accounting, WinchState};
 use nalgebra::{Matrix3, Vector3};
 use serde::{Deserialize, Serialize};
 
@@ -201,13 +202,13 @@ pub struct Dynamics {
     pub kin: Kinematics,
     /// Carrier.
     pub carrier: Carrier,
-    /// The three drives.
-    pub drives: [Drive; 3],
+    /// One drive per cable.
+    pub drives: Vec<Drive>,
     /// Formulation.
     pub formulation: Formulation,
     /// Options of the literal map (used by [`Formulation::Paper`]).
     pub literal: LiteralMap,
-    coeffs: [DriveCoefficients; 3],
+    coeffs: Vec<DriveCoefficients>,
 }
 
 /// Result of the rigid-cable forward dynamics at one instant.
@@ -228,18 +229,35 @@ pub struct RigidEval {
 }
 
 /// Result of the elastic-cable dynamics at one instant.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct ElasticEval {
     /// Carrier acceleration [m/s^2].
     pub pddot: Vector3<f64>,
     /// Winch accelerations [rad/s^2].
-    pub thetaddot: Vector3<f64>,
+    pub thetaddot: CableVector,
     /// Load torques `M_M = B T` [N m].
-    pub m_m: Vector3<f64>,
+    pub m_m: CableVector,
     /// Cable tensions \[N\] (>= 0).
-    pub tension: Vector3<f64>,
+    pub tension: CableVector,
     /// Cable stretch `rho + w + lw - L` \[m\].
-    pub stretch: Vector3<f64>,
+    pub stretch: CableVector,
+}
+
+/// Result of the rigid-cable dynamics in carrier coordinates at one instant
+/// (any `n >= 3`, `model.md` section 9).
+#[derive(Debug, Clone, PartialEq)]
+pub struct CarrierEval {
+    /// Carrier acceleration [m/s^2].
+    pub pddot: Vector3<f64>,
+    /// Winch rates `thetadot = -D^-1 A xdot` [rad/s].
+    pub thetadot: CableVector,
+    /// Winch accelerations [rad/s^2].
+    pub thetaddot: CableVector,
+    /// Load torques `M_M = B T` [N m].
+    pub m_m: CableVector,
+    /// Cable tensions from the drive equations \[N\] (negative = the rigid
+    /// model lets the cable push).
+    pub tension: CableVector,
 }
 
 fn cond_1(m: &Matrix3<f64>, inv: &Matrix3<f64>) -> f64 {
@@ -260,7 +278,7 @@ impl Dynamics {
     pub fn new(
         kin: Kinematics,
         carrier: Carrier,
-        drives: [Drive; 3],
+        drives: Vec<Drive>,
         formulation: Formulation,
         literal: LiteralMap,
     ) -> Self {
@@ -269,7 +287,8 @@ impl Dynamics {
             formulation.accounting(),
             "kinematics accounting must match the formulation"
         );
-        let coeffs = drives.map(|d| d.coefficients());
+        assert_eq!(drives.len(), kin.n(), "one drive per cable");
+        let coeffs = drives.iter().map(|d| d.coefficients()).collect();
         Self {
             kin,
             carrier,
@@ -281,7 +300,7 @@ impl Dynamics {
     }
 
     /// The coefficients of eq. (42) of each drive.
-    pub fn coefficients(&self) -> &[DriveCoefficients; 3] {
+    pub fn coefficients(&self) -> &[DriveCoefficients] {
         &self.coeffs
     }
 
@@ -302,7 +321,7 @@ impl Dynamics {
         t: f64,
         p: &Vector3<f64>,
         a_inv: &Matrix3<f64>,
-        st: &WinchStates,
+        st: &[WinchState],
         b: &Vector3<f64>,
         thetadot: &Vector3<f64>,
         pd: &Vector3<f64>,
@@ -355,12 +374,12 @@ impl Dynamics {
         &self,
         t: f64,
         p: &Vector3<f64>,
-        st: &WinchStates,
+        st: &[WinchState],
         thetadot: &Vector3<f64>,
         u: &Vector3<f64>,
         pdot_ref: &Vector3<f64>,
     ) -> Result<RigidEval, DynamicsError> {
-        let a = self.kin.geometry.jacobian(p);
+        let a = self.kin.geometry.rho_jacobian3(p).1;
         self.rigid_with_jacobian(t, p, &a, st, thetadot, u, pdot_ref)
     }
 
@@ -372,7 +391,7 @@ impl Dynamics {
         t: f64,
         p: &Vector3<f64>,
         a: &Matrix3<f64>,
-        st: &WinchStates,
+        st: &[WinchState],
         thetadot: &Vector3<f64>,
         u: &Vector3<f64>,
         pdot_ref: &Vector3<f64>,
@@ -382,7 +401,7 @@ impl Dynamics {
         let b = self.kin.b(st);
         let db = Vector3::from_fn(|i, _| st[i].db(acc));
         let pdot = -(a_inv * b.component_mul(thetadot));
-        let adot_pdot = self.kin.geometry.adot_pdot(p, &pdot);
+        let adot_pdot = self.kin.geometry.rho_jacobian_curvature3(p, &pdot).2;
         // c0 = Bdot thetadot + Adot pdot, Bdot_i = B_i' thetadot_i.
         let c0 = db.component_mul(&thetadot.component_mul(thetadot)) + adot_pdot;
         let pd = match self.literal.pd_source {
@@ -435,41 +454,42 @@ impl Dynamics {
         p: &Vector3<f64>,
         pdot: &Vector3<f64>,
         pddot: &Vector3<f64>,
-        st: &WinchStates,
+        st: &[WinchState],
         thetadot: &Vector3<f64>,
     ) -> Result<Vector3<f64>, DynamicsError> {
-        let a = self.kin.geometry.jacobian(p);
+        let a = self.kin.geometry.rho_jacobian3(p).1;
         let a_inv = self.a_inverse(t, &a)?;
         let b = self.kin.b(st);
         let (k, _) = self.torque_map(t, p, &a_inv, st, &b, thetadot, pdot)?;
         Ok(k * (self.carrier.mass_kg * pddot + self.gravity_force()))
     }
 
-    /// Elastic-cable dynamics: tensions `T_i = max(0, k_i s_i + c_i sdot_i)`
-    /// with stretch `s = rho + w + lw - L0` over the unstretched lengths `L0`
-    /// \[m\], `k_i = EA/L0_i`, `c_i = beta k_i`;
-    /// `m pddot = -A^T T - m g e_z`; eq. (42) with `M_M = B T`.
+    /// Elastic-cable dynamics for any `n`: tensions
+    /// `T_i = max(0, k_i s_i + c_i sdot_i)` with stretch
+    /// `s = rho + w + lw - L0` over the unstretched lengths `L0` \[m\],
+    /// `k_i = EA/L0_i`, `c_i = beta k_i`; `m pddot = -A^T T - m g e_z`;
+    /// eq. (42) with `M_M = B T`.
     #[allow(clippy::too_many_arguments)]
     pub fn elastic(
         &self,
         cable: &ElasticCable,
-        unstretched: &Vector3<f64>,
+        unstretched: &[f64],
         p: &Vector3<f64>,
         pdot: &Vector3<f64>,
-        st: &WinchStates,
-        thetadot: &Vector3<f64>,
-        u: &Vector3<f64>,
+        st: &[WinchState],
+        thetadot: &[f64],
+        u: &[f64],
     ) -> ElasticEval {
         let acc = self.kin.accounting;
         let geo = &self.kin.geometry;
-        let rho = geo.rho(p);
-        let a = geo.jacobian(p);
-        let ap = a * pdot;
-        let mut tension = Vector3::zeros();
-        let mut stretch = Vector3::zeros();
-        let mut m_m = Vector3::zeros();
-        let mut thetaddot = Vector3::zeros();
-        for i in 0..3 {
+        let n = self.kin.n();
+        let (rho, a) = geo.rho_jacobian(p);
+        let ap = &a * pdot;
+        let mut tension = CableVector::zeros(n);
+        let mut stretch = CableVector::zeros(n);
+        let mut m_m = CableVector::zeros(n);
+        let mut thetaddot = CableVector::zeros(n);
+        for i in 0..n {
             let l = unstretched[i];
             let k = cable.ea_n / l;
             let b = st[i].b(acc);
@@ -482,7 +502,7 @@ impl Dynamics {
         }
         let m = self.carrier.mass_kg;
         let pddot =
-            -(a.transpose() * tension) / m - Vector3::new(0.0, 0.0, self.carrier.gravity_m_per_s2);
+            -(a.transpose() * &tension) / m - Vector3::new(0.0, 0.0, self.carrier.gravity_m_per_s2);
         ElasticEval {
             pddot,
             thetaddot,
@@ -490,5 +510,77 @@ impl Dynamics {
             tension,
             stretch,
         }
+    }
+
+    /// Rigid-cable dynamics in carrier coordinates, any `n >= 3`
+    /// (`model.md` section 9): the state is the carrier's `(p, pdot)`, the
+    /// winch states `st` are `IK(p)`, `thetadot = -D^-1 A pdot` with
+    /// `D = diag(B)`, and
+    ///
+    /// `(m I + A^T D^-1 S^-1 G D^-1 A) pddot =
+    ///   -A^T D^-1 S^-1 (u - L_v thetadot + G D^-1 (Adot pdot + B' thetadot^2)) + w_g`.
+    ///
+    /// The tensions then follow from the drives,
+    /// `T_i = (u_i - G_v,i thetaddot_i - L_v,i thetadot_i) / (S_v,i B_i)`.
+    /// Where `B` is continuous this is the physics of [`Dynamics::rigid`].
+    #[allow(clippy::too_many_arguments)]
+    pub fn carrier_rigid(
+        &self,
+        t: f64,
+        a: &CableJacobian<DOF_3T>,
+        adot_pdot: &[f64],
+        st: &[WinchState],
+        pdot: &Vector3<f64>,
+        u: &[f64],
+    ) -> Result<CarrierEval, DynamicsError> {
+        let acc = self.kin.accounting;
+        let n = self.kin.n();
+        let ap = a * pdot;
+        let mut thetadot = CableVector::zeros(n);
+        let mut mat = Matrix3::identity() * self.carrier.mass_kg;
+        let mut rhs = -self.gravity_force();
+        // Per cable: w_i = G/(S B^2) (the reflected inertia along e_i) and
+        // f_i = (u - L thetadot + G/B c_i)/(S B), the drive's pull.
+        let mut c_i = CableVector::zeros(n);
+        for i in 0..n {
+            let b = st[i].b(acc);
+            let db = st[i].db(acc);
+            thetadot[i] = -ap[i] / b;
+            c_i[i] = adot_pdot[i] + db * thetadot[i] * thetadot[i];
+            let co = &self.coeffs[i];
+            let w = co.g_v / (co.s_v * b * b);
+            let f = (u[i] - co.l_v * thetadot[i] + co.g_v / b * c_i[i]) / (co.s_v * b);
+            for r in 0..3 {
+                rhs[r] -= a[(i, r)] * f;
+                for c in 0..3 {
+                    mat[(r, c)] += a[(i, r)] * w * a[(i, c)];
+                }
+            }
+        }
+        let pddot = mat
+            .cholesky()
+            .map(|ch| ch.solve(&rhs))
+            .ok_or(DynamicsError::Singular {
+                what: "carrier mass matrix",
+                t,
+            })?;
+        let apdd = a * pddot;
+        let mut thetaddot = CableVector::zeros(n);
+        let mut tension = CableVector::zeros(n);
+        let mut m_m = CableVector::zeros(n);
+        for i in 0..n {
+            let b = st[i].b(acc);
+            let co = &self.coeffs[i];
+            thetaddot[i] = -(apdd[i] + c_i[i]) / b;
+            tension[i] = (u[i] - co.g_v * thetaddot[i] - co.l_v * thetadot[i]) / (co.s_v * b);
+            m_m[i] = b * tension[i];
+        }
+        Ok(CarrierEval {
+            pddot,
+            thetadot,
+            thetaddot,
+            m_m,
+            tension,
+        })
     }
 }

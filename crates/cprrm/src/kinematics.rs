@@ -6,7 +6,7 @@
 //! `rho_i(p) + w_i(theta_i) + lw_i(theta_i) = L_i`, with `L_i` fixed by the
 //! initial calibration ([`Kinematics::calibrate`]).
 
-use crate::geometry::{Geometry, GeometryError};
+use crate::geometry::{CableJacobian, CableVector, Geometry, GeometryError, DOF_3T};
 use crate::winch::{Accounting, Winch, WinchError, WinchState};
 use nalgebra::{Matrix3, Vector3};
 use std::sync::Arc;
@@ -18,7 +18,7 @@ pub enum KinematicsError {
     /// A winch angle or length is out of the drum's range.
     #[error("winch {winch}: {source}")]
     Winch {
-        /// Winch number (1-3).
+        /// Winch number (1-based).
         winch: usize,
         /// The drum's error.
         source: WinchError,
@@ -27,7 +27,7 @@ pub enum KinematicsError {
     #[error(transparent)]
     Geometry(#[from] GeometryError),
     /// A point is outside the workspace box.
-    #[error("carrier position ({x:.4}, {y:.4}, {z:.4}) m is outside the workspace box {d} x {s} x {v} m")]
+    #[error("carrier position ({x:.4}, {y:.4}, {z:.4}) m is outside the workspace box {}", box_text(lower, upper))]
     OutsideBox {
         /// Position \[m\].
         x: f64,
@@ -35,12 +35,10 @@ pub enum KinematicsError {
         y: f64,
         /// Position \[m\].
         z: f64,
-        /// Box length \[m\].
-        d: f64,
-        /// Box width \[m\].
-        s: f64,
-        /// Box height \[m\].
-        v: f64,
+        /// Lower corner of the box \[m\].
+        lower: [f64; 3],
+        /// Upper corner of the box \[m\].
+        upper: [f64; 3],
     },
     /// Newton's method for the forward kinematics did not converge.
     #[error("forward kinematics did not converge after {iterations} Newton iterations (residual {residual:.3e} m)")]
@@ -52,47 +50,64 @@ pub enum KinematicsError {
     },
 }
 
-/// The robot's kinematic model: frame, three winches, accounting and the
-/// total cable lengths `L_i`.
+/// `d x s x v m` for a box with a corner at the origin, else its corners.
+fn box_text(lower: &[f64; 3], upper: &[f64; 3]) -> String {
+    if lower[0] == 0.0 && lower[1] == 0.0 && upper[2] == 0.0 {
+        format!("{} x {} x {} m", upper[0], upper[1], -lower[2])
+    } else {
+        format!("[{}, {}] x [{}, {}] x [{}, {}] m", lower[0], upper[0], lower[1], upper[1], lower[2], upper[2])
+    }
+}
+
+/// The robot's kinematic model: frame and routes, one winch per cable,
+/// accounting and the total cable lengths `L_i`.
 #[derive(Debug, Clone)]
 pub struct Kinematics {
-    /// Workspace frame and routing.
+    /// Frame and cable routes.
     pub geometry: Geometry,
-    /// The three winches (winch `i+1` drives cable `i+1`).
-    pub winches: [Arc<dyn Winch>; 3],
+    /// The winches (winch `i+1` drives cable `i+1`).
+    pub winches: Vec<Arc<dyn Winch>>,
     /// Wound-length accounting.
     pub accounting: Accounting,
     /// Total cable lengths `L_i` \[m\].
-    pub lengths: Vector3<f64>,
+    pub lengths: CableVector,
 }
 
-/// Geometry of the three winches at a configuration.
-pub type WinchStates = [WinchState; 3];
+/// Geometry of the winches at a configuration, winch `i+1` at index `i`.
+pub type WinchStates = Vec<WinchState>;
 
 /// Tolerance of the forward kinematics on the cable lengths \[m\].
 pub const FK_TOLERANCE_M: f64 = 1e-13;
 
 impl Kinematics {
     /// Calibrate the bookkeeping: with the carrier at `p0` \[m\] and the wound
-    /// lengths `wound0` \[m\] on the drums, fix `L_i = rho_i + w_i + lw_i`.
-    /// Returns the model and the initial winch angles \[rad\].
+    /// lengths `wound0` \[m\] on the drums (one per cable), fix
+    /// `L_i = rho_i + w_i + lw_i`. Returns the model and the initial winch
+    /// angles \[rad\].
+    ///
+    /// # Panics
+    /// If `winches` or `wound0` do not have one entry per cable (programmer
+    /// error).
     pub fn calibrate(
         geometry: Geometry,
-        winches: [Arc<dyn Winch>; 3],
+        winches: Vec<Arc<dyn Winch>>,
         accounting: Accounting,
         p0: &Vector3<f64>,
-        wound0: [f64; 3],
-    ) -> Result<(Self, Vector3<f64>), KinematicsError> {
+        wound0: &[f64],
+    ) -> Result<(Self, CableVector), KinematicsError> {
+        let n = geometry.n();
+        assert_eq!(winches.len(), n, "one winch per cable");
+        assert_eq!(wound0.len(), n, "one initial wound length per cable");
         let mut kin = Self {
             geometry,
             winches,
             accounting,
-            lengths: Vector3::zeros(),
+            lengths: CableVector::zeros(n),
         };
         kin.check_box(p0)?;
-        let rho = geometry.rho(p0);
-        let mut theta0 = Vector3::zeros();
-        for i in 0..3 {
+        let rho = kin.geometry.rho(p0);
+        let mut theta0 = CableVector::zeros(n);
+        for i in 0..n {
             let th = kin.winches[i]
                 .theta_from_wound(wound0[i])
                 .map_err(|source| KinematicsError::Winch {
@@ -106,6 +121,11 @@ impl Kinematics {
         Ok((kin, theta0))
     }
 
+    /// Number of cables `n`.
+    pub fn n(&self) -> usize {
+        self.winches.len()
+    }
+
     /// Error unless `p` is inside the box.
     pub fn check_box(&self, p: &Vector3<f64>) -> Result<(), KinematicsError> {
         if self.geometry.contains(p) {
@@ -116,9 +136,8 @@ impl Kinematics {
                 x: p.x,
                 y: p.y,
                 z: p.z,
-                d: g.d,
-                s: g.s,
-                v: g.v,
+                lower: g.lower().into(),
+                upper: g.upper().into(),
             })
         }
     }
@@ -133,22 +152,22 @@ impl Kinematics {
             })
     }
 
-    /// Evaluate all three winches at `theta`.
-    pub fn eval_all(&self, theta: &Vector3<f64>) -> Result<WinchStates, KinematicsError> {
-        Ok([
-            self.eval(0, theta[0])?,
-            self.eval(1, theta[1])?,
-            self.eval(2, theta[2])?,
-        ])
+    /// Evaluate every winch at `theta` (one angle per cable).
+    pub fn eval_all(&self, theta: &[f64]) -> Result<WinchStates, KinematicsError> {
+        theta
+            .iter()
+            .enumerate()
+            .map(|(i, &th)| self.eval(i, th))
+            .collect()
     }
 
     /// Inverse kinematics `p -> theta` \[rad\]: solve
     /// `w_i + lw_i = L_i - rho_i(p)` per winch.
-    pub fn ik(&self, p: &Vector3<f64>) -> Result<Vector3<f64>, KinematicsError> {
+    pub fn ik(&self, p: &Vector3<f64>) -> Result<CableVector, KinematicsError> {
         self.check_box(p)?;
         let rho = self.geometry.rho(p);
-        let mut theta = Vector3::zeros();
-        for i in 0..3 {
+        let mut theta = CableVector::zeros(self.n());
+        for i in 0..self.n() {
             theta[i] = self.winches[i]
                 .theta_from_taken_up(self.lengths[i] - rho[i], self.accounting)
                 .map_err(|source| KinematicsError::Winch {
@@ -159,12 +178,9 @@ impl Kinematics {
         Ok(theta)
     }
 
-    /// Forward kinematics `theta -> p` \[m\] by Newton from `guess`.
-    pub fn fk(
-        &self,
-        theta: &Vector3<f64>,
-        guess: &Vector3<f64>,
-    ) -> Result<Vector3<f64>, KinematicsError> {
+    /// Forward kinematics `theta -> p` \[m\] from `guess`: Newton for 3
+    /// cables, Gauss-Newton (least squares) for more.
+    pub fn fk(&self, theta: &[f64], guess: &Vector3<f64>) -> Result<Vector3<f64>, KinematicsError> {
         let st = self.eval_all(theta)?;
         self.fk_states(&st, guess)
     }
@@ -172,16 +188,27 @@ impl Kinematics {
     /// Forward kinematics for given winch states (the arcs already chosen).
     pub fn fk_states(
         &self,
-        st: &WinchStates,
+        st: &[WinchState],
         guess: &Vector3<f64>,
     ) -> Result<Vector3<f64>, KinematicsError> {
-        self.fk_states_jacobian(st, guess).map(|(p, _)| p)
+        let target: CableVector =
+            CableVector::from_fn(self.n(), |i, _| self.lengths[i] - st[i].taken_up(self.accounting));
+        if self.n() == 3 {
+            let t3 = Vector3::new(target[0], target[1], target[2]);
+            self.fk_lengths_jacobian(&t3, guess).map(|(p, _)| p)
+        } else {
+            self.fk_lengths_least_squares(&target, guess).map(|(p, _)| p)
+        }
     }
 
-    /// [`Kinematics::fk_states`] that also returns `A` at the solution.
+    /// [`Kinematics::fk_states`] of a 3-cable robot that also returns `A` at
+    /// the solution.
+    ///
+    /// # Panics
+    /// If the robot does not have 3 cables (programmer error).
     pub fn fk_states_jacobian(
         &self,
-        st: &WinchStates,
+        st: &[WinchState],
         guess: &Vector3<f64>,
     ) -> Result<(Vector3<f64>, Matrix3<f64>), KinematicsError> {
         let target = Vector3::new(
@@ -192,8 +219,13 @@ impl Kinematics {
         self.fk_lengths_jacobian(&target, guess)
     }
 
-    /// Solve `rho(p) = target` \[m\] by Newton from `guess`, with a step limit
-    /// and a box check on the result.
+    /// Newton's step limit: a tenth of the box's smallest edge \[m\].
+    fn step_limit(&self) -> f64 {
+        0.1 * self.geometry.extent().min()
+    }
+
+    /// Solve `rho(p) = target` \[m\] by Newton from `guess` (3 cables), with
+    /// a step limit and a box check on the result.
     pub fn fk_lengths(
         &self,
         target: &Vector3<f64>,
@@ -203,6 +235,9 @@ impl Kinematics {
     }
 
     /// [`Kinematics::fk_lengths`] that also returns `A` at the solution.
+    ///
+    /// # Panics
+    /// If the robot does not have 3 cables (programmer error).
     pub fn fk_lengths_jacobian(
         &self,
         target: &Vector3<f64>,
@@ -211,8 +246,9 @@ impl Kinematics {
         const MAX_ITER: usize = 50;
         let mut p = *guess;
         let mut residual = f64::INFINITY;
+        let lim = self.step_limit();
         for it in 0..MAX_ITER {
-            let (rho, a) = self.geometry.rho_jacobian(&p);
+            let (rho, a) = self.geometry.rho_jacobian3(&p);
             let r = rho - target;
             residual = r.amax();
             if !residual.is_finite() {
@@ -232,14 +268,13 @@ impl Kinematics {
                 .into());
             };
             let dp = a_inv * r;
-            // Limit the step to a tenth of the box to keep Newton inside it.
-            let lim = 0.1 * self.geometry.d.min(self.geometry.s).min(self.geometry.v);
+            // Limit the step to keep Newton inside the box.
             let n = dp.norm();
             p -= if n > lim { dp * (lim / n) } else { dp };
             if it > 5 && residual < 1e-11 && dp.norm() < 1e-15 {
                 // Round-off floor: accept.
                 self.check_box(&p)?;
-                return Ok((p, self.geometry.jacobian(&p)));
+                return Ok((p, self.geometry.rho_jacobian3(&p).1));
             }
         }
         Err(KinematicsError::NotConverged {
@@ -248,9 +283,57 @@ impl Kinematics {
         })
     }
 
-    /// `J_M = diag(1/R) A` (eq. 32).
-    pub fn j_m(&self, p: &Vector3<f64>, st: &WinchStates) -> Matrix3<f64> {
-        let mut j = self.geometry.jacobian(p);
+    /// Least-squares forward kinematics for any `n >= 3`: Gauss-Newton on
+    /// `min |rho(p) - target|^2` from `guess`. Returns the point and the
+    /// residual `max_i |rho_i(p) - target_i|` \[m\] (zero for consistent
+    /// lengths, the misfit otherwise).
+    pub fn fk_lengths_least_squares(
+        &self,
+        target: &CableVector,
+        guess: &Vector3<f64>,
+    ) -> Result<(Vector3<f64>, f64), KinematicsError> {
+        const MAX_ITER: usize = 60;
+        let mut p = *guess;
+        let lim = self.step_limit();
+        let mut residual = f64::INFINITY;
+        for _ in 0..MAX_ITER {
+            let (rho, a) = self.geometry.rho_jacobian(&p);
+            let r = rho - target;
+            residual = r.amax();
+            if !residual.is_finite() {
+                break;
+            }
+            let ata: Matrix3<f64> = a.transpose() * &a;
+            let g: Vector3<f64> = a.transpose() * &r;
+            let Some(ch) = ata.cholesky() else {
+                return Err(GeometryError::Singular {
+                    x: p.x,
+                    y: p.y,
+                    z: p.z,
+                }
+                .into());
+            };
+            let dp = ch.solve(&g);
+            let n = dp.norm();
+            p -= if n > lim { dp * (lim / n) } else { dp };
+            if n <= 1e-14 * (1.0 + p.norm()) {
+                self.check_box(&p)?;
+                let r = self.geometry.rho(&p) - target;
+                return Ok((p, r.amax()));
+            }
+        }
+        Err(KinematicsError::NotConverged {
+            iterations: MAX_ITER,
+            residual,
+        })
+    }
+
+    /// `J_M = diag(1/R) A` (eq. 32), for a 3-cable robot.
+    ///
+    /// # Panics
+    /// If the robot does not have 3 cables (programmer error).
+    pub fn j_m(&self, p: &Vector3<f64>, st: &[WinchState]) -> Matrix3<f64> {
+        let mut j = self.geometry.rho_jacobian3(p).1;
         for i in 0..3 {
             for c in 0..3 {
                 j[(i, c)] /= st[i].r;
@@ -260,27 +343,35 @@ impl Kinematics {
     }
 
     /// `E = ((lw_i' + theta_i R_i') thetadot_i / R_i)` [rad/s] (eq. 31): the
-    /// winding term of eq. (33).
-    pub fn e_vec(&self, st: &WinchStates, thetadot: &Vector3<f64>) -> Vector3<f64> {
+    /// winding term of eq. (33), for a 3-cable robot.
+    pub fn e_vec(&self, st: &[WinchState], thetadot: &Vector3<f64>) -> Vector3<f64> {
         Vector3::from_fn(|i, _| (st[i].dlw + st[i].theta * st[i].dr) * thetadot[i] / st[i].r)
     }
 
-    /// `B = d(w + lw)/dtheta` per winch [m/rad] for this model's accounting.
-    pub fn b(&self, st: &WinchStates) -> Vector3<f64> {
+    /// `B = d(w + lw)/dtheta` per winch [m/rad] for this model's accounting
+    /// (first three winches).
+    pub fn b(&self, st: &[WinchState]) -> Vector3<f64> {
         Vector3::from_fn(|i, _| st[i].b(self.accounting))
     }
 
-    /// Carrier velocity from winch rates: `pdot = -A^-1 diag(B) thetadot`.
+    /// `B = d(w + lw)/dtheta` per winch [m/rad], one per cable.
+    pub fn b_all(&self, st: &[WinchState]) -> CableVector {
+        CableVector::from_fn(st.len(), |i, _| st[i].b(self.accounting))
+    }
+
+    /// Carrier velocity from winch rates of a 3-cable robot:
+    /// `pdot = -A^-1 diag(B) thetadot`.
     pub fn carrier_velocity(
         &self,
         p: &Vector3<f64>,
-        st: &WinchStates,
+        st: &[WinchState],
         thetadot: &Vector3<f64>,
     ) -> Result<Vector3<f64>, KinematicsError> {
         let b = self.b(st);
         let rhs = -b.component_mul(thetadot);
         self.geometry
-            .jacobian(p)
+            .rho_jacobian3(p)
+            .1
             .lu()
             .solve(&rhs)
             .ok_or_else(|| GeometryError::Singular {
@@ -297,9 +388,9 @@ impl Kinematics {
     pub fn winch_rates(
         &self,
         p: &Vector3<f64>,
-        st: &WinchStates,
+        st: &[WinchState],
         pdot: &Vector3<f64>,
-    ) -> Vector3<f64> {
+    ) -> CableVector {
         self.winch_rates_with_jacobian(&self.geometry.jacobian(p), st, pdot)
     }
 
@@ -307,13 +398,12 @@ impl Kinematics {
     /// known.
     pub fn winch_rates_with_jacobian(
         &self,
-        a: &Matrix3<f64>,
-        st: &WinchStates,
+        a: &CableJacobian<DOF_3T>,
+        st: &[WinchState],
         pdot: &Vector3<f64>,
-    ) -> Vector3<f64> {
+    ) -> CableVector {
         let ap = a * pdot;
-        let b = self.b(st);
-        Vector3::from_fn(|i, _| -ap[i] / b[i])
+        CableVector::from_fn(self.n(), |i, _| -ap[i] / st[i].b(self.accounting))
     }
 }
 

@@ -32,7 +32,8 @@ use crate::control::{ControlError, Pid};
 use crate::dynamics::{
     CableModel, Carrier, Dynamics, ElasticCable, Formulation, LiteralMap, PdSource,
 };
-use crate::geometry::Geometry;
+use crate::geometry::{Geometry, Route, DOF_3T};
+use crate::sim::RigidState;
 use crate::integrate::{DpOptions, Method};
 use crate::kinematics::{Kinematics, KinematicsError};
 use crate::sim::{Model, Sample};
@@ -46,6 +47,14 @@ use std::sync::Arc;
 /// The default scenario, the paper's case study, with every key explained
 /// (the file `scenarios/paper.toml`; `cprrm scenario` prints it).
 pub const PAPER_TOML: &str = include_str!("../../../scenarios/paper.toml");
+
+/// The `camera4` preset: a 4-cable point-mass camera robot (the file
+/// `scenarios/camera4.toml`; `cprrm scenario --preset camera4` prints it).
+pub const CAMERA4_TOML: &str = include_str!("../../../scenarios/camera4.toml");
+
+/// The presets, by name, with their commented TOML: `paper` (the default,
+/// the case study) and `camera4`.
+pub const PRESETS: [(&str, &str); 2] = [("paper", PAPER_TOML), ("camera4", CAMERA4_TOML)];
 
 /// Initial wound lengths `s_i(0)` \[m\] of the case study's calibration
 /// (`model.md` section 5); the default of `winch[i].initial_wound_m`.
@@ -116,14 +125,26 @@ pub struct Scenario {
     /// tables can be inspected with `cprrm winch`.
     #[serde(default = "default_name")]
     pub name: String,
+    /// `[robot]`: the motion pattern (default `3T`, a point mass).
+    #[serde(default)]
+    pub robot: RobotSection,
     /// `[workspace]`: the box (default: the paper's 0.50 x 0.44 x 0.50 m).
     #[serde(default)]
     pub workspace: WorkspaceSection,
+    /// `[[cable]]`: one table per cable with its route and per-cable
+    /// overrides. Without any, the robot is the paper's CPRRM: three cables
+    /// on the box corners, cable 1 through the ring.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub cable: Vec<CableSection>,
+    /// `[tension]`: tension limits of all cables (default 0 to 100 N).
+    #[serde(default)]
+    pub tension: TensionSection,
     /// `[carrier]`: the point mass (default: 0.319 kg, g = 9.81 m/s^2).
     #[serde(default)]
     pub carrier: CarrierSection,
-    /// `[[winch]]`: exactly three tables (required); table `i` (1-based) is
-    /// winch `i` and drives cable `i`.
+    /// `[[winch]]`: the drums (required). Without `[[cable]]` tables exactly
+    /// three (the CPRRM); with `n` cables either one table, shared by all,
+    /// or `n`; table `i` (1-based) is winch `i` and drives cable `i`.
     pub winch: Vec<WinchSection>,
     /// `[motor]`: the DC motor of all three drives (default: the assumed
     /// 12 V coreless motor of `model.md` section 6).
@@ -147,6 +168,80 @@ pub struct Scenario {
     pub simulation: SimulationSection,
 }
 
+/// The motion pattern: `pattern` in `[robot]`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize, Default)]
+pub enum PatternKind {
+    /// `"3T"`: a point mass with 3 translational degrees of freedom (default).
+    #[default]
+    #[serde(rename = "3T")]
+    T3,
+    /// `"3R3T"`: a rigid body with 6 degrees of freedom (not simulated yet:
+    /// refused with a message).
+    #[serde(rename = "3R3T")]
+    R3T3,
+}
+
+/// `[robot]`: the robot's motion pattern.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, Default)]
+#[serde(default, deny_unknown_fields)]
+pub struct RobotSection {
+    /// `"3T"` (default) or `"3R3T"`.
+    pub pattern: PatternKind,
+}
+
+/// One `[[cable]]` table: the cable's route and its per-cable overrides.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+#[serde(default, deny_unknown_fields)]
+pub struct CableSection {
+    /// Frame anchor `a_i` \[m\] (world frame): the guide pulley where the
+    /// cable leaves the frame towards the carrier. Required.
+    pub anchor_m: Option<[f64; 3]>,
+    /// Ring route: the anchor `a_i'` \[m\] where the cable ends fixed after
+    /// running through a ring on the carrier (the CPRRM's cable 1).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub ring_end_m: Option<[f64; 3]>,
+    /// Attachment `b_i` \[m\] on the carrier, relative to its reference
+    /// point (default `[0, 0, 0]`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub attachment_m: Option<[f64; 3]>,
+    /// Wound length at t = 0 \[m\] (default: the winch table's
+    /// `initial_wound_m`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub initial_wound_m: Option<f64>,
+    /// Smallest allowed tension \[N\] (default `tension.min_n`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub tension_min_n: Option<f64>,
+    /// Largest allowed tension \[N\] (default `tension.max_n`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub tension_max_n: Option<f64>,
+    /// Keys of `[motor]` that differ for this cable's drive.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub motor: Option<toml::Table>,
+    /// Keys of `[gear]` that differ for this cable's drive.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub gear: Option<toml::Table>,
+}
+
+/// `[tension]`: the tension limits used by the tension distribution, the
+/// workspace and the path checks.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct TensionSection {
+    /// Smallest allowed tension \[N\], >= 0 (default 0).
+    pub min_n: f64,
+    /// Largest allowed tension \[N\], >= min_n (default 100).
+    pub max_n: f64,
+}
+
+impl Default for TensionSection {
+    fn default() -> Self {
+        Self {
+            min_n: 0.0,
+            max_n: 100.0,
+        }
+    }
+}
+
 /// `[workspace]`: the box `d x s x v`; the origin is at an upper corner, `z`
 /// points up.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -162,11 +257,11 @@ pub struct WorkspaceSection {
 
 impl Default for WorkspaceSection {
     fn default() -> Self {
-        let g = Geometry::default();
+        let [d, s, v] = Geometry::default().cprrm_box().expect("the default is the CPRRM");
         Self {
-            d_m: g.d,
-            s_m: g.s,
-            v_m: g.v,
+            d_m: d,
+            s_m: s,
+            v_m: v,
         }
     }
 }
@@ -379,6 +474,10 @@ pub struct ModelSection {
     /// `"rigid"` (default) or `"elastic"`. `elastic` cannot be combined with
     /// the literal `paper` formulation.
     pub cable: CableKind,
+    /// State of rigid cables: `"auto"` (default: the winch angles for 3
+    /// cables, the carrier's position otherwise), `"winch-angles"` or
+    /// `"carrier"`; see [`RigidState`].
+    pub rigid_state: RigidState,
     /// `[model.literal_map]`: options of the literal eq. (41) map, used only
     /// by `formulation = "paper"` (but always checked).
     pub literal_map: LiteralMapSection,
@@ -497,6 +596,22 @@ impl Scenario {
         parse(PAPER_TOML, "scenarios/paper.toml").expect("the embedded scenarios/paper.toml parses")
     }
 
+    /// A preset by name (see [`PRESETS`]) with its commented TOML text; an
+    /// unknown name is an error that lists the presets.
+    pub fn preset(name: &str) -> Result<(Self, &'static str), ScenarioError> {
+        let (_, text) = PRESETS.iter().find(|(n, _)| *n == name).ok_or_else(|| {
+            invalid(
+                "--preset",
+                format!(
+                    "`{name}` is not a preset; the presets are {}",
+                    PRESETS.iter().map(|(n, _)| *n).collect::<Vec<_>>().join(", ")
+                ),
+            )
+        })?;
+        let sc = parse(text, &format!("preset {name}"))?;
+        Ok((sc, text))
+    }
+
     /// Parse a scenario from TOML text. Unknown keys and values of the wrong
     /// type are errors that name the key and the line. Values are not
     /// range-checked here; see [`Scenario::build`].
@@ -582,18 +697,20 @@ impl Scenario {
                 format!("cannot be set: the scenario does not serialize ({e})"),
             )
         })?;
-        if path.head == "winch" {
-            let Some(toml::Value::Array(winches)) = root.get_mut("winch") else {
+        if path.head == "winch" || path.head == "cable" {
+            let what = path.head.as_str();
+            let Some(toml::Value::Array(items)) = root.get_mut(what) else {
                 return Err(invalid(
                     key,
-                    "cannot be set: the scenario has no [[winch]] tables",
+                    format!("cannot be set: the scenario has no [[{what}]] tables"),
                 ));
             };
-            let n = winches.len();
+            let n = items.len();
             if path.rest.is_empty() {
                 return Err(invalid(
                     key,
-                    "names a winch, not a key; use e.g. winch[2].r0_m or winch.r0_m (all winches)",
+                    format!("names a {what}, not a key; use e.g. {what}[2].{ex} or {what}.{ex} (all {what}s)",
+                        ex = if what == "winch" { "r0_m" } else { "initial_wound_m" }),
                 ));
             }
             let targets: Vec<usize> = match path.index {
@@ -603,16 +720,16 @@ impl Scenario {
                     return Err(invalid(
                         key,
                         format!(
-                            "addresses winch {i}, but winch numbers are 1-based, 1 to 3 (the scenario has {n} winches)"
+                            "addresses {what} {i}, but {what} numbers are 1-based, 1 to {n} (the scenario has {n} {what}s)"
                         ),
                     ))
                 }
             };
             for i in targets {
-                let Some(table) = winches[i].as_table_mut() else {
+                let Some(table) = items[i].as_table_mut() else {
                     return Err(invalid(
                         key,
-                        format!("cannot be set: winch[{}] is not a table", i + 1),
+                        format!("cannot be set: {what}[{}] is not a table", i + 1),
                     ));
                 };
                 set_in_table(table, &path.rest, value.clone(), key)?;
@@ -657,7 +774,7 @@ impl KeyPath {
         };
         if let Some(r) = rest.iter().find(|s| !valid(s)) {
             let why = if r.contains('[') {
-                "indexing `[n]` is only supported as winch[n]".to_string()
+                "indexing `[n]` is only supported as winch[n] and cable[n]".to_string()
             } else {
                 format!("`{r}` is not a bare key")
             };
@@ -666,17 +783,17 @@ impl KeyPath {
         let (head, index) = match first.split_once('[') {
             None => (first.to_string(), None),
             Some((name, idx)) => {
-                if name != "winch" {
-                    return Err(bad("indexing `[n]` is only supported as winch[n]"));
+                if name != "winch" && name != "cable" {
+                    return Err(bad("indexing `[n]` is only supported as winch[n] and cable[n]"));
                 }
                 let n = idx
                     .strip_suffix(']')
                     .and_then(|s| s.trim().parse::<usize>().ok())
-                    .ok_or_else(|| bad("write winch[n] with n = 1, 2 or 3"))?;
+                    .ok_or_else(|| bad(&format!("write {name}[n] with n = 1, 2, ...")))?;
                 if n == 0 {
                     return Err(invalid(
                         key,
-                        "addresses winch 0, but winch numbers are 1-based, 1 to 3",
+                        format!("addresses {name} 0, but {name} numbers are 1-based"),
                     ));
                 }
                 (name.to_string(), Some(n))
@@ -991,15 +1108,36 @@ impl Scenario {
         (samples * std::mem::size_of::<Sample>() as f64) as u64
     }
 
-    /// The three drums, checked. Needs only the `[[winch]]` tables, so that a
-    /// file holding only those (and `name`) serves the `cprrm winch` command.
+    /// Number of cables: the `[[cable]]` tables, or 3 for the CPRRM.
+    pub fn n_cables(&self) -> usize {
+        if self.cable.is_empty() {
+            3
+        } else {
+            self.cable.len()
+        }
+    }
+
+    /// The `[[winch]]` table of cable `i` (0-based): its own, or the one
+    /// shared by all.
+    fn winch_table(&self, i: usize) -> usize {
+        if self.winch.len() == 1 {
+            0
+        } else {
+            i
+        }
+    }
+
+    /// The drums, one per cable, checked. Needs only the `[[winch]]` (and
+    /// `[[cable]]`) tables, so that a file holding only those (and `name`)
+    /// serves the `cprrm winch` command.
     ///
-    /// Checks: exactly three tables; `r0_m` and `cable_diameter_m` finite and
-    /// positive; `guide_point_m` finite and outside the full drum; `layers`
-    /// in range; `initial_wound_m` finite, positive and within the drum's
-    /// capacity.
-    pub fn winch_models(&self) -> Result<[Arc<dyn Winch>; 3], ScenarioError> {
-        if self.winch.len() != 3 {
+    /// Checks: three tables for the CPRRM, one or one per cable otherwise;
+    /// `r0_m` and `cable_diameter_m` finite and positive; `guide_point_m`
+    /// finite and outside the full drum; `layers` in range;
+    /// `initial_wound_m` finite, positive and within the drum's capacity.
+    pub fn winch_models(&self) -> Result<Vec<Arc<dyn Winch>>, ScenarioError> {
+        let n = self.n_cables();
+        if self.cable.is_empty() && self.winch.len() != 3 {
             return Err(invalid(
                 "winch",
                 format!(
@@ -1008,18 +1146,29 @@ impl Scenario {
                 ),
             ));
         }
-        Ok([
-            self.winch_model(0)?,
-            self.winch_model(1)?,
-            self.winch_model(2)?,
-        ])
+        if !self.cable.is_empty() && self.winch.len() != 1 && self.winch.len() != n {
+            return Err(invalid(
+                "winch",
+                format!(
+                    "must have 1 [[winch]] table (shared by all cables) or one per [[cable]] ({n}), got {}",
+                    self.winch.len()
+                ),
+            ));
+        }
+        (0..n).map(|i| self.winch_model(i)).collect()
     }
 
-    /// Drum `i` (0-based) with its initial wound length checked.
+    /// Drum of cable `i` (0-based) with its initial wound length checked.
     fn winch_model(&self, i: usize) -> Result<Arc<dyn Winch>, ScenarioError> {
-        let w = &self.winch[i];
-        let n = i + 1;
-        let key = |k: &str| format!("winch[{n}].{k}");
+        let w = &self.winch[self.winch_table(i)];
+        let n = self.winch_table(i) + 1;
+        let key = |k: &str| {
+            if k == "initial_wound_m" && self.cable.get(i).is_some_and(|c| c.initial_wound_m.is_some()) {
+                format!("cable[{}].{k}", i + 1)
+            } else {
+                format!("winch[{n}].{k}")
+            }
+        };
         positive(&key("r0_m"), w.r0_m)?;
         positive(&key("cable_diameter_m"), w.cable_diameter_m)?;
         finite_all(&key("guide_point_m"), &w.guide_point_m)?;
@@ -1058,11 +1207,182 @@ impl Scenario {
         Ok(drum)
     }
 
-    /// `initial_wound_m` of winch `i` (0-based), with its default.
+    /// `initial_wound_m` of cable `i` (0-based), with its default.
     fn initial_wound(&self, i: usize) -> f64 {
-        self.winch[i]
-            .initial_wound_m
+        self.cable
+            .get(i)
+            .and_then(|c| c.initial_wound_m)
+            .or(self.winch[self.winch_table(i)].initial_wound_m)
             .unwrap_or(PAPER_INITIAL_WOUND_M[i.min(2)])
+    }
+
+    /// The frame: the CPRRM box and routes, or the `[[cable]]` routes in the
+    /// box. Checks the pattern, finiteness and the cable count.
+    fn geometry(&self) -> Result<Geometry, ScenarioError> {
+        let ws = &self.workspace;
+        positive("workspace.d_m", ws.d_m)?;
+        positive("workspace.s_m", ws.s_m)?;
+        positive("workspace.v_m", ws.v_m)?;
+        if self.robot.pattern == PatternKind::R3T3 {
+            return Err(invalid(
+                "robot.pattern",
+                "= \"3R3T\" (a 6-DOF platform) is not simulated yet; use \"3T\" (a point mass)",
+            ));
+        }
+        if self.cable.is_empty() {
+            return Geometry::cprrm(ws.d_m, ws.s_m, ws.v_m)
+                .map_err(|e| invalid("workspace", e.to_string()));
+        }
+        if self.cable.len() < DOF_3T {
+            return Err(invalid(
+                "cable",
+                format!(
+                    "has {} [[cable]] tables, fewer than the {DOF_3T} degrees of freedom of a 3T (point-mass) carrier; a cable robot needs at least as many cables as degrees of freedom",
+                    self.cable.len()
+                ),
+            ));
+        }
+        let mut routes = Vec::with_capacity(self.cable.len());
+        for (i, c) in self.cable.iter().enumerate() {
+            let key = |k: &str| format!("cable[{}].{k}", i + 1);
+            let anchor = c
+                .anchor_m
+                .ok_or_else(|| invalid(key("anchor_m"), "is required (the frame anchor [x, y, z] in m)"))?;
+            finite_all(&key("anchor_m"), &anchor)?;
+            if let Some(e) = c.ring_end_m {
+                finite_all(&key("ring_end_m"), &e)?;
+            }
+            let b = c.attachment_m.unwrap_or([0.0; 3]);
+            finite_all(&key("attachment_m"), &b)?;
+            routes.push(Route {
+                anchor_m: Vector3::from(anchor),
+                ring_end_m: c.ring_end_m.map(Vector3::from),
+                attachment_m: Vector3::from(b),
+            });
+        }
+        let lower = Vector3::new(0.0, 0.0, -ws.v_m);
+        let upper = Vector3::new(ws.d_m, ws.s_m, 0.0);
+        Geometry::general(routes, lower, upper, DOF_3T).map_err(|e| invalid("cable", e.to_string()))
+    }
+
+    /// Tension limits `(lo, hi)` \[N\] per cable, checked: finite,
+    /// `0 <= lo <= hi`.
+    pub fn tension_limits(&self) -> Result<Vec<(f64, f64)>, ScenarioError> {
+        let t = &self.tension;
+        non_negative("tension.min_n", t.min_n)?;
+        finite("tension.max_n", t.max_n)?;
+        if t.min_n > t.max_n {
+            return Err(invalid(
+                "tension.min_n",
+                format!("= {} N must be <= tension.max_n = {} N", num(t.min_n), num(t.max_n)),
+            ));
+        }
+        (0..self.n_cables())
+            .map(|i| {
+                let c = self.cable.get(i);
+                let lo = c.and_then(|c| c.tension_min_n).unwrap_or(t.min_n);
+                let hi = c.and_then(|c| c.tension_max_n).unwrap_or(t.max_n);
+                let key = |k: &str| format!("cable[{}].{k}", i + 1);
+                non_negative(&key("tension_min_n"), lo)?;
+                finite(&key("tension_max_n"), hi)?;
+                if lo > hi {
+                    return Err(invalid(
+                        key("tension_min_n"),
+                        format!(
+                            "= {} N must be <= the cable's largest tension {} N (tension limits with lo > hi)",
+                            num(lo),
+                            num(hi)
+                        ),
+                    ));
+                }
+                Ok((lo, hi))
+            })
+            .collect()
+    }
+
+    /// The `[motor]` and `[gear]` sections of cable `i` (0-based): the
+    /// shared ones with the cable's overrides merged in.
+    fn drive_sections(&self, i: usize) -> Result<(MotorSection, GearSection), ScenarioError> {
+        let Some(c) = self.cable.get(i) else {
+            return Ok((self.motor, self.gear));
+        };
+        fn merged<T: Serialize + serde::de::DeserializeOwned>(
+            base: &T,
+            over: &Option<toml::Table>,
+            key: &str,
+        ) -> Result<T, ScenarioError> {
+            let Some(over) = over else {
+                // The shared section, unchanged.
+                return toml::Table::try_from(base)
+                    .ok()
+                    .and_then(|t| toml::Value::Table(t).try_into().ok())
+                    .ok_or_else(|| invalid(key, "cannot be read"));
+            };
+            let mut t = toml::Table::try_from(base).map_err(|e| invalid(key, e.to_string()))?;
+            for (k, v) in over {
+                t.insert(k.clone(), v.clone());
+            }
+            toml::Value::Table(t)
+                .try_into()
+                .map_err(|e: toml::de::Error| invalid(key, one_line(e.message())))
+        }
+        let n = i + 1;
+        Ok((
+            merged(&self.motor, &c.motor, &format!("cable[{n}].motor"))?,
+            merged(&self.gear, &c.gear, &format!("cable[{n}].gear"))?,
+        ))
+    }
+
+    /// The drive of cable `i` (0-based), checked; errors name the shared
+    /// key (`motor.resistance_ohm`) or the cable's override
+    /// (`cable[2].motor.resistance_ohm`).
+    fn drive(&self, i: usize) -> Result<Drive, ScenarioError> {
+        let (m, g) = self.drive_sections(i)?;
+        let over = |sec: &str, k: &str| -> String {
+            let c = self.cable.get(i);
+            let has = match sec {
+                "motor" => c.and_then(|c| c.motor.as_ref()).is_some_and(|t| t.contains_key(k)),
+                _ => c.and_then(|c| c.gear.as_ref()).is_some_and(|t| t.contains_key(k)),
+            };
+            if has {
+                format!("cable[{}].{sec}.{k}", i + 1)
+            } else {
+                format!("{sec}.{k}")
+            }
+        };
+        let motor = DcMotor {
+            resistance_ohm: positive(&over("motor", "resistance_ohm"), m.resistance_ohm)?,
+            torque_constant_nm_per_a: positive(
+                &over("motor", "torque_constant_nm_per_a"),
+                m.torque_constant_nm_per_a,
+            )?,
+            back_emf_v_s_per_rad: positive(&over("motor", "back_emf_v_s_per_rad"), m.back_emf_v_s_per_rad)?,
+            rotor_inertia_kg_m2: positive(&over("motor", "rotor_inertia_kg_m2"), m.rotor_inertia_kg_m2)?,
+            viscous_friction_nm_s_per_rad: non_negative(
+                &over("motor", "viscous_friction_nm_s_per_rad"),
+                m.viscous_friction_nm_s_per_rad,
+            )?,
+            rated_voltage_v: positive(&over("motor", "rated_voltage_v"), m.rated_voltage_v)?,
+        };
+        positive(&over("gear", "ratio"), g.ratio)?;
+        let eta = finite(&over("gear", "efficiency"), g.efficiency)?;
+        if !(eta > 0.0 && eta <= 1.0) {
+            return Err(invalid(
+                over("gear", "efficiency"),
+                format!("must be in (0, 1], got {}", num(eta)),
+            ));
+        }
+        non_negative(&over("gear", "drum_inertia_kg_m2"), g.drum_inertia_kg_m2)?;
+        let drive = Drive {
+            motor,
+            gear: Gear {
+                ratio: g.ratio,
+                efficiency: g.efficiency,
+            },
+            drum_inertia_kg_m2: g.drum_inertia_kg_m2,
+        };
+        drive.validate().map_err(actuator_error)?;
+        Ok(drive)
     }
 
     /// Check every value and build the simulation model. This is the only
@@ -1079,13 +1399,11 @@ impl Scenario {
     /// the trace estimate ([`Scenario::estimated_trace_bytes`]) within
     /// `simulation.max_trace_mib`.
     pub fn build(&self) -> Result<Model, ScenarioError> {
-        // [workspace]
+        // [workspace], [robot], [[cable]]
         let ws = &self.workspace;
-        positive("workspace.d_m", ws.d_m)?;
-        positive("workspace.s_m", ws.s_m)?;
-        positive("workspace.v_m", ws.v_m)?;
-        let geometry = Geometry::new(ws.d_m, ws.s_m, ws.v_m)
-            .map_err(|e| invalid("workspace", e.to_string()))?;
+        let geometry = self.geometry()?;
+        let n = geometry.n();
+        self.tension_limits()?;
 
         // [carrier]
         let carrier = Carrier {
@@ -1099,41 +1417,9 @@ impl Scenario {
         // [[winch]]
         let winches = self.winch_models()?;
 
-        // [motor], [gear]
-        let m = &self.motor;
-        let motor = DcMotor {
-            resistance_ohm: positive("motor.resistance_ohm", m.resistance_ohm)?,
-            torque_constant_nm_per_a: positive(
-                "motor.torque_constant_nm_per_a",
-                m.torque_constant_nm_per_a,
-            )?,
-            back_emf_v_s_per_rad: positive("motor.back_emf_v_s_per_rad", m.back_emf_v_s_per_rad)?,
-            rotor_inertia_kg_m2: positive("motor.rotor_inertia_kg_m2", m.rotor_inertia_kg_m2)?,
-            viscous_friction_nm_s_per_rad: non_negative(
-                "motor.viscous_friction_nm_s_per_rad",
-                m.viscous_friction_nm_s_per_rad,
-            )?,
-            rated_voltage_v: positive("motor.rated_voltage_v", m.rated_voltage_v)?,
-        };
-        let g = &self.gear;
-        positive("gear.ratio", g.ratio)?;
-        let eta = finite("gear.efficiency", g.efficiency)?;
-        if !(eta > 0.0 && eta <= 1.0) {
-            return Err(invalid(
-                "gear.efficiency",
-                format!("must be in (0, 1], got {}", num(eta)),
-            ));
-        }
-        non_negative("gear.drum_inertia_kg_m2", g.drum_inertia_kg_m2)?;
-        let drive = Drive {
-            motor,
-            gear: Gear {
-                ratio: g.ratio,
-                efficiency: g.efficiency,
-            },
-            drum_inertia_kg_m2: g.drum_inertia_kg_m2,
-        };
-        drive.validate().map_err(actuator_error)?;
+        // [motor], [gear], with the per-cable overrides
+        let drives = (0..n).map(|i| self.drive(i)).collect::<Result<Vec<_>, _>>()?;
+        let rated = drives.iter().map(|d| d.motor.rated_voltage_v).fold(f64::INFINITY, f64::min);
 
         // [controller]
         let c = &self.controller;
@@ -1143,7 +1429,7 @@ impl Scenario {
             kd: non_negative("controller.kd", c.kd)?,
             u_max: match c.u_max_v {
                 Some(u) => positive("controller.u_max_v", u)?,
-                None => motor.rated_voltage_v,
+                None => rated,
             },
         };
         pid.validate().map_err(control_error)?;
@@ -1169,6 +1455,15 @@ impl Scenario {
                         num(ws.d_m),
                         num(ws.s_m),
                         num(ws.v_m)
+                    ),
+                ));
+            }
+            if let Some(c) = geometry.degenerate_cable_at(&v) {
+                return Err(invalid(
+                    key,
+                    format!(
+                        "= {} m puts cable {c}'s attachment on its anchor (a route of zero length, where the cable direction is undefined)",
+                        nums(&p)
                     ),
                 ));
             }
@@ -1205,6 +1500,26 @@ impl Scenario {
             ea_n: positive("model.elastic.ea_n", el.ea_n)?,
             damping_time_s: non_negative("model.elastic.damping_time_s", el.damping_time_s)?,
         };
+        if formulation == Formulation::Paper && !geometry.is_cprrm() {
+            return Err(invalid(
+                "model.formulation",
+                format!(
+                    "= \"paper\" (the literal eq. (41) torque map) is defined only for the paper's 3-cable CPRRM; this robot has {n} [[cable]] tables: use \"exact\" or \"paper-vw\""
+                ),
+            ));
+        }
+        if md.rigid_state == RigidState::WinchAngles && n != 3 {
+            return Err(invalid(
+                "model.rigid_state",
+                format!("= \"winch-angles\" needs exactly 3 cables (a square A), this robot has {n}: use \"carrier\" or \"auto\""),
+            ));
+        }
+        if md.rigid_state == RigidState::Carrier && formulation == Formulation::Paper {
+            return Err(invalid(
+                "model.rigid_state",
+                "= \"carrier\" cannot be combined with model.formulation = \"paper\": the literal eq. (41) map is written in winch angles; use \"winch-angles\" or \"auto\"",
+            ));
+        }
         let cable = match md.cable {
             CableKind::Rigid => CableModel::Rigid,
             CableKind::Elastic if formulation == Formulation::Paper => {
@@ -1263,16 +1578,16 @@ impl Scenario {
         };
 
         // Calibration and reach.
-        let wound0 = [
-            self.initial_wound(0),
-            self.initial_wound(1),
-            self.initial_wound(2),
-        ];
+        let wound0: Vec<f64> = (0..n).map(|i| self.initial_wound(i)).collect();
         let (kin, theta0) =
-            Kinematics::calibrate(geometry, winches, formulation.accounting(), &start, wound0)
+            Kinematics::calibrate(geometry, winches, formulation.accounting(), &start, &wound0)
                 .map_err(|e| match e {
                     KinematicsError::Winch { winch, source } => invalid(
-                        format!("winch[{winch}].initial_wound_m"),
+                        if self.cable.is_empty() {
+                            format!("winch[{winch}].initial_wound_m")
+                        } else {
+                            format!("cable[{winch}].initial_wound_m")
+                        },
                         format!("is invalid: {source}"),
                     ),
                     other => invalid(
@@ -1302,10 +1617,11 @@ impl Scenario {
             }
         }
 
-        let dynamics = Dynamics::new(kin, carrier, [drive; 3], formulation, literal);
+        let dynamics = Dynamics::new(kin, carrier, drives, formulation, literal);
         Ok(Model {
             dynamics,
             cable,
+            rigid_state: md.rigid_state,
             trajectory: Arc::new(line),
             controller: Arc::new(pid),
             p0: start,
@@ -1313,7 +1629,7 @@ impl Scenario {
             t_end_s: duration,
             dt_out_s: interval,
             method,
-            rated_voltage_v: motor.rated_voltage_v,
+            rated_voltage_v: rated,
         })
     }
 }

@@ -1,14 +1,26 @@
-//! The run loop, the [`Trace`] it records and the run [`Summary`].
+//! The closed loop, the [`Trace`] it records and the run [`Summary`].
 //!
-//! [`run`] integrates the closed loop (plant + PID) along the reference. The
-//! ODE state is `[theta, thetadot, z]` for rigid cables and
-//! `[theta, thetadot, p, pdot, z]` for elastic ones (`z`: controller states).
+//! [`run`] integrates the closed loop (plant + controller along the
+//! reference) for a robot with any number `n` of cables. The plant is one of
+//! three ([`Plant`]); its state comes first in the ODE state, the controller
+//! states `z` last:
+//!
+//! - [`Plant::WinchAngles`]: rigid cables with the winch angles as state,
+//!   `[theta, thetadot, z]` (`model.md` section 4; 3 cables, square `A`; the
+//!   literal eq. (41) map needs it);
+//! - [`Plant::Carrier`]: rigid cables in carrier coordinates,
+//!   `[p, pdot, z]`, any `n >= 3` (`model.md` section 9);
+//! - [`Plant::Elastic`]: elastic cables, `[theta, thetadot, p, pdot, z]`,
+//!   any `n`.
+//!
 //! The drum arc of each winch is held fixed over a step; arc junctions are
 //! integration events (`model.md` section 4), so one-sided derivatives are
-//! used on each side.
+//! used on each side. What a run records goes through [`Observer`]s: the
+//! trace, the summary's reductions, progress and the power balance.
 
-use crate::control::Controller;
+use crate::control::{ControlOutput, Controller};
 use crate::dynamics::{CableModel, Dynamics, DynamicsError, ElasticCable, Formulation};
+use crate::geometry::{CableJacobian, CableVector, DOF_3T};
 use crate::integrate::{
     integrate, output_times, Direction, EventAction, HybridSystem, IntegrateError, Method, Stats,
 };
@@ -19,9 +31,10 @@ use nalgebra::Vector3;
 use serde::Serialize;
 use std::sync::Arc;
 
-/// One recorded instant of a run. All quantities SI; index `i` is winch/cable
-/// `i+1`. `dr_dt` and `dlw_dt` are time derivatives.
-#[derive(Debug, Clone, Copy, PartialEq)]
+/// One recorded instant of a run. All quantities SI; vectors over the cables
+/// have one entry per cable, index `i` being cable/winch `i+1`. `dr_dt` and
+/// `dlw_dt` are time derivatives.
+#[derive(Debug, Clone, PartialEq)]
 pub struct Sample {
     /// Time \[s\].
     pub t: f64,
@@ -38,35 +51,35 @@ pub struct Sample {
     /// Reference composite speed [m/s].
     pub vc_ref: f64,
     /// Winch angles \[rad\].
-    pub theta: [f64; 3],
+    pub theta: Vec<f64>,
     /// Reference winch angles \[rad\].
-    pub theta_ref: [f64; 3],
+    pub theta_ref: Vec<f64>,
     /// Winch angular velocities [rad/s].
-    pub omega: [f64; 3],
+    pub omega: Vec<f64>,
     /// Reference winch angular velocities [rad/s].
-    pub omega_ref: [f64; 3],
+    pub omega_ref: Vec<f64>,
     /// Motor voltages \[V\].
-    pub u: [f64; 3],
+    pub u: Vec<f64>,
     /// Motor currents \[A\].
-    pub i: [f64; 3],
+    pub i: Vec<f64>,
     /// Winch load torques `M_M` [N m].
-    pub m: [f64; 3],
+    pub m: Vec<f64>,
     /// Reference load torques [N m].
-    pub m_ref: [f64; 3],
+    pub m_ref: Vec<f64>,
     /// Cable tensions \[N\] (negative = the rigid model lets the cable push).
-    pub tension: [f64; 3],
+    pub tension: Vec<f64>,
     /// Moment arms `R` \[m\].
-    pub r: [f64; 3],
+    pub r: Vec<f64>,
     /// `dR/dt` [m/s].
-    pub dr_dt: [f64; 3],
+    pub dr_dt: Vec<f64>,
     /// Free lengths `lw` \[m\].
-    pub lw: [f64; 3],
+    pub lw: Vec<f64>,
     /// `dlw/dt` [m/s].
-    pub dlw_dt: [f64; 3],
+    pub dlw_dt: Vec<f64>,
     /// Inclinations `gamma` \[rad\].
-    pub gamma: [f64; 3],
+    pub gamma: Vec<f64>,
     /// Winch regions.
-    pub region: [Region; 3],
+    pub region: Vec<Region>,
 }
 
 /// The recorded samples of a run, at the output interval.
@@ -74,6 +87,131 @@ pub struct Sample {
 pub struct Trace {
     /// Samples in time order.
     pub samples: Vec<Sample>,
+}
+
+/// The values of one trace column.
+#[derive(Debug, Clone, PartialEq)]
+pub enum ColumnValues {
+    /// Numbers, in the column's unit.
+    Numbers(Vec<f64>),
+    /// Names (the winch regions `con`/`smvar`).
+    Names(Vec<&'static str>),
+}
+
+/// One column of a trace: its name (as in `trace.csv`), unit and values.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Column {
+    /// Column name, e.g. `T2` (cable numbers are 1-based).
+    pub name: String,
+    /// SI unit (`m`, `m/s`, `rad`, `V`, `A`, `N m`, `N`, `s`, or `-`).
+    pub unit: &'static str,
+    /// The values, one per sample.
+    pub values: ColumnValues,
+}
+
+/// A per-cable quantity of a [`Sample`]: column stem, unit and accessor.
+type CableField = (&'static str, &'static str, fn(&Sample) -> &Vec<f64>);
+
+/// The per-cable columns, in `trace.csv` order.
+const CABLE_FIELDS: [CableField; 14] = [
+    ("theta{}", "rad", |s| &s.theta),
+    ("theta{}_ref", "rad", |s| &s.theta_ref),
+    ("omega{}", "rad/s", |s| &s.omega),
+    ("omega{}_ref", "rad/s", |s| &s.omega_ref),
+    ("u{}", "V", |s| &s.u),
+    ("i{}", "A", |s| &s.i),
+    ("M{}", "N m", |s| &s.m),
+    ("M{}_ref", "N m", |s| &s.m_ref),
+    ("T{}", "N", |s| &s.tension),
+    ("R{}", "m", |s| &s.r),
+    ("dR{}", "m/s", |s| &s.dr_dt),
+    ("lw{}", "m", |s| &s.lw),
+    ("dlw{}", "m/s", |s| &s.dlw_dt),
+    ("gamma{}", "rad", |s| &s.gamma),
+];
+
+impl Trace {
+    /// Number of cables of the recorded robot (0 for an empty trace).
+    pub fn n_cables(&self) -> usize {
+        self.samples.first().map_or(0, |s| s.tension.len())
+    }
+
+    /// Column names with units, in `trace.csv` order, for a robot of `n`
+    /// cables: `t`, the carrier position, velocity and speed with their
+    /// references, then per cable (numbered 1..n) the winch angles, rates,
+    /// voltages, currents, torques, tensions, moment arms, free lengths,
+    /// inclinations and regions.
+    pub fn column_names(n: usize) -> Vec<(String, &'static str)> {
+        let mut out: Vec<(String, &'static str)> = vec![("t".into(), "s")];
+        for (stem, unit) in [("", "m"), ("_ref", "m")] {
+            for a in ["x", "y", "z"] {
+                out.push((format!("{a}{stem}"), unit));
+            }
+        }
+        for (stem, unit) in [("", "m/s"), ("_ref", "m/s")] {
+            for a in ["vx", "vy", "vz"] {
+                out.push((format!("{a}{stem}"), unit));
+            }
+        }
+        out.push(("vc".into(), "m/s"));
+        out.push(("vc_ref".into(), "m/s"));
+        for (stem, unit, _) in CABLE_FIELDS {
+            for i in 1..=n {
+                out.push((stem.replace("{}", &i.to_string()), unit));
+            }
+        }
+        for i in 1..=n {
+            out.push((format!("region{i}"), "-"));
+        }
+        out
+    }
+
+    /// The trace as columns (struct of arrays), with names and units, in
+    /// `trace.csv` order (see [`Trace::column_names`]).
+    pub fn columns(&self) -> Vec<Column> {
+        let n = self.n_cables();
+        let names = Self::column_names(n);
+        let mut values: Vec<Vec<f64>> = Vec::with_capacity(names.len());
+        let col = |f: &dyn Fn(&Sample) -> f64| self.samples.iter().map(f).collect::<Vec<f64>>();
+        values.push(col(&|s| s.t));
+        for k in 0..3 {
+            values.push(col(&|s| s.p[k]));
+        }
+        for k in 0..3 {
+            values.push(col(&|s| s.p_ref[k]));
+        }
+        for k in 0..3 {
+            values.push(col(&|s| s.v[k]));
+        }
+        for k in 0..3 {
+            values.push(col(&|s| s.v_ref[k]));
+        }
+        values.push(col(&|s| s.vc));
+        values.push(col(&|s| s.vc_ref));
+        for (_, _, field) in CABLE_FIELDS {
+            for i in 0..n {
+                values.push(col(&|s| field(s)[i]));
+            }
+        }
+        let mut out: Vec<Column> = names
+            .iter()
+            .zip(values)
+            .map(|((name, unit), v)| Column {
+                name: name.clone(),
+                unit,
+                values: ColumnValues::Numbers(v),
+            })
+            .collect();
+        for i in 0..n {
+            let (name, unit) = &names[names.len() - n + i];
+            out.push(Column {
+                name: name.clone(),
+                unit,
+                values: ColumnValues::Names(self.samples.iter().map(|s| s.region[i].as_str()).collect()),
+            });
+        }
+        out
+    }
 }
 
 /// Errors of a simulation run.
@@ -100,22 +238,136 @@ impl From<IntegrateError<DynamicsError>> for SimError {
     }
 }
 
+/// Which state describes rigid cables (`model.cable = "rigid"`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, serde::Deserialize, Default)]
+pub enum RigidState {
+    /// The winch angles `theta`, with the carrier from the forward
+    /// kinematics (`model.md` section 4): 3 cables only. The paper's
+    /// formulation, and the only one for the literal eq. (41) map.
+    #[serde(rename = "winch-angles")]
+    WinchAngles,
+    /// The carrier's position and velocity, with `theta = IK(x)` (`model.md`
+    /// section 9): any `n >= 3`.
+    #[serde(rename = "carrier")]
+    Carrier,
+    /// [`RigidState::WinchAngles`] for 3 cables, else
+    /// [`RigidState::Carrier`] (default).
+    #[default]
+    #[serde(rename = "auto")]
+    Auto,
+}
+
+impl RigidState {
+    /// All choices.
+    pub const ALL: [RigidState; 3] = [RigidState::Auto, RigidState::WinchAngles, RigidState::Carrier];
+
+    /// Name used in scenarios.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            RigidState::WinchAngles => "winch-angles",
+            RigidState::Carrier => "carrier",
+            RigidState::Auto => "auto",
+        }
+    }
+}
+
+/// The plant a run integrates: the cable model and, for rigid cables, the
+/// state that describes them. One interface for all three: the closed loop
+/// asks it for the winch states, the accelerations and the tensions.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Plant {
+    /// Rigid cables, state `[theta, thetadot]` (3 cables).
+    WinchAngles,
+    /// Rigid cables, state `[p, pdot]` (any `n >= 3`).
+    Carrier,
+    /// Elastic cables, state `[theta, thetadot, p, pdot]` (any `n`).
+    Elastic(ElasticCable),
+}
+
+impl Plant {
+    /// The plant of `cable` with rigid state `rigid` for an `n`-cable robot.
+    pub fn select(cable: CableModel, rigid: RigidState, n: usize) -> Self {
+        match (cable, rigid) {
+            (CableModel::Elastic(c), _) => Plant::Elastic(c),
+            (CableModel::Rigid, RigidState::WinchAngles) => Plant::WinchAngles,
+            (CableModel::Rigid, RigidState::Carrier) => Plant::Carrier,
+            (CableModel::Rigid, RigidState::Auto) => {
+                if n == 3 {
+                    Plant::WinchAngles
+                } else {
+                    Plant::Carrier
+                }
+            }
+        }
+    }
+
+    /// Short name (`winch-angles`, `carrier`, `elastic`).
+    pub fn as_str(&self) -> &'static str {
+        match self {
+            Plant::WinchAngles => "winch-angles",
+            Plant::Carrier => "carrier",
+            Plant::Elastic(_) => "elastic",
+        }
+    }
+
+    /// Number of plant states for `n` cables.
+    pub fn dim(&self, n: usize) -> usize {
+        match self {
+            Plant::WinchAngles => 2 * n,
+            Plant::Carrier => 6,
+            Plant::Elastic(_) => 2 * n + 6,
+        }
+    }
+
+    /// Whether the winch angles are states (else they follow from `p`).
+    fn angles_are_states(&self) -> bool {
+        !matches!(self, Plant::Carrier)
+    }
+
+    /// Check that this plant can simulate `dynamics`; the message names the
+    /// keys to change.
+    pub fn check(&self, dynamics: &Dynamics) -> Result<(), SimError> {
+        let n = dynamics.kin.n();
+        let literal = dynamics.formulation == Formulation::Paper;
+        if literal && !dynamics.kin.geometry.is_cprrm() {
+            return Err(SimError::Invalid(format!(
+                "model.formulation = \"paper\" (the literal eq. (41) map) is defined only for the 3-cable CPRRM of the paper; this robot has {n} cables on its own routes: use formulation \"exact\" or \"paper-vw\""
+            )));
+        }
+        match self {
+            Plant::WinchAngles if n != 3 => Err(SimError::Invalid(format!(
+                "model.rigid_state = \"winch-angles\" needs exactly 3 cables (a square A), this robot has {n}: use \"carrier\" or \"auto\""
+            ))),
+            Plant::Carrier if literal => Err(SimError::Invalid(
+                "model.formulation = \"paper\" (the literal eq. (41) map) needs model.rigid_state = \"winch-angles\" (or \"auto\")".into(),
+            )),
+            Plant::Elastic(_) if literal => Err(SimError::Invalid(
+                "the literal eq. (41) torque map (formulation `paper`) needs rigid cables; use `exact` or `paper-vw` with elastic cables".into(),
+            )),
+            _ => Ok(()),
+        }
+    }
+}
+
 /// Everything a run needs: the plant, the reference, the controller and the
 /// integration settings.
 #[derive(Clone)]
 pub struct Model {
-    /// Plant dynamics (kinematics, carrier, drives, formulation).
+    /// Plant dynamics (kinematics with the robot's routes and winches,
+    /// carrier, one drive per cable, formulation).
     pub dynamics: Dynamics,
     /// Cable model.
     pub cable: CableModel,
+    /// The state of rigid cables (default [`RigidState::Auto`]).
+    pub rigid_state: RigidState,
     /// Reference trajectory of the carrier.
     pub trajectory: Arc<dyn Trajectory>,
     /// Controller of the winch angles.
     pub controller: Arc<dyn Controller>,
     /// Initial carrier position \[m\] (at rest).
     pub p0: Vector3<f64>,
-    /// Initial winch angles \[rad\] (from the calibration).
-    pub theta0: Vector3<f64>,
+    /// Initial winch angles \[rad\] (from the calibration), one per cable.
+    pub theta0: CableVector,
     /// Simulated time \[s\] (paper: 6.3).
     pub t_end_s: f64,
     /// Output (trace) interval \[s\] (default 1e-3).
@@ -126,11 +378,24 @@ pub struct Model {
     pub rated_voltage_v: f64,
 }
 
+impl Model {
+    /// Number of cables `n`.
+    pub fn n_cables(&self) -> usize {
+        self.dynamics.kin.n()
+    }
+
+    /// The plant this model runs on.
+    pub fn plant(&self) -> Plant {
+        Plant::select(self.cable, self.rigid_state, self.n_cables())
+    }
+}
+
 impl std::fmt::Debug for Model {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.debug_struct("Model")
             .field("dynamics", &self.dynamics)
             .field("cable", &self.cable)
+            .field("rigid_state", &self.rigid_state)
             .field("p0", &self.p0)
             .field("theta0", &self.theta0)
             .field("t_end_s", &self.t_end_s)
@@ -142,10 +407,10 @@ impl std::fmt::Debug for Model {
 }
 
 /// A closed time interval `[t_start, t_end]` \[s\] in which cable `cable`
-/// (1-3) had a negative tension (rigid) or was slack (elastic).
+/// (1-based) had a negative tension (rigid) or was slack (elastic).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct TensionInterval {
-    /// Cable number (1-3).
+    /// Cable number (1-based).
     pub cable: usize,
     /// Start \[s\].
     pub t_start_s: f64,
@@ -193,7 +458,7 @@ pub struct LayerChange {
 /// output samples.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct ReferenceGap {
-    /// Winch number (1-3).
+    /// Winch number (1-based).
     pub winch: usize,
     /// First sample in the jump \[s\].
     pub t_start_s: f64,
@@ -206,7 +471,7 @@ pub struct ReferenceGap {
 /// The region timeline of one winch.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct RegionTimeline {
-    /// Winch number (1-3).
+    /// Winch number (1-based).
     pub winch: usize,
     /// Region at t = 0.
     pub initial_region: Region,
@@ -234,6 +499,10 @@ pub struct Summary {
     pub formulation: &'static str,
     /// Cable model name.
     pub cable: &'static str,
+    /// Plant name (`winch-angles`, `carrier` or `elastic`).
+    pub plant: &'static str,
+    /// Number of cables.
+    pub n_cables: usize,
     /// Whether the run reached `t_end`.
     pub completed: bool,
     /// The error that stopped the run, if any.
@@ -245,16 +514,16 @@ pub struct Summary {
     /// Largest `|p_ref - p|` per axis \[m\].
     pub max_position_error_xyz_m: [f64; 3],
     /// Largest `|theta_ref - theta|` per winch \[rad\].
-    pub max_theta_error_rad: [f64; 3],
+    pub max_theta_error_rad: Vec<f64>,
     /// Largest `|u|` per motor \[V\].
-    pub max_abs_voltage_v: [f64; 3],
+    pub max_abs_voltage_v: Vec<f64>,
     /// Rated voltage \[V\].
     pub rated_voltage_v: f64,
     /// `rated - max |u|` over all motors \[V\]; negative means the rating was
     /// exceeded (the controller clamps at its own limit).
     pub voltage_margin_v: f64,
     /// Smallest tension per cable \[N\].
-    pub min_tension_n: [f64; 3],
+    pub min_tension_n: Vec<f64>,
     /// Intervals of negative tension (rigid) or slack cable (elastic).
     pub tension_intervals: Vec<TensionInterval>,
     /// Total time in which any cable had a negative tension or was slack \[s\].
@@ -282,6 +551,23 @@ pub struct Summary {
     pub stats: Stats,
 }
 
+/// `a, b, c` of the values formatted by `f`.
+fn list(v: &[f64], f: impl Fn(f64) -> String) -> String {
+    v.iter().map(|x| f(*x)).collect::<Vec<_>>().join(", ")
+}
+
+impl Summary {
+    /// `, 4 cables in carrier coordinates` and the like; empty for the
+    /// paper's 3-cable winch-angle plant, whose first line stays as it was.
+    fn plant_note(&self) -> String {
+        match self.plant {
+            "winch-angles" | "elastic" if self.n_cables == 3 => String::new(),
+            "elastic" => format!(", {} cables", self.n_cables),
+            p => format!(", {} cables, rigid state {p}", self.n_cables),
+        }
+    }
+}
+
 impl std::fmt::Display for Summary {
     /// The summary in words, one finding per line.
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
@@ -289,31 +575,27 @@ impl std::fmt::Display for Summary {
         match &self.error {
             None => writeln!(
                 f,
-                "run: completed to t = {:.3} s (formulation {}, {} cables)",
-                self.t_reached_s, self.formulation, self.cable
+                "run: completed to t = {:.3} s (formulation {}, {} cables{})",
+                self.t_reached_s, self.formulation, self.cable, self.plant_note()
             )?,
             Some(e) => writeln!(
                 f,
-                "run: STOPPED at t = {:.4} s (formulation {}, {} cables): {e}",
-                self.t_reached_s, self.formulation, self.cable
+                "run: STOPPED at t = {:.4} s (formulation {}, {} cables{}): {e}",
+                self.t_reached_s, self.formulation, self.cable, self.plant_note()
             )?,
         }
         let [ex, ey, ez] = self.max_position_error_xyz_m.map(mm);
         writeln!(
             f,
-            "tracking: max |p_ref - p| = {:.4} mm (x {ex:.4}, y {ey:.4}, z {ez:.4} mm); max |theta_ref - theta| = {:.3e}, {:.3e}, {:.3e} rad",
+            "tracking: max |p_ref - p| = {:.4} mm (x {ex:.4}, y {ey:.4}, z {ez:.4} mm); max |theta_ref - theta| = {} rad",
             mm(self.max_position_error_m),
-            self.max_theta_error_rad[0],
-            self.max_theta_error_rad[1],
-            self.max_theta_error_rad[2]
+            list(&self.max_theta_error_rad, |v| format!("{v:.3e}"))
         )?;
         let umax = self.max_abs_voltage_v.iter().copied().fold(0.0, f64::max);
         writeln!(
             f,
-            "voltage: max |u| = {:.3}, {:.3}, {:.3} V against the {} V rating ({}, margin {:.3} V)",
-            self.max_abs_voltage_v[0],
-            self.max_abs_voltage_v[1],
-            self.max_abs_voltage_v[2],
+            "voltage: max |u| = {} V against the {} V rating ({}, margin {:.3} V)",
+            list(&self.max_abs_voltage_v, |v| format!("{v:.3}")),
             self.rated_voltage_v,
             if umax <= self.rated_voltage_v {
                 "within"
@@ -324,8 +606,8 @@ impl std::fmt::Display for Summary {
         )?;
         writeln!(
             f,
-            "tensions: min T = {:.4}, {:.4}, {:.4} N",
-            self.min_tension_n[0], self.min_tension_n[1], self.min_tension_n[2]
+            "tensions: min T = {} N",
+            list(&self.min_tension_n, |v| format!("{v:.4}"))
         )?;
         let what = if self.cable == "elastic" {
             "slack"
@@ -410,30 +692,30 @@ pub struct RunOutput {
 
 /// The reference in winch coordinates at one instant: `theta_ref =
 /// IK(p_ref)` and `thetadot_ref`, with the winch states.
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone)]
 struct RefPoint {
     /// Time \[s\].
     t: f64,
     /// `p_ref(t)` \[m\], the point the angles belong to.
     p: Vector3<f64>,
     /// Reference winch rates [rad/s].
-    thetadot: Vector3<f64>,
+    thetadot: Vec<f64>,
     /// Reference winch states (with the angles).
     st: WinchStates,
     /// Per winch: the target length lies in a jump of `w + lw`.
-    gap: [bool; 3],
+    gap: Vec<bool>,
 }
 
 /// The reference motion in winch coordinates (`theta_ref = IK(p_ref)`,
 /// `thetadot_ref` and the winch states) at a model's output times.
 ///
-/// Every run computes these at each output sample. Runs that share the box,
-/// the winches and their calibration, the path, the duration and the output
-/// interval (a sweep over controller, motor, gear or carrier parameters) can
-/// share one table through [`run_with_reference`] instead: each run then
-/// solves the reference inverse kinematics only at its integration stages.
-/// The table holds the same Newton solutions, so results agree with [`run`]
-/// to round-off.
+/// Every run computes these at each output sample. Runs that share the
+/// robot, the winches and their calibration, the path, the duration and the
+/// output interval (a sweep over controller, motor, gear or carrier
+/// parameters) can share one table through [`run_observed`] instead: each
+/// run then solves the reference inverse kinematics only at its integration
+/// stages. The table holds the same Newton solutions, so results agree with
+/// [`run`] to round-off.
 ///
 /// The table stops at the first output time where the reference cannot be
 /// solved (for example, a path that leaves the box); a run computes what
@@ -443,8 +725,8 @@ pub struct ReferenceSamples {
     points: Vec<RefPoint>,
     /// Model fingerprint: calibrated lengths \[m\], start angles \[rad\],
     /// accounting, output interval and duration \[s\].
-    lengths: Vector3<f64>,
-    theta0: Vector3<f64>,
+    lengths: CableVector,
+    theta0: CableVector,
     accounting: Accounting,
     dt_out_s: f64,
     t_end_s: f64,
@@ -453,27 +735,27 @@ pub struct ReferenceSamples {
 impl ReferenceSamples {
     /// Solve the reference of `model` at its output times.
     pub fn new(model: &Model) -> Result<Self, SimError> {
-        let mut sys = new_system(model)?;
+        let mut solver = ReferenceSolver::new(model)?;
         let kin = &model.dynamics.kin;
         let mut points = Vec::new();
         let times = std::iter::once(0.0).chain(output_times(0.0, model.t_end_s, model.dt_out_s));
         for t in times {
             let r = model.trajectory.eval(t);
-            if sys.reference(t, &r.p, &r.pdot, None).is_err() {
+            if solver.solve(model, t, &r.p, &r.pdot, None).is_err() {
                 break;
             }
             points.push(RefPoint {
                 t,
                 p: r.p,
-                thetadot: sys.ref_thetadot,
-                st: sys.ref_st,
-                gap: sys.ref_gap,
+                thetadot: solver.thetadot.clone(),
+                st: solver.st.clone(),
+                gap: solver.gap.clone(),
             });
         }
         Ok(Self {
             points,
-            lengths: kin.lengths,
-            theta0: model.theta0,
+            lengths: kin.lengths.clone(),
+            theta0: model.theta0.clone(),
             accounting: kin.accounting,
             dt_out_s: model.dt_out_s,
             t_end_s: model.t_end_s,
@@ -519,129 +801,91 @@ fn jump_at(w: &dyn Winch, len: f64, acc: Accounting, arc: usize) -> Option<Winch
         })
 }
 
-/// Crossings of one drum junction within [`CHATTER_WINDOW_S`] that stop a
-/// run as chattering. A winch crosses a junction once per pass (every `pi`
-/// rad on the two-cylinder winch: about twice a second in the case study),
-/// or twice when it turns back there; fifty within 10 ms is a sliding mode.
-pub const CHATTER_CROSSINGS: usize = 50;
+fn winch_err(i: usize, source: WinchError) -> DynamicsError {
+    DynamicsError::Kinematics(KinematicsError::Winch {
+        winch: i + 1,
+        source,
+    })
+}
 
-/// The window \[s\] of [`CHATTER_CROSSINGS`].
-pub const CHATTER_WINDOW_S: f64 = 0.01;
-
-/// The closed loop as an ODE system.
-struct System<'m> {
-    model: &'m Model,
-    elastic: Option<ElasticCable>,
-    /// Unstretched cable lengths for the elastic model \[m\].
-    unstretched: Vector3<f64>,
-    arcs: [usize; 3],
-    p_guess: Vector3<f64>,
-    pdot_guess: Vector3<f64>,
-    t_guess: f64,
-    /// Plant winch states of the last evaluation (also the warm start of
-    /// `theta -> u`).
-    st: WinchStates,
-    /// Time \[s\] of the last reference (NaN: none); Dormand-Prince evaluates
+/// The one task-to-joint reference solver: `theta_ref = IK(p_ref)` per
+/// winch, warm-started from the last solution, with `thetadot_ref =
+/// -D^-1 A pdot_ref`. A length inside a jump of `w + lw` has no angle: the
+/// reference holds at the junction, with zero rate, and `gap` says so (see
+/// [`ReferenceGap`]).
+#[derive(Debug, Clone)]
+pub struct ReferenceSolver {
+    /// Time \[s\] of the last solution (NaN: none); Dormand-Prince evaluates
     /// its last two stages at the same time.
-    ref_t: f64,
-    /// Reference rates [rad/s] and winch states (with the angles) at
-    /// `ref_t`; the states are also the warm start of the next reference IK.
-    ref_thetadot: Vector3<f64>,
-    ref_st: WinchStates,
-    /// Per winch: the reference at `ref_t` lies in a jump of `w + lw` (see
-    /// [`ReferenceGap`]).
-    ref_gap: [bool; 3],
-    nz: usize,
-    switches: Vec<(usize, RegionSwitch)>,
-    layer_changes: Vec<(usize, LayerChange)>,
-    /// Per winch: the junction crossed last, how often in a row, and the
-    /// time of the first of those crossings \[s\] (chattering detection).
-    crossings: [(usize, usize, f64); 3],
-    /// The system's own count of rhs evaluations and events, kept also when
-    /// the integrator stops on an error.
-    work: Stats,
+    t: f64,
+    /// Reference winch states (with the angles) at `t`; also the warm start
+    /// of the next solve.
+    st: WinchStates,
+    /// Reference winch rates [rad/s] at `t`.
+    thetadot: Vec<f64>,
+    /// Per winch: the reference at `t` lies in a jump of `w + lw`.
+    gap: Vec<bool>,
 }
 
-/// Everything computed at one instant besides the winch states (which stay
-/// in [`System::st`] and [`System::ref_st`]).
-struct Eval {
-    r: Reference,
-    p: Vector3<f64>,
-    pdot: Vector3<f64>,
-    pddot: Vector3<f64>,
-    thetaddot: Vector3<f64>,
-    theta_ref: Vector3<f64>,
-    thetadot_ref: Vector3<f64>,
-    u: Vector3<f64>,
-    dz: [f64; 3],
-    m_m: Vector3<f64>,
-    tension: Vector3<f64>,
-    cond: f64,
-    residual: f64,
-}
-
-impl System<'_> {
-    fn kin(&self) -> &crate::kinematics::Kinematics {
-        &self.model.dynamics.kin
-    }
-
-    fn winch_err(i: usize, source: WinchError) -> DynamicsError {
-        DynamicsError::Kinematics(KinematicsError::Winch {
-            winch: i + 1,
-            source,
+impl ReferenceSolver {
+    /// A solver warm-started at the model's initial angles.
+    pub fn new(model: &Model) -> Result<Self, SimError> {
+        let kin = &model.dynamics.kin;
+        let st0 = kin.eval_all(model.theta0.as_slice()).map_err(DynamicsError::from)?;
+        let n = kin.n();
+        Ok(Self {
+            t: f64::NAN,
+            st: st0,
+            thetadot: vec![0.0; n],
+            gap: vec![false; n],
         })
     }
 
-    /// Winch states on the held arcs, with the drum's range checked, into
-    /// `self.st`.
-    fn update_states(&mut self, theta: &[f64]) -> Result<(), DynamicsError> {
-        let kin = &self.model.dynamics.kin;
-        for (i, &th) in theta[..3].iter().enumerate() {
-            let w = &kin.winches[i];
-            // Allow the held arc's extension a hair beyond the drum ends only
-            // within an integration stage; a real excursion is an error.
-            let slack = 1e-9;
-            if th < -slack || th > w.theta_max() + slack || !th.is_finite() {
-                w.check_theta(th).map_err(|e| Self::winch_err(i, e))?;
-            }
-            self.st[i] = w.eval_on_arc_near(th, self.arcs[i], &self.st[i]);
-        }
-        Ok(())
+    /// Reference winch states (with the angles) of the last solve.
+    pub fn states(&self) -> &[WinchState] {
+        &self.st
     }
 
-    /// The reference at `t` (point `p_ref`, velocity `pdot_ref`) into
-    /// `ref_*`: from `shared` when it holds this instant, else `theta_ref =
-    /// IK(p_ref)` with a warm-started Newton per winch, falling back to the
-    /// drum's safeguarded inversion. A length inside a jump of `w + lw` has
-    /// no angle: the reference holds at the junction, with zero rate, and
-    /// `ref_gap` says so (see [`ReferenceGap`]).
-    fn reference(
+    /// Reference winch rates [rad/s] of the last solve.
+    pub fn rates(&self) -> &[f64] {
+        &self.thetadot
+    }
+
+    /// Per winch, whether the last reference lies in a jump of `w + lw`.
+    pub fn gaps(&self) -> &[bool] {
+        &self.gap
+    }
+
+    /// Solve the reference at `t` (point `p_ref`, velocity `pdot_ref`), or
+    /// take it from `shared` when that holds this instant.
+    fn solve(
         &mut self,
+        model: &Model,
         t: f64,
         p_ref: &Vector3<f64>,
         pdot_ref: &Vector3<f64>,
         shared: Option<&RefPoint>,
     ) -> Result<(), DynamicsError> {
-        if self.ref_t == t {
+        if self.t == t {
             return Ok(());
         }
         if let Some(rp) = shared.filter(|rp| rp.t == t && rp.p == *p_ref) {
-            self.ref_thetadot = rp.thetadot;
-            self.ref_gap = rp.gap;
-            self.ref_st = rp.st;
-            self.ref_t = t;
+            self.thetadot.copy_from_slice(&rp.thetadot);
+            self.gap.copy_from_slice(&rp.gap);
+            self.st.copy_from_slice(&rp.st);
+            self.t = t;
             return Ok(());
         }
-        // Invalid until all three winches are solved.
-        self.ref_t = f64::NAN;
-        let kin = &self.model.dynamics.kin;
+        // Invalid until every winch is solved.
+        self.t = f64::NAN;
+        let kin = &model.dynamics.kin;
         kin.check_box(p_ref)?;
         let (rho, a) = kin.geometry.rho_jacobian(p_ref);
         let acc = kin.accounting;
-        for i in 0..3 {
+        for i in 0..kin.n() {
             let target = kin.lengths[i] - rho[i];
             let w = &kin.winches[i];
-            let guess = &self.ref_st[i];
+            let guess = &self.st[i];
             let arc = guess.arc;
             let warm = w
                 .solve_taken_up_on_arc(target, acc, arc, guess)
@@ -657,8 +901,8 @@ impl System<'_> {
                     None => {
                         let th = w
                             .theta_from_taken_up(target, acc)
-                            .map_err(|e| Self::winch_err(i, e))?;
-                        let st = w.eval(th).map_err(|e| Self::winch_err(i, e))?;
+                            .map_err(|e| winch_err(i, e))?;
+                        let st = w.eval(th).map_err(|e| winch_err(i, e))?;
                         // A value inside a jump maps to the junction angle.
                         match jump_at(w.as_ref(), target, acc, st.arc) {
                             Some(held) => (held, true),
@@ -667,138 +911,359 @@ impl System<'_> {
                     }
                 },
             };
-            self.ref_st[i] = st;
-            self.ref_gap[i] = gap;
+            self.st[i] = st;
+            self.gap[i] = gap;
         }
-        self.ref_thetadot = kin.winch_rates_with_jacobian(&a, &self.ref_st, pdot_ref);
-        for i in 0..3 {
-            if self.ref_gap[i] {
-                // The angle holds at the junction: its rate is zero.
-                self.ref_thetadot[i] = 0.0;
+        let ap = &a * pdot_ref;
+        for i in 0..kin.n() {
+            // The angle holds at a junction inside a jump: its rate is zero.
+            self.thetadot[i] = if self.gap[i] {
+                0.0
+            } else {
+                -ap[i] / self.st[i].b(acc)
+            };
+        }
+        self.t = t;
+        Ok(())
+    }
+}
+
+/// Crossings of one drum junction within [`CHATTER_WINDOW_S`] that stop a
+/// run as chattering. A winch crosses a junction once per pass (every `pi`
+/// rad on the two-cylinder winch: about twice a second in the case study),
+/// or twice when it turns back there; fifty within 10 ms is a sliding mode.
+pub const CHATTER_CROSSINGS: usize = 50;
+
+/// The window \[s\] of [`CHATTER_CROSSINGS`].
+pub const CHATTER_WINDOW_S: f64 = 0.01;
+
+/// Everything the closed loop computes at one instant besides the winch
+/// states (which stay in [`ClosedLoop::st`] and the reference solver). Kept
+/// in the closed loop and overwritten in place, so an evaluation allocates
+/// nothing for the 3-cable plant.
+#[derive(Debug, Clone)]
+struct Eval {
+    r: Reference,
+    p: Vector3<f64>,
+    pdot: Vector3<f64>,
+    pddot: Vector3<f64>,
+    theta: Vec<f64>,
+    thetadot: Vec<f64>,
+    thetaddot: Vec<f64>,
+    theta_ref: Vec<f64>,
+    thetadot_ref: Vec<f64>,
+    ctrl: ControlOutput,
+    e: Vec<f64>,
+    edot: Vec<f64>,
+    m_m: Vec<f64>,
+    tension: Vec<f64>,
+    cond: f64,
+    residual: f64,
+}
+
+impl Eval {
+    fn new(n: usize, nz: usize) -> Self {
+        Self {
+            r: Reference {
+                p: Vector3::zeros(),
+                pdot: Vector3::zeros(),
+                pddot: Vector3::zeros(),
+            },
+            p: Vector3::zeros(),
+            pdot: Vector3::zeros(),
+            pddot: Vector3::zeros(),
+            theta: vec![0.0; n],
+            thetadot: vec![0.0; n],
+            thetaddot: vec![0.0; n],
+            theta_ref: vec![0.0; n],
+            thetadot_ref: vec![0.0; n],
+            ctrl: ControlOutput::new(n, nz),
+            e: vec![0.0; n],
+            edot: vec![0.0; n],
+            m_m: vec![0.0; n],
+            tension: vec![0.0; n],
+            cond: 1.0,
+            residual: 0.0,
+        }
+    }
+}
+
+/// The closed loop as an ODE system: the plant, the reference solver and the
+/// controller joined. It knows the drums only through the [`Winch`] trait.
+struct ClosedLoop<'m> {
+    model: &'m Model,
+    plant: Plant,
+    n: usize,
+    /// Unstretched cable lengths for the elastic model \[m\].
+    unstretched: Vec<f64>,
+    arcs: Vec<usize>,
+    p_guess: Vector3<f64>,
+    pdot_guess: Vector3<f64>,
+    t_guess: f64,
+    /// Plant winch states of the last evaluation (also the warm start of
+    /// `theta -> u` and, for the carrier plant, of `p -> theta`).
+    st: WinchStates,
+    reference: ReferenceSolver,
+    nz: usize,
+    ev: Eval,
+    /// Buffers of the carrier plant: `rho`, `A`, `Adot pdot`.
+    rho: CableVector,
+    a: CableJacobian<DOF_3T>,
+    adot: CableVector,
+    switches: Vec<(usize, RegionSwitch)>,
+    layer_changes: Vec<(usize, LayerChange)>,
+    /// Per winch: the junction crossed last, how often in a row, and the
+    /// time of the first of those crossings \[s\] (chattering detection).
+    crossings: Vec<(usize, usize, f64)>,
+    /// The system's own count of rhs evaluations and events, kept also when
+    /// the integrator stops on an error.
+    work: Stats,
+}
+
+impl ClosedLoop<'_> {
+    fn kin(&self) -> &crate::kinematics::Kinematics {
+        &self.model.dynamics.kin
+    }
+
+    /// Offset of the controller states in the ODE state.
+    fn zoff(&self) -> usize {
+        self.plant.dim(self.n)
+    }
+
+    /// Winch states on the held arcs at the angles `theta`, with the drum's
+    /// range checked, into `self.st`.
+    fn update_states(&mut self, theta: &[f64]) -> Result<(), DynamicsError> {
+        let kin = &self.model.dynamics.kin;
+        for (i, &th) in theta[..self.n].iter().enumerate() {
+            let w = &kin.winches[i];
+            // Allow the held arc's extension a hair beyond the drum ends only
+            // within an integration stage; a real excursion is an error.
+            let slack = 1e-9;
+            if th < -slack || th > w.theta_max() + slack || !th.is_finite() {
+                w.check_theta(th).map_err(|e| winch_err(i, e))?;
             }
+            self.st[i] = w.eval_on_arc_near(th, self.arcs[i], &self.st[i]);
         }
-        self.ref_t = t;
         Ok(())
     }
 
-    /// The closed loop at `(t, y)`; the reference from `shared` when it holds
-    /// `t`.
-    fn evaluate(
-        &mut self,
-        t: f64,
-        y: &[f64],
-        shared: Option<&RefPoint>,
-    ) -> Result<Eval, DynamicsError> {
+    /// The carrier plant's inverse kinematics: on each held arc (extended
+    /// beyond its ends within a stage), Newton for `w + lw = L - rho(p)`
+    /// from the last state, into `self.st`. Needs `self.rho` at `p`.
+    fn solve_states_from_lengths(&mut self) -> Result<(), DynamicsError> {
+        let kin = &self.model.dynamics.kin;
+        let acc = kin.accounting;
+        for i in 0..self.n {
+            let w = &kin.winches[i];
+            let target = kin.lengths[i] - self.rho[i];
+            let arc = self.arcs[i];
+            let mut st = self.st[i];
+            let mut th = st.theta;
+            let mut converged = false;
+            for _ in 0..40 {
+                st = w.eval_on_arc_near(th, arc, &st);
+                let f = st.taken_up(acc) - target;
+                let b = st.b(acc);
+                if !(b > 0.0) || !f.is_finite() {
+                    break;
+                }
+                let dth = f / b;
+                th -= dth;
+                if dth.abs() <= 1e-14 * (1.0 + th.abs()) {
+                    converged = true;
+                    break;
+                }
+            }
+            let slack = 1e-9;
+            if !converged || !th.is_finite() || th < -slack || th > w.theta_max() + slack {
+                // Out of the drum's range (or no angle on the held arc):
+                // name it through the drum's own inversion.
+                w.check_theta(th).map_err(|e| winch_err(i, e))?;
+                let th = w.theta_from_taken_up(target, acc).map_err(|e| winch_err(i, e))?;
+                w.check_theta(th).map_err(|e| winch_err(i, e))?;
+            }
+            self.st[i] = w.eval_on_arc_near(th, arc, &st);
+        }
+        Ok(())
+    }
+
+    /// The winch angles at the state `y` into `self.ev.theta` (the carrier
+    /// plant solves them from `p`), with `self.st` updated.
+    fn angles(&mut self, y: &[f64]) -> Result<(), DynamicsError> {
+        if self.plant.angles_are_states() {
+            self.update_states(y)?;
+            self.ev.theta.copy_from_slice(&y[..self.n]);
+        } else {
+            let p = Vector3::new(y[0], y[1], y[2]);
+            let pdot = Vector3::new(y[3], y[4], y[5]);
+            self.kin().check_box(&p)?;
+            let geo = &self.model.dynamics.kin.geometry;
+            geo.rho_jacobian_curvature_into(&p, &pdot, &mut self.rho, &mut self.a, &mut self.adot);
+            self.solve_states_from_lengths()?;
+            for i in 0..self.n {
+                self.ev.theta[i] = self.st[i].theta;
+            }
+        }
+        Ok(())
+    }
+
+    /// The closed loop at `(t, y)` into `self.ev`; the reference from
+    /// `shared` when it holds `t`.
+    fn evaluate(&mut self, t: f64, y: &[f64], shared: Option<&RefPoint>) -> Result<(), DynamicsError> {
         let model = self.model;
         let dynamics = &model.dynamics;
-        let theta = Vector3::new(y[0], y[1], y[2]);
-        let thetadot = Vector3::new(y[3], y[4], y[5]);
-        self.update_states(y)?;
+        let n = self.n;
+        self.angles(y)?;
         let r = model.trajectory.eval(t);
-        self.reference(t, &r.p, &r.pdot, shared)?;
-        let theta_ref = Vector3::from_fn(|i, _| self.ref_st[i].theta);
-        let thetadot_ref = self.ref_thetadot;
-        let zoff = if self.elastic.is_some() { 12 } else { 6 };
+        self.reference.solve(model, t, &r.p, &r.pdot, shared)?;
+        let acc = dynamics.kin.accounting;
+        // Winch rates: states, or from the carrier velocity.
+        match self.plant {
+            Plant::Carrier => {
+                let pdot = Vector3::new(y[3], y[4], y[5]);
+                let ap = &self.a * pdot;
+                for i in 0..n {
+                    self.ev.thetadot[i] = -ap[i] / self.st[i].b(acc);
+                }
+            }
+            _ => self.ev.thetadot.copy_from_slice(&y[n..2 * n]),
+        }
+        for i in 0..n {
+            self.ev.theta_ref[i] = self.reference.st[i].theta;
+            self.ev.thetadot_ref[i] = self.reference.thetadot[i];
+            self.ev.e[i] = self.ev.theta_ref[i] - self.ev.theta[i];
+            self.ev.edot[i] = self.ev.thetadot_ref[i] - self.ev.thetadot[i];
+        }
+        let zoff = self.zoff();
         let z = &y[zoff..zoff + self.nz];
-        let ctrl = model
+        model
             .controller
-            .output(&(theta_ref - theta), &(thetadot_ref - thetadot), z);
-        let st = &self.st;
-        match self.elastic {
-            None => {
+            .output(&self.ev.e, &self.ev.edot, z, &mut self.ev.ctrl);
+        let u = &self.ev.ctrl.u;
+        match self.plant {
+            Plant::WinchAngles => {
+                let thetadot = Vector3::new(y[3], y[4], y[5]);
+                let u3 = Vector3::new(u[0], u[1], u[2]);
+                let st = &self.st;
                 // Predict from the last solution to save a Newton step.
                 let guess = self.p_guess + self.pdot_guess * (t - self.t_guess);
                 let (p, a) = match dynamics.kin.fk_states_jacobian(st, &guess) {
                     Ok(pa) => pa,
                     Err(_) => dynamics.kin.fk_states_jacobian(st, &self.p_guess)?,
                 };
-                let ev =
-                    dynamics.rigid_with_jacobian(t, &p, &a, st, &thetadot, &ctrl.u, &r.pdot)?;
+                let ev = dynamics.rigid_with_jacobian(t, &p, &a, st, &thetadot, &u3, &r.pdot)?;
                 self.p_guess = p;
                 self.pdot_guess = ev.pdot;
                 self.t_guess = t;
+                let out = &mut self.ev;
+                out.p = p;
+                out.pdot = ev.pdot;
+                out.pddot = ev.pddot;
+                out.thetaddot.copy_from_slice(ev.thetaddot.as_slice());
+                out.m_m.copy_from_slice(ev.m_m.as_slice());
+                out.tension.copy_from_slice(ev.tension.as_slice());
+                out.cond = ev.cond;
                 // The bookkeeping residual is a diagnostic of the samples
                 // only (see `bookkeeping_residual`), not of every stage.
-                let residual = f64::NAN;
-                Ok(Eval {
-                    r,
-                    p,
-                    pdot: ev.pdot,
-                    pddot: ev.pddot,
-                    thetaddot: ev.thetaddot,
-                    theta_ref,
-                    thetadot_ref,
-                    u: ctrl.u,
-                    dz: ctrl.dz,
-                    m_m: ev.m_m,
-                    tension: ev.tension,
-                    cond: ev.cond,
-                    residual,
-                })
+                out.residual = f64::NAN;
             }
-            Some(cable) => {
-                let p = Vector3::new(y[6], y[7], y[8]);
-                let pdot = Vector3::new(y[9], y[10], y[11]);
-                dynamics.kin.check_box(&p)?;
+            Plant::Carrier => {
+                let p = Vector3::new(y[0], y[1], y[2]);
+                let pdot = Vector3::new(y[3], y[4], y[5]);
                 let ev =
-                    dynamics.elastic(&cable, &self.unstretched, &p, &pdot, st, &thetadot, &ctrl.u);
-                Ok(Eval {
-                    r,
-                    p,
-                    pdot,
-                    pddot: ev.pddot,
-                    thetaddot: ev.thetaddot,
-                    theta_ref,
-                    thetadot_ref,
-                    u: ctrl.u,
-                    dz: ctrl.dz,
-                    m_m: ev.m_m,
-                    tension: ev.tension,
-                    cond: 1.0,
-                    residual: ev.stretch.amax(),
-                })
+                    dynamics.carrier_rigid(t, &self.a, self.adot.as_slice(), &self.st, &pdot, u)?;
+                let out = &mut self.ev;
+                out.p = p;
+                out.pdot = pdot;
+                out.pddot = ev.pddot;
+                out.thetaddot.copy_from_slice(ev.thetaddot.as_slice());
+                out.m_m.copy_from_slice(ev.m_m.as_slice());
+                out.tension.copy_from_slice(ev.tension.as_slice());
+                out.cond = 1.0;
+                out.residual = f64::NAN;
+            }
+            Plant::Elastic(cable) => {
+                let p = Vector3::new(y[2 * n], y[2 * n + 1], y[2 * n + 2]);
+                let pdot = Vector3::new(y[2 * n + 3], y[2 * n + 4], y[2 * n + 5]);
+                dynamics.kin.check_box(&p)?;
+                let ev = dynamics.elastic(
+                    &cable,
+                    &self.unstretched,
+                    &p,
+                    &pdot,
+                    &self.st,
+                    &y[n..2 * n],
+                    u,
+                );
+                let out = &mut self.ev;
+                out.p = p;
+                out.pdot = pdot;
+                out.pddot = ev.pddot;
+                out.thetaddot.copy_from_slice(ev.thetaddot.as_slice());
+                out.m_m.copy_from_slice(ev.m_m.as_slice());
+                out.tension.copy_from_slice(ev.tension.as_slice());
+                out.cond = 1.0;
+                out.residual = ev.stretch.amax();
             }
         }
+        self.ev.r = r;
+        Ok(())
     }
 }
 
-impl HybridSystem for System<'_> {
+impl HybridSystem for ClosedLoop<'_> {
     type Error = DynamicsError;
 
     fn dim(&self) -> usize {
-        if self.elastic.is_some() {
-            12 + self.nz
-        } else {
-            6 + self.nz
-        }
+        self.plant.dim(self.n) + self.nz
     }
 
     fn rhs(&mut self, t: f64, y: &[f64], dydt: &mut [f64]) -> Result<(), DynamicsError> {
         self.work.rhs_evals += 1;
-        let ev = self.evaluate(t, y, None)?;
-        dydt[..3].copy_from_slice(&y[3..6]);
-        dydt[3..6].copy_from_slice(ev.thetaddot.as_slice());
-        let zoff = if self.elastic.is_some() {
-            dydt[6..9].copy_from_slice(&y[9..12]);
-            dydt[9..12].copy_from_slice(ev.pddot.as_slice());
-            12
-        } else {
-            6
-        };
-        dydt[zoff..zoff + self.nz].copy_from_slice(&ev.dz[..self.nz]);
+        self.evaluate(t, y, None)?;
+        let n = self.n;
+        let ev = &self.ev;
+        match self.plant {
+            Plant::WinchAngles => {
+                dydt[..n].copy_from_slice(&y[n..2 * n]);
+                dydt[n..2 * n].copy_from_slice(&ev.thetaddot);
+            }
+            Plant::Carrier => {
+                dydt[..3].copy_from_slice(&y[3..6]);
+                dydt[3..6].copy_from_slice(ev.pddot.as_slice());
+            }
+            Plant::Elastic(_) => {
+                dydt[..n].copy_from_slice(&y[n..2 * n]);
+                dydt[n..2 * n].copy_from_slice(&ev.thetaddot);
+                dydt[2 * n..2 * n + 3].copy_from_slice(&y[2 * n + 3..2 * n + 6]);
+                dydt[2 * n + 3..2 * n + 6].copy_from_slice(ev.pddot.as_slice());
+            }
+        }
+        let zoff = self.zoff();
+        dydt[zoff..zoff + self.nz].copy_from_slice(&ev.ctrl.dz[..self.nz]);
         Ok(())
     }
 
     fn n_events(&self) -> usize {
-        6
+        2 * self.n
     }
 
     fn events(&mut self, _t: f64, y: &[f64], g: &mut [f64]) {
+        if !self.plant.angles_are_states() {
+            // The angles follow from p; where they cannot be solved the
+            // next evaluation reports it, so keep the last ones here.
+            let _ = self.angles(y);
+        }
         let kin = &self.model.dynamics.kin;
-        for i in 0..3 {
+        for i in 0..self.n {
             let w = &kin.winches[i];
-            g[2 * i] = y[i] - w.arc_start(self.arcs[i]);
-            g[2 * i + 1] = y[i] - w.arc_start(self.arcs[i] + 1);
+            let th = if self.plant.angles_are_states() {
+                y[i]
+            } else {
+                self.st[i].theta
+            };
+            g[2 * i] = th - w.arc_start(self.arcs[i]);
+            g[2 * i + 1] = th - w.arc_start(self.arcs[i] + 1);
         }
     }
 
@@ -813,35 +1278,41 @@ impl HybridSystem for System<'_> {
     fn on_event(&mut self, k: usize, t: f64, y: &mut [f64]) -> Result<EventAction, DynamicsError> {
         self.work.events += 1;
         let i = k / 2;
-        let kin = &self.model.dynamics.kin;
+        let model = self.model;
+        let kin = &model.dynamics.kin;
         let w = &kin.winches[i];
         let arc = self.arcs[i];
+        let theta = if self.plant.angles_are_states() {
+            y[i]
+        } else {
+            self.st[i].theta
+        };
         let new_arc = if k % 2 == 0 {
             if arc == 0 {
-                return Err(Self::winch_err(
-                    i,
-                    WinchError::BelowAttachment { theta: y[i] },
-                ));
+                return Err(winch_err(i, WinchError::BelowAttachment { theta }));
             }
-            y[i] = w.arc_start(arc);
             arc - 1
         } else {
             if arc + 1 >= w.n_arcs() {
-                return Err(Self::winch_err(
+                return Err(winch_err(
                     i,
                     WinchError::OverCapacity {
-                        theta: y[i],
+                        theta,
                         theta_max: w.theta_max(),
                         layers: w.layers(),
                     },
                 ));
             }
-            y[i] = w.arc_start(arc + 1);
             arc + 1
         };
+        let junction = arc.max(new_arc);
+        let th_j = w.arc_start(junction);
+        if self.plant.angles_are_states() {
+            // Snap the angle onto the junction.
+            y[i] = th_j;
+        }
         // Chattering: the same junction crossed back and forth many times
         // within a short window.
-        let junction = arc.max(new_arc);
         let c = &mut self.crossings[i];
         if c.0 == junction && t - c.2 <= CHATTER_WINDOW_S {
             c.1 += 1;
@@ -851,15 +1322,19 @@ impl HybridSystem for System<'_> {
         if c.1 >= CHATTER_CROSSINGS {
             return Err(DynamicsError::Chattering {
                 winch: i + 1,
-                theta: w.arc_start(junction),
+                theta: th_j,
                 crossings: c.1,
                 t_start: c.2,
                 t,
             });
         }
         self.arcs[i] = new_arc;
-        let st = w.eval_on_arc(y[i], new_arc);
-        let prev = w.eval_on_arc(y[i], arc);
+        let st = w.eval_on_arc(th_j, new_arc);
+        let prev = w.eval_on_arc(th_j, arc);
+        if !self.plant.angles_are_states() {
+            // The carrier plant's angle is solved on the new arc from here.
+            self.st[i] = st;
+        }
         if st.region != prev.region {
             self.switches.push((
                 i,
@@ -893,48 +1368,51 @@ impl HybridSystem for System<'_> {
 struct Reducer {
     max_pos_err: f64,
     max_pos_err_xyz: [f64; 3],
-    max_theta_err: [f64; 3],
-    max_u: [f64; 3],
-    min_t: [f64; 3],
+    max_theta_err: Vec<f64>,
+    max_u: Vec<f64>,
+    min_t: Vec<f64>,
     max_cond: f64,
     max_residual: f64,
-    open: [Option<TensionInterval>; 3],
+    open: Vec<Option<TensionInterval>>,
     intervals: Vec<TensionInterval>,
     any_bad_since: Option<f64>,
     bad_time: f64,
     last_t: f64,
-    gap_open: [Option<ReferenceGap>; 3],
+    gap_open: Vec<Option<ReferenceGap>>,
     gaps: Vec<ReferenceGap>,
 }
 
 impl Reducer {
-    fn new() -> Self {
+    fn new(n: usize) -> Self {
         Self {
             max_pos_err: 0.0,
             max_pos_err_xyz: [0.0; 3],
-            max_theta_err: [0.0; 3],
-            max_u: [0.0; 3],
-            min_t: [f64::INFINITY; 3],
+            max_theta_err: vec![0.0; n],
+            max_u: vec![0.0; n],
+            min_t: vec![f64::INFINITY; n],
             max_cond: 1.0,
             max_residual: 0.0,
-            open: [None; 3],
+            open: vec![None; n],
             intervals: Vec::new(),
             any_bad_since: None,
             bad_time: 0.0,
             last_t: 0.0,
-            gap_open: [None; 3],
+            gap_open: vec![None; n],
             gaps: Vec::new(),
         }
     }
 
-    /// Fold in the sample at `t` with plant angles `theta` \[rad\].
-    fn push(&mut self, t: f64, theta: &[f64], ev: &Eval, elastic: bool) {
+    /// Fold in the sample at `t`.
+    fn push(&mut self, t: f64, ev: &Eval, elastic: bool) {
         let dp = ev.r.p - ev.p;
         self.max_pos_err = self.max_pos_err.max(dp.norm());
         for i in 0..3 {
             self.max_pos_err_xyz[i] = self.max_pos_err_xyz[i].max(dp[i].abs());
-            self.max_theta_err[i] = self.max_theta_err[i].max((ev.theta_ref[i] - theta[i]).abs());
-            self.max_u[i] = self.max_u[i].max(ev.u[i].abs());
+        }
+        for i in 0..ev.tension.len() {
+            self.max_theta_err[i] =
+                self.max_theta_err[i].max((ev.theta_ref[i] - ev.theta[i]).abs());
+            self.max_u[i] = self.max_u[i].max(ev.ctrl.u[i].abs());
             self.min_t[i] = self.min_t[i].min(ev.tension[i]);
             let bad = if elastic {
                 ev.tension[i] <= 0.0
@@ -973,7 +1451,7 @@ impl Reducer {
     }
 
     /// Fold in which winches' references lie in a jump at sample `t`.
-    fn push_gaps(&mut self, t: f64, gap: [bool; 3], theta_ref: &Vector3<f64>) {
+    fn push_gaps(&mut self, t: f64, gap: &[bool], theta_ref: &[f64]) {
         for (i, &in_gap) in gap.iter().enumerate() {
             match (&mut self.gap_open[i], in_gap) {
                 (Some(g), true) => g.t_end_s = t,
@@ -992,20 +1470,16 @@ impl Reducer {
     }
 
     fn finish(mut self) -> Self {
-        for i in 0..3 {
-            if let Some(g) = self.gap_open[i].take() {
-                self.gaps.push(g);
-            }
+        for g in self.gap_open.iter_mut().filter_map(Option::take) {
+            self.gaps.push(g);
         }
         self.gaps.sort_by(|a, b| {
             a.t_start_s
                 .total_cmp(&b.t_start_s)
                 .then(a.winch.cmp(&b.winch))
         });
-        for i in 0..3 {
-            if let Some(iv) = self.open[i].take() {
-                self.intervals.push(iv);
-            }
+        for iv in self.open.iter_mut().filter_map(Option::take) {
+            self.intervals.push(iv);
         }
         if let Some(t0) = self.any_bad_since.take() {
             self.bad_time += self.last_t - t0;
@@ -1021,25 +1495,25 @@ impl Reducer {
 
 /// `max_i |rho_i(p) + w_i + lw_i - L_i|` \[m\]: how well a rigid-cable
 /// sample keeps the cable-length bookkeeping.
-fn bookkeeping_residual(sys: &System, ev: &Eval) -> f64 {
+fn bookkeeping_residual(sys: &ClosedLoop) -> f64 {
     let kin = sys.kin();
-    let rho = kin.geometry.rho(&ev.p);
-    (0..3)
+    let rho = kin.geometry.rho(&sys.ev.p);
+    (0..sys.n)
         .map(|i| (rho[i] + sys.st[i].taken_up(kin.accounting) - kin.lengths[i]).abs())
         .fold(0.0, f64::max)
 }
 
-/// The sample at `t`, after `sys.evaluate(t, y)` gave `ev`.
-fn sample_of(sys: &System, t: f64, y: &[f64], ev: &Eval) -> Result<Sample, DynamicsError> {
+/// The sample at `t`, after `sys.evaluate(t, y)`.
+fn sample_of(sys: &ClosedLoop, t: f64) -> Result<Sample, DynamicsError> {
     let dynamics = &sys.model.dynamics;
+    let ev = &sys.ev;
     let r = &ev.r;
-    let m_ref =
-        dynamics.reference_torques(t, &r.p, &r.pdot, &r.pddot, &sys.ref_st, &ev.thetadot_ref)?;
+    let n = sys.n;
+    let m_ref = reference_torques(sys, t)?;
     let st = &sys.st;
     let a3 = |v: &Vector3<f64>| [v[0], v[1], v[2]];
-    let f3 = |f: &dyn Fn(usize) -> f64| [f(0), f(1), f(2)];
-    let omega = [y[3], y[4], y[5]];
-    let i_motor = f3(&|i| dynamics.drives[i].current(ev.u[i], omega[i]));
+    let omega = ev.thetadot.clone();
+    let per = |f: &dyn Fn(usize) -> f64| (0..n).map(f).collect::<Vec<f64>>();
     Ok(Sample {
         t,
         p: a3(&ev.p),
@@ -1048,22 +1522,51 @@ fn sample_of(sys: &System, t: f64, y: &[f64], ev: &Eval) -> Result<Sample, Dynam
         v_ref: a3(&r.pdot),
         vc: ev.pdot.norm(),
         vc_ref: r.pdot.norm(),
-        theta: [y[0], y[1], y[2]],
-        theta_ref: a3(&ev.theta_ref),
+        theta: ev.theta.clone(),
+        theta_ref: ev.theta_ref.clone(),
+        i: per(&|i| dynamics.drives[i].current(ev.ctrl.u[i], omega[i])),
+        omega_ref: ev.thetadot_ref.clone(),
+        u: ev.ctrl.u.clone(),
+        m: ev.m_m.clone(),
+        m_ref,
+        tension: ev.tension.clone(),
+        r: per(&|i| st[i].r),
+        dr_dt: per(&|i| st[i].dr * omega[i]),
+        lw: per(&|i| st[i].lw),
+        dlw_dt: per(&|i| st[i].dlw * omega[i]),
+        gamma: per(&|i| st[i].gamma),
+        region: st.iter().map(|s| s.region).collect(),
         omega,
-        omega_ref: a3(&ev.thetadot_ref),
-        u: a3(&ev.u),
-        i: i_motor,
-        m: a3(&ev.m_m),
-        m_ref: a3(&m_ref),
-        tension: a3(&ev.tension),
-        r: f3(&|i| st[i].r),
-        dr_dt: f3(&|i| st[i].dr * omega[i]),
-        lw: f3(&|i| st[i].lw),
-        dlw_dt: f3(&|i| st[i].dlw * omega[i]),
-        gamma: f3(&|i| st[i].gamma),
-        region: [st[0].region, st[1].region, st[2].region],
     })
+}
+
+/// Load torques `M_ref` [N m] of the reference motion: through the
+/// formulation's torque map for the 3-cable winch-angle plant; for any other
+/// robot `M_ref,i = B_i T_ref,i` with `T_ref` the least-norm solution of
+/// `-A^T T = m (pddot_ref + g e_z)`.
+fn reference_torques(sys: &ClosedLoop, t: f64) -> Result<Vec<f64>, DynamicsError> {
+    let dynamics = &sys.model.dynamics;
+    let r = &sys.ev.r;
+    let st = sys.reference.states();
+    if sys.n == 3 {
+        let td = Vector3::new(sys.ev.thetadot_ref[0], sys.ev.thetadot_ref[1], sys.ev.thetadot_ref[2]);
+        let m = dynamics.reference_torques(t, &r.p, &r.pdot, &r.pddot, st, &td)?;
+        return Ok(m.as_slice().to_vec());
+    }
+    let c = &dynamics.carrier;
+    let force = c.mass_kg * (r.pddot + Vector3::new(0.0, 0.0, c.gravity_m_per_s2));
+    let a = dynamics.kin.geometry.jacobian(&r.p);
+    let ata: nalgebra::Matrix3<f64> = a.transpose() * &a;
+    let y = ata
+        .cholesky()
+        .ok_or(DynamicsError::Singular {
+            what: "cable Jacobian A",
+            t,
+        })?
+        .solve(&-force);
+    let tension = &a * y;
+    let acc = dynamics.kin.accounting;
+    Ok((0..sys.n).map(|i| st[i].b(acc) * tension[i]).collect())
 }
 
 /// Instantaneous power terms of a rigid-cable sample \[W\], for checking the
@@ -1090,39 +1593,127 @@ impl PowerBalance {
     }
 }
 
-fn initial_state(model: &Model, elastic: bool, nz: usize) -> Vec<f64> {
-    let mut y = vec![0.0; if elastic { 12 } else { 6 } + nz];
-    y[..3].copy_from_slice(model.theta0.as_slice());
-    if elastic {
-        y[6..9].copy_from_slice(model.p0.as_slice());
+/// What a run reports as it goes, besides its summary: the trace, progress,
+/// the power balance. Every method has a no-op default, and `()` observes
+/// nothing; a pair `(A, B)` observes with both.
+pub trait Observer {
+    /// Whether [`Observer::sample`] wants full samples (building them costs
+    /// a little at every output time).
+    fn wants_samples(&self) -> bool {
+        false
+    }
+
+    /// A recorded sample and, for rigid cables, its power balance (`None`
+    /// for elastic cables, whose stored elastic energy it does not count).
+    fn sample(&mut self, _sample: &Sample, _power: Option<&PowerBalance>) {}
+
+    /// The simulated time \[s\] reached at each output sample.
+    fn progress(&mut self, _t: f64) {}
+}
+
+impl Observer for () {}
+
+impl<A: Observer, B: Observer> Observer for (A, B) {
+    fn wants_samples(&self) -> bool {
+        self.0.wants_samples() || self.1.wants_samples()
+    }
+    fn sample(&mut self, sample: &Sample, power: Option<&PowerBalance>) {
+        self.0.sample(sample, power);
+        self.1.sample(sample, power);
+    }
+    fn progress(&mut self, t: f64) {
+        self.0.progress(t);
+        self.1.progress(t);
+    }
+}
+
+impl<O: Observer + ?Sized> Observer for &mut O {
+    fn wants_samples(&self) -> bool {
+        (**self).wants_samples()
+    }
+    fn sample(&mut self, sample: &Sample, power: Option<&PowerBalance>) {
+        (**self).sample(sample, power);
+    }
+    fn progress(&mut self, t: f64) {
+        (**self).progress(t);
+    }
+}
+
+/// Records the [`Trace`].
+#[derive(Debug, Default)]
+pub struct TraceRecorder {
+    /// The samples so far.
+    pub trace: Trace,
+}
+
+impl Observer for TraceRecorder {
+    fn wants_samples(&self) -> bool {
+        true
+    }
+    fn sample(&mut self, sample: &Sample, _power: Option<&PowerBalance>) {
+        self.trace.samples.push(sample.clone());
+    }
+}
+
+/// Records the power balance at every output sample (rigid cables).
+#[derive(Debug, Default)]
+pub struct PowerRecorder {
+    /// The balances so far.
+    pub balance: Vec<PowerBalance>,
+}
+
+impl Observer for PowerRecorder {
+    fn wants_samples(&self) -> bool {
+        true
+    }
+    fn sample(&mut self, _sample: &Sample, power: Option<&PowerBalance>) {
+        if let Some(p) = power {
+            self.balance.push(*p);
+        }
+    }
+}
+
+/// Calls a function with the simulated time \[s\] at each output sample (for
+/// progress bars).
+pub struct Progress<F: FnMut(f64)>(pub F);
+
+impl<F: FnMut(f64)> Observer for Progress<F> {
+    fn progress(&mut self, t: f64) {
+        (self.0)(t);
+    }
+}
+
+fn initial_state(model: &Model, plant: Plant, nz: usize) -> Vec<f64> {
+    let n = model.n_cables();
+    let mut y = vec![0.0; plant.dim(n) + nz];
+    match plant {
+        Plant::WinchAngles => y[..n].copy_from_slice(model.theta0.as_slice()),
+        Plant::Carrier => y[..3].copy_from_slice(model.p0.as_slice()),
+        Plant::Elastic(_) => {
+            y[..n].copy_from_slice(model.theta0.as_slice());
+            y[2 * n..2 * n + 3].copy_from_slice(model.p0.as_slice());
+        }
     }
     y
 }
 
-fn new_system(model: &Model) -> Result<System<'_>, SimError> {
-    let nz = model.controller.n_states();
-    if nz > 3 {
+fn new_system(model: &Model) -> Result<ClosedLoop<'_>, SimError> {
+    let n = model.n_cables();
+    let nz = model.controller.n_states(n);
+    let plant = model.plant();
+    plant.check(&model.dynamics)?;
+    let kin = &model.dynamics.kin;
+    if model.theta0.len() != n {
         return Err(SimError::Invalid(format!(
-            "controller has {nz} states; at most 3 are supported"
+            "the model has {n} cables but {} initial winch angles",
+            model.theta0.len()
         )));
     }
-    let kin = &model.dynamics.kin;
-    let st0 = kin.eval_all(&model.theta0).map_err(DynamicsError::from)?;
-    let elastic = match model.cable {
-        CableModel::Rigid => None,
-        CableModel::Elastic(c) => {
-            if model.dynamics.formulation == Formulation::Paper {
-                return Err(SimError::Invalid(
-                    "the literal eq. (41) torque map (formulation `paper`) needs rigid cables; use `exact` or `paper-vw` with elastic cables".into(),
-                ));
-            }
-            Some(c)
-        }
-    };
-    // Elastic cables start pre-stretched by the static tensions (those that are
-    // positive): L0 = (rho + w + lw) / (1 + T+/EA).
-    let mut unstretched = kin.lengths;
-    if let Some(c) = elastic {
+    let st0 = kin.eval_all(model.theta0.as_slice()).map_err(DynamicsError::from)?;
+    // Elastic cables start pre-stretched by the static tensions (those that
+    // are positive): L0 = (rho + w + lw) / (1 + T+/EA).
+    let mut unstretched: Vec<f64> = kin.lengths.iter().copied().collect();
+    if let Plant::Elastic(c) = plant {
         let ts = kin
             .geometry
             .static_tensions(
@@ -1131,80 +1722,74 @@ fn new_system(model: &Model) -> Result<System<'_>, SimError> {
                 model.dynamics.carrier.gravity_m_per_s2,
             )
             .map_err(|e| DynamicsError::Kinematics(e.into()))?;
-        for i in 0..3 {
+        for i in 0..n {
             unstretched[i] = kin.lengths[i] / (1.0 + ts.t[i].max(0.0) / c.ea_n);
         }
     }
-    Ok(System {
+    Ok(ClosedLoop {
         model,
-        elastic,
+        plant,
+        n,
         unstretched,
-        arcs: [st0[0].arc, st0[1].arc, st0[2].arc],
+        arcs: st0.iter().map(|s| s.arc).collect(),
         p_guess: model.p0,
         pdot_guess: Vector3::zeros(),
         t_guess: 0.0,
         st: st0,
-        ref_t: f64::NAN,
-        ref_thetadot: Vector3::zeros(),
-        ref_gap: [false; 3],
-        ref_st: st0,
+        reference: ReferenceSolver::new(model)?,
         nz,
+        ev: Eval::new(n, nz),
+        rho: CableVector::zeros(n),
+        a: CableJacobian::<DOF_3T>::zeros(n),
+        adot: CableVector::zeros(n),
         switches: Vec::new(),
         layer_changes: Vec::new(),
-        crossings: [(usize::MAX, 0, 0.0); 3],
+        crossings: vec![(usize::MAX, 0, 0.0); n],
         work: Stats::default(),
     })
 }
 
-/// Simulate `model`. With `record = false` no trace is kept (the summary is
-/// still complete), so memory does not grow with the run length.
-pub fn run(model: &Model, record: bool) -> RunOutput {
-    run_inner(model, record, None, None, &mut |_| {})
-}
-
-/// [`run`] that reports the simulated time \[s\] reached at each output sample
-/// to `progress` (for progress bars).
-pub fn run_with_progress(model: &Model, record: bool, progress: &mut dyn FnMut(f64)) -> RunOutput {
-    run_inner(model, record, None, None, progress)
-}
-
-/// [`run`] with the reference at the output samples taken from a shared
-/// [`ReferenceSamples`] table, made for a model like this one (see
-/// [`ReferenceSamples::fits`]). A table that does not fit stops the run with
-/// [`SimError::Invalid`] before it starts.
-pub fn run_with_reference(model: &Model, record: bool, reference: &ReferenceSamples) -> RunOutput {
-    run_inner(model, record, None, Some(reference), &mut |_| {})
-}
-
-/// [`run`] that also returns the power balance at every output sample (rigid
-/// cables only; empty for elastic ones).
-pub fn run_with_power(model: &Model) -> (RunOutput, Vec<PowerBalance>) {
-    let mut power = Vec::new();
-    let out = run_inner(model, true, Some(&mut power), None, &mut |_| {});
-    (out, power)
-}
-
-fn run_inner(
-    model: &Model,
-    record: bool,
-    mut power: Option<&mut Vec<PowerBalance>>,
-    shared: Option<&ReferenceSamples>,
-    progress: &mut dyn FnMut(f64),
-) -> RunOutput {
-    let mut trace = Trace::default();
-    if record {
-        let n = (model.t_end_s / model.dt_out_s).ceil() as usize + 2;
-        trace.samples.reserve(n.min(1 << 24));
+/// Simulate `model` and record its trace.
+pub fn run(model: &Model) -> RunOutput {
+    let mut rec = TraceRecorder::default();
+    if let Some(n) = trace_capacity(model) {
+        rec.trace.samples.reserve(n);
     }
-    let mut reducer = Reducer::new();
-    let elastic = matches!(model.cable, CableModel::Elastic(_));
-    let started = match shared {
+    let mut out = run_observed(model, None, &mut rec);
+    out.trace = rec.trace;
+    out
+}
+
+/// Samples a trace of `model` will hold (capped), for reserving memory.
+fn trace_capacity(model: &Model) -> Option<usize> {
+    let n = (model.t_end_s / model.dt_out_s).ceil();
+    n.is_finite().then(|| (n as usize + 2).min(1 << 24))
+}
+
+/// Simulate `model`, reporting to `observer` (for example a
+/// [`TraceRecorder`], a [`PowerRecorder`], a [`Progress`] or `()`; the
+/// returned [`RunOutput::trace`] is empty). With `reference`, the
+/// reference at the output samples is taken from a shared
+/// [`ReferenceSamples`] table made for a model like this one (see
+/// [`ReferenceSamples::fits`]); a table that does not fit stops the run
+/// with [`SimError::Invalid`] before it starts.
+pub fn run_observed(
+    model: &Model,
+    reference: Option<&ReferenceSamples>,
+    observer: &mut dyn Observer,
+) -> RunOutput {
+    let n = model.n_cables();
+    let mut reducer = Reducer::new(n);
+    let plant = model.plant();
+    let elastic = matches!(plant, Plant::Elastic(_));
+    let want_samples = observer.wants_samples();
+    let started = match reference {
         Some(table) if !table.fits(model) => Err(SimError::Invalid(
             "the shared reference table was made for another robot, path or output grid".into(),
         )),
         _ => new_system(model),
     };
-    let table: &[RefPoint] = shared.map_or(&[], |s| &s.points);
+    let table: &[RefPoint] = reference.map_or(&[], |s| &s.points);
     let mut cursor = 0;
     let (result, regions0, (switches, layer_changes), t_reached) = match started {
         Err(e) => (
@@ -1214,13 +1799,13 @@ fn run_inner(
             0.0,
         ),
         Ok(mut sys) => {
-            let regions0: Vec<(Region, f64)> = (0..3)
+            let regions0: Vec<(Region, f64)> = (0..n)
                 .map(|i| {
                     let st = sys.kin().winches[i].eval_on_arc(model.theta0[i], sys.arcs[i]);
                     (st.region, st.r)
                 })
                 .collect();
-            let y0 = initial_state(model, elastic, sys.nz);
+            let y0 = initial_state(model, plant, sys.nz);
             let mut t_last = 0.0;
             let res = integrate(
                 &mut sys,
@@ -1234,25 +1819,19 @@ fn run_inner(
                     while cursor < table.len() && table[cursor].t < t {
                         cursor += 1;
                     }
-                    let mut ev = sys.evaluate(t, y, table.get(cursor))?;
+                    sys.evaluate(t, y, table.get(cursor))?;
                     if !elastic {
-                        ev.residual = bookkeeping_residual(sys, &ev);
+                        sys.ev.residual = bookkeeping_residual(sys);
                     }
-                    reducer.push(t, y, &ev, elastic);
-                    reducer.push_gaps(t, sys.ref_gap, &ev.theta_ref);
-                    if record || power.is_some() {
-                        let s = sample_of(sys, t, y, &ev)?;
-                        if let Some(pw) = power.as_deref_mut() {
-                            if !elastic {
-                                pw.push(power_balance(sys.model, &s, &ev));
-                            }
-                        }
-                        if record {
-                            trace.samples.push(s);
-                        }
+                    reducer.push(t, &sys.ev, elastic);
+                    reducer.push_gaps(t, &sys.reference.gap, &sys.ev.theta_ref);
+                    if want_samples {
+                        let s = sample_of(sys, t)?;
+                        let power = (!elastic).then(|| power_balance(sys.model, &s, &sys.ev));
+                        observer.sample(&s, power.as_ref());
                     }
                     t_last = t;
-                    progress(t);
+                    observer.progress(t);
                     Ok(EventAction::Continue)
                 },
             );
@@ -1301,6 +1880,8 @@ fn run_inner(
     let summary = Summary {
         formulation: model.dynamics.formulation.as_str(),
         cable: model.cable.as_str(),
+        plant: plant.as_str(),
+        n_cables: n,
         completed: error.is_none(),
         error: error.as_ref().map(|e| e.to_string()),
         t_reached_s: t_reached,
@@ -1323,7 +1904,7 @@ fn run_inner(
         stats,
     };
     RunOutput {
-        trace,
+        trace: Trace::default(),
         summary,
         error,
     }
@@ -1334,7 +1915,7 @@ fn power_balance(model: &Model, s: &Sample, ev: &Eval) -> PowerBalance {
     let mut electrical = 0.0;
     let mut losses = 0.0;
     let mut kinetic = 0.0;
-    for i in 0..3 {
+    for i in 0..s.u.len() {
         let pb = d.drives[i].power(s.u[i], s.omega[i], ev.thetaddot[i], ev.m_m[i]);
         electrical += pb.electrical;
         losses += pb.resistive + pb.friction + pb.gear_loss + pb.conversion;

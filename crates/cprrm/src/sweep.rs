@@ -583,10 +583,16 @@ fn run_built(
         }
     };
     let table = shared.and_then(|s| s.acquire(&model));
-    let out = match table.as_deref() {
-        Some(t) if t.fits(&model) => sim::run_with_reference(&model, record, t),
-        _ => sim::run(&model, record),
+    let reference = table.as_deref().filter(|t| t.fits(&model));
+    let mut out = if record {
+        let mut rec = sim::TraceRecorder::default();
+        let mut out = sim::run_observed(&model, reference, &mut rec);
+        out.trace = rec.trace;
+        out
+    } else {
+        sim::run_observed(&model, reference, &mut ())
     };
+    let trace = std::mem::take(&mut out.trace);
     // `regions` is filled once the initial state is set up, i.e. the run
     // started; a failure before that leaves no metrics worth reporting.
     let started = !out.summary.regions.is_empty();
@@ -596,7 +602,7 @@ fn run_built(
         metrics: started.then(|| Metrics::from_summary(&out.summary)),
         error: out.error.as_ref().map(|e| e.to_string()),
     };
-    (row, record.then_some(out.trace))
+    (row, record.then_some(trace))
 }
 
 /// Everything the reference motion in winch coordinates depends on: the box,

@@ -16,8 +16,9 @@
 //! need `T3 = -0.669` N.
 
 use crate::dynamics::{DynamicsError, Formulation};
-use crate::geometry::{Geometry, GeometryError};
-use crate::kinematics::{Kinematics, KinematicsError, WinchStates};
+use crate::geometry::{CableVector, Geometry, GeometryError};
+use crate::kinematics::{Kinematics, KinematicsError};
+use crate::winch::WinchState;
 use crate::sim::Model;
 use crate::trajectory::Reference;
 use nalgebra::Vector3;
@@ -125,21 +126,21 @@ impl GridSpec {
 }
 
 /// The analysis of one carrier position. Index `i` is cable/winch `i+1`.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct PointResult {
     /// Carrier position \[m\].
     pub p: [f64; 3],
     /// Static tensions \[N\] solving `-A^T T = m g e_z` (negative: the cable
     /// would have to push).
-    pub tensions: [f64; 3],
+    pub tensions: Vec<f64>,
     /// `min_i T_i` \[N\].
     pub min_tension_n: f64,
-    /// Whether all three tensions are positive (static feasibility).
+    /// Whether all tensions are positive (static feasibility).
     pub feasible: bool,
     /// Motor voltages \[V\] that hold the carrier at rest, `u_i = S_v,i M_i`;
     /// `None` when the inverse kinematics fails (a drum does not hold, or
     /// has paid out, the cable this point needs).
-    pub hold_voltage_v: Option<[f64; 3]>,
+    pub hold_voltage_v: Option<Vec<f64>>,
     /// `rated - max_i |u_i|` \[V\]; `None` with `hold_voltage_v`.
     pub voltage_margin_v: Option<f64>,
     /// Whether the point can be held: statically feasible, reachable by the
@@ -152,7 +153,8 @@ pub struct PointResult {
 pub struct WorkspaceMap {
     /// The grid.
     pub spec: GridSpec,
-    /// The box that was sampled.
+    /// The frame and the box that was sampled.
+    #[serde(skip)]
     pub geometry: Geometry,
     /// Rated voltage \[V\] the margins refer to.
     pub rated_voltage_v: f64,
@@ -201,7 +203,7 @@ impl Field {
             Field::MinTension => Some(r.min_tension_n),
             Field::Tension(i) => Some(r.tensions[i]),
             Field::VoltageMargin => r.voltage_margin_v,
-            Field::HoldVoltage(i) => r.hold_voltage_v.map(|u| u[i]),
+            Field::HoldVoltage(i) => r.hold_voltage_v.as_ref().map(|u| u[i]),
         }
     }
 }
@@ -333,18 +335,44 @@ fn tensions_for_force(
     geometry: &Geometry,
     p: &Vector3<f64>,
     force: &Vector3<f64>,
-) -> Result<Vector3<f64>, GeometryError> {
-    geometry
-        .jacobian(p)
-        .transpose()
+) -> Result<CableVector, GeometryError> {
+    if geometry.n() != 3 {
+        return least_norm(geometry, p, force);
+    }
+    let (_, a) = geometry.rho_jacobian3(p);
+    a.transpose()
         .lu()
         .solve(&-force)
         .filter(|t| t.iter().all(|v| v.is_finite()))
+        .map(|t| CableVector::from_column_slice(t.as_slice()))
         .ok_or(GeometryError::Singular {
             x: p.x,
             y: p.y,
             z: p.z,
         })
+}
+
+/// `T = -A (A^T A)^-1 F`: the exact solve for 3 cables, the least-norm one
+/// for more.
+fn least_norm(
+    geometry: &Geometry,
+    p: &Vector3<f64>,
+    force: &Vector3<f64>,
+) -> Result<CableVector, GeometryError> {
+    let singular = GeometryError::Singular {
+        x: p.x,
+        y: p.y,
+        z: p.z,
+    };
+    let a = geometry.jacobian(p);
+    let ata: nalgebra::Matrix3<f64> = a.transpose() * &a;
+    let y = ata.lu().solve(&-force).ok_or(singular.clone())?;
+    let t = a * y;
+    if t.iter().all(|v| v.is_finite()) {
+        Ok(t)
+    } else {
+        Err(singular)
+    }
 }
 
 /// Winch load torques [N m] that hold the carrier at rest with tensions `t`.
@@ -357,18 +385,18 @@ fn tensions_for_force(
 fn hold_torques(
     formulation: Formulation,
     kin: &Kinematics,
-    st: &WinchStates,
-    t: &Vector3<f64>,
-) -> Vector3<f64> {
+    st: &[WinchState],
+    t: &CableVector,
+) -> CableVector {
     let arm = match formulation {
-        Formulation::Paper => Vector3::from_fn(|i, _| st[i].r),
-        Formulation::Exact | Formulation::PaperVw => kin.b(st),
+        Formulation::Paper => CableVector::from_fn(st.len(), |i, _| st[i].r),
+        Formulation::Exact | Formulation::PaperVw => kin.b_all(st),
     };
     arm.component_mul(t)
 }
 
 /// Rated voltage minus the largest `|u_i|` \[V\].
-fn margin(model: &Model, u: &[f64; 3]) -> f64 {
+fn margin(model: &Model, u: &[f64]) -> f64 {
     model.rated_voltage_v - u.iter().fold(0.0, |m: f64, v| m.max(v.abs()))
 }
 
@@ -384,17 +412,17 @@ pub fn evaluate(model: &Model, p: &Vector3<f64>) -> Result<PointResult, Workspac
     let feasible = t.iter().all(|&v| v > 0.0);
     let hold_voltage_v = kin
         .ik(p)
-        .and_then(|theta| kin.eval_all(&theta))
+        .and_then(|theta| kin.eval_all(theta.as_slice()))
         .ok()
         .map(|st| {
             let m = hold_torques(dynamics.formulation, kin, &st, &t);
             let c = dynamics.coefficients();
-            [0, 1, 2].map(|i| c[i].s_v * m[i])
+            (0..kin.n()).map(|i| c[i].s_v * m[i]).collect::<Vec<f64>>()
         });
-    let voltage_margin_v = hold_voltage_v.map(|u| margin(model, &u));
+    let voltage_margin_v = hold_voltage_v.as_ref().map(|u| margin(model, u));
     Ok(PointResult {
         p: [p.x, p.y, p.z],
-        tensions: [t[0], t[1], t[2]],
+        tensions: t.iter().copied().collect(),
         min_tension_n,
         feasible,
         hold_voltage_v,
@@ -415,10 +443,11 @@ fn cell_centres(lo: f64, len: f64, n: usize) -> Vec<f64> {
 /// [`WorkspaceMap::points`] is deterministic.
 pub fn map(model: &Model, spec: &GridSpec) -> Result<WorkspaceMap, WorkspaceError> {
     let count = spec.validate()?;
-    let geometry = model.dynamics.kin.geometry;
-    let xs = cell_centres(0.0, geometry.d, spec.nx);
-    let ys = cell_centres(0.0, geometry.s, spec.ny);
-    let zs = cell_centres(-geometry.v, geometry.v, spec.nz);
+    let geometry = model.dynamics.kin.geometry.clone();
+    let (lo, ext) = (geometry.lower(), geometry.extent());
+    let xs = cell_centres(lo.x, ext.x, spec.nx);
+    let ys = cell_centres(lo.y, ext.y, spec.ny);
+    let zs = cell_centres(lo.z, ext.z, spec.nz);
     let points = (0..count)
         .into_par_iter()
         .map(|idx| {
@@ -448,30 +477,31 @@ pub fn map(model: &Model, spec: &GridSpec) -> Result<WorkspaceMap, WorkspaceErro
 
 /// Reference winch motion at one instant: `theta_ref = IK(p_ref)` and its
 /// time derivatives.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct WinchReference {
     /// Winch angles \[rad\].
-    pub theta: Vector3<f64>,
+    pub theta: CableVector,
     /// Winch rates [rad/s]: `thetadot = -diag(1/B) A pdot`.
-    pub thetadot: Vector3<f64>,
+    pub thetadot: CableVector,
     /// Winch accelerations [rad/s^2]: the time derivative of
     /// `A pdot + B thetadot = 0`,
     /// `thetaddot_i = -((A pddot + Adot pdot)_i + B_i' thetadot_i^2) / B_i`.
-    pub thetaddot: Vector3<f64>,
+    pub thetaddot: CableVector,
 }
 
 fn winch_motion(
     kin: &Kinematics,
     r: &Reference,
-) -> Result<(WinchStates, WinchReference), KinematicsError> {
+) -> Result<(Vec<WinchState>, WinchReference), KinematicsError> {
     let theta = kin.ik(&r.p)?;
-    let st = kin.eval_all(&theta)?;
+    let st = kin.eval_all(theta.as_slice())?;
     let thetadot = kin.winch_rates(&r.p, &st, &r.pdot);
     let (_, a, adot_pdot) = kin.geometry.rho_jacobian_curvature(&r.p, &r.pdot);
     let c = a * r.pddot + adot_pdot;
     let acc = kin.accounting;
-    let thetaddot =
-        Vector3::from_fn(|i, _| -(c[i] + st[i].db(acc) * thetadot[i] * thetadot[i]) / st[i].b(acc));
+    let thetaddot = CableVector::from_fn(kin.n(), |i, _| {
+        -(c[i] + st[i].db(acc) * thetadot[i] * thetadot[i]) / st[i].b(acc)
+    });
     Ok((
         st,
         WinchReference {
@@ -490,7 +520,7 @@ pub fn reference_winch_motion(model: &Model, t: f64) -> Result<WinchReference, W
 }
 
 /// One sample of the path analysis. Index `i` is cable/winch `i+1`.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct PathSample {
     /// Path fraction in [0, 1] (distance travelled / path length).
     pub f: f64,
@@ -500,15 +530,15 @@ pub struct PathSample {
     pub p: [f64; 3],
     /// Tensions \[N\]: static, or with the reference acceleration in dynamic
     /// mode.
-    pub tensions: [f64; 3],
+    pub tensions: Vec<f64>,
     /// `min_i T_i` \[N\].
     pub min_tension_n: f64,
-    /// Whether all three tensions are positive.
+    /// Whether all tensions are positive.
     pub feasible: bool,
     /// Motor voltages \[V\]: the hold voltage at rest (static mode) or the
     /// feed-forward voltage of eq. (42) along the reference (dynamic mode).
     /// `None` when the inverse kinematics fails.
-    pub voltage: Option<[f64; 3]>,
+    pub voltage: Option<Vec<f64>>,
 }
 
 /// A stretch of the path on which some tension is not positive.
@@ -551,7 +581,7 @@ fn path_tensions(
     model: &Model,
     r: &Reference,
     dynamic: bool,
-) -> Result<Vector3<f64>, GeometryError> {
+) -> Result<CableVector, GeometryError> {
     let mut force = gravity_force(model);
     if dynamic {
         force += model.dynamics.carrier.mass_kg * r.pddot;
@@ -573,14 +603,25 @@ fn path_sample(
         Err(_) => None,
         Ok((st, w)) => {
             let c = dynamics.coefficients();
+            let n = kin.n();
             if dynamic {
-                let m = dynamics.reference_torques(t, &r.p, &r.pdot, &r.pddot, &st, &w.thetadot)?;
-                Some([0, 1, 2].map(|i| {
-                    c[i].g_v * w.thetaddot[i] + c[i].l_v * w.thetadot[i] + c[i].s_v * m[i]
-                }))
+                let m: Vec<f64> = if n == 3 {
+                    let td = Vector3::new(w.thetadot[0], w.thetadot[1], w.thetadot[2]);
+                    let m = dynamics.reference_torques(t, &r.p, &r.pdot, &r.pddot, &st, &td)?;
+                    m.iter().copied().collect()
+                } else {
+                    // Virtual work with the least-norm tensions: M = B T.
+                    let acc = kin.accounting;
+                    (0..n).map(|i| st[i].b(acc) * tension[i]).collect()
+                };
+                Some(
+                    (0..n)
+                        .map(|i| c[i].g_v * w.thetaddot[i] + c[i].l_v * w.thetadot[i] + c[i].s_v * m[i])
+                        .collect(),
+                )
             } else {
                 let m = hold_torques(dynamics.formulation, kin, &st, &tension);
-                Some([0, 1, 2].map(|i| c[i].s_v * m[i]))
+                Some((0..n).map(|i| c[i].s_v * m[i]).collect())
             }
         }
     };
@@ -588,7 +629,7 @@ fn path_sample(
         f,
         t,
         p: [r.p.x, r.p.y, r.p.z],
-        tensions: [tension[0], tension[1], tension[2]],
+        tensions: tension.iter().copied().collect(),
         min_tension_n: tension.min(),
         feasible: tension.iter().all(|&v| v > 0.0),
         voltage,
@@ -691,7 +732,7 @@ pub fn path_feasibility(
             locate(end)?
         };
         let stretch = &samples[first..=end];
-        let cables = (0..3)
+        let cables = (0..model.n_cables())
             .filter(|&i| stretch.iter().any(|s| s.tensions[i] <= 0.0))
             .map(|i| i + 1)
             .collect();

@@ -35,6 +35,24 @@ pub const MAX_SAMPLES: usize = 1_000_000;
 pub const GRID_HEADER: &str =
     "x,y,z,T1,T2,T3,min_tension,feasible,u1_hold,u2_hold,u3_hold,voltage_margin,holdable";
 
+/// [`GRID_HEADER`] for a robot of `n` cables (`T1..Tn`, `u1_hold..un_hold`).
+pub fn grid_header(n: usize) -> String {
+    let t: Vec<String> = (1..=n).map(|i| format!("T{i}")).collect();
+    let u: Vec<String> = (1..=n).map(|i| format!("u{i}_hold")).collect();
+    format!(
+        "x,y,z,{},min_tension,feasible,{},voltage_margin,holdable",
+        t.join(","),
+        u.join(",")
+    )
+}
+
+/// [`PATH_HEADER`] for a robot of `n` cables.
+pub fn path_header(n: usize) -> String {
+    let t: Vec<String> = (1..=n).map(|i| format!("T{i}")).collect();
+    let u: Vec<String> = (1..=n).map(|i| format!("u{i}")).collect();
+    format!("f,t,x,y,z,{},min_tension,feasible,{}", t.join(","), u.join(","))
+}
+
 /// Header of `path.csv` and `path_dynamic.csv`.
 pub const PATH_HEADER: &str = "f,t,x,y,z,T1,T2,T3,min_tension,feasible,u1,u2,u3";
 
@@ -297,18 +315,18 @@ fn push_opt(line: &mut String, v: Option<f64>) {
 
 fn grid_csv(w: &WorkspaceMap) -> String {
     let mut s = String::with_capacity(160 * (w.points.len() + 1));
-    s.push_str(GRID_HEADER);
+    let n = w.points.first().map_or(3, |r| r.tensions.len());
+    s.push_str(&grid_header(n));
     s.push('\n');
     for r in &w.points {
         let [x, y, z] = r.p;
-        let [t1, t2, t3] = r.tensions;
-        let _ = write!(
-            s,
-            "{x},{y},{z},{t1},{t2},{t3},{},{}",
-            r.min_tension_n, r.feasible
-        );
-        for i in 0..3 {
-            push_opt(&mut s, r.hold_voltage_v.map(|u| u[i]));
+        let _ = write!(s, "{x},{y},{z}");
+        for t in &r.tensions {
+            let _ = write!(s, ",{t}");
+        }
+        let _ = write!(s, ",{},{}", r.min_tension_n, r.feasible);
+        for i in 0..n {
+            push_opt(&mut s, r.hold_voltage_v.as_ref().map(|u| u[i]));
         }
         push_opt(&mut s, r.voltage_margin_v);
         let _ = writeln!(s, ",{}", r.holdable);
@@ -318,18 +336,18 @@ fn grid_csv(w: &WorkspaceMap) -> String {
 
 fn path_csv(samples: &[PathSample]) -> String {
     let mut s = String::with_capacity(200 * (samples.len() + 1));
-    s.push_str(PATH_HEADER);
+    let n = samples.first().map_or(3, |r| r.tensions.len());
+    s.push_str(&path_header(n));
     s.push('\n');
     for r in samples {
         let [x, y, z] = r.p;
-        let [t1, t2, t3] = r.tensions;
-        let _ = write!(
-            s,
-            "{},{},{x},{y},{z},{t1},{t2},{t3},{},{}",
-            r.f, r.t, r.min_tension_n, r.feasible
-        );
-        for i in 0..3 {
-            push_opt(&mut s, r.voltage.map(|u| u[i]));
+        let _ = write!(s, "{},{},{x},{y},{z}", r.f, r.t);
+        for t in &r.tensions {
+            let _ = write!(s, ",{t}");
+        }
+        let _ = write!(s, ",{},{}", r.min_tension_n, r.feasible);
+        for i in 0..n {
+            push_opt(&mut s, r.voltage.as_ref().map(|u| u[i]));
         }
         s.push('\n');
     }
@@ -406,8 +424,8 @@ fn max_voltage(report: &PathReport) -> Option<(f64, usize, &PathSample)> {
     report
         .samples
         .iter()
-        .filter_map(|s| s.voltage.map(|u| (s, u)))
-        .flat_map(|(s, u)| (0..3).map(move |i| (u[i].abs(), i + 1, s)))
+        .filter_map(|s| s.voltage.as_ref().map(|u| (s, u)))
+        .flat_map(|(s, u)| u.iter().enumerate().map(move |(i, v)| (v.abs(), i + 1, s)))
         .max_by(|a, b| a.0.total_cmp(&b.0))
 }
 
@@ -466,9 +484,9 @@ fn summary_text(
     w: &WorkspaceMap,
     stat: &PathReport,
     dynm: Option<&PathReport>,
-    start_tensions: &[f64; 3],
+    start_tensions: &[f64],
 ) -> String {
-    let g = &w.geometry;
+    let ext = w.geometry.extent();
     let s = &w.spec;
     let p0 = stat.samples[0].p;
     let mut out = String::new();
@@ -480,9 +498,9 @@ fn summary_text(
         s.ny,
         s.nz,
         w.points.len(),
-        g.d,
-        g.s,
-        g.v
+        ext.x,
+        ext.y,
+        ext.z
     );
     let _ = writeln!(
         out,
@@ -510,8 +528,15 @@ fn summary_text(
     );
     let _ = writeln!(
         out,
-        "path start ({}, {}, {}) m: static T = ({:.4}, {:.4}, {:.4}) N",
-        p0[0], p0[1], p0[2], start_tensions[0], start_tensions[1], start_tensions[2]
+        "path start ({}, {}, {}) m: static T = ({}) N",
+        p0[0],
+        p0[1],
+        p0[2],
+        start_tensions
+            .iter()
+            .map(|t| format!("{t:.4}"))
+            .collect::<Vec<_>>()
+            .join(", ")
     );
     path_words(&mut out, "path", stat, w.rated_voltage_v, "hold voltage");
     if let Some(d) = dynm {
@@ -572,11 +597,11 @@ fn summary_json(
     w: &WorkspaceMap,
     stat: &PathReport,
     dynm: Option<&PathReport>,
-    start_tensions: &[f64; 3],
+    start_tensions: &[f64],
     figures: &[Figure],
     dir: &Path,
 ) -> Value {
-    let g = &w.geometry;
+    let ext = w.geometry.extent();
     let rel = |p: &Path| {
         p.strip_prefix(dir)
             .unwrap_or(p)
@@ -600,7 +625,7 @@ fn summary_json(
             "y_m": [w.ys[0], w.ys[w.ys.len() - 1]],
             "z_m": [w.zs[0], w.zs[w.zs.len() - 1]],
         },
-        "box_m": [g.d, g.s, g.v],
+        "box_m": [ext.x, ext.y, ext.z],
         "rated_voltage_v": w.rated_voltage_v,
         "feasible_fraction": w.feasible_fraction,
         "holdable_fraction": w.holdable_fraction,
@@ -798,7 +823,7 @@ fn write_figures(
     let first = stat.samples[0].p;
     let last = stat.samples[stat.samples.len() - 1].p;
     let z_mid = 0.5 * (first[2] + last[2]);
-    let half_s = 0.5 * w.geometry.s;
+    let half_s = w.geometry.lower().y + 0.5 * w.geometry.extent().y;
 
     let mut jobs = Vec::new();
     for (stem, what, z) in [
