@@ -3,14 +3,17 @@
 //! - `winch/two_cylinder_eval`: one winch evaluation on a `smvar` arc;
 //! - `fk/newton`: forward kinematics from a cold guess;
 //! - `sim/paper_case`: the whole 6.3 s case study (`exact`, `rigid`, the 1 ms
-//!   trace), from the embedded scenario, as `cprrm simulate` runs it.
+//!   trace), from the embedded scenario, as `cprrm simulate` runs it;
+//! - `tension/closed_form_4`, `tension/optimal_4`: the closed form (Pott 2009)
+//!   and the QP nearest to `f_m` for a point mass under four cables.
 
 use std::hint::black_box;
 
 use cprrm::scenario::Scenario;
+use cprrm::tension::{self, CableJacobian, Objective, TensionLimits};
 use cprrm::winch::{TwoCylinderWinch, Winch};
 use criterion::{criterion_group, criterion_main, Criterion};
-use nalgebra::Vector3;
+use nalgebra::{SVector, Vector3};
 
 fn winch_eval(c: &mut Criterion) {
     let w = TwoCylinderWinch::paper_default();
@@ -45,5 +48,36 @@ fn paper_case(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, winch_eval, fk_newton, paper_case);
+fn tension_4(c: &mut Criterion) {
+    // A 2 kg point mass off-centre under the corners of a 1 m x 0.8 m square.
+    let p = Vector3::new(0.2, -0.1, -0.6);
+    let rows: Vec<_> = [(0.0, 0.0), (1.0, 0.0), (1.0, 0.8), (0.0, 0.8)]
+        .iter()
+        .map(|&(x, y)| {
+            let e = (p - Vector3::new(x - 0.5, y - 0.4, 0.0)).normalize();
+            e.transpose()
+        })
+        .collect();
+    let a = CableJacobian::<3>::from_rows(&rows);
+    let w = SVector::<f64, 3>::new(0.0, 0.0, 2.0 * 9.81);
+    let limits = TensionLimits::uniform(4, 1.0, 40.0).expect("valid limits");
+    let objective = Objective::default();
+    assert!(
+        tension::optimal(&a, &w, &limits, &objective)
+            .expect("solves")
+            .feasible
+    );
+    let mut g = c.benchmark_group("tension");
+    g.bench_function("closed_form_4", |b| {
+        b.iter(|| tension::closed_form(black_box(&a), black_box(&w), &limits).expect("full rank"))
+    });
+    g.bench_function("optimal_4", |b| {
+        b.iter(|| {
+            tension::optimal(black_box(&a), black_box(&w), &limits, &objective).expect("solves")
+        })
+    });
+    g.finish();
+}
+
+criterion_group!(benches, winch_eval, fk_newton, paper_case, tension_4);
 criterion_main!(benches);

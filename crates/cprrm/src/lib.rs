@@ -14,6 +14,7 @@
 //! | [`kinematics`] | IK, FK, `J_M` (eq. 32), `E` (eq. 31), the `exact` and `paper` accountings |
 //! | [`actuator`] | DC motor + gear: the `G_v`, `L_v`, `S_v` of eq. (42) |
 //! | [`dynamics`] | torque maps (eq. 41, virtual work), tensions, rigid and elastic forward dynamics |
+//! | [`tension`] | tension distribution for `n` cables and `k` DOF: unique, closed forms (Pott 2009, 2014), QP/LP optimum |
 //! | [`trajectory`] | straight line with a trapezoidal speed profile |
 //! | [`control`] | the [`control::Controller`] trait and the paper's [`control::Pid`] |
 //! | [`integrate`] | RK4 and adaptive Dormand-Prince 5(4) with dense output and events |
@@ -57,6 +58,7 @@ pub mod kinematics;
 pub mod scenario;
 pub mod sim;
 pub mod sweep;
+pub mod tension;
 pub mod trajectory;
 pub mod winch;
 pub mod workspace;
