@@ -134,10 +134,14 @@ u1,u2,u3,i1,i2,i3,M1,M2,M3,M1_ref,M2_ref,M3_ref,T1,T2,T3,\
 R1,R2,R3,dR1,dR2,dR3,lw1,lw2,lw3,dlw1,dlw2,dlw3,gamma1,gamma2,gamma3,\
 region1,region2,region3";
 
-/// The trace as CSV text, with the [`TRACE_HEADER`] columns (SI units; floats in shortest round-trip form).
+/// The trace as CSV text, with the library's columns
+/// ([`Trace::column_names`]; for 3 cables the [`TRACE_HEADER`]), SI units;
+/// floats in shortest round-trip form.
 pub fn trace_csv(trace: &Trace) -> String {
-    let mut s = String::with_capacity(64 + trace.samples.len() * 1100);
-    s.push_str(TRACE_HEADER);
+    let n = trace.n_cables();
+    let mut s = String::with_capacity(64 + trace.samples.len() * (260 + 280 * n));
+    let header: Vec<String> = Trace::column_names(n).into_iter().map(|(name, _)| name).collect();
+    s.push_str(&header.join(","));
     s.push('\n');
     let mut buf = ryu::Buffer::new();
     // Shortest round-trip form (ryu), as std's `Display` gives, but faster;

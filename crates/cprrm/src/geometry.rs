@@ -520,7 +520,7 @@ mod tests {
         // written out by hand from the corner coordinates.
         let (d, s) = (0.5, 0.44);
         let g = Geometry::cprrm(d, s, 0.5).unwrap();
-        let (x, y, z) = (0.13, 0.29, -0.21);
+        let (x, y, z): (f64, f64, f64) = (0.13, 0.29, -0.21);
         let k = (x * x + y * y + z * z).sqrt();
         let n = (x * x + (s - y) * (s - y) + z * z).sqrt();
         let h = ((d - x) * (d - x) + y * y + z * z).sqrt();

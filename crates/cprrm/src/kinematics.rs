@@ -413,25 +413,25 @@ mod tests {
     use crate::winch::{MultiLayerDrum, SingleLayerDrum, TwoCylinderWinch};
     use proptest::prelude::*;
 
-    fn kin_with(acc: Accounting, wound: [f64; 3]) -> (Kinematics, Vector3<f64>) {
+    fn kin_with(acc: Accounting, wound: [f64; 3]) -> (Kinematics, CableVector) {
         let w: Arc<dyn Winch> = Arc::new(TwoCylinderWinch::paper_default());
         Kinematics::calibrate(
             Geometry::default(),
-            [w.clone(), w.clone(), w],
+            vec![w.clone(), w.clone(), w],
             acc,
             &Vector3::new(0.1, 0.1, -0.3),
-            wound,
+            &wound,
         )
         .unwrap()
     }
 
     /// The case-study calibration.
-    fn paper_kin(acc: Accounting) -> (Kinematics, Vector3<f64>) {
+    fn paper_kin(acc: Accounting) -> (Kinematics, CableVector) {
         kin_with(acc, [0.256180, 0.241903, 0.241903])
     }
 
     /// Enough cable on every drum to reach the whole box interior.
-    fn roomy_kin(acc: Accounting) -> (Kinematics, Vector3<f64>) {
+    fn roomy_kin(acc: Accounting) -> (Kinematics, CableVector) {
         kin_with(acc, [1.0, 1.0, 1.0])
     }
 
@@ -443,7 +443,7 @@ mod tests {
     fn calibration_reproduces_the_start() {
         for acc in accs() {
             let (k, th0) = paper_kin(acc);
-            let p = k.fk(&th0, &Vector3::new(0.25, 0.22, -0.25)).unwrap();
+            let p = k.fk(th0.as_slice(), &Vector3::new(0.25, 0.22, -0.25)).unwrap();
             assert!((p - Vector3::new(0.1, 0.1, -0.3)).norm() < 1e-12);
             let st = k.eval(0, th0[0]).unwrap();
             assert!(
@@ -457,8 +457,8 @@ mod tests {
     fn fk_outside_box_is_an_error() {
         let (k, th0) = paper_kin(Accounting::Exact);
         // Pay out a lot of cable on all winches: the carrier drops below the box.
-        let th = th0 - Vector3::new(12.0, 12.0, 12.0);
-        let e = k.fk(&th, &Vector3::new(0.1, 0.1, -0.3)).unwrap_err();
+        let th = &th0 - CableVector::from_element(3, 12.0);
+        let e = k.fk(th.as_slice(), &Vector3::new(0.1, 0.1, -0.3)).unwrap_err();
         assert!(matches!(e, KinematicsError::OutsideBox { .. }), "{e}");
         assert!(k.ik(&Vector3::new(0.7, 0.1, -0.3)).is_err());
     }
@@ -471,7 +471,7 @@ mod tests {
                 let p = Vector3::new(x, y, z);
                 prop_assert!(k.geometry.contains(&p));
                 let th = k.ik(&p).unwrap();
-                let back = k.fk(&th, &Vector3::new(0.25, 0.22, -0.25)).unwrap();
+                let back = k.fk(th.as_slice(), &Vector3::new(0.25, 0.22, -0.25)).unwrap();
                 prop_assert!((back - p).norm() < 1e-10, "{:?}: FK(IK(p)) = {:?}", acc, back);
                 let th2 = k.ik(&back).unwrap();
                 prop_assert!((th2 - th).amax() < 1e-10, "IK(FK(theta))");
@@ -484,7 +484,7 @@ mod tests {
             for acc in accs() {
                 let (k, _) = roomy_kin(acc);
                 let th = k.ik(&p).unwrap();
-                let st = k.eval_all(&th).unwrap();
+                let st = k.eval_all(th.as_slice()).unwrap();
                 let h = 1e-7;
                 // Skip points within h of a junction, where the derivative is one-sided.
                 let near = (0..3).any(|i| {
@@ -511,6 +511,8 @@ mod tests {
                 // Eq. (33): thetadot = -J_M pdot - E for the rates of winch_rates().
                 let pdot = Vector3::new(0.03, -0.02, 0.05);
                 let td = k.winch_rates(&p, &st, &pdot);
+                prop_assert_eq!(td.len(), 3);
+                let td = Vector3::new(td[0], td[1], td[2]);
                 let e = k.e_vec(&st, &td);
                 let rhs = -jm * pdot - e;
                 match acc {
@@ -532,15 +534,15 @@ mod tests {
         for w in [ml, sl] {
             let (k, th0) = Kinematics::calibrate(
                 Geometry::default(),
-                [w.clone(), w.clone(), w],
+                vec![w.clone(), w.clone(), w],
                 Accounting::Exact,
                 &Vector3::new(0.1, 0.1, -0.3),
-                [0.256180, 0.241903, 0.241903],
+                &[0.256180, 0.241903, 0.241903],
             )
             .unwrap();
             let p = Vector3::new(0.3, 0.2, -0.2);
             let th = k.ik(&p).unwrap();
-            assert!((k.fk(&th, &Vector3::new(0.1, 0.1, -0.3)).unwrap() - p).norm() < 1e-10);
+            assert!((k.fk(th.as_slice(), &Vector3::new(0.1, 0.1, -0.3)).unwrap() - p).norm() < 1e-10);
             assert!(th0.iter().all(|t| *t > 0.0));
         }
     }

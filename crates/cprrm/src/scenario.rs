@@ -1759,19 +1759,21 @@ mod tests {
         let w: Arc<dyn Winch> = Arc::new(TwoCylinderWinch::paper_default());
         let (kin, theta0) = Kinematics::calibrate(
             Geometry::default(),
-            [w.clone(), w.clone(), w],
+            vec![w.clone(), w.clone(), w],
             Accounting::Exact,
             &Vector3::new(0.1, 0.1, -0.3),
-            PAPER_INITIAL_WOUND_M,
+            &PAPER_INITIAL_WOUND_M,
         )
         .unwrap();
         assert_eq!(model.theta0, theta0);
         assert_eq!(model.dynamics.kin.lengths, kin.lengths);
         // The clamp is the rated 12 V.
-        let out = model
+        let mut out = crate::control::ControlOutput::new(3, model.controller.n_states(3));
+        model
             .controller
-            .output(&Vector3::repeat(1e3), &Vector3::zeros(), &[0.0; 3]);
-        assert_eq!(out.u, Vector3::repeat(12.0));
+            .output(&[1e3; 3], &[0.0; 3], &vec![0.0; out.dz.len()], &mut out);
+        assert_eq!(out.u, vec![12.0; 3]);
+        assert_eq!(out.saturated, vec![true; 3]);
     }
 
     #[test]
@@ -1818,7 +1820,7 @@ mod tests {
             ("simulation.duration_s", "0.05"),
             ("simulation.output_interval_s", "0.01"),
         ]);
-        let out = crate::sim::run(&s.build().unwrap(), true);
+        let out = crate::sim::run(&s.build().unwrap());
         assert!(out.error.is_none(), "{:?}", out.error);
         assert_eq!(out.trace.samples.len(), 6);
     }

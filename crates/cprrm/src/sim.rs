@@ -1954,22 +1954,23 @@ pub(crate) mod tests {
         let p0 = Vector3::new(0.1, 0.1, -0.3);
         let (kin, theta0) = Kinematics::calibrate(
             Geometry::default(),
-            [w.clone(), w.clone(), w],
+            vec![w.clone(), w.clone(), w],
             formulation.accounting(),
             &p0,
-            [0.256180, 0.241903, 0.241903],
+            &[0.256180, 0.241903, 0.241903],
         )
         .unwrap();
         let dynamics = Dynamics::new(
             kin,
             Carrier::default(),
-            [Drive::default(); 3],
+            vec![Drive::default(); 3],
             formulation,
             LiteralMap::default(),
         );
         Model {
             dynamics,
             cable,
+            rigid_state: RigidState::Auto,
             trajectory: Arc::new(StraightLine::paper()),
             controller: Arc::new(Pid::default()),
             p0,
@@ -1989,13 +1990,39 @@ pub(crate) mod tests {
         })
     }
 
+    /// A run that records no trace.
+    pub(crate) fn run_untraced(model: &Model) -> RunOutput {
+        run_observed(model, None, &mut ())
+    }
+
+    /// A run on a shared reference table, with or without its trace.
+    fn run_with_reference(model: &Model, record: bool, table: &ReferenceSamples) -> RunOutput {
+        if record {
+            let mut rec = TraceRecorder::default();
+            let mut out = run_observed(model, Some(table), &mut rec);
+            assert!(out.trace.samples.is_empty(), "run_observed returns no trace");
+            out.trace = rec.trace;
+            out
+        } else {
+            run_observed(model, Some(table), &mut ())
+        }
+    }
+
+    /// A run with its trace and the power balance at every sample.
+    fn run_with_power(model: &Model) -> (RunOutput, Vec<PowerBalance>) {
+        let mut obs = (TraceRecorder::default(), PowerRecorder::default());
+        let mut out = run_observed(model, None, &mut obs);
+        out.trace = obs.0.trace;
+        (out, obs.1.balance)
+    }
+
     fn with_winches(mut m: Model, w: Arc<dyn Winch>) -> Model {
         let (kin, theta0) = Kinematics::calibrate(
-            m.dynamics.kin.geometry,
-            [w.clone(), w.clone(), w],
+            m.dynamics.kin.geometry.clone(),
+            vec![w.clone(), w.clone(), w],
             m.dynamics.formulation.accounting(),
             &m.p0,
-            [0.256180, 0.241903, 0.241903],
+            &[0.256180, 0.241903, 0.241903],
         )
         .unwrap();
         m.dynamics = Dynamics::new(
@@ -2012,7 +2039,7 @@ pub(crate) mod tests {
     #[test]
     fn case_study_facts() {
         let m = paper_model(Formulation::Exact, CableModel::Rigid, dp(1e-8));
-        let out = run(&m, true);
+        let out = run(&m);
         assert!(out.error.is_none(), "{:?}", out.error);
         let s = &out.summary;
         // On the two-cylinder winch every arc change is a region switch, and
@@ -2060,17 +2087,22 @@ pub(crate) mod tests {
     #[test]
     fn default_tolerance_matches_a_tight_run() {
         // The scenario default (rtol 1e-5, atol 1e-7) against rtol 1e-11.
-        let default = run(&crate::scenario::Scenario::paper().build().unwrap(), true);
-        let tight = run(
-            &paper_model(Formulation::Exact, CableModel::Rigid, dp(1e-11)),
-            true,
-        );
+        let default = run(&crate::scenario::Scenario::paper().build().unwrap());
+        let tight = run(&paper_model(
+            Formulation::Exact,
+            CableModel::Rigid,
+            dp(1e-11),
+        ));
         assert_eq!(default.trace.samples.len(), tight.trace.samples.len());
         let mut worst_p = 0.0f64;
         let mut worst_u = 0.0f64;
         for (a, b) in default.trace.samples.iter().zip(&tight.trace.samples) {
+            assert_eq!(a.u.len(), 3);
+            assert_eq!(b.u.len(), 3);
             worst_p = worst_p.max((Vector3::from(a.p) - Vector3::from(b.p)).amax());
-            worst_u = worst_u.max((Vector3::from(a.u) - Vector3::from(b.u)).amax());
+            for (ua, ub) in a.u.iter().zip(&b.u) {
+                worst_u = worst_u.max((ua - ub).abs());
+            }
         }
         assert!(
             worst_p < 1e-8 && worst_u < 1e-4,
@@ -2081,7 +2113,7 @@ pub(crate) mod tests {
     #[test]
     fn rigid_exact_keeps_the_cable_length_bookkeeping() {
         let m = paper_model(Formulation::Exact, CableModel::Rigid, dp(1e-8));
-        let out = run(&m, true);
+        let out = run(&m);
         assert!(out.error.is_none());
         assert!(
             out.summary.max_constraint_residual_m < 1e-9,
@@ -2154,7 +2186,7 @@ pub(crate) mod tests {
         let table = ReferenceSamples::new(&m).unwrap();
         assert_eq!(table.len(), 2001, "t = 0 and every 1 ms to 2 s");
         assert!(table.fits(&m));
-        let a = run(&m, true);
+        let a = run(&m);
         let b = run_with_reference(&m, true, &table);
         assert!(
             a.error.is_none() && b.error.is_none(),
@@ -2163,20 +2195,24 @@ pub(crate) mod tests {
             b.error
         );
         assert_eq!(a.trace.samples.len(), b.trace.samples.len());
-        let max_diff = |f: &dyn Fn(&Sample) -> [f64; 3]| {
+        let max_diff = |f: &dyn Fn(&Sample) -> Vec<f64>| {
             a.trace
                 .samples
                 .iter()
                 .zip(&b.trace.samples)
-                .flat_map(|(x, y)| (0..3).map(move |i| (f(x)[i] - f(y)[i]).abs()))
+                .flat_map(|(x, y)| {
+                    let (fx, fy) = (f(x), f(y));
+                    assert_eq!((fx.len(), fy.len()), (3, 3));
+                    (0..3).map(move |i| (fx[i] - fy[i]).abs())
+                })
                 .fold(0.0, f64::max)
         };
         // Same Newton solutions, reached from other warm starts: round-off.
-        assert!(max_diff(&|s| s.theta_ref) < 1e-13, "theta_ref");
-        assert!(max_diff(&|s| s.omega_ref) < 1e-11, "omega_ref");
-        assert!(max_diff(&|s| s.p) < 1e-12, "p");
-        assert!(max_diff(&|s| s.u) < 1e-9, "u");
-        assert!(max_diff(&|s| s.tension) < 1e-9, "tension");
+        assert!(max_diff(&|s| s.theta_ref.clone()) < 1e-13, "theta_ref");
+        assert!(max_diff(&|s| s.omega_ref.clone()) < 1e-11, "omega_ref");
+        assert!(max_diff(&|s| s.p.to_vec()) < 1e-12, "p");
+        assert!(max_diff(&|s| s.u.clone()) < 1e-9, "u");
+        assert!(max_diff(&|s| s.tension.clone()) < 1e-9, "tension");
 
         // The samples really come from the table: a tampered entry shows.
         let mut tampered = table.clone();
@@ -2240,7 +2276,7 @@ pub(crate) mod tests {
         let last = table.points.last().unwrap();
         assert!(last.p.y <= 0.44 && last.p.y > 0.43, "{:?}", last.p);
         // The run reports the box error itself, as without a table.
-        let a = run(&m, false);
+        let a = run_untraced(&m);
         let b = run_with_reference(&m, false, &table);
         assert_eq!(
             a.error.as_ref().map(|e| e.to_string()),
@@ -2255,11 +2291,11 @@ pub(crate) mod tests {
         reference.t_end_s = 1.5;
         reference.dt_out_s = 0.5;
         let end = |m: &Model| {
-            let out = run(m, true);
+            let out = run(m);
             assert!(out.error.is_none(), "{:?}", out.error);
             let x = out.trace.samples.last().unwrap();
             assert!((x.t - 1.5).abs() < 1e-12);
-            [x.theta, x.omega].concat()
+            [&x.theta[..], &x.omega[..]].concat()
         };
         let y_ref = end(&reference);
         let err = |h: f64| {
@@ -2288,7 +2324,7 @@ pub(crate) mod tests {
             paper_model(Formulation::Exact, CableModel::Rigid, dp(1e-6)),
             w,
         );
-        let out = run(&m, true);
+        let out = run(&m);
         assert!(out.error.is_none(), "{:?}", out.error);
         let s = &out.summary;
         assert_eq!(s.region_switches, 0, "one region: con");
@@ -2327,7 +2363,7 @@ pub(crate) mod tests {
             paper_model(Formulation::PaperVw, CableModel::Rigid, dp(1e-5)),
             w.clone(),
         );
-        let out = run(&m, true);
+        let out = run(&m);
         assert!(out.error.is_none(), "{:?}", out.error);
         let s = &out.summary;
         assert!(s.reference_gaps.len() >= 3, "{:?}", s.reference_gaps);
@@ -2378,7 +2414,7 @@ pub(crate) mod tests {
             paper_model(Formulation::PaperVw, cable, dp(1e-5)),
             w.clone(),
         );
-        let out = run(&m, false);
+        let out = run_untraced(&m);
         match &out.error {
             Some(SimError::Dynamics(DynamicsError::Chattering {
                 winch,
@@ -2400,7 +2436,7 @@ pub(crate) mod tests {
         assert!(msg.contains("chatters across the drum junction"), "{msg}");
         // The same drum with exact accounting runs through.
         let m = with_winches(paper_model(Formulation::Exact, cable, dp(1e-5)), w);
-        let out = run(&m, false);
+        let out = run_untraced(&m);
         assert!(out.error.is_none(), "{:?}", out.error);
     }
 
@@ -2413,7 +2449,7 @@ pub(crate) mod tests {
             .map(|&f| {
                 let mut m = with_winches(paper_model(f, CableModel::Rigid, dp(1e-10)), w.clone());
                 m.t_end_s = 3.0;
-                let out = run(&m, true);
+                let out = run(&m);
                 assert!(out.error.is_none(), "{f:?}: {:?}", out.error);
                 out.trace
             })
@@ -2442,7 +2478,7 @@ pub(crate) mod tests {
         let w: Arc<dyn Winch> = Arc::new(TwoCylinderWinch::paper_default());
         rigid = with_winches(rigid, w);
         rigid.t_end_s = 3.0;
-        let r = run(&rigid, true);
+        let r = run(&rigid);
         assert!(r.error.is_none(), "{:?}", r.error);
         assert!(
             r.summary.tension_intervals.is_empty(),
@@ -2455,7 +2491,7 @@ pub(crate) mod tests {
                 ea_n: ea,
                 damping_time_s: 1e-3,
             });
-            let e = run(&m, true);
+            let e = run(&m);
             assert!(e.error.is_none(), "EA {ea}: {:?}", e.error);
             assert!(e.summary.tension_intervals.is_empty(), "EA {ea}: no slack");
             let err = r
@@ -2477,7 +2513,7 @@ pub(crate) mod tests {
     #[test]
     fn paper_formulation_stops_at_the_singularity_with_a_partial_trace() {
         let m = paper_model(Formulation::Paper, CableModel::Rigid, dp(1e-8));
-        let out = run(&m, true);
+        let out = run(&m);
         let Some(SimError::Dynamics(DynamicsError::SingularTorqueMap { t, cond })) = out.error
         else {
             panic!("expected the singularity, got {:?}", out.error)
@@ -2519,7 +2555,7 @@ pub(crate) mod tests {
             )
             .unwrap(),
         );
-        let out = run(&m, true);
+        let out = run(&m);
         let msg = out.error.expect("must fail").to_string();
         assert!(msg.contains("outside the workspace box"), "{msg}");
         assert!(!out.summary.completed);
@@ -2531,11 +2567,11 @@ pub(crate) mod tests {
         // Little cable on drum 1; a move away from its hanging point needs more.
         let w: Arc<dyn Winch> = Arc::new(TwoCylinderWinch::paper_default());
         let (kin, theta0) = Kinematics::calibrate(
-            m.dynamics.kin.geometry,
-            [w.clone(), w.clone(), w],
+            m.dynamics.kin.geometry.clone(),
+            vec![w.clone(), w.clone(), w],
             Accounting::Exact,
             &m.p0,
-            [0.02, 0.241903, 0.241903],
+            &[0.02, 0.241903, 0.241903],
         )
         .unwrap();
         m.dynamics = Dynamics::new(
@@ -2546,76 +2582,8 @@ pub(crate) mod tests {
             m.dynamics.literal,
         );
         m.theta0 = theta0;
-        let out = run(&m, true);
+        let out = run(&m);
         let msg = out.error.expect("must fail").to_string();
         assert!(msg.contains("winch 1") && msg.contains("unwound"), "{msg}");
-    }
-}
-
-#[cfg(test)]
-mod timing_probe {
-    use super::tests::*;
-    use super::*;
-    #[test]
-    #[ignore]
-    fn probe() {
-        for rtol in [1e-6, 1e-7, 1e-8, 1e-9] {
-            let m = paper_model(Formulation::Exact, CableModel::Rigid, dp(rtol));
-            let t0 = std::time::Instant::now();
-            let out = run(&m, true);
-            let el = t0.elapsed();
-            let last = out.trace.samples.last().unwrap();
-            println!(
-                "rtol {rtol:e}: {:?} {:?} p_end {:?} err {:?}",
-                el,
-                out.summary.stats,
-                last.p,
-                out.error.map(|e| e.to_string())
-            );
-        }
-        for cm in [1e2, 3e2, 1e3, 1e4, 1e5] {
-            for src in [
-                crate::dynamics::PdSource::Actual,
-                crate::dynamics::PdSource::Reference,
-            ] {
-                let mut m = paper_model(Formulation::Paper, CableModel::Rigid, dp(1e-7));
-                m.dynamics.literal.cond_max = cm;
-                m.dynamics.literal.pd_source = src;
-                let out = run(&m, true);
-                println!(
-                    "cond_max {cm:e} {src:?}: err {:?} maxcond {:.3e} t {}",
-                    out.error.map(|e| e.to_string()),
-                    out.summary.max_torque_map_cond,
-                    out.summary.t_reached_s
-                );
-            }
-        }
-        for f in [Formulation::PaperVw, Formulation::Paper] {
-            let m = paper_model(f, CableModel::Rigid, dp(1e-8));
-            let out = run(&m, true);
-            println!(
-                "{f:?}: err {:?} switches {:?}",
-                out.error.map(|e| e.to_string()),
-                out.summary.regions[0]
-            );
-        }
-        let mut m = paper_model(Formulation::Paper, CableModel::Rigid, dp(1e-8));
-        m.dynamics.literal.pd_source = crate::dynamics::PdSource::Reference;
-        let out = run(&m, true);
-        println!("paper ref: err {:?}", out.error.map(|e| e.to_string()));
-        let m = paper_model(
-            Formulation::Exact,
-            CableModel::Elastic(Default::default()),
-            dp(1e-8),
-        );
-        let t0 = std::time::Instant::now();
-        let out = run(&m, true);
-        println!(
-            "elastic: {:?} err {:?} {:?} {:?}",
-            t0.elapsed(),
-            out.error.map(|e| e.to_string()),
-            out.summary.stats,
-            out.summary.tension_intervals
-        );
     }
 }

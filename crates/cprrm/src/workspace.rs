@@ -818,7 +818,7 @@ mod tests {
         assert_eq!(rep.samples.last().unwrap().f, 1.0);
     }
 
-    fn traj_tensions(m: &Model, t: f64, dynamic: bool) -> Vector3<f64> {
+    fn traj_tensions(m: &Model, t: f64, dynamic: bool) -> CableVector {
         path_tensions(m, &m.trajectory.eval(t), dynamic).unwrap()
     }
 
@@ -891,12 +891,12 @@ mod tests {
         let w = map(&m, &spec).unwrap();
         assert_eq!(w.points.len(), 5 * 7 * 9);
         assert_eq!((w.xs.len(), w.ys.len(), w.zs.len()), (5, 7, 9));
-        let g = w.geometry;
+        let [d, s, v] = w.geometry.cprrm_box().expect("the paper's frame");
         // Cell centres: half a cell from every face and from z = 0.
-        assert!((w.xs[0] - g.d / 10.0).abs() < 1e-15 && (w.xs[4] - 0.9 * g.d).abs() < 1e-15);
-        assert!((w.ys[0] - g.s / 14.0).abs() < 1e-15);
-        assert!((w.zs[0] + g.v * (1.0 - 1.0 / 18.0)).abs() < 1e-15);
-        assert!((w.zs[8] + g.v / 18.0).abs() < 1e-15);
+        assert!((w.xs[0] - d / 10.0).abs() < 1e-15 && (w.xs[4] - 0.9 * d).abs() < 1e-15);
+        assert!((w.ys[0] - s / 14.0).abs() < 1e-15);
+        assert!((w.zs[0] + v * (1.0 - 1.0 / 18.0)).abs() < 1e-15);
+        assert!((w.zs[8] + v / 18.0).abs() < 1e-15);
         for iz in 0..9 {
             for iy in 0..7 {
                 for ix in 0..5 {
@@ -935,7 +935,7 @@ mod tests {
         );
         assert!((u[0] - 2.358).abs() < 1e-3);
         let kin = &m.dynamics.kin;
-        let st = kin.eval_all(&kin.ik(&start()).unwrap()).unwrap();
+        let st = kin.eval_all(kin.ik(&start()).unwrap().as_slice()).unwrap();
         for i in 0..3 {
             assert!((u[i] - s_v * st[i].r * r.tensions[i]).abs() < 1e-12);
         }
@@ -955,11 +955,11 @@ mod tests {
         let p = Vector3::new(0.25, 0.22, -0.2);
         let r = evaluate(&m, &p).unwrap();
         let kin = &m.dynamics.kin;
-        let st = kin.eval_all(&kin.ik(&p).unwrap()).unwrap();
+        let st = kin.eval_all(kin.ik(&p).unwrap().as_slice()).unwrap();
         let s_v = m.dynamics.coefficients()[0].s_v;
         for (i, w) in st.iter().enumerate() {
             let b = w.r + w.theta * w.dr + w.dlw;
-            assert!((r.hold_voltage_v.unwrap()[i] - s_v * b * r.tensions[i]).abs() < 1e-12);
+            assert!((r.hold_voltage_v.as_ref().unwrap()[i] - s_v * b * r.tensions[i]).abs() < 1e-12);
         }
     }
 
@@ -982,14 +982,14 @@ mod tests {
                     "precondition: no junction near t = {t}"
                 );
             }
-            let fd_td = (wp.thetadot - wm.thetadot) / (2.0 * h);
-            let fd_th = (wp.theta - wm.theta) / (2.0 * h);
+            let fd_td = (&wp.thetadot - &wm.thetadot) / (2.0 * h);
+            let fd_th = (&wp.theta - &wm.theta) / (2.0 * h);
             assert!(
-                (fd_td - w.thetaddot).amax() < 1e-6,
+                (&fd_td - &w.thetaddot).amax() < 1e-6,
                 "t = {t}: {fd_td} vs {}",
                 w.thetaddot
             );
-            assert!((fd_th - w.thetadot).amax() < 1e-6);
+            assert!((&fd_th - &w.thetadot).amax() < 1e-6);
             assert!(
                 w.thetaddot.amax() > 1e-3,
                 "precondition: a non-trivial acceleration"
@@ -1027,7 +1027,7 @@ mod tests {
             let tension = traj_tensions(&m, t, true);
             let a = m.dynamics.kin.geometry.jacobian(&r.p);
             let lhs = 0.319 * r.pddot;
-            let rhs = -a.transpose() * tension - Vector3::new(0.0, 0.0, 0.319 * 9.81);
+            let rhs = -a.transpose() * &tension - Vector3::new(0.0, 0.0, 0.319 * 9.81);
             assert!(
                 r.pddot.norm() > 0.05,
                 "precondition: accelerating at t = {t}"
@@ -1040,12 +1040,12 @@ mod tests {
         let c = m.dynamics.coefficients();
         let w = reference_winch_motion(&m, s.t).unwrap();
         let kin = &m.dynamics.kin;
-        let st = kin.eval_all(&w.theta).unwrap();
+        let st = kin.eval_all(w.theta.as_slice()).unwrap();
         for i in 0..3 {
             let u = c[i].g_v * w.thetaddot[i]
                 + c[i].l_v * w.thetadot[i]
                 + c[i].s_v * st[i].r * s.tensions[i];
-            assert!((s.voltage.unwrap()[i] - u).abs() < 1e-9);
+            assert!((s.voltage.as_ref().unwrap()[i] - u).abs() < 1e-9);
         }
         // The initial infeasible stretch ends in the cruise, so at the same point.
         assert_eq!(dynm.infeasible.len(), 1);
