@@ -271,9 +271,10 @@ fn run_with_bar(model: &sim::Model, label: &str) -> RunOutput {
             bar.set_position((t * 1e3) as u64);
         }
     });
-    let mut observer = (sim::TraceRecorder::default(), progress);
+    // The recorder last, so that it keeps the samples without a copy.
+    let mut observer = (progress, sim::TraceRecorder::default());
     let mut out = sim::run_observed(model, None, &mut observer);
-    out.trace = std::mem::take(&mut observer.0.trace);
+    out.trace = std::mem::take(&mut observer.1.trace);
     bar.finish_and_clear();
     out
 }

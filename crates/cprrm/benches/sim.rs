@@ -30,7 +30,7 @@ fn fk_newton(c: &mut Criterion) {
     let theta = kin.ik(&Vector3::new(0.3, 0.25, -0.2)).expect("inside");
     let guess = Vector3::new(0.25, 0.22, -0.25);
     c.bench_function("fk/newton", |b| {
-        b.iter(|| kin.fk(black_box(&theta), &guess).expect("converges"))
+        b.iter(|| kin.fk(black_box(theta.as_slice()), &guess).expect("converges"))
     });
 }
 
@@ -40,7 +40,7 @@ fn paper_case(c: &mut Criterion) {
     g.sample_size(20);
     g.bench_function("paper_case", |b| {
         b.iter(|| {
-            let out = cprrm::sim::run(black_box(&model), true);
+            let out = cprrm::sim::run(black_box(&model));
             assert!(out.error.is_none());
             out.trace.samples.len()
         })

@@ -9,7 +9,11 @@ use cprrm::scenario::Scenario;
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let record = !std::env::args().any(|a| a == "--no-trace");
     let model = Scenario::paper().build()?;
-    let out = cprrm::sim::run(&model, record);
+    let out = if record {
+        cprrm::sim::run(&model)
+    } else {
+        cprrm::sim::run_observed(&model, None, &mut ())
+    };
     println!("{}", out.summary);
     println!("samples recorded: {}", out.trace.samples.len());
     match out.error {

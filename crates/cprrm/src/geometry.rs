@@ -133,6 +133,11 @@ impl Route {
 #[derive(Debug, Clone, PartialEq)]
 pub struct Geometry {
     routes: Vec<Route>,
+    /// The segments `(cable, anchor, attachment)` of all routes, flattened
+    /// for the hot loops.
+    segments: Vec<(usize, Vector3<f64>, Vector3<f64>)>,
+    /// Whether any attachment is off the carrier point.
+    attached: bool,
     /// Lower corner of the workspace box \[m\].
     lower: Vector3<f64>,
     /// Upper corner of the workspace box \[m\]; the platform must stay
@@ -171,12 +176,15 @@ impl Geometry {
             }
         }
         let h = Self::box_corners(d, s);
+        let routes = vec![
+            Route::ring(h[0], h[1]),
+            Route::to_point(h[2]),
+            Route::to_point(h[3]),
+        ];
         Ok(Self {
-            routes: vec![
-                Route::ring(h[0], h[1]),
-                Route::to_point(h[2]),
-                Route::to_point(h[3]),
-            ],
+            segments: Self::flatten(&routes),
+            attached: routes.iter().any(|r| r.attachment_m != Vector3::zeros()),
+            routes,
             lower: Vector3::new(0.0, 0.0, -v),
             upper: Vector3::new(d, s, 0.0),
             cprrm: Some([d, s, v]),
@@ -231,11 +239,21 @@ impl Geometry {
             });
         }
         Ok(Self {
+            segments: Self::flatten(&routes),
+            attached: routes.iter().any(|r| r.attachment_m != Vector3::zeros()),
             routes,
             lower,
             upper,
             cprrm: None,
         })
+    }
+
+    fn flatten(routes: &[Route]) -> Vec<(usize, Vector3<f64>, Vector3<f64>)> {
+        routes
+            .iter()
+            .enumerate()
+            .flat_map(|(i, r)| r.anchors().map(move |a| (i, a, r.attachment_m)))
+            .collect()
     }
 
     fn box_corners(d: f64, s: f64) -> [Vector3<f64>; 4] {
@@ -313,19 +331,29 @@ impl Geometry {
     {
         rho.fill(0.0);
         a.fill(0.0);
-        adot_pdot.fill(0.0);
-        let v2 = pdot.map_or(0.0, |v| v.norm_squared());
-        for (i, route) in self.routes.iter().enumerate() {
-            let point = p + route.attachment_m;
-            for anchor in route.anchors() {
-                let d = point - anchor;
-                let l = d.norm();
-                let e = d / l;
-                rho[i] += l;
-                for c in 0..3 {
-                    a[(i, c)] += e[c];
+        match pdot {
+            None => {
+                for &(i, anchor, b) in &self.segments {
+                    let d = if self.attached { (p + b) - anchor } else { p - anchor };
+                    let l = d.norm();
+                    let e = d / l;
+                    rho[i] += l;
+                    for c in 0..3 {
+                        a[(i, c)] += e[c];
+                    }
                 }
-                if let Some(v) = pdot {
+            }
+            Some(v) => {
+                adot_pdot.fill(0.0);
+                let v2 = v.norm_squared();
+                for &(i, anchor, b) in &self.segments {
+                    let d = if self.attached { (p + b) - anchor } else { p - anchor };
+                    let l = d.norm();
+                    let e = d / l;
+                    rho[i] += l;
+                    for c in 0..3 {
+                        a[(i, c)] += e[c];
+                    }
                     let ev = e.dot(v);
                     adot_pdot[i] += (v2 - ev * ev) / l;
                 }
@@ -381,6 +409,26 @@ impl Geometry {
         self.accumulate(p, Some(pdot), rho, a, adot_pdot);
     }
 
+    /// `rho` and `A` into caller-owned buffers of `n` rows (no allocation).
+    pub fn rho_jacobian_into(
+        &self,
+        p: &Vector3<f64>,
+        rho: &mut CableVector,
+        a: &mut CableJacobian<DOF_3T>,
+    ) {
+        rho.fill(0.0);
+        a.fill(0.0);
+        for &(i, anchor, b) in &self.segments {
+            let d = (p + b) - anchor;
+            let l = d.norm();
+            let e = d / l;
+            rho[i] += l;
+            for c in 0..3 {
+                a[(i, c)] += e[c];
+            }
+        }
+    }
+
     /// `Adot pdot` [m/s^2].
     pub fn adot_pdot(&self, p: &Vector3<f64>, pdot: &Vector3<f64>) -> CableVector {
         self.rho_jacobian_curvature(p, pdot).2
@@ -393,10 +441,31 @@ impl Geometry {
     /// If the robot does not have exactly 3 cables (programmer error).
     pub fn rho_jacobian3(&self, p: &Vector3<f64>) -> (Vector3<f64>, Matrix3<f64>) {
         assert_eq!(self.n(), 3, "rho_jacobian3 needs a 3-cable robot");
+        if let Some([d, s, _]) = self.cprrm {
+            return Self::cprrm_rho_jacobian(d, s, p);
+        }
         let mut rho = Vector3::zeros();
         let mut a = Matrix3::zeros();
         let mut c = Vector3::zeros();
         self.accumulate(p, None, &mut rho, &mut a, &mut c);
+        (rho, a)
+    }
+
+    /// The CPRRM's four segments unrolled (the hot loop of the paper's
+    /// case study): the same numbers as the general accumulation.
+    fn cprrm_rho_jacobian(d: f64, s: f64, p: &Vector3<f64>) -> (Vector3<f64>, Matrix3<f64>) {
+        let h = Self::box_corners(d, s);
+        let mut rho = Vector3::zeros();
+        let mut a = Matrix3::zeros();
+        for (i, anchor) in [(0, h[0]), (0, h[1]), (1, h[2]), (2, h[3])] {
+            let dd = p - anchor;
+            let l = dd.norm();
+            let e = dd / l;
+            rho[i] += l;
+            for c in 0..3 {
+                a[(i, c)] += e[c];
+            }
+        }
         (rho, a)
     }
 

@@ -31,7 +31,7 @@
 //!
 //! // The paper's Section 4 case study, from the embedded scenario.
 //! let model = Scenario::paper().build()?;
-//! let out = cprrm::sim::run(&model, true);
+//! let out = cprrm::sim::run(&model);
 //! assert!(out.error.is_none());
 //!
 //! let s = &out.summary;

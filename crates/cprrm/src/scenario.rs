@@ -699,6 +699,12 @@ impl Scenario {
         })?;
         if path.head == "winch" || path.head == "cable" {
             let what = path.head.as_str();
+            let noun = |count: usize| match (what, count) {
+                ("winch", 1) => "winch",
+                ("winch", _) => "winches",
+                (_, 1) => "cable",
+                _ => "cables",
+            };
             let Some(toml::Value::Array(items)) = root.get_mut(what) else {
                 return Err(invalid(
                     key,
@@ -709,7 +715,7 @@ impl Scenario {
             if path.rest.is_empty() {
                 return Err(invalid(
                     key,
-                    format!("names a {what}, not a key; use e.g. {what}[2].{ex} or {what}.{ex} (all {what}s)",
+                    format!("names a {what}, not a key; use e.g. {what}[2].{ex} or {what}.{ex} (all {})", noun(2),
                         ex = if what == "winch" { "r0_m" } else { "initial_wound_m" }),
                 ));
             }
@@ -720,7 +726,7 @@ impl Scenario {
                     return Err(invalid(
                         key,
                         format!(
-                            "addresses {what} {i}, but {what} numbers are 1-based, 1 to {n} (the scenario has {n} {what}s)"
+                            "addresses {what} {i}, but {what} numbers are 1-based, 1 to {n} (the scenario has {n} {})", noun(n)
                         ),
                     ))
                 }

@@ -825,6 +825,11 @@ pub struct ReferenceSolver {
     thetadot: Vec<f64>,
     /// Per winch: the reference at `t` lies in a jump of `w + lw`.
     gap: Vec<bool>,
+    /// Buffers for `rho(p_ref)` and `A(p_ref)` (robots of other than 3
+    /// cables; 3-cable robots use fixed-size ones).
+    rho: CableVector,
+    a: CableJacobian<DOF_3T>,
+    ap: Vec<f64>,
 }
 
 impl ReferenceSolver {
@@ -838,6 +843,9 @@ impl ReferenceSolver {
             st: st0,
             thetadot: vec![0.0; n],
             gap: vec![false; n],
+            rho: CableVector::zeros(n),
+            a: CableJacobian::<DOF_3T>::zeros(n),
+            ap: vec![0.0; n],
         })
     }
 
@@ -880,10 +888,24 @@ impl ReferenceSolver {
         self.t = f64::NAN;
         let kin = &model.dynamics.kin;
         kin.check_box(p_ref)?;
-        let (rho, a) = kin.geometry.rho_jacobian(p_ref);
+        let n = kin.n();
+        if n == 3 {
+            // Fixed-size types for the 3-cable robots (the same numbers).
+            let (rho, a) = kin.geometry.rho_jacobian3(p_ref);
+            let ap = a * pdot_ref;
+            for i in 0..3 {
+                self.rho[i] = rho[i];
+                self.ap[i] = ap[i];
+            }
+        } else {
+            kin.geometry.rho_jacobian_into(p_ref, &mut self.rho, &mut self.a);
+            for i in 0..n {
+                self.ap[i] = (0..3).map(|c| self.a[(i, c)] * pdot_ref[c]).sum();
+            }
+        }
         let acc = kin.accounting;
-        for i in 0..kin.n() {
-            let target = kin.lengths[i] - rho[i];
+        for i in 0..n {
+            let target = kin.lengths[i] - self.rho[i];
             let w = &kin.winches[i];
             let guess = &self.st[i];
             let arc = guess.arc;
@@ -914,13 +936,12 @@ impl ReferenceSolver {
             self.st[i] = st;
             self.gap[i] = gap;
         }
-        let ap = &a * pdot_ref;
-        for i in 0..kin.n() {
+        for i in 0..n {
             // The angle holds at a junction inside a jump: its rate is zero.
             self.thetadot[i] = if self.gap[i] {
                 0.0
             } else {
-                -ap[i] / self.st[i].b(acc)
+                -self.ap[i] / self.st[i].b(acc)
             };
         }
         self.t = t;
@@ -1497,6 +1518,14 @@ impl Reducer {
 /// sample keeps the cable-length bookkeeping.
 fn bookkeeping_residual(sys: &ClosedLoop) -> f64 {
     let kin = sys.kin();
+    let residual = |rho: &[f64]| {
+        (0..sys.n)
+            .map(|i| (rho[i] + sys.st[i].taken_up(kin.accounting) - kin.lengths[i]).abs())
+            .fold(0.0, f64::max)
+    };
+    if sys.n == 3 {
+        return residual(kin.geometry.rho_jacobian3(&sys.ev.p).0.as_slice());
+    }
     let rho = kin.geometry.rho(&sys.ev.p);
     (0..sys.n)
         .map(|i| (rho[i] + sys.st[i].taken_up(kin.accounting) - kin.lengths[i]).abs())
@@ -1607,6 +1636,13 @@ pub trait Observer {
     /// for elastic cables, whose stored elastic energy it does not count).
     fn sample(&mut self, _sample: &Sample, _power: Option<&PowerBalance>) {}
 
+    /// [`Observer::sample`] with the sample given away (the trace recorder
+    /// keeps it without a copy). The default lends it to
+    /// [`Observer::sample`].
+    fn sample_owned(&mut self, sample: Sample, power: Option<&PowerBalance>) {
+        self.sample(&sample, power);
+    }
+
     /// The simulated time \[s\] reached at each output sample.
     fn progress(&mut self, _t: f64) {}
 }
@@ -1621,6 +1657,13 @@ impl<A: Observer, B: Observer> Observer for (A, B) {
         self.0.sample(sample, power);
         self.1.sample(sample, power);
     }
+    fn sample_owned(&mut self, sample: Sample, power: Option<&PowerBalance>) {
+        // The second observer gets the sample itself: put a recorder last.
+        if self.0.wants_samples() {
+            self.0.sample(&sample, power);
+        }
+        self.1.sample_owned(sample, power);
+    }
     fn progress(&mut self, t: f64) {
         self.0.progress(t);
         self.1.progress(t);
@@ -1633,6 +1676,9 @@ impl<O: Observer + ?Sized> Observer for &mut O {
     }
     fn sample(&mut self, sample: &Sample, power: Option<&PowerBalance>) {
         (**self).sample(sample, power);
+    }
+    fn sample_owned(&mut self, sample: Sample, power: Option<&PowerBalance>) {
+        (**self).sample_owned(sample, power);
     }
     fn progress(&mut self, t: f64) {
         (**self).progress(t);
@@ -1652,6 +1698,9 @@ impl Observer for TraceRecorder {
     }
     fn sample(&mut self, sample: &Sample, _power: Option<&PowerBalance>) {
         self.trace.samples.push(sample.clone());
+    }
+    fn sample_owned(&mut self, sample: Sample, _power: Option<&PowerBalance>) {
+        self.trace.samples.push(sample);
     }
 }
 
@@ -1828,7 +1877,7 @@ pub fn run_observed(
                     if want_samples {
                         let s = sample_of(sys, t)?;
                         let power = (!elastic).then(|| power_balance(sys.model, &s, &sys.ev));
-                        observer.sample(&s, power.as_ref());
+                        observer.sample_owned(s, power.as_ref());
                     }
                     t_last = t;
                     observer.progress(t);
