@@ -650,7 +650,14 @@ fn run_jobs(runs: &[Run], sketch: &RobotSketch) -> Result<Vec<Job>> {
     }
     let x_range = padded_range(t0, t1, 0.0);
     let n = first.trace.n_cables();
-    let cables = |sym: &str| Names::Cables("").list(n).iter().map(|i| format!("{sym}{i}")).collect::<Vec<_>>().join(", ");
+    let cables = |sym: &str| {
+        Names::Cables("")
+            .list(n)
+            .iter()
+            .map(|i| format!("{sym}{i}"))
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
     let panels = |panels: Vec<Panel>| {
         Chart::Panels(PanelChart {
             x_label: "t [s]".to_string(),

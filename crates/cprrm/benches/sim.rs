@@ -30,7 +30,10 @@ fn fk_newton(c: &mut Criterion) {
     let theta = kin.ik(&Vector3::new(0.3, 0.25, -0.2)).expect("inside");
     let guess = Vector3::new(0.25, 0.22, -0.25);
     c.bench_function("fk/newton", |b| {
-        b.iter(|| kin.fk(black_box(theta.as_slice()), &guess).expect("converges"))
+        b.iter(|| {
+            kin.fk(black_box(theta.as_slice()), &guess)
+                .expect("converges")
+        })
     });
 }
 

@@ -3,8 +3,8 @@
 //!
 //! A [`Geometry`] is a list of [`Route`]s plus the box the platform may move
 //! in. A route leaves its winch's guide pulley at the frame anchor `a_i` and
-//! runs to the platform attachment `b_i`. A *ring* route (the CPRRM's cable
-//! 1) runs `a_i -> ring -> a_i'` and ends fixed at `a_i'`, so one tension
+//! runs to the platform attachment `b_i`. A *ring* route (cable 1 of the
+//! CPRRM) runs `a_i -> ring -> a_i'` and ends fixed at `a_i'`, so one tension
 //! acts along both segments and the free length is their sum.
 //!
 //! [`Geometry::cprrm`] builds the paper's robot: the origin at an upper corner
@@ -19,9 +19,7 @@
 //! gives the same numbers in fixed-size types, for the hot loops of the
 //! winch-angle plant.
 
-use nalgebra::{
-    Const, DVector, Dim, Dyn, Matrix, Matrix3, OMatrix, StorageMut, Vector3, U1, U3,
-};
+use nalgebra::{Const, DVector, Dim, Dyn, Matrix, Matrix3, OMatrix, StorageMut, Vector3, U1, U3};
 
 /// Standard gravity [m/s^2] used by the paper's case study.
 pub const STANDARD_GRAVITY: f64 = 9.81;
@@ -231,7 +229,8 @@ impl Geometry {
                 }
             }
         }
-        let ok = (0..3).all(|c| lower[c].is_finite() && upper[c].is_finite() && lower[c] < upper[c]);
+        let ok =
+            (0..3).all(|c| lower[c].is_finite() && upper[c].is_finite() && lower[c] < upper[c]);
         if !ok {
             return Err(GeometryError::EmptyBounds {
                 lower: lower.into(),
@@ -334,7 +333,11 @@ impl Geometry {
         match pdot {
             None => {
                 for &(i, anchor, b) in &self.segments {
-                    let d = if self.attached { (p + b) - anchor } else { p - anchor };
+                    let d = if self.attached {
+                        (p + b) - anchor
+                    } else {
+                        p - anchor
+                    };
                     let l = d.norm();
                     let e = d / l;
                     rho[i] += l;
@@ -347,7 +350,11 @@ impl Geometry {
                 adot_pdot.fill(0.0);
                 let v2 = v.norm_squared();
                 for &(i, anchor, b) in &self.segments {
-                    let d = if self.attached { (p + b) - anchor } else { p - anchor };
+                    let d = if self.attached {
+                        (p + b) - anchor
+                    } else {
+                        p - anchor
+                    };
                     let l = d.norm();
                     let e = d / l;
                     rho[i] += l;
@@ -536,11 +543,13 @@ impl Geometry {
     /// (a zero-length segment, where `A` is undefined). Returns the cable
     /// number (1-based).
     pub fn degenerate_cable_at(&self, p: &Vector3<f64>) -> Option<usize> {
-        self.routes.iter().position(|r| {
-            let point = p + r.attachment_m;
-            r.anchors().any(|a| (point - a).norm() < 1e-9)
-        })
-        .map(|i| i + 1)
+        self.routes
+            .iter()
+            .position(|r| {
+                let point = p + r.attachment_m;
+                r.anchors().any(|a| (point - a).norm() < 1e-9)
+            })
+            .map(|i| i + 1)
     }
 }
 
@@ -636,9 +645,16 @@ mod tests {
             .iter()
             .map(|&(x, y)| Route::to_point(Vector3::new(x, y, 0.0)))
             .collect();
-        let g = Geometry::general(routes, Vector3::new(-1.0, -1.0, -2.0), Vector3::new(1.0, 1.0, 0.0), 3)
+        let g = Geometry::general(
+            routes,
+            Vector3::new(-1.0, -1.0, -2.0),
+            Vector3::new(1.0, 1.0, 0.0),
+            3,
+        )
+        .unwrap();
+        let st = g
+            .static_tensions(&Vector3::new(0.0, 0.0, -1.0), 1.0, 9.81)
             .unwrap();
-        let st = g.static_tensions(&Vector3::new(0.0, 0.0, -1.0), 1.0, 9.81).unwrap();
         let want = 9.81 * 3f64.sqrt() / 4.0;
         for t in st.t.iter() {
             assert!((t - want).abs() < 1e-12, "{t} vs {want}");

@@ -27,7 +27,10 @@ pub enum KinematicsError {
     #[error(transparent)]
     Geometry(#[from] GeometryError),
     /// A point is outside the workspace box.
-    #[error("carrier position ({x:.4}, {y:.4}, {z:.4}) m is outside the workspace box {}", box_text(lower, upper))]
+    #[error(
+        "carrier position ({x:.4}, {y:.4}, {z:.4}) m is outside the workspace box {}",
+        box_text(lower, upper)
+    )]
     OutsideBox {
         /// Position \[m\].
         x: f64,
@@ -55,7 +58,10 @@ fn box_text(lower: &[f64; 3], upper: &[f64; 3]) -> String {
     if lower[0] == 0.0 && lower[1] == 0.0 && upper[2] == 0.0 {
         format!("{} x {} x {} m", upper[0], upper[1], -lower[2])
     } else {
-        format!("[{}, {}] x [{}, {}] x [{}, {}] m", lower[0], upper[0], lower[1], upper[1], lower[2], upper[2])
+        format!(
+            "[{}, {}] x [{}, {}] x [{}, {}] m",
+            lower[0], upper[0], lower[1], upper[1], lower[2], upper[2]
+        )
     }
 }
 
@@ -191,13 +197,15 @@ impl Kinematics {
         st: &[WinchState],
         guess: &Vector3<f64>,
     ) -> Result<Vector3<f64>, KinematicsError> {
-        let target: CableVector =
-            CableVector::from_fn(self.n(), |i, _| self.lengths[i] - st[i].taken_up(self.accounting));
+        let target: CableVector = CableVector::from_fn(self.n(), |i, _| {
+            self.lengths[i] - st[i].taken_up(self.accounting)
+        });
         if self.n() == 3 {
             let t3 = Vector3::new(target[0], target[1], target[2]);
             self.fk_lengths_jacobian(&t3, guess).map(|(p, _)| p)
         } else {
-            self.fk_lengths_least_squares(&target, guess).map(|(p, _)| p)
+            self.fk_lengths_least_squares(&target, guess)
+                .map(|(p, _)| p)
         }
     }
 
@@ -443,7 +451,9 @@ mod tests {
     fn calibration_reproduces_the_start() {
         for acc in accs() {
             let (k, th0) = paper_kin(acc);
-            let p = k.fk(th0.as_slice(), &Vector3::new(0.25, 0.22, -0.25)).unwrap();
+            let p = k
+                .fk(th0.as_slice(), &Vector3::new(0.25, 0.22, -0.25))
+                .unwrap();
             assert!((p - Vector3::new(0.1, 0.1, -0.3)).norm() < 1e-12);
             let st = k.eval(0, th0[0]).unwrap();
             assert!(
@@ -458,7 +468,9 @@ mod tests {
         let (k, th0) = paper_kin(Accounting::Exact);
         // Pay out a lot of cable on all winches: the carrier drops below the box.
         let th = &th0 - CableVector::from_element(3, 12.0);
-        let e = k.fk(th.as_slice(), &Vector3::new(0.1, 0.1, -0.3)).unwrap_err();
+        let e = k
+            .fk(th.as_slice(), &Vector3::new(0.1, 0.1, -0.3))
+            .unwrap_err();
         assert!(matches!(e, KinematicsError::OutsideBox { .. }), "{e}");
         assert!(k.ik(&Vector3::new(0.7, 0.1, -0.3)).is_err());
     }
@@ -542,7 +554,9 @@ mod tests {
             .unwrap();
             let p = Vector3::new(0.3, 0.2, -0.2);
             let th = k.ik(&p).unwrap();
-            assert!((k.fk(th.as_slice(), &Vector3::new(0.1, 0.1, -0.3)).unwrap() - p).norm() < 1e-10);
+            assert!(
+                (k.fk(th.as_slice(), &Vector3::new(0.1, 0.1, -0.3)).unwrap() - p).norm() < 1e-10
+            );
             assert!(th0.iter().all(|t| *t > 0.0));
         }
     }

@@ -33,9 +33,9 @@ use crate::dynamics::{
     CableModel, Carrier, Dynamics, ElasticCable, Formulation, LiteralMap, PdSource,
 };
 use crate::geometry::{Geometry, Route, DOF_3T};
-use crate::sim::RigidState;
 use crate::integrate::{DpOptions, Method};
 use crate::kinematics::{Kinematics, KinematicsError};
+use crate::sim::RigidState;
 use crate::sim::{Model, Sample};
 use crate::trajectory::{StraightLine, TrajectoryError};
 use crate::winch::{MultiLayerDrum, SingleLayerDrum, TwoCylinderWinch, Winch, WinchError};
@@ -257,7 +257,9 @@ pub struct WorkspaceSection {
 
 impl Default for WorkspaceSection {
     fn default() -> Self {
-        let [d, s, v] = Geometry::default().cprrm_box().expect("the default is the CPRRM");
+        let [d, s, v] = Geometry::default()
+            .cprrm_box()
+            .expect("the default is the CPRRM");
         Self {
             d_m: d,
             s_m: s,
@@ -604,7 +606,11 @@ impl Scenario {
                 "--preset",
                 format!(
                     "`{name}` is not a preset; the presets are {}",
-                    PRESETS.iter().map(|(n, _)| *n).collect::<Vec<_>>().join(", ")
+                    PRESETS
+                        .iter()
+                        .map(|(n, _)| *n)
+                        .collect::<Vec<_>>()
+                        .join(", ")
                 ),
             )
         })?;
@@ -790,7 +796,9 @@ impl KeyPath {
             None => (first.to_string(), None),
             Some((name, idx)) => {
                 if name != "winch" && name != "cable" {
-                    return Err(bad("indexing `[n]` is only supported as winch[n] and cable[n]"));
+                    return Err(bad(
+                        "indexing `[n]` is only supported as winch[n] and cable[n]",
+                    ));
                 }
                 let n = idx
                     .strip_suffix(']')
@@ -1169,7 +1177,12 @@ impl Scenario {
         let w = &self.winch[self.winch_table(i)];
         let n = self.winch_table(i) + 1;
         let key = |k: &str| {
-            if k == "initial_wound_m" && self.cable.get(i).is_some_and(|c| c.initial_wound_m.is_some()) {
+            if k == "initial_wound_m"
+                && self
+                    .cable
+                    .get(i)
+                    .is_some_and(|c| c.initial_wound_m.is_some())
+            {
                 format!("cable[{}].{k}", i + 1)
             } else {
                 format!("winch[{n}].{k}")
@@ -1251,9 +1264,12 @@ impl Scenario {
         let mut routes = Vec::with_capacity(self.cable.len());
         for (i, c) in self.cable.iter().enumerate() {
             let key = |k: &str| format!("cable[{}].{k}", i + 1);
-            let anchor = c
-                .anchor_m
-                .ok_or_else(|| invalid(key("anchor_m"), "is required (the frame anchor [x, y, z] in m)"))?;
+            let anchor = c.anchor_m.ok_or_else(|| {
+                invalid(
+                    key("anchor_m"),
+                    "is required (the frame anchor [x, y, z] in m)",
+                )
+            })?;
             finite_all(&key("anchor_m"), &anchor)?;
             if let Some(e) = c.ring_end_m {
                 finite_all(&key("ring_end_m"), &e)?;
@@ -1280,7 +1296,11 @@ impl Scenario {
         if t.min_n > t.max_n {
             return Err(invalid(
                 "tension.min_n",
-                format!("= {} N must be <= tension.max_n = {} N", num(t.min_n), num(t.max_n)),
+                format!(
+                    "= {} N must be <= tension.max_n = {} N",
+                    num(t.min_n),
+                    num(t.max_n)
+                ),
             ));
         }
         (0..self.n_cables())
@@ -1347,8 +1367,12 @@ impl Scenario {
         let over = |sec: &str, k: &str| -> String {
             let c = self.cable.get(i);
             let has = match sec {
-                "motor" => c.and_then(|c| c.motor.as_ref()).is_some_and(|t| t.contains_key(k)),
-                _ => c.and_then(|c| c.gear.as_ref()).is_some_and(|t| t.contains_key(k)),
+                "motor" => c
+                    .and_then(|c| c.motor.as_ref())
+                    .is_some_and(|t| t.contains_key(k)),
+                _ => c
+                    .and_then(|c| c.gear.as_ref())
+                    .is_some_and(|t| t.contains_key(k)),
             };
             if has {
                 format!("cable[{}].{sec}.{k}", i + 1)
@@ -1362,8 +1386,14 @@ impl Scenario {
                 &over("motor", "torque_constant_nm_per_a"),
                 m.torque_constant_nm_per_a,
             )?,
-            back_emf_v_s_per_rad: positive(&over("motor", "back_emf_v_s_per_rad"), m.back_emf_v_s_per_rad)?,
-            rotor_inertia_kg_m2: positive(&over("motor", "rotor_inertia_kg_m2"), m.rotor_inertia_kg_m2)?,
+            back_emf_v_s_per_rad: positive(
+                &over("motor", "back_emf_v_s_per_rad"),
+                m.back_emf_v_s_per_rad,
+            )?,
+            rotor_inertia_kg_m2: positive(
+                &over("motor", "rotor_inertia_kg_m2"),
+                m.rotor_inertia_kg_m2,
+            )?,
             viscous_friction_nm_s_per_rad: non_negative(
                 &over("motor", "viscous_friction_nm_s_per_rad"),
                 m.viscous_friction_nm_s_per_rad,
@@ -1424,8 +1454,13 @@ impl Scenario {
         let winches = self.winch_models()?;
 
         // [motor], [gear], with the per-cable overrides
-        let drives = (0..n).map(|i| self.drive(i)).collect::<Result<Vec<_>, _>>()?;
-        let rated = drives.iter().map(|d| d.motor.rated_voltage_v).fold(f64::INFINITY, f64::min);
+        let drives = (0..n)
+            .map(|i| self.drive(i))
+            .collect::<Result<Vec<_>, _>>()?;
+        let rated = drives
+            .iter()
+            .map(|d| d.motor.rated_voltage_v)
+            .fold(f64::INFINITY, f64::min);
 
         // [controller]
         let c = &self.controller;
@@ -2186,7 +2221,7 @@ mod tests {
         );
         assert_eq!(
             err("winch[0].r0_m", "0.012"),
-            "winch[0].r0_m addresses winch 0, but winch numbers are 1-based, 1 to 3"
+            "winch[0].r0_m addresses winch 0, but winch numbers are 1-based"
         );
         assert_eq!(
             err("controller.kq", "1"),
@@ -2208,12 +2243,51 @@ mod tests {
         );
         assert_eq!(
             err("trajectory.start_m[1]", "0.2"),
-            "trajectory.start_m[1] is not a valid key: indexing `[n]` is only supported as winch[n]"
+            "trajectory.start_m[1] is not a valid key: indexing `[n]` is only supported as winch[n] and cable[n]"
         );
         assert_eq!(
             err("winch[2]", "1"),
             "winch[2] names a winch, not a key; use e.g. winch[2].r0_m or winch.r0_m (all winches)"
         );
         assert_eq!(s, Scenario::paper());
+    }
+
+    #[test]
+    fn set_errors_give_the_actual_number_of_cables_and_winches() {
+        // camera4: four [[cable]] tables and one [[winch]] table shared by all.
+        let (mut s, _) = Scenario::preset("camera4").unwrap();
+        assert_eq!((s.n_cables(), s.winch.len()), (4, 1));
+        let before = s.clone();
+        let mut err = |k: &str, v: &str| one_line_message(s.set(k, v).unwrap_err());
+        assert_eq!(
+            err("cable[5].initial_wound_m", "0.3"),
+            "cable[5].initial_wound_m addresses cable 5, but cable numbers are 1-based, 1 to 4 (the scenario has 4 cables)"
+        );
+        assert_eq!(
+            err("winch[2].r0_m", "0.012"),
+            "winch[2].r0_m addresses winch 2, but winch numbers are 1-based, 1 to 1 (the scenario has 1 winch)"
+        );
+        assert_eq!(
+            err("cable[0].initial_wound_m", "0.3"),
+            "cable[0].initial_wound_m addresses cable 0, but cable numbers are 1-based"
+        );
+        assert_eq!(
+            err("cable[3]", "1"),
+            "cable[3] names a cable, not a key; use e.g. cable[2].initial_wound_m or cable.initial_wound_m (all cables)"
+        );
+        assert_eq!(s, before);
+        // In range, the same keys set the addressed table.
+        s.set("cable[4].initial_wound_m", "0.3").unwrap();
+        assert_eq!(s.cable[3].initial_wound_m, Some(0.3));
+        assert_eq!(s.cable[0], before.cable[0]);
+        assert_eq!(
+            Scenario::preset("camera4")
+                .unwrap()
+                .0
+                .build()
+                .unwrap()
+                .n_cables(),
+            4
+        );
     }
 }

@@ -207,7 +207,9 @@ impl Trace {
             out.push(Column {
                 name: name.clone(),
                 unit,
-                values: ColumnValues::Names(self.samples.iter().map(|s| s.region[i].as_str()).collect()),
+                values: ColumnValues::Names(
+                    self.samples.iter().map(|s| s.region[i].as_str()).collect(),
+                ),
             });
         }
         out
@@ -259,7 +261,11 @@ pub enum RigidState {
 
 impl RigidState {
     /// All choices.
-    pub const ALL: [RigidState; 3] = [RigidState::Auto, RigidState::WinchAngles, RigidState::Carrier];
+    pub const ALL: [RigidState; 3] = [
+        RigidState::Auto,
+        RigidState::WinchAngles,
+        RigidState::Carrier,
+    ];
 
     /// Name used in scenarios.
     pub fn as_str(self) -> &'static str {
@@ -576,12 +582,18 @@ impl std::fmt::Display for Summary {
             None => writeln!(
                 f,
                 "run: completed to t = {:.3} s (formulation {}, {} cables{})",
-                self.t_reached_s, self.formulation, self.cable, self.plant_note()
+                self.t_reached_s,
+                self.formulation,
+                self.cable,
+                self.plant_note()
             )?,
             Some(e) => writeln!(
                 f,
                 "run: STOPPED at t = {:.4} s (formulation {}, {} cables{}): {e}",
-                self.t_reached_s, self.formulation, self.cable, self.plant_note()
+                self.t_reached_s,
+                self.formulation,
+                self.cable,
+                self.plant_note()
             )?,
         }
         let [ex, ey, ez] = self.max_position_error_xyz_m.map(mm);
@@ -836,7 +848,9 @@ impl ReferenceSolver {
     /// A solver warm-started at the model's initial angles.
     pub fn new(model: &Model) -> Result<Self, SimError> {
         let kin = &model.dynamics.kin;
-        let st0 = kin.eval_all(model.theta0.as_slice()).map_err(DynamicsError::from)?;
+        let st0 = kin
+            .eval_all(model.theta0.as_slice())
+            .map_err(DynamicsError::from)?;
         let n = kin.n();
         Ok(Self {
             t: f64::NAN,
@@ -898,7 +912,8 @@ impl ReferenceSolver {
                 self.ap[i] = ap[i];
             }
         } else {
-            kin.geometry.rho_jacobian_into(p_ref, &mut self.rho, &mut self.a);
+            kin.geometry
+                .rho_jacobian_into(p_ref, &mut self.rho, &mut self.a);
             for i in 0..n {
                 self.ap[i] = (0..3).map(|c| self.a[(i, c)] * pdot_ref[c]).sum();
             }
@@ -1100,7 +1115,9 @@ impl ClosedLoop<'_> {
                 // Out of the drum's range (or no angle on the held arc):
                 // name it through the drum's own inversion.
                 w.check_theta(th).map_err(|e| winch_err(i, e))?;
-                let th = w.theta_from_taken_up(target, acc).map_err(|e| winch_err(i, e))?;
+                let th = w
+                    .theta_from_taken_up(target, acc)
+                    .map_err(|e| winch_err(i, e))?;
                 w.check_theta(th).map_err(|e| winch_err(i, e))?;
             }
             self.st[i] = w.eval_on_arc_near(th, arc, &st);
@@ -1130,7 +1147,12 @@ impl ClosedLoop<'_> {
 
     /// The closed loop at `(t, y)` into `self.ev`; the reference from
     /// `shared` when it holds `t`.
-    fn evaluate(&mut self, t: f64, y: &[f64], shared: Option<&RefPoint>) -> Result<(), DynamicsError> {
+    fn evaluate(
+        &mut self,
+        t: f64,
+        y: &[f64],
+        shared: Option<&RefPoint>,
+    ) -> Result<(), DynamicsError> {
         let model = self.model;
         let dynamics = &model.dynamics;
         let n = self.n;
@@ -1578,7 +1600,11 @@ fn reference_torques(sys: &ClosedLoop, t: f64) -> Result<Vec<f64>, DynamicsError
     let r = &sys.ev.r;
     let st = sys.reference.states();
     if sys.n == 3 {
-        let td = Vector3::new(sys.ev.thetadot_ref[0], sys.ev.thetadot_ref[1], sys.ev.thetadot_ref[2]);
+        let td = Vector3::new(
+            sys.ev.thetadot_ref[0],
+            sys.ev.thetadot_ref[1],
+            sys.ev.thetadot_ref[2],
+        );
         let m = dynamics.reference_torques(t, &r.p, &r.pdot, &r.pddot, st, &td)?;
         return Ok(m.as_slice().to_vec());
     }
@@ -1758,7 +1784,9 @@ fn new_system(model: &Model) -> Result<ClosedLoop<'_>, SimError> {
             model.theta0.len()
         )));
     }
-    let st0 = kin.eval_all(model.theta0.as_slice()).map_err(DynamicsError::from)?;
+    let st0 = kin
+        .eval_all(model.theta0.as_slice())
+        .map_err(DynamicsError::from)?;
     // Elastic cables start pre-stretched by the static tensions (those that
     // are positive): L0 = (rho + w + lw) / (1 + T+/EA).
     let mut unstretched: Vec<f64> = kin.lengths.iter().copied().collect();
@@ -1771,8 +1799,8 @@ fn new_system(model: &Model) -> Result<ClosedLoop<'_>, SimError> {
                 model.dynamics.carrier.gravity_m_per_s2,
             )
             .map_err(|e| DynamicsError::Kinematics(e.into()))?;
-        for i in 0..n {
-            unstretched[i] = kin.lengths[i] / (1.0 + ts.t[i].max(0.0) / c.ea_n);
+        for (i, l0) in unstretched.iter_mut().enumerate() {
+            *l0 = kin.lengths[i] / (1.0 + ts.t[i].max(0.0) / c.ea_n);
         }
     }
     Ok(ClosedLoop {
@@ -2049,7 +2077,10 @@ pub(crate) mod tests {
         if record {
             let mut rec = TraceRecorder::default();
             let mut out = run_observed(model, Some(table), &mut rec);
-            assert!(out.trace.samples.is_empty(), "run_observed returns no trace");
+            assert!(
+                out.trace.samples.is_empty(),
+                "run_observed returns no trace"
+            );
             out.trace = rec.trace;
             out
         } else {

@@ -18,9 +18,9 @@
 use crate::dynamics::{DynamicsError, Formulation};
 use crate::geometry::{CableVector, Geometry, GeometryError};
 use crate::kinematics::{Kinematics, KinematicsError};
-use crate::winch::WinchState;
 use crate::sim::Model;
 use crate::trajectory::Reference;
+use crate::winch::WinchState;
 use nalgebra::Vector3;
 use rayon::prelude::*;
 use serde::Serialize;
@@ -616,7 +616,9 @@ fn path_sample(
                 };
                 Some(
                     (0..n)
-                        .map(|i| c[i].g_v * w.thetaddot[i] + c[i].l_v * w.thetadot[i] + c[i].s_v * m[i])
+                        .map(|i| {
+                            c[i].g_v * w.thetaddot[i] + c[i].l_v * w.thetadot[i] + c[i].s_v * m[i]
+                        })
                         .collect(),
                 )
             } else {
@@ -959,7 +961,9 @@ mod tests {
         let s_v = m.dynamics.coefficients()[0].s_v;
         for (i, w) in st.iter().enumerate() {
             let b = w.r + w.theta * w.dr + w.dlw;
-            assert!((r.hold_voltage_v.as_ref().unwrap()[i] - s_v * b * r.tensions[i]).abs() < 1e-12);
+            assert!(
+                (r.hold_voltage_v.as_ref().unwrap()[i] - s_v * b * r.tensions[i]).abs() < 1e-12
+            );
         }
     }
 

@@ -22,14 +22,21 @@ fn run(sc: &Scenario) -> RunOutput {
 /// Largest distance between the carrier positions of two traces on the same
 /// output grid \[m\].
 fn max_distance(a: &RunOutput, b: &RunOutput) -> f64 {
-    assert_eq!(a.trace.samples.len(), b.trace.samples.len(), "same output grid");
+    assert_eq!(
+        a.trace.samples.len(),
+        b.trace.samples.len(),
+        "same output grid"
+    );
     a.trace
         .samples
         .iter()
         .zip(&b.trace.samples)
         .map(|(x, y)| {
             assert_eq!(x.t, y.t);
-            (0..3).map(|k| (x.p[k] - y.p[k]).powi(2)).sum::<f64>().sqrt()
+            (0..3)
+                .map(|k| (x.p[k] - y.p[k]).powi(2))
+                .sum::<f64>()
+                .sqrt()
         })
         .fold(0.0, f64::max)
 }
@@ -61,7 +68,13 @@ fn the_two_rigid_formulations_agree_on_the_cprrm() {
     let ta = &a.summary.min_tension_n;
     let tb = &b.summary.min_tension_n;
     for i in 0..3 {
-        assert!((ta[i] - tb[i]).abs() < 1e-6, "T{}: {} vs {}", i + 1, ta[i], tb[i]);
+        assert!(
+            (ta[i] - tb[i]).abs() < 1e-6,
+            "T{}: {} vs {}",
+            i + 1,
+            ta[i],
+            tb[i]
+        );
     }
 }
 
@@ -76,16 +89,27 @@ fn camera4_tracks_the_path_with_all_tensions_positive() {
     assert!(s.max_position_error_m < 5e-3, "{}", s.max_position_error_m);
     let last = out.trace.samples.last().unwrap();
     let end = [0.4, 0.35, -0.15];
-    let miss = (0..3).map(|k| (last.p[k] - end[k]).powi(2)).sum::<f64>().sqrt();
+    let miss = (0..3)
+        .map(|k| (last.p[k] - end[k]).powi(2))
+        .sum::<f64>()
+        .sqrt();
     // 1.1 s after the motion, the PID's integrators are still pulling the
     // last 2 mm of sag out, as in the paper's case study.
     assert!(miss < 2.5e-3, "ends {miss} m from the target");
     // Each cable's tension interval is reported; here none goes negative.
     assert_eq!(s.min_tension_n.len(), 4);
-    assert!(s.min_tension_n.iter().all(|t| *t > 0.0), "{:?}", s.min_tension_n);
+    assert!(
+        s.min_tension_n.iter().all(|t| *t > 0.0),
+        "{:?}",
+        s.min_tension_n
+    );
     assert!(s.tension_intervals.is_empty());
     // The rigid bookkeeping rho + w + lw = L holds at every sample.
-    assert!(s.max_constraint_residual_m < 1e-10, "{}", s.max_constraint_residual_m);
+    assert!(
+        s.max_constraint_residual_m < 1e-10,
+        "{}",
+        s.max_constraint_residual_m
+    );
 }
 
 #[test]
@@ -108,7 +132,10 @@ fn camera4_power_balance_closes() {
         .iter()
         .map(|b| b.residual().abs())
         .fold(0.0, f64::max);
-    assert!(worst < 1e-6 * peak, "residual {worst:.3e} W of a {peak:.3} W peak");
+    assert!(
+        worst < 1e-6 * peak,
+        "residual {worst:.3e} W of a {peak:.3} W peak"
+    );
 }
 
 #[test]
@@ -122,7 +149,10 @@ fn camera4_elastic_converges_to_rigid_as_ea_grows() {
         sc.set("model.elastic.ea_n", ea).unwrap();
         sc.set("model.elastic.damping_time_s", "1e-4").unwrap();
         let e = run(&sc);
-        assert!(e.summary.tension_intervals.is_empty(), "EA {ea}: a cable went slack");
+        assert!(
+            e.summary.tension_intervals.is_empty(),
+            "EA {ea}: a cable went slack"
+        );
         errors.push(max_distance(&rigid, &e));
     }
     for w in errors.windows(2) {
@@ -148,7 +178,10 @@ fn observers_see_every_sample() {
     let model = preset("camera4", &[]).build().unwrap();
     let mut both = (Count(0, 0), TraceRecorder::default());
     let out = sim::run_observed(&model, None, &mut both);
-    assert!(out.trace.samples.is_empty(), "run_observed leaves the trace to its observer");
+    assert!(
+        out.trace.samples.is_empty(),
+        "run_observed leaves the trace to its observer"
+    );
     assert_eq!(both.0 .0, 6301);
     assert_eq!(both.0 .1, 6301);
     assert_eq!(both.1.trace.samples.len(), 6301);
@@ -173,19 +206,31 @@ fn bad_robots_are_refused_naming_the_key() {
     let mut sc = preset("camera4", &[]);
     sc.cable.truncate(2);
     let e = build_err(&sc);
-    assert!(e.starts_with("cable has 2 [[cable]] tables, fewer than the 3 degrees of freedom"), "{e}");
+    assert!(
+        e.starts_with("cable has 2 [[cable]] tables, fewer than the 3 degrees of freedom"),
+        "{e}"
+    );
 
     // A route through an anchor at the attachment point.
-    let sc = preset("camera4", &[("trajectory.start_m", "[0.0, 0.0, -0.0000000001]")]);
+    let sc = preset(
+        "camera4",
+        &[("trajectory.start_m", "[0.0, 0.0, -0.0000000001]")],
+    );
     let e = build_err(&sc);
     assert!(e.starts_with("trajectory.start_m"), "{e}");
 
     // Tension limits with lo > hi.
     let sc = preset("camera4", &[("tension.min_n", "5"), ("tension.max_n", "1")]);
-    assert_eq!(build_err(&sc), "tension.min_n = 5 N must be <= tension.max_n = 1 N");
+    assert_eq!(
+        build_err(&sc),
+        "tension.min_n = 5 N must be <= tension.max_n = 1 N"
+    );
     let sc = preset("camera4", &[("cable[2].tension_min_n", "30")]);
     let e = build_err(&sc);
-    assert!(e.starts_with("cable[2].tension_min_n = 30 N must be <="), "{e}");
+    assert!(
+        e.starts_with("cable[2].tension_min_n = 30 N must be <="),
+        "{e}"
+    );
 
     // The literal map on a non-CPRRM robot.
     let sc = preset("camera4", &[("model.formulation", "paper")]);
@@ -198,7 +243,10 @@ fn bad_robots_are_refused_naming_the_key() {
 
     // An unknown preset.
     let e = Scenario::preset("camera5").unwrap_err().to_string();
-    assert_eq!(e, "--preset `camera5` is not a preset; the presets are paper, camera4");
+    assert_eq!(
+        e,
+        "--preset `camera5` is not a preset; the presets are paper, camera4"
+    );
 }
 
 #[test]
@@ -212,7 +260,10 @@ fn per_cable_overrides_change_only_their_drive() {
         assert_eq!(d[i], base.dynamics.drives[i]);
     }
     let sc = preset("camera4", &[("cable[3].motor", "{ resistance_ohm = -1 }")]);
-    assert_eq!(build_err(&sc), "cable[3].motor.resistance_ohm must be > 0, got -1");
+    assert_eq!(
+        build_err(&sc),
+        "cable[3].motor.resistance_ohm must be > 0, got -1"
+    );
 }
 
 #[test]

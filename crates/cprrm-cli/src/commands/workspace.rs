@@ -50,7 +50,11 @@ pub fn grid_header(n: usize) -> String {
 pub fn path_header(n: usize) -> String {
     let t: Vec<String> = (1..=n).map(|i| format!("T{i}")).collect();
     let u: Vec<String> = (1..=n).map(|i| format!("u{i}")).collect();
-    format!("f,t,x,y,z,{},min_tension,feasible,{}", t.join(","), u.join(","))
+    format!(
+        "f,t,x,y,z,{},min_tension,feasible,{}",
+        t.join(","),
+        u.join(",")
+    )
 }
 
 /// Header of `path.csv` and `path_dynamic.csv`.
