@@ -476,6 +476,32 @@ impl Geometry {
         (rho, a)
     }
 
+    /// [`Geometry::cprrm_rho_jacobian`] with `Adot pdot`.
+    fn cprrm_rho_jacobian_curvature(
+        d: f64,
+        s: f64,
+        p: &Vector3<f64>,
+        pdot: &Vector3<f64>,
+    ) -> (Vector3<f64>, Matrix3<f64>, Vector3<f64>) {
+        let h = Self::box_corners(d, s);
+        let mut rho = Vector3::zeros();
+        let mut a = Matrix3::zeros();
+        let mut adot_pdot = Vector3::zeros();
+        let v2 = pdot.norm_squared();
+        for (i, anchor) in [(0, h[0]), (0, h[1]), (1, h[2]), (2, h[3])] {
+            let dd = p - anchor;
+            let l = dd.norm();
+            let e = dd / l;
+            rho[i] += l;
+            for c in 0..3 {
+                a[(i, c)] += e[c];
+            }
+            let ev = e.dot(pdot);
+            adot_pdot[i] += (v2 - ev * ev) / l;
+        }
+        (rho, a, adot_pdot)
+    }
+
     /// [`Geometry::rho_jacobian3`] with `Adot pdot`.
     ///
     /// # Panics
@@ -486,6 +512,9 @@ impl Geometry {
         pdot: &Vector3<f64>,
     ) -> (Vector3<f64>, Matrix3<f64>, Vector3<f64>) {
         assert_eq!(self.n(), 3, "rho_jacobian_curvature3 needs a 3-cable robot");
+        if let Some([d, s, _]) = self.cprrm {
+            return Self::cprrm_rho_jacobian_curvature(d, s, p, pdot);
+        }
         let mut rho = Vector3::zeros();
         let mut a = Matrix3::zeros();
         let mut c = Vector3::zeros();

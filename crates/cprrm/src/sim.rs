@@ -29,7 +29,16 @@ use crate::trajectory::{Reference, Trajectory};
 use crate::winch::{Accounting, Region, Winch, WinchError, WinchState};
 use nalgebra::Vector3;
 use serde::Serialize;
+use smallvec::SmallVec;
 use std::sync::Arc;
+
+/// Cables held inline in a [`Sample`] without a heap allocation.
+pub const INLINE_CABLES: usize = 4;
+
+/// Values over the cables of one sample, one per cable (inline up to
+/// [`INLINE_CABLES`] cables, so that recording a sample of the paper's or
+/// `camera4`'s robot allocates nothing).
+pub type CableValues = SmallVec<[f64; INLINE_CABLES]>;
 
 /// One recorded instant of a run. All quantities SI; vectors over the cables
 /// have one entry per cable, index `i` being cable/winch `i+1`. `dr_dt` and
@@ -51,35 +60,35 @@ pub struct Sample {
     /// Reference composite speed [m/s].
     pub vc_ref: f64,
     /// Winch angles \[rad\].
-    pub theta: Vec<f64>,
+    pub theta: CableValues,
     /// Reference winch angles \[rad\].
-    pub theta_ref: Vec<f64>,
+    pub theta_ref: CableValues,
     /// Winch angular velocities [rad/s].
-    pub omega: Vec<f64>,
+    pub omega: CableValues,
     /// Reference winch angular velocities [rad/s].
-    pub omega_ref: Vec<f64>,
+    pub omega_ref: CableValues,
     /// Motor voltages \[V\].
-    pub u: Vec<f64>,
+    pub u: CableValues,
     /// Motor currents \[A\].
-    pub i: Vec<f64>,
+    pub i: CableValues,
     /// Winch load torques `M_M` [N m].
-    pub m: Vec<f64>,
+    pub m: CableValues,
     /// Reference load torques [N m].
-    pub m_ref: Vec<f64>,
+    pub m_ref: CableValues,
     /// Cable tensions \[N\] (negative = the rigid model lets the cable push).
-    pub tension: Vec<f64>,
+    pub tension: CableValues,
     /// Moment arms `R` \[m\].
-    pub r: Vec<f64>,
+    pub r: CableValues,
     /// `dR/dt` [m/s].
-    pub dr_dt: Vec<f64>,
+    pub dr_dt: CableValues,
     /// Free lengths `lw` \[m\].
-    pub lw: Vec<f64>,
+    pub lw: CableValues,
     /// `dlw/dt` [m/s].
-    pub dlw_dt: Vec<f64>,
+    pub dlw_dt: CableValues,
     /// Inclinations `gamma` \[rad\].
-    pub gamma: Vec<f64>,
+    pub gamma: CableValues,
     /// Winch regions.
-    pub region: Vec<Region>,
+    pub region: SmallVec<[Region; INLINE_CABLES]>,
 }
 
 /// The recorded samples of a run, at the output interval.
@@ -110,7 +119,7 @@ pub struct Column {
 }
 
 /// A per-cable quantity of a [`Sample`]: column stem, unit and accessor.
-type CableField = (&'static str, &'static str, fn(&Sample) -> &Vec<f64>);
+type CableField = (&'static str, &'static str, fn(&Sample) -> &CableValues);
 
 /// The per-cable columns, in `trace.csv` order.
 const CABLE_FIELDS: [CableField; 14] = [
@@ -1563,8 +1572,14 @@ fn sample_of(sys: &ClosedLoop, t: f64) -> Result<Sample, DynamicsError> {
     let m_ref = reference_torques(sys, t)?;
     let st = &sys.st;
     let a3 = |v: &Vector3<f64>| [v[0], v[1], v[2]];
-    let omega = ev.thetadot.clone();
-    let per = |f: &dyn Fn(usize) -> f64| (0..n).map(f).collect::<Vec<f64>>();
+    let omega = CableValues::from_slice(&ev.thetadot);
+    fn per(n: usize, f: impl Fn(usize) -> f64) -> CableValues {
+        let mut v = CableValues::new();
+        for i in 0..n {
+            v.push(f(i));
+        }
+        v
+    }
     Ok(Sample {
         t,
         p: a3(&ev.p),
@@ -1573,19 +1588,19 @@ fn sample_of(sys: &ClosedLoop, t: f64) -> Result<Sample, DynamicsError> {
         v_ref: a3(&r.pdot),
         vc: ev.pdot.norm(),
         vc_ref: r.pdot.norm(),
-        theta: ev.theta.clone(),
-        theta_ref: ev.theta_ref.clone(),
-        i: per(&|i| dynamics.drives[i].current(ev.ctrl.u[i], omega[i])),
-        omega_ref: ev.thetadot_ref.clone(),
-        u: ev.ctrl.u.clone(),
-        m: ev.m_m.clone(),
+        theta: CableValues::from_slice(&ev.theta),
+        theta_ref: CableValues::from_slice(&ev.theta_ref),
+        i: per(n, |i| dynamics.drives[i].current(ev.ctrl.u[i], omega[i])),
+        omega_ref: CableValues::from_slice(&ev.thetadot_ref),
+        u: CableValues::from_slice(&ev.ctrl.u),
+        m: CableValues::from_slice(&ev.m_m),
         m_ref,
-        tension: ev.tension.clone(),
-        r: per(&|i| st[i].r),
-        dr_dt: per(&|i| st[i].dr * omega[i]),
-        lw: per(&|i| st[i].lw),
-        dlw_dt: per(&|i| st[i].dlw * omega[i]),
-        gamma: per(&|i| st[i].gamma),
+        tension: CableValues::from_slice(&ev.tension),
+        r: per(n, |i| st[i].r),
+        dr_dt: per(n, |i| st[i].dr * omega[i]),
+        lw: per(n, |i| st[i].lw),
+        dlw_dt: per(n, |i| st[i].dlw * omega[i]),
+        gamma: per(n, |i| st[i].gamma),
         region: st.iter().map(|s| s.region).collect(),
         omega,
     })
@@ -1595,7 +1610,7 @@ fn sample_of(sys: &ClosedLoop, t: f64) -> Result<Sample, DynamicsError> {
 /// formulation's torque map for the 3-cable winch-angle plant; for any other
 /// robot `M_ref,i = B_i T_ref,i` with `T_ref` the least-norm solution of
 /// `-A^T T = m (pddot_ref + g e_z)`.
-fn reference_torques(sys: &ClosedLoop, t: f64) -> Result<Vec<f64>, DynamicsError> {
+fn reference_torques(sys: &ClosedLoop, t: f64) -> Result<CableValues, DynamicsError> {
     let dynamics = &sys.model.dynamics;
     let r = &sys.ev.r;
     let st = sys.reference.states();
@@ -1606,7 +1621,7 @@ fn reference_torques(sys: &ClosedLoop, t: f64) -> Result<Vec<f64>, DynamicsError
             sys.ev.thetadot_ref[2],
         );
         let m = dynamics.reference_torques(t, &r.p, &r.pdot, &r.pddot, st, &td)?;
-        return Ok(m.as_slice().to_vec());
+        return Ok(CableValues::from_slice(m.as_slice()));
     }
     let c = &dynamics.carrier;
     let force = c.mass_kg * (r.pddot + Vector3::new(0.0, 0.0, c.gravity_m_per_s2));
