@@ -76,6 +76,13 @@ pub trait HybridSystem {
         Ok(EventAction::Continue)
     }
 
+    /// Called when a step has landed on a breakpoint at `t`, before the
+    /// derivatives are recomputed there: a sampled-data controller updates
+    /// its held output here. May change `y` (default: nothing).
+    fn on_breakpoint(&mut self, _t: f64, _y: &mut [f64]) -> Result<(), Self::Error> {
+        Ok(())
+    }
+
     /// Next time strictly after t at which the rhs is non-smooth in t (e.g.
     /// corners of a speed profile). Steps must land exactly on it and restart
     /// there. Values `<= t` or non-finite are ignored.
@@ -695,6 +702,9 @@ fn run_rk4<S: HybridSystem>(
             return Ok((y, t, stats));
         }
         if bp == Some(t) {
+            sys.on_breakpoint(t, &mut y)
+                .map_err(IntegrateError::System)?;
+            check_finite(t, &y)?;
             stats.restarts += 1;
             eval_rhs(sys, t, &y, &mut f0, &mut stats)?;
             bp = next_bp(sys, t, t_end);
@@ -1047,6 +1057,9 @@ fn run_dopri<S: HybridSystem>(
             return Ok((y, t, stats));
         }
         if land && bp == Some(t) {
+            sys.on_breakpoint(t, &mut y)
+                .map_err(IntegrateError::System)?;
+            check_finite(t, &y)?;
             stats.restarts += 1;
             eval_rhs(sys, t, &y, &mut k1, &mut stats)?;
             bp = next_bp(sys, t, t_end);

@@ -28,7 +28,7 @@
 //! first `[[winch]]` table and drives cable 1.
 
 use crate::actuator::{ActuatorError, DcMotor, Drive, Gear};
-use crate::control::{ControlError, Pid};
+use crate::control::ControlError;
 use crate::dynamics::{
     CableModel, Carrier, Dynamics, ElasticCable, Formulation, LiteralMap, PdSource,
 };
@@ -399,29 +399,186 @@ impl Default for GearSection {
     }
 }
 
-/// `[controller]`: PID on the winch angles, the same for all three.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+/// A gain: one value for all cables, or one per cable.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Gain {
+    /// The same value on every cable.
+    One(f64),
+    /// One value per cable (cable `i + 1` at index `i`).
+    PerCable(Vec<f64>),
+}
+
+impl Gain {
+    /// The values (one, or one per cable).
+    pub fn values(&self) -> Vec<f64> {
+        match self {
+            Gain::One(v) => vec![*v],
+            Gain::PerCable(v) => v.clone(),
+        }
+    }
+}
+
+impl Serialize for Gain {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        match self {
+            Gain::One(v) => s.serialize_f64(*v),
+            Gain::PerCable(v) => v.serialize(s),
+        }
+    }
+}
+
+impl<'de> Deserialize<'de> for Gain {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        struct V;
+        impl<'de> serde::de::Visitor<'de> for V {
+            type Value = Gain;
+            fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+                f.write_str("f64 or an array of f64 (one per cable)")
+            }
+            fn visit_f64<E>(self, v: f64) -> Result<Gain, E> {
+                Ok(Gain::One(v))
+            }
+            fn visit_i64<E>(self, v: i64) -> Result<Gain, E> {
+                Ok(Gain::One(v as f64))
+            }
+            fn visit_u64<E>(self, v: u64) -> Result<Gain, E> {
+                Ok(Gain::One(v as f64))
+            }
+            fn visit_seq<A: serde::de::SeqAccess<'de>>(self, mut seq: A) -> Result<Gain, A::Error> {
+                let mut out = Vec::new();
+                while let Some(v) = seq.next_element::<f64>()? {
+                    out.push(v);
+                }
+                Ok(Gain::PerCable(out))
+            }
+        }
+        d.deserialize_any(V)
+    }
+}
+
+/// The controller: `kind` in `[controller]`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize, Default)]
+pub enum ControllerKind {
+    /// `"pid"`: the paper's PID on the winch angles (default).
+    #[default]
+    #[serde(rename = "pid")]
+    Pid,
+    /// `"pid-feedforward"`: PID plus the inverse-dynamics feedforward of the
+    /// reference through the tension distribution.
+    #[serde(rename = "pid-feedforward")]
+    PidFeedforward,
+    /// `"computed-torque"`: task-space computed torque from the pose
+    /// estimated by forward kinematics of the measured angles.
+    #[serde(rename = "computed-torque")]
+    ComputedTorque,
+}
+
+impl ControllerKind {
+    /// All kinds, in the order of comparisons.
+    pub const ALL: [ControllerKind; 3] = [
+        ControllerKind::Pid,
+        ControllerKind::PidFeedforward,
+        ControllerKind::ComputedTorque,
+    ];
+
+    /// Name in scenarios and on the command line.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            ControllerKind::Pid => "pid",
+            ControllerKind::PidFeedforward => "pid-feedforward",
+            ControllerKind::ComputedTorque => "computed-torque",
+        }
+    }
+}
+
+/// The tension distribution of the model-based controllers for robots of
+/// more than 3 cables: `tension_method` in `[controller]`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize, Default)]
+pub enum TensionMethodKind {
+    /// `"closed-form"` (Pott 2009).
+    #[serde(rename = "closed-form")]
+    ClosedForm,
+    /// `"improved-closed-form"` (Pott 2014).
+    #[serde(rename = "improved-closed-form")]
+    ImprovedClosedForm,
+    /// `"optimal"`: nearest to the mid-limits by a QP (default).
+    #[default]
+    #[serde(rename = "optimal")]
+    Optimal,
+}
+
+impl TensionMethodKind {
+    /// The library's method.
+    pub fn method(self) -> crate::tension::Method {
+        use crate::tension::{Method, Objective};
+        match self {
+            TensionMethodKind::ClosedForm => Method::ClosedForm,
+            TensionMethodKind::ImprovedClosedForm => Method::ImprovedClosedForm,
+            TensionMethodKind::Optimal => Method::Optimal(Objective::default()),
+        }
+    }
+}
+
+/// `[controller]`: the controller and how it is sampled. Default: the
+/// paper's continuous PID, the same gains on every cable.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct ControllerSection {
-    /// Proportional gain `Kp` [V/rad], > 0 (paper: 75.5).
-    pub kp: f64,
-    /// Integral gain `Ki` [V/(rad s)], >= 0 (paper: 10.5).
-    pub ki: f64,
-    /// Derivative gain `Kd` [V s/rad], >= 0 (paper: 0.9).
-    pub kd: f64,
-    /// Voltage clamp \[V\], > 0 (default: `motor.rated_voltage_v`).
+    /// `"pid"` (default), `"pid-feedforward"` or `"computed-torque"`.
+    pub kind: ControllerKind,
+    /// Proportional gain `Kp` [V/rad], > 0 (paper: 75.5); one value or one
+    /// per cable (`pid`, `pid-feedforward`).
+    pub kp: Gain,
+    /// Integral gain `Ki` [V/(rad s)], >= 0 (paper: 10.5); one or per cable.
+    pub ki: Gain,
+    /// Derivative gain `Kd` [V s/rad], >= 0 (paper: 0.9); one or per cable.
+    pub kd: Gain,
+    /// Voltage clamp \[V\], > 0 (default: the smallest
+    /// `motor.rated_voltage_v`).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub u_max_v: Option<f64>,
+    /// `computed-torque`: task-space position gain [1/s^2], > 0 (default
+    /// 900, a 30 rad/s loop).
+    pub kp_task_per_s2: f64,
+    /// `computed-torque`: task-space velocity gain [1/s], >= 0 (default 60,
+    /// critically damped).
+    pub kd_task_per_s: f64,
+    /// `computed-torque`: task-space integral gain [1/s^3], >= 0 (default 0).
+    pub ki_task_per_s3: f64,
+    /// Tension distribution of the model-based controllers for more than 3
+    /// cables: `"optimal"` (default), `"closed-form"` or
+    /// `"improved-closed-form"` (3 cables: the unique solve).
+    pub tension_method: TensionMethodKind,
+    /// Control period \[s\], > 0, for sampled-data control with a
+    /// zero-order hold (omitted: continuous time, the paper's).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub period_s: Option<f64>,
+    /// Sampled data: encoder counts per winch turn (0: ideal, default).
+    pub encoder_counts_per_turn: u32,
+    /// Sampled data: voltage resolution \[V\], >= 0 (0: none, default).
+    pub voltage_resolution_v: f64,
+    /// Sampled data: apply each voltage one period late (default false).
+    pub delay: bool,
 }
 
 impl Default for ControllerSection {
     fn default() -> Self {
-        let p = Pid::default();
+        let g = crate::control::PidGains::default();
+        let t = crate::control::TaskGains::default();
         Self {
-            kp: p.kp,
-            ki: p.ki,
-            kd: p.kd,
+            kind: ControllerKind::Pid,
+            kp: Gain::One(g.kp),
+            ki: Gain::One(g.ki),
+            kd: Gain::One(g.kd),
             u_max_v: None,
+            kp_task_per_s2: t.kp_per_s2,
+            kd_task_per_s: t.kd_per_s,
+            ki_task_per_s3: t.ki_per_s3,
+            tension_method: TensionMethodKind::Optimal,
+            period_s: None,
+            encoder_counts_per_turn: 0,
+            voltage_resolution_v: 0.0,
+            delay: false,
         }
     }
 }
@@ -1103,6 +1260,11 @@ fn control_error(e: ControlError) -> ScenarioError {
             };
             invalid(name, format!("must be {requirement}, got {}", num(value)))
         }
+        ControlError::GainCount { name, got, n } => invalid(
+            name,
+            format!("has {got} values, but the robot has {n} cables: give one value for all cables or one per cable"),
+        ),
+        other => invalid("controller", other.to_string()),
     }
 }
 
@@ -1421,6 +1583,124 @@ impl Scenario {
         Ok(drive)
     }
 
+    /// The controller of `[controller]` for `n` cables with the voltage
+    /// clamp defaulting to `rated` \[V\], and its sampling. Checks the gains
+    /// (values and count), the task gains, the control period (> 0 when
+    /// given) and the voltage resolution.
+    #[allow(clippy::type_complexity)]
+    pub fn controller_model(
+        &self,
+        n: usize,
+        rated: f64,
+    ) -> Result<
+        (
+            Arc<dyn crate::control::Controller>,
+            Option<crate::control::SampledData>,
+        ),
+        ScenarioError,
+    > {
+        use crate::control::{ComputedTorque, PidFeedforward, PidGains, TaskGains};
+        let c = &self.controller;
+        let u_max = match c.u_max_v {
+            Some(u) => positive("controller.u_max_v", u)?,
+            None => rated,
+        };
+        let (kp, ki, kd) = (c.kp.values(), c.ki.values(), c.kd.values());
+        for (key, v) in [
+            ("controller.kp", &kp),
+            ("controller.ki", &ki),
+            ("controller.kd", &kd),
+        ] {
+            if v.len() != 1 && v.len() != n {
+                return Err(invalid(
+                    key,
+                    format!(
+                        "has {} values, but the robot has {n} cables: give one value for all cables or one per cable",
+                        v.len()
+                    ),
+                ));
+            }
+            for x in v {
+                if key == "controller.kp" {
+                    positive(key, *x)?;
+                } else {
+                    non_negative(key, *x)?;
+                }
+            }
+        }
+        let m = kp.len().max(ki.len()).max(kd.len());
+        let pick = |v: &Vec<f64>, i: usize| if v.len() == 1 { v[0] } else { v[i] };
+        let pid = crate::control::Pid {
+            gains: (0..m)
+                .map(|i| PidGains {
+                    kp: pick(&kp, i),
+                    ki: pick(&ki, i),
+                    kd: pick(&kd, i),
+                })
+                .collect(),
+            u_max,
+        };
+        pid.validate().map_err(control_error)?;
+        pid.check_count(n).map_err(control_error)?;
+        let limits = self.tension_limits()?;
+        let limits = crate::tension::TensionLimits::new(
+            limits.iter().map(|l| l.0).collect::<Vec<_>>().into(),
+            limits.iter().map(|l| l.1).collect::<Vec<_>>().into(),
+        )
+        .map_err(|e| invalid("tension", e.to_string()))?;
+        let method = c.tension_method.method();
+        let controller: Arc<dyn crate::control::Controller> = match c.kind {
+            ControllerKind::Pid => Arc::new(pid),
+            ControllerKind::PidFeedforward => Arc::new(PidFeedforward {
+                pid,
+                method,
+                limits,
+            }),
+            ControllerKind::ComputedTorque => Arc::new(ComputedTorque {
+                gains: TaskGains {
+                    kp_per_s2: positive("controller.kp_task_per_s2", c.kp_task_per_s2)?,
+                    kd_per_s: non_negative("controller.kd_task_per_s", c.kd_task_per_s)?,
+                    ki_per_s3: non_negative("controller.ki_task_per_s3", c.ki_task_per_s3)?,
+                },
+                method,
+                limits,
+                u_max,
+            }),
+        };
+        let sampling = match c.period_s {
+            None => None,
+            Some(h) => {
+                let h = finite("controller.period_s", h)?;
+                if !(h > 0.0) {
+                    return Err(invalid(
+                        "controller.period_s",
+                        format!("must be > 0 (omit it for continuous time), got {}", num(h)),
+                    ));
+                }
+                if h > self.simulation.duration_s {
+                    return Err(invalid(
+                        "controller.period_s",
+                        format!(
+                            "= {} s is longer than simulation.duration_s = {} s",
+                            num(h),
+                            num(self.simulation.duration_s)
+                        ),
+                    ));
+                }
+                Some(crate::control::SampledData {
+                    period_s: h,
+                    encoder_counts_per_turn: c.encoder_counts_per_turn,
+                    voltage_resolution_v: non_negative(
+                        "controller.voltage_resolution_v",
+                        c.voltage_resolution_v,
+                    )?,
+                    delay: c.delay,
+                })
+            }
+        };
+        Ok((controller, sampling))
+    }
+
     /// Check every value and build the simulation model. This is the only
     /// place a scenario is validated; the first problem found (in the order
     /// of the file) is returned, naming its key, e.g.
@@ -1463,17 +1743,7 @@ impl Scenario {
             .fold(f64::INFINITY, f64::min);
 
         // [controller]
-        let c = &self.controller;
-        let pid = Pid {
-            kp: positive("controller.kp", c.kp)?,
-            ki: non_negative("controller.ki", c.ki)?,
-            kd: non_negative("controller.kd", c.kd)?,
-            u_max: match c.u_max_v {
-                Some(u) => positive("controller.u_max_v", u)?,
-                None => rated,
-            },
-        };
-        pid.validate().map_err(control_error)?;
+        let (controller, sampling) = self.controller_model(n, rated)?;
 
         // [trajectory]
         let tr = &self.trajectory;
@@ -1664,7 +1934,8 @@ impl Scenario {
             cable,
             rigid_state: md.rigid_state,
             trajectory: Arc::new(line),
-            controller: Arc::new(pid),
+            controller,
+            sampling,
             p0: start,
             theta0,
             t_end_s: duration,

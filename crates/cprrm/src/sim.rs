@@ -18,7 +18,7 @@
 //! used on each side. What a run records goes through [`Observer`]s: the
 //! trace, the summary's reductions, progress and the power balance.
 
-use crate::control::{ControlOutput, Controller};
+use crate::control::{ControlContext, ControlOutput, Controller, ReferencePoint, SampledData};
 use crate::dynamics::{CableModel, Dynamics, DynamicsError, ElasticCable, Formulation};
 use crate::geometry::{CableJacobian, CableVector, DOF_3T};
 use crate::integrate::{
@@ -377,8 +377,10 @@ pub struct Model {
     pub rigid_state: RigidState,
     /// Reference trajectory of the carrier.
     pub trajectory: Arc<dyn Trajectory>,
-    /// Controller of the winch angles.
+    /// Controller of the winch drives.
     pub controller: Arc<dyn Controller>,
+    /// Sampled-data control (`None`: continuous time, the paper's).
+    pub sampling: Option<SampledData>,
     /// Initial carrier position \[m\] (at rest).
     pub p0: Vector3<f64>,
     /// Initial winch angles \[rad\] (from the calibration), one per cable.
@@ -411,6 +413,8 @@ impl std::fmt::Debug for Model {
             .field("dynamics", &self.dynamics)
             .field("cable", &self.cable)
             .field("rigid_state", &self.rigid_state)
+            .field("controller", &self.controller.name())
+            .field("sampling", &self.sampling)
             .field("p0", &self.p0)
             .field("theta0", &self.theta0)
             .field("t_end_s", &self.t_end_s)
@@ -721,6 +725,8 @@ struct RefPoint {
     p: Vector3<f64>,
     /// Reference winch rates [rad/s].
     thetadot: Vec<f64>,
+    /// Reference winch accelerations [rad/s^2].
+    thetaddot: Vec<f64>,
     /// Reference winch states (with the angles).
     st: WinchStates,
     /// Per winch: the target length lies in a jump of `w + lw`.
@@ -762,13 +768,14 @@ impl ReferenceSamples {
         let times = std::iter::once(0.0).chain(output_times(0.0, model.t_end_s, model.dt_out_s));
         for t in times {
             let r = model.trajectory.eval(t);
-            if solver.solve(model, t, &r.p, &r.pdot, None).is_err() {
+            if solver.solve(model, t, &r, None).is_err() {
                 break;
             }
             points.push(RefPoint {
                 t,
                 p: r.p,
                 thetadot: solver.thetadot.clone(),
+                thetaddot: solver.thetaddot.clone(),
                 st: solver.st.clone(),
                 gap: solver.gap.clone(),
             });
@@ -844,6 +851,11 @@ pub struct ReferenceSolver {
     st: WinchStates,
     /// Reference winch rates [rad/s] at `t`.
     thetadot: Vec<f64>,
+    /// Reference winch accelerations [rad/s^2] at `t` (zero unless
+    /// `accelerations` is set).
+    thetaddot: Vec<f64>,
+    /// Whether to solve the accelerations (the controller uses them).
+    accelerations: bool,
     /// Per winch: the reference at `t` lies in a jump of `w + lw`.
     gap: Vec<bool>,
     /// Buffers for `rho(p_ref)` and `A(p_ref)` (robots of other than 3
@@ -865,6 +877,8 @@ impl ReferenceSolver {
             t: f64::NAN,
             st: st0,
             thetadot: vec![0.0; n],
+            thetaddot: vec![0.0; n],
+            accelerations: model.controller.uses_reference_acceleration(),
             gap: vec![false; n],
             rho: CableVector::zeros(n),
             a: CableJacobian::<DOF_3T>::zeros(n),
@@ -882,6 +896,16 @@ impl ReferenceSolver {
         &self.thetadot
     }
 
+    /// Reference winch accelerations [rad/s^2] of the last solve: the time
+    /// derivative of `A pdot + B thetadot = 0`,
+    /// `thetaddot_i = -((A pddot + Adot pdot)_i + B_i' thetadot_i^2) / B_i`
+    /// (zero where the reference holds in a jump, and zero when the
+    /// controller does not use them, see
+    /// [`Controller::uses_reference_acceleration`]).
+    pub fn accelerations(&self) -> &[f64] {
+        &self.thetaddot
+    }
+
     /// Per winch, whether the last reference lies in a jump of `w + lw`.
     pub fn gaps(&self) -> &[bool] {
         &self.gap
@@ -893,15 +917,16 @@ impl ReferenceSolver {
         &mut self,
         model: &Model,
         t: f64,
-        p_ref: &Vector3<f64>,
-        pdot_ref: &Vector3<f64>,
+        r: &Reference,
         shared: Option<&RefPoint>,
     ) -> Result<(), DynamicsError> {
         if self.t == t {
             return Ok(());
         }
+        let (p_ref, pdot_ref) = (&r.p, &r.pdot);
         if let Some(rp) = shared.filter(|rp| rp.t == t && rp.p == *p_ref) {
             self.thetadot.copy_from_slice(&rp.thetadot);
+            self.thetaddot.copy_from_slice(&rp.thetaddot);
             self.gap.copy_from_slice(&rp.gap);
             self.st.copy_from_slice(&rp.st);
             self.t = t;
@@ -968,6 +993,18 @@ impl ReferenceSolver {
                 -self.ap[i] / self.st[i].b(acc)
             };
         }
+        if self.accelerations {
+            let (_, a, adot) = kin.geometry.rho_jacobian_curvature(p_ref, pdot_ref);
+            let apdd = &a * r.pddot;
+            for i in 0..n {
+                let td = self.thetadot[i];
+                self.thetaddot[i] = if self.gap[i] {
+                    0.0
+                } else {
+                    -(apdd[i] + adot[i] + self.st[i].db(acc) * td * td) / self.st[i].b(acc)
+                };
+            }
+        }
         self.t = t;
         Ok(())
     }
@@ -1033,6 +1070,27 @@ impl Eval {
     }
 }
 
+/// The state of a sampled-data controller between its instants.
+#[derive(Debug, Clone)]
+struct Sampled {
+    spec: SampledData,
+    /// Index of the next control instant `k h`.
+    k: u64,
+    /// Voltages held now \[V\].
+    held: Vec<f64>,
+    /// Voltages computed but not yet applied (with a one-period delay) \[V\].
+    pending: Vec<f64>,
+    /// Saturation flags of the held voltages.
+    saturated: Vec<bool>,
+    /// Controller states, advanced by forward Euler at each instant.
+    z: Vec<f64>,
+    /// Measured angles of the last instant \[rad\] (`None` before the first).
+    last_measured: Option<Vec<f64>>,
+    measured: Vec<f64>,
+    rates: Vec<f64>,
+    out: ControlOutput,
+}
+
 /// The closed loop as an ODE system: the plant, the reference solver and the
 /// controller joined. It knows the drums only through the [`Winch`] trait.
 struct ClosedLoop<'m> {
@@ -1051,6 +1109,8 @@ struct ClosedLoop<'m> {
     reference: ReferenceSolver,
     nz: usize,
     ev: Eval,
+    /// Sampled-data state (`None`: continuous time).
+    sampled: Option<Sampled>,
     /// Buffers of the carrier plant: `rho`, `A`, `Adot pdot`.
     rho: CableVector,
     a: CableJacobian<DOF_3T>,
@@ -1073,6 +1133,69 @@ impl ClosedLoop<'_> {
     /// Offset of the controller states in the ODE state.
     fn zoff(&self) -> usize {
         self.plant.dim(self.n)
+    }
+
+    /// Controller states in the ODE state: all of them in continuous time,
+    /// none in sampled data (they advance at the control instants).
+    fn ode_controller_states(&self) -> usize {
+        if self.sampled.is_some() {
+            0
+        } else {
+            self.nz
+        }
+    }
+
+    /// One control instant of the sampled-data controller at `(t, y)`:
+    /// measure, compute, hold (`model.md` section 11).
+    fn control_sample(&mut self, t: f64, y: &[f64]) -> Result<(), DynamicsError> {
+        let model = self.model;
+        // The plant's angles and rates, and the reference, at t.
+        self.evaluate(t, y, None, true)?;
+        let r = model.trajectory.eval(t);
+        let n = self.n;
+        let sd = self.sampled.as_mut().expect("sampled-data state");
+        let h = sd.spec.period_s;
+        for i in 0..n {
+            sd.measured[i] = sd.spec.measure_angle(self.ev.theta[i]);
+        }
+        for i in 0..n {
+            sd.rates[i] = if sd.spec.quantizes() {
+                sd.last_measured
+                    .as_ref()
+                    .map_or(0.0, |last| (sd.measured[i] - last[i]) / h)
+            } else {
+                self.ev.thetadot[i]
+            };
+        }
+        let ctx = ControlContext {
+            t,
+            theta: &sd.measured,
+            thetadot: &sd.rates,
+            reference: ReferencePoint {
+                p: r.p,
+                pdot: r.pdot,
+                pddot: r.pddot,
+                theta: &self.ev.theta_ref,
+                thetadot: &self.ev.thetadot_ref,
+                thetaddot: &self.reference.thetaddot,
+                states: &self.reference.st,
+            },
+            dynamics: &model.dynamics,
+        };
+        model.controller.output(&ctx, &sd.z, &mut sd.out);
+        for (z, dz) in sd.z.iter_mut().zip(&sd.out.dz) {
+            *z += h * dz;
+        }
+        let applied: Vec<f64> = sd.out.u.iter().map(|&u| sd.spec.apply_voltage(u)).collect();
+        if sd.spec.delay {
+            sd.held = std::mem::replace(&mut sd.pending, applied);
+        } else {
+            sd.held = applied;
+        }
+        sd.saturated.copy_from_slice(&sd.out.saturated);
+        sd.last_measured = Some(sd.measured.clone());
+        sd.k += 1;
+        Ok(())
     }
 
     /// Winch states on the held arcs at the angles `theta`, with the drum's
@@ -1161,13 +1284,13 @@ impl ClosedLoop<'_> {
         t: f64,
         y: &[f64],
         shared: Option<&RefPoint>,
+        with_reference: bool,
     ) -> Result<(), DynamicsError> {
         let model = self.model;
         let dynamics = &model.dynamics;
         let n = self.n;
         self.angles(y)?;
         let r = model.trajectory.eval(t);
-        self.reference.solve(model, t, &r.p, &r.pdot, shared)?;
         let acc = dynamics.kin.accounting;
         // Winch rates: states, or from the carrier velocity.
         match self.plant {
@@ -1180,17 +1303,39 @@ impl ClosedLoop<'_> {
             }
             _ => self.ev.thetadot.copy_from_slice(&y[n..2 * n]),
         }
-        for i in 0..n {
-            self.ev.theta_ref[i] = self.reference.st[i].theta;
-            self.ev.thetadot_ref[i] = self.reference.thetadot[i];
-            self.ev.e[i] = self.ev.theta_ref[i] - self.ev.theta[i];
-            self.ev.edot[i] = self.ev.thetadot_ref[i] - self.ev.thetadot[i];
+        if self.sampled.is_none() || with_reference {
+            self.reference.solve(model, t, &r, shared)?;
+            for i in 0..n {
+                self.ev.theta_ref[i] = self.reference.st[i].theta;
+                self.ev.thetadot_ref[i] = self.reference.thetadot[i];
+            }
         }
-        let zoff = self.zoff();
-        let z = &y[zoff..zoff + self.nz];
-        model
-            .controller
-            .output(&self.ev.e, &self.ev.edot, z, &mut self.ev.ctrl);
+        match &self.sampled {
+            None => {
+                let zoff = self.zoff();
+                let z = &y[zoff..zoff + self.nz];
+                let ctx = ControlContext {
+                    t,
+                    theta: &self.ev.theta,
+                    thetadot: &self.ev.thetadot,
+                    reference: ReferencePoint {
+                        p: r.p,
+                        pdot: r.pdot,
+                        pddot: r.pddot,
+                        theta: &self.ev.theta_ref,
+                        thetadot: &self.ev.thetadot_ref,
+                        thetaddot: &self.reference.thetaddot,
+                        states: &self.reference.st,
+                    },
+                    dynamics,
+                };
+                model.controller.output(&ctx, z, &mut self.ev.ctrl);
+            }
+            Some(sd) => {
+                self.ev.ctrl.u.copy_from_slice(&sd.held);
+                self.ev.ctrl.saturated.copy_from_slice(&sd.saturated);
+            }
+        }
         let u = &self.ev.ctrl.u;
         match self.plant {
             Plant::WinchAngles => {
@@ -1267,12 +1412,12 @@ impl HybridSystem for ClosedLoop<'_> {
     type Error = DynamicsError;
 
     fn dim(&self) -> usize {
-        self.plant.dim(self.n) + self.nz
+        self.plant.dim(self.n) + self.ode_controller_states()
     }
 
     fn rhs(&mut self, t: f64, y: &[f64], dydt: &mut [f64]) -> Result<(), DynamicsError> {
         self.work.rhs_evals += 1;
-        self.evaluate(t, y, None)?;
+        self.evaluate(t, y, None, false)?;
         let n = self.n;
         let ev = &self.ev;
         match self.plant {
@@ -1291,8 +1436,10 @@ impl HybridSystem for ClosedLoop<'_> {
                 dydt[2 * n + 3..2 * n + 6].copy_from_slice(ev.pddot.as_slice());
             }
         }
-        let zoff = self.zoff();
-        dydt[zoff..zoff + self.nz].copy_from_slice(&ev.ctrl.dz[..self.nz]);
+        if self.sampled.is_none() {
+            let zoff = self.zoff();
+            dydt[zoff..zoff + self.nz].copy_from_slice(&ev.ctrl.dz[..self.nz]);
+        }
         Ok(())
     }
 
@@ -1411,8 +1558,29 @@ impl HybridSystem for ClosedLoop<'_> {
         Ok(EventAction::Continue)
     }
 
+    fn on_breakpoint(&mut self, t: f64, y: &mut [f64]) -> Result<(), DynamicsError> {
+        if let Some(sd) = &self.sampled {
+            let due = sd.spec.instant(sd.k);
+            if t >= due - 1e-12 * due.abs().max(1.0) {
+                self.control_sample(t, y)?;
+            }
+        }
+        Ok(())
+    }
+
     fn next_breakpoint(&self, t: f64) -> Option<f64> {
-        self.model.trajectory.next_breakpoint(t)
+        let path = self.model.trajectory.next_breakpoint(t);
+        let control = self.sampled.as_ref().map(|sd| {
+            let mut k = sd.k;
+            while sd.spec.instant(k) <= t {
+                k += 1;
+            }
+            sd.spec.instant(k)
+        });
+        match (path, control) {
+            (Some(a), Some(b)) => Some(a.min(b)),
+            (a, b) => a.or(b),
+        }
     }
 }
 
@@ -1775,6 +1943,7 @@ impl<F: FnMut(f64)> Observer for Progress<F> {
 
 fn initial_state(model: &Model, plant: Plant, nz: usize) -> Vec<f64> {
     let n = model.n_cables();
+    let nz = if model.sampling.is_some() { 0 } else { nz };
     let mut y = vec![0.0; plant.dim(n) + nz];
     match plant {
         Plant::WinchAngles => y[..n].copy_from_slice(model.theta0.as_slice()),
@@ -1831,6 +2000,18 @@ fn new_system(model: &Model) -> Result<ClosedLoop<'_>, SimError> {
         reference: ReferenceSolver::new(model)?,
         nz,
         ev: Eval::new(n, nz),
+        sampled: model.sampling.map(|spec| Sampled {
+            spec,
+            k: 0,
+            held: vec![0.0; n],
+            pending: vec![0.0; n],
+            saturated: vec![false; n],
+            z: vec![0.0; nz],
+            last_measured: None,
+            measured: vec![0.0; n],
+            rates: vec![0.0; n],
+            out: ControlOutput::new(n, nz),
+        }),
         rho: CableVector::zeros(n),
         a: CableJacobian::<DOF_3T>::zeros(n),
         adot: CableVector::zeros(n),
@@ -1899,34 +2080,41 @@ pub fn run_observed(
                 .collect();
             let y0 = initial_state(model, plant, sys.nz);
             let mut t_last = 0.0;
-            let res = integrate(
-                &mut sys,
-                &model.method,
-                0.0,
-                &y0,
-                model.t_end_s,
-                model.dt_out_s,
-                |sys, t, y| {
-                    // Output times only increase; the table holds them in order.
-                    while cursor < table.len() && table[cursor].t < t {
-                        cursor += 1;
-                    }
-                    sys.evaluate(t, y, table.get(cursor))?;
-                    if !elastic {
-                        sys.ev.residual = bookkeeping_residual(sys);
-                    }
-                    reducer.push(t, &sys.ev, elastic);
-                    reducer.push_gaps(t, &sys.reference.gap, &sys.ev.theta_ref);
-                    if want_samples {
-                        let s = sample_of(sys, t)?;
-                        let power = (!elastic).then(|| power_balance(sys.model, &s, &sys.ev));
-                        observer.sample_owned(s, power.as_ref());
-                    }
-                    t_last = t;
-                    observer.progress(t);
-                    Ok(EventAction::Continue)
-                },
-            );
+            let first = if sys.sampled.is_some() {
+                sys.control_sample(0.0, &y0)
+            } else {
+                Ok(())
+            };
+            let res = first.map_err(IntegrateError::System).and_then(|()| {
+                integrate(
+                    &mut sys,
+                    &model.method,
+                    0.0,
+                    &y0,
+                    model.t_end_s,
+                    model.dt_out_s,
+                    |sys, t, y| {
+                        // Output times only increase; the table holds them in order.
+                        while cursor < table.len() && table[cursor].t < t {
+                            cursor += 1;
+                        }
+                        sys.evaluate(t, y, table.get(cursor), true)?;
+                        if !elastic {
+                            sys.ev.residual = bookkeeping_residual(sys);
+                        }
+                        reducer.push(t, &sys.ev, elastic);
+                        reducer.push_gaps(t, &sys.reference.gap, &sys.ev.theta_ref);
+                        if want_samples {
+                            let s = sample_of(sys, t)?;
+                            let power = (!elastic).then(|| power_balance(sys.model, &s, &sys.ev));
+                            observer.sample_owned(s, power.as_ref());
+                        }
+                        t_last = t;
+                        observer.progress(t);
+                        Ok(EventAction::Continue)
+                    },
+                )
+            });
             let switches = std::mem::take(&mut sys.switches);
             let layer_changes = std::mem::take(&mut sys.layer_changes);
             let res = res.map_err(|e| (SimError::from(e), sys.work));
