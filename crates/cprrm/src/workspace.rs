@@ -3,10 +3,14 @@
 //!
 //! Two questions, both answered from the model without simulating:
 //!
-//! - [`map`]: on a grid over the workspace box, the static tensions solving
-//!   `-A^T T = m g e_z`, whether all of them pull (`T_i > 0`), and the motor
-//!   voltages that hold the carrier at rest, eq. (42) with
-//!   `thetadot = thetaddot = 0`: `u_i = S_v,i M_i`.
+//! - [`map`] / [`map_with`]: on a grid over the workspace box, the static
+//!   tension distribution for `-A^T T = W`, `W = m g e_z` (the wrench the
+//!   cables must supply), whether it is feasible ([`FeasibilitySpec`]: a
+//!   distribution method of [`tension`], per-cable limits and optional extra
+//!   wrenches), and the motor voltages that hold the carrier at rest, eq. (42)
+//!   with `thetadot = thetaddot = 0`: `u_i = S_v,i M_i`.
+//! - [`volume`]: the wrench-feasible volume of the box (`model.md` section
+//!   10), from a grid refined at the boundary by bisection.
 //! - [`path_feasibility`]: along the reference trajectory, the static or
 //!   dynamic tensions, and the stretches of the path where some cable would
 //!   have to push, with their ends located by bisection.
@@ -18,9 +22,10 @@
 use crate::dynamics::{DynamicsError, Formulation};
 use crate::geometry::{CableVector, Geometry, GeometryError};
 use crate::kinematics::{Kinematics, KinematicsError};
-use crate::winch::WinchState;
 use crate::sim::Model;
+use crate::tension::{self, Method, Objective, TensionError, TensionLimits};
 use crate::trajectory::Reference;
+use crate::winch::WinchState;
 use nalgebra::Vector3;
 use rayon::prelude::*;
 use serde::Serialize;
@@ -72,6 +77,87 @@ pub enum WorkspaceError {
     /// can be singular; `model.md` section 7).
     #[error(transparent)]
     Dynamics(#[from] DynamicsError),
+    /// The tension distribution failed (e.g. [`Method::Unique`] for `n != 3`
+    /// cables, limits not one per cable, or a solver failure).
+    #[error(transparent)]
+    Tension(#[from] TensionError),
+}
+
+/// Upper tension limit \[N\] that stands for "no upper limit" in
+/// [`FeasibilitySpec::positive`] (the limits must be finite).
+pub const UNBOUNDED_TENSION_N: f64 = 1e9;
+
+/// Where [`volume`] probes an end half-cell: at this fraction of the cell
+/// size from the box face (the faces themselves can be singular).
+pub const FACE_PROBE: f64 = 1e-6;
+
+/// Bisection steps of [`volume`] on each cell-pair segment whose ends differ
+/// in feasibility (locates the switch to `dx / 2^30`).
+pub const VOLUME_BISECTION_STEPS: usize = 30;
+
+/// How a carrier position is judged wrench-feasible (`model.md` section 10).
+///
+/// A point is feasible when [`tension::distribute`] with `method` and
+/// `limits` returns a feasible distribution for the gravity wrench
+/// `W_g = m g e_z` \[N\] and, in addition, for every `W_g + w_e` with `w_e`
+/// in `extra_wrenches` (a failure of the optimal method's solver counts as
+/// infeasible unless the improved closed form is feasible). With the corners of a box of extra forces this is
+/// the box's wrench-feasibility: for the closed and convex feasible wrench
+/// set of a point, all corners feasible means the whole box is.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FeasibilitySpec {
+    /// The distribution method.
+    pub method: Method,
+    /// Per-cable tension limits \[N\], one per cable.
+    pub limits: TensionLimits,
+    /// Extra forces \[N\] added to the gravity wrench, e.g. the corners of a
+    /// box of disturbance forces ([`FeasibilitySpec::box_corners`]); empty
+    /// for gravity only.
+    pub extra_wrenches: Vec<Vector3<f64>>,
+}
+
+impl FeasibilitySpec {
+    /// Gravity only, with `method` and `limits`.
+    pub fn new(method: Method, limits: TensionLimits) -> Self {
+        Self {
+            method,
+            limits,
+            extra_wrenches: Vec::new(),
+        }
+    }
+
+    /// The classic "all cables pull" test for `n` cables: limits
+    /// `0 ..= `[`UNBOUNDED_TENSION_N`] \[N\], gravity only, with
+    /// [`Method::Unique`] for `n = 3` (the one solution; feasible iff all
+    /// `T_i >= 0`) and [`Method::Optimal`] with [`Objective::MinMax`]
+    /// otherwise (feasible iff some equilibrium has all `T_i >= 0`).
+    ///
+    /// # Panics
+    /// Never for valid `n` (the limits are valid by construction).
+    pub fn positive(n: usize) -> Self {
+        let limits =
+            TensionLimits::uniform(n, 0.0, UNBOUNDED_TENSION_N).expect("0 <= 1e9 is valid");
+        let method = if n == 3 {
+            Method::Unique
+        } else {
+            Method::Optimal(Objective::MinMax)
+        };
+        Self::new(method, limits)
+    }
+
+    /// The 8 corners \[N\] of the box of forces `lo ..= hi` (component-wise),
+    /// in the order `x` fastest, then `y`, then `z`.
+    pub fn box_corners(lo: Vector3<f64>, hi: Vector3<f64>) -> Vec<Vector3<f64>> {
+        (0..8)
+            .map(|c| {
+                Vector3::new(
+                    if c & 1 == 0 { lo.x } else { hi.x },
+                    if c & 2 == 0 { lo.y } else { hi.y },
+                    if c & 4 == 0 { lo.z } else { hi.z },
+                )
+            })
+            .collect()
+    }
 }
 
 /// Grid resolution: points per axis over the workspace box.
@@ -130,12 +216,17 @@ impl GridSpec {
 pub struct PointResult {
     /// Carrier position \[m\].
     pub p: [f64; 3],
-    /// Static tensions \[N\] solving `-A^T T = m g e_z` (negative: the cable
-    /// would have to push).
+    /// Static tensions \[N\] of the distribution for the gravity wrench,
+    /// `-A^T T = m g e_z` (for [`Method::Unique`] the one solution; negative:
+    /// the cable would have to push).
     pub tensions: Vec<f64>,
     /// `min_i T_i` \[N\].
     pub min_tension_n: f64,
-    /// Whether all tensions are positive (static feasibility).
+    /// Distance \[N\] of the gravity distribution to the nearest tension
+    /// limit, `min_i min(T_i - lo_i, hi_i - T_i)` (negative: outside).
+    pub margin_n: f64,
+    /// Whether the point is wrench-feasible ([`FeasibilitySpec`]); with
+    /// [`FeasibilitySpec::positive`] and 3 cables: all `T_i >= 0`.
     pub feasible: bool,
     /// Motor voltages \[V\] that hold the carrier at rest, `u_i = S_v,i M_i`;
     /// `None` when the inverse kinematics fails (a drum does not hold, or
@@ -166,8 +257,12 @@ pub struct WorkspaceMap {
     pub zs: Vec<f64>,
     /// One result per point, index `ix + nx (iy + ny iz)`.
     pub points: Vec<PointResult>,
-    /// Fraction of points with all tensions positive; for this uniform grid
-    /// it is the feasible fraction of the box volume.
+    /// Name of the distribution method ([`Method::as_str`]).
+    pub method: &'static str,
+    /// Tension limits `(lo, hi)` \[N\] per cable.
+    pub tension_limits: Vec<(f64, f64)>,
+    /// Fraction of feasible points; for this uniform grid it estimates the
+    /// feasible fraction of the box volume (see [`volume`] for a refined one).
     pub feasible_fraction: f64,
     /// Fraction of points that are [`PointResult::holdable`].
     pub holdable_fraction: f64,
@@ -400,16 +495,84 @@ fn margin(model: &Model, u: &[f64]) -> f64 {
     model.rated_voltage_v - u.iter().fold(0.0, |m: f64, v| m.max(v.abs()))
 }
 
-/// Analyse one carrier position `p` \[m\]: static tensions and hold voltages.
+/// Analyse one carrier position `p` \[m\] with
+/// [`FeasibilitySpec::positive`]: static tensions and hold voltages.
 ///
-/// Errors only when `A` is singular at `p`; a failed inverse kinematics
-/// gives `hold_voltage_v = None`.
+/// Errors when `A` is singular at `p` (as [`WorkspaceError::Tension`]); a
+/// failed inverse kinematics gives `hold_voltage_v = None`.
 pub fn evaluate(model: &Model, p: &Vector3<f64>) -> Result<PointResult, WorkspaceError> {
+    evaluate_with(model, p, &FeasibilitySpec::positive(model.n_cables()))
+}
+
+/// The gravity distribution at `p` \[m\] and whether `p` is wrench-feasible
+/// under `feas` (the gravity wrench and every extra wrench feasible).
+fn distribution_at(
+    model: &Model,
+    p: &Vector3<f64>,
+    feas: &FeasibilitySpec,
+) -> Result<(tension::Distribution, bool), WorkspaceError> {
+    let a = model.dynamics.kin.geometry.jacobian(p);
+    let w = gravity_force(model);
+    let d = distribute(&a, &w, feas)?;
+    let mut feasible = d.feasible;
+    for e in &feas.extra_wrenches {
+        if !feasible {
+            break;
+        }
+        feasible = distribute(&a, &(w + e), feas)?.feasible;
+    }
+    Ok((d, feasible))
+}
+
+/// [`tension::distribute`], except that when [`Method::Optimal`]'s solver or
+/// polish fails ([`TensionError::SolverFailed`], [`TensionError::PolishFailed`];
+/// this happens at the boundary of the feasible set, where the feasible
+/// tensions degenerate) the improved closed form's distribution is used: a
+/// point is then feasible only if that one is (conservative).
+fn distribute(
+    a: &tension::CableJacobian<3>,
+    w: &Vector3<f64>,
+    feas: &FeasibilitySpec,
+) -> Result<tension::Distribution, TensionError> {
+    match tension::distribute(a, w, &feas.limits, &feas.method) {
+        Err(TensionError::SolverFailed { .. } | TensionError::PolishFailed { .. })
+            if matches!(feas.method, Method::Optimal(_)) =>
+        {
+            tension::improved_closed_form(a, w, &feas.limits)
+        }
+        other => other,
+    }
+}
+
+/// Whether `p` \[m\] is wrench-feasible under `feas`.
+///
+/// Errors: as [`evaluate_with`].
+pub fn is_feasible(
+    model: &Model,
+    p: &Vector3<f64>,
+    feas: &FeasibilitySpec,
+) -> Result<bool, WorkspaceError> {
+    Ok(distribution_at(model, p, feas)?.1)
+}
+
+/// Analyse one carrier position `p` \[m\]: the tension distribution of
+/// `feas` for the gravity wrench, the wrench-feasibility and the hold
+/// voltages of those tensions.
+///
+/// Errors when the distribution fails ([`WorkspaceError::Tension`]: a
+/// singular or rank-deficient `A`, [`Method::Unique`] for `n != 3`, limits
+/// not one per cable, a solver failure); a failed inverse kinematics gives
+/// `hold_voltage_v = None`.
+pub fn evaluate_with(
+    model: &Model,
+    p: &Vector3<f64>,
+    feas: &FeasibilitySpec,
+) -> Result<PointResult, WorkspaceError> {
     let dynamics = &model.dynamics;
     let kin = &dynamics.kin;
-    let t = tensions_for_force(&kin.geometry, p, &gravity_force(model))?;
+    let (d, feasible) = distribution_at(model, p, feas)?;
+    let t = CableVector::from_column_slice(d.tensions.as_slice());
     let min_tension_n = t.min();
-    let feasible = t.iter().all(|&v| v > 0.0);
     let hold_voltage_v = kin
         .ik(p)
         .and_then(|theta| kin.eval_all(theta.as_slice()))
@@ -424,6 +587,7 @@ pub fn evaluate(model: &Model, p: &Vector3<f64>) -> Result<PointResult, Workspac
         p: [p.x, p.y, p.z],
         tensions: t.iter().copied().collect(),
         min_tension_n,
+        margin_n: d.margin_n,
         feasible,
         hold_voltage_v,
         voltage_margin_v,
@@ -439,22 +603,31 @@ fn cell_centres(lo: f64, len: f64, n: usize) -> Vec<f64> {
 }
 
 /// Feasibility map of the whole box on the grid `spec` (see [`GridSpec`] for
-/// the point placement). The points are evaluated in parallel; the order of
-/// [`WorkspaceMap::points`] is deterministic.
+/// the point placement) with [`FeasibilitySpec::positive`]: for 3 cables the
+/// unique static tensions, feasible when all are `>= 0`.
 pub fn map(model: &Model, spec: &GridSpec) -> Result<WorkspaceMap, WorkspaceError> {
+    map_with(model, spec, &FeasibilitySpec::positive(model.n_cables()))
+}
+
+/// Feasibility map of the whole box on the grid `spec` (see [`GridSpec`] for
+/// the point placement), every point judged by `feas` ([`evaluate_with`]).
+/// The points are evaluated in parallel; the order of
+/// [`WorkspaceMap::points`] is deterministic.
+pub fn map_with(
+    model: &Model,
+    spec: &GridSpec,
+    feas: &FeasibilitySpec,
+) -> Result<WorkspaceMap, WorkspaceError> {
     let count = spec.validate()?;
     let geometry = model.dynamics.kin.geometry.clone();
-    let (lo, ext) = (geometry.lower(), geometry.extent());
-    let xs = cell_centres(lo.x, ext.x, spec.nx);
-    let ys = cell_centres(lo.y, ext.y, spec.ny);
-    let zs = cell_centres(lo.z, ext.z, spec.nz);
+    let (xs, ys, zs) = grid_axes(&geometry, spec);
     let points = (0..count)
         .into_par_iter()
         .map(|idx| {
             let ix = idx % spec.nx;
             let iy = (idx / spec.nx) % spec.ny;
             let iz = idx / (spec.nx * spec.ny);
-            evaluate(model, &Vector3::new(xs[ix], ys[iy], zs[iz]))
+            evaluate_with(model, &Vector3::new(xs[ix], ys[iy], zs[iz]), feas)
         })
         .collect::<Result<Vec<_>, _>>()?;
     let fraction = |pred: fn(&PointResult) -> bool| {
@@ -462,6 +635,9 @@ pub fn map(model: &Model, spec: &GridSpec) -> Result<WorkspaceMap, WorkspaceErro
     };
     let feasible_fraction = fraction(|r| r.feasible);
     let holdable_fraction = fraction(|r| r.holdable);
+    let tension_limits = (0..feas.limits.len())
+        .map(|i| (feas.limits.lo()[i], feas.limits.hi()[i]))
+        .collect();
     Ok(WorkspaceMap {
         spec: *spec,
         geometry,
@@ -470,8 +646,224 @@ pub fn map(model: &Model, spec: &GridSpec) -> Result<WorkspaceMap, WorkspaceErro
         ys,
         zs,
         points,
+        method: feas.method.as_str(),
+        tension_limits,
         feasible_fraction,
         holdable_fraction,
+    })
+}
+
+fn grid_axes(geometry: &Geometry, spec: &GridSpec) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
+    let (lo, ext) = (geometry.lower(), geometry.extent());
+    (
+        cell_centres(lo.x, ext.x, spec.nx),
+        cell_centres(lo.y, ext.y, spec.ny),
+        cell_centres(lo.z, ext.z, spec.nz),
+    )
+}
+
+/// The wrench-feasible volume of the workspace box ([`volume`]).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct WorkspaceVolume {
+    /// Wrench-feasible volume \[m^3\] (see [`volume`]).
+    pub volume_m3: f64,
+    /// The estimates \[m^3\] refined along x only, y only and z only (see
+    /// [`volume`]).
+    pub estimates_m3: [f64; 3],
+    /// Volume of the workspace box \[m^3\].
+    pub box_volume_m3: f64,
+    /// `volume_m3 / box_volume_m3`, in \[0, 1\].
+    pub fraction: f64,
+    /// Cells per axis of the grid.
+    pub n_per_axis: usize,
+    /// Number of cells, `n_per_axis^3`.
+    pub cells: usize,
+    /// Number of feasible cell centres.
+    pub feasible_cells: usize,
+    /// Number of neighbouring cell-centre pairs (along x, y and z) whose
+    /// feasibility differs (each located by bisection).
+    pub switches: usize,
+    /// Name of the distribution method ([`Method::as_str`]).
+    pub method: &'static str,
+}
+
+/// The wrench-feasible volume \[m^3\] of the workspace box under `feas`, on
+/// the grid [`GridSpec::uniform`]`(n_per_axis)` of cells `dx x dy x dz`,
+/// refined at the boundary by bisection.
+///
+/// Precisely:
+///
+/// 1. The feasibility of every cell centre is evaluated.
+/// 2. For each axis (say x) and each row of centres `x_0 < ... < x_{n-1}`
+///    along it, the switch in each gap is located by
+///    [`VOLUME_BISECTION_STEPS`] bisection steps: in every segment
+///    `[x_i, x_{i+1}]` whose ends differ, and in each end half-cell
+///    (`[lo_x, x_0]`, `[x_{n-1}, hi_x]`) whose probe at [`FACE_PROBE`]` dx`
+///    from the face differs from its centre (a probe that cannot be evaluated,
+///    e.g. a singular `A` on the face, counts as agreeing). At most one switch
+///    per gap is assumed.
+/// 3. Cell `i` of the row, `[x_i - dx/2, x_i + dx/2]`, then has the 1-D
+///    feasible fraction `f_x` along x: its length on the centre's side of the
+///    switches of its two half-cells, over `dx` (for an infeasible centre,
+///    one minus that).
+/// 4. With `f_x, f_y, f_z` of each cell, the cell counts as
+///    `min(f_x, f_y, f_z)` when its centre is feasible and
+///    `max(f_x, f_y, f_z)` when it is not: a planar boundary crossing the
+///    cell is located by the rows normal to it, while the other two axes'
+///    rows, parallel to it, see no switch (`f = 1` or `0`). So a flat
+///    boundary is resolved to the bisection tolerance whatever its
+///    orientation, and a curved one to second order in the cell size.
+///
+/// `volume = dx dy dz sum_cells (min or max)`. Without any switch this is
+/// exactly the number of feasible centres times `dx dy dz`.
+/// [`WorkspaceVolume::estimates_m3`] also gives the per-axis sums
+/// `dx dy dz sum f_x` (and y, z), each refined along one axis only.
+///
+/// Errors: the grid's ([`GridSpec::validate`]) and those of
+/// [`evaluate_with`].
+pub fn volume(
+    model: &Model,
+    feas: &FeasibilitySpec,
+    n_per_axis: usize,
+) -> Result<WorkspaceVolume, WorkspaceError> {
+    let spec = GridSpec::uniform(n_per_axis);
+    let count = spec.validate()?;
+    let n = n_per_axis;
+    let geometry = &model.dynamics.kin.geometry;
+    let (xs, ys, zs) = grid_axes(geometry, &spec);
+    let ext = geometry.extent();
+    let (dx, dy, dz) = (ext.x / n as f64, ext.y / n as f64, ext.z / n as f64);
+    let flags = (0..count)
+        .into_par_iter()
+        .map(|idx| {
+            let (ix, iy, iz) = (idx % n, (idx / n) % n, idx / (n * n));
+            is_feasible(model, &Vector3::new(xs[ix], ys[iy], zs[iz]), feas)
+        })
+        .collect::<Result<Vec<bool>, _>>()?;
+    let h = [dx, dy, dz];
+    let axes = [&xs, &ys, &zs];
+    let mut cell_fraction = vec![vec![0.0; count]; 3];
+    let mut switches = 0;
+    for axis in 0..3 {
+        // Rows along `axis`: (per-cell fractions, switches) of each.
+        let rows = (0..n * n)
+            .into_par_iter()
+            .map(|row| -> Result<(Vec<f64>, usize), WorkspaceError> {
+                let (u, w) = (row % n, row / n);
+                let index = |i: usize| match axis {
+                    0 => [i, u, w],
+                    1 => [u, i, w],
+                    _ => [u, w, i],
+                };
+                let flag = |i: usize| {
+                    let [ix, iy, iz] = index(i);
+                    flags[ix + n * (iy + n * iz)]
+                };
+                let point = |i: usize, c: f64| {
+                    let [ix, iy, iz] = index(i);
+                    let mut p = Vector3::new(xs[ix], ys[iy], zs[iz]);
+                    p[axis] = c;
+                    p
+                };
+                let c = axes[axis];
+                let d = h[axis];
+                // The switch in (a, b) from feasibility `fa` at a, by bisection.
+                let bisect = |i: usize, mut a: f64, mut b: f64, fa: bool| {
+                    for _ in 0..VOLUME_BISECTION_STEPS {
+                        let mid = 0.5 * (a + b);
+                        if is_feasible(model, &point(i, mid), feas)? == fa {
+                            a = mid;
+                        } else {
+                            b = mid;
+                        }
+                    }
+                    Ok::<f64, WorkspaceError>(0.5 * (a + b))
+                };
+                // Switch position in each gap: gap 0 is the lower end
+                // half-cell, gap i + 1 the segment (c_i, c_{i+1}), gap n the
+                // upper end half-cell; None where nothing switches.
+                let mut gaps: Vec<Option<f64>> = vec![None; n + 1];
+                for (g, i, face) in [
+                    (0, 0, c[0] - 0.5 * d * (1.0 - FACE_PROBE)),
+                    (n, n - 1, c[n - 1] + 0.5 * d * (1.0 - FACE_PROBE)),
+                ] {
+                    let f = flag(i);
+                    if is_feasible(model, &point(i, face), feas).unwrap_or(f) != f {
+                        gaps[g] = Some(bisect(i, c[i], face, f)?);
+                    }
+                }
+                for i in 0..n - 1 {
+                    if flag(i) != flag(i + 1) {
+                        gaps[i + 1] = Some(bisect(i, c[i], c[i + 1], flag(i))?);
+                    }
+                }
+                // Feasible fraction of each cell along this axis.
+                let fractions: Vec<f64> = (0..n)
+                    .map(|i| {
+                        let (lo, hi) = (c[i] - 0.5 * d, c[i] + 0.5 * d);
+                        // Length of the cell with the centre's feasibility.
+                        let mut same = d;
+                        if let Some(sw) = gaps[i] {
+                            same -= (sw - lo).clamp(0.0, 0.5 * d);
+                        }
+                        if let Some(sw) = gaps[i + 1] {
+                            same -= (hi - sw).clamp(0.0, 0.5 * d);
+                        }
+                        let f = same / d;
+                        if flag(i) {
+                            f
+                        } else {
+                            1.0 - f
+                        }
+                    })
+                    .collect();
+                Ok((fractions, gaps.iter().filter(|g| g.is_some()).count()))
+            })
+            .collect::<Result<Vec<_>, _>>()?;
+        for (row, (fr, k)) in rows.into_iter().enumerate() {
+            let (u, w) = (row % n, row / n);
+            for (i, f) in fr.into_iter().enumerate() {
+                let [ix, iy, iz] = match axis {
+                    0 => [i, u, w],
+                    1 => [u, i, w],
+                    _ => [u, w, i],
+                };
+                cell_fraction[axis][ix + n * (iy + n * iz)] = f;
+            }
+            switches += k;
+        }
+    }
+    let cell = dx * dy * dz;
+    let mut estimates = [0.0; 3];
+    for (axis, e) in estimates.iter_mut().enumerate() {
+        *e = cell_fraction[axis].iter().sum::<f64>() * cell;
+    }
+    let volume_m3 = (0..count)
+        .map(|k| {
+            let f = [
+                cell_fraction[0][k],
+                cell_fraction[1][k],
+                cell_fraction[2][k],
+            ];
+            if flags[k] {
+                f[0].min(f[1]).min(f[2])
+            } else {
+                f[0].max(f[1]).max(f[2])
+            }
+        })
+        .sum::<f64>()
+        * cell;
+    let box_volume_m3 = ext.x * ext.y * ext.z;
+    Ok(WorkspaceVolume {
+        volume_m3,
+        estimates_m3: estimates,
+        box_volume_m3,
+        fraction: volume_m3 / box_volume_m3,
+        n_per_axis: n,
+        cells: count,
+        feasible_cells: flags.iter().filter(|&&f| f).count(),
+        switches,
+        method: feas.method.as_str(),
     })
 }
 
@@ -616,7 +1008,9 @@ fn path_sample(
                 };
                 Some(
                     (0..n)
-                        .map(|i| c[i].g_v * w.thetaddot[i] + c[i].l_v * w.thetadot[i] + c[i].s_v * m[i])
+                        .map(|i| {
+                            c[i].g_v * w.thetaddot[i] + c[i].l_v * w.thetadot[i] + c[i].s_v * m[i]
+                        })
                         .collect(),
                 )
             } else {
@@ -761,11 +1155,13 @@ pub fn path_feasibility(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::dynamics::CableModel;
-    use crate::sim::tests::{dp, paper_model};
+    use crate::scenario::Scenario;
 
+    /// The paper case study (rigid cables) with `formulation`.
     fn model(formulation: Formulation) -> Model {
-        paper_model(formulation, CableModel::Rigid, dp(1e-8))
+        let mut sc = Scenario::paper();
+        sc.model.formulation = formulation;
+        sc.build().unwrap()
     }
 
     fn start() -> Vector3<f64> {
@@ -818,7 +1214,7 @@ mod tests {
         assert_eq!(rep.samples.last().unwrap().f, 1.0);
     }
 
-    fn traj_tensions(m: &Model, t: f64, dynamic: bool) -> Vector3<f64> {
+    fn traj_tensions(m: &Model, t: f64, dynamic: bool) -> CableVector {
         path_tensions(m, &m.trajectory.eval(t), dynamic).unwrap()
     }
 
@@ -891,12 +1287,15 @@ mod tests {
         let w = map(&m, &spec).unwrap();
         assert_eq!(w.points.len(), 5 * 7 * 9);
         assert_eq!((w.xs.len(), w.ys.len(), w.zs.len()), (5, 7, 9));
-        let g = w.geometry;
+        let g = w.geometry.clone();
         // Cell centres: half a cell from every face and from z = 0.
-        assert!((w.xs[0] - g.d / 10.0).abs() < 1e-15 && (w.xs[4] - 0.9 * g.d).abs() < 1e-15);
-        assert!((w.ys[0] - g.s / 14.0).abs() < 1e-15);
-        assert!((w.zs[0] + g.v * (1.0 - 1.0 / 18.0)).abs() < 1e-15);
-        assert!((w.zs[8] + g.v / 18.0).abs() < 1e-15);
+        assert!(
+            (w.xs[0] - g.extent().x / 10.0).abs() < 1e-15
+                && (w.xs[4] - 0.9 * g.extent().x).abs() < 1e-15
+        );
+        assert!((w.ys[0] - g.extent().y / 14.0).abs() < 1e-15);
+        assert!((w.zs[0] + g.extent().z * (1.0 - 1.0 / 18.0)).abs() < 1e-15);
+        assert!((w.zs[8] + g.extent().z / 18.0).abs() < 1e-15);
         for iz in 0..9 {
             for iy in 0..7 {
                 for ix in 0..5 {
@@ -935,7 +1334,7 @@ mod tests {
         );
         assert!((u[0] - 2.358).abs() < 1e-3);
         let kin = &m.dynamics.kin;
-        let st = kin.eval_all(&kin.ik(&start()).unwrap()).unwrap();
+        let st = kin.eval_all(kin.ik(&start()).unwrap().as_slice()).unwrap();
         for i in 0..3 {
             assert!((u[i] - s_v * st[i].r * r.tensions[i]).abs() < 1e-12);
         }
@@ -955,11 +1354,13 @@ mod tests {
         let p = Vector3::new(0.25, 0.22, -0.2);
         let r = evaluate(&m, &p).unwrap();
         let kin = &m.dynamics.kin;
-        let st = kin.eval_all(&kin.ik(&p).unwrap()).unwrap();
+        let st = kin.eval_all(kin.ik(&p).unwrap().as_slice()).unwrap();
         let s_v = m.dynamics.coefficients()[0].s_v;
         for (i, w) in st.iter().enumerate() {
             let b = w.r + w.theta * w.dr + w.dlw;
-            assert!((r.hold_voltage_v.unwrap()[i] - s_v * b * r.tensions[i]).abs() < 1e-12);
+            assert!(
+                (r.hold_voltage_v.as_ref().unwrap()[i] - s_v * b * r.tensions[i]).abs() < 1e-12
+            );
         }
     }
 
@@ -985,11 +1386,11 @@ mod tests {
             let fd_td = (wp.thetadot - wm.thetadot) / (2.0 * h);
             let fd_th = (wp.theta - wm.theta) / (2.0 * h);
             assert!(
-                (fd_td - w.thetaddot).amax() < 1e-6,
+                (&fd_td - &w.thetaddot).amax() < 1e-6,
                 "t = {t}: {fd_td} vs {}",
                 w.thetaddot
             );
-            assert!((fd_th - w.thetadot).amax() < 1e-6);
+            assert!((&fd_th - &w.thetadot).amax() < 1e-6);
             assert!(
                 w.thetaddot.amax() > 1e-3,
                 "precondition: a non-trivial acceleration"
@@ -1040,12 +1441,12 @@ mod tests {
         let c = m.dynamics.coefficients();
         let w = reference_winch_motion(&m, s.t).unwrap();
         let kin = &m.dynamics.kin;
-        let st = kin.eval_all(&w.theta).unwrap();
+        let st = kin.eval_all(w.theta.as_slice()).unwrap();
         for i in 0..3 {
             let u = c[i].g_v * w.thetaddot[i]
                 + c[i].l_v * w.thetadot[i]
                 + c[i].s_v * st[i].r * s.tensions[i];
-            assert!((s.voltage.unwrap()[i] - u).abs() < 1e-9);
+            assert!((s.voltage.as_ref().unwrap()[i] - u).abs() < 1e-9);
         }
         // The initial infeasible stretch ends in the cruise, so at the same point.
         assert_eq!(dynm.infeasible.len(), 1);
@@ -1114,6 +1515,206 @@ mod tests {
             path_feasibility(&m, 1, false).unwrap_err(),
             WorkspaceError::Samples(1)
         );
+    }
+
+    fn preset(name: &str) -> (Model, TensionLimits) {
+        let sc = Scenario::preset(name).unwrap().0;
+        let lim = sc.tension_limits().unwrap();
+        let limits = TensionLimits::new(
+            lim.iter().map(|l| l.0).collect::<Vec<_>>().into(),
+            lim.iter().map(|l| l.1).collect::<Vec<_>>().into(),
+        )
+        .unwrap();
+        (sc.build().unwrap(), limits)
+    }
+
+    fn all_methods() -> Vec<Method> {
+        vec![
+            Method::Unique,
+            Method::ClosedForm,
+            Method::ImprovedClosedForm,
+            Method::Optimal(Objective::default()),
+            Method::Optimal(Objective::MinMax),
+        ]
+    }
+
+    #[test]
+    fn paper_start_is_infeasible_for_every_method() {
+        let (m, limits) = preset("paper");
+        for method in all_methods() {
+            let feas = FeasibilitySpec::new(method.clone(), limits.clone());
+            let r = evaluate_with(&m, &start(), &feas).unwrap();
+            assert!(!r.feasible, "{method}: {r:?}");
+            assert!(!is_feasible(&m, &start(), &feas).unwrap());
+        }
+        // Unique with lo = 0 is today's "all T > 0": T3 = -0.669 N.
+        let r = evaluate_with(&m, &start(), &FeasibilitySpec::new(Method::Unique, limits)).unwrap();
+        assert!((r.tensions[2] + 0.669).abs() < 5e-4, "{r:?}");
+        assert_eq!(r.tensions, evaluate(&m, &start()).unwrap().tensions);
+    }
+
+    #[test]
+    fn camera4_middle_is_feasible_with_every_method() {
+        let (m, _) = preset("camera4");
+        let g = &m.dynamics.kin.geometry;
+        assert_eq!(g.n(), 4);
+        let mid = (g.lower() + g.upper()) * 0.5;
+        let limits = TensionLimits::uniform(4, 0.1, 20.0).unwrap();
+        for method in all_methods() {
+            let feas = FeasibilitySpec::new(method.clone(), limits.clone());
+            if method == Method::Unique {
+                // Four cables, three DOF: no unique solution.
+                assert!(matches!(
+                    evaluate_with(&m, &mid, &feas),
+                    Err(WorkspaceError::Tension(TensionError::NotSquare {
+                        n: 4,
+                        k: 3
+                    }))
+                ));
+                continue;
+            }
+            let r = evaluate_with(&m, &mid, &feas).unwrap();
+            assert!(r.feasible, "{method}: {r:?}");
+            assert!(r.tensions.iter().all(|&t| (0.1..=20.0).contains(&t)));
+            assert!(r.margin_n >= 0.0);
+            // Equilibrium: -A^T T = m g e_z.
+            let a = g.jacobian(&mid);
+            let t = nalgebra::DVector::from_vec(r.tensions.clone());
+            let f = -(a.transpose() * t);
+            assert!((f - gravity_force(&m)).norm() < 1e-8, "{method}: {f}");
+        }
+        // A large extra force pushing up-and-sideways makes it infeasible.
+        let mut feas = FeasibilitySpec::new(Method::Optimal(Objective::default()), limits);
+        feas.extra_wrenches = FeasibilitySpec::box_corners(
+            Vector3::new(-0.1, -0.1, -0.1),
+            Vector3::new(0.1, 0.1, 0.1),
+        );
+        assert_eq!(feas.extra_wrenches.len(), 8);
+        assert!(is_feasible(&m, &mid, &feas).unwrap());
+        feas.extra_wrenches = vec![Vector3::new(0.0, 0.0, -100.0)];
+        assert!(!is_feasible(&m, &mid, &feas).unwrap());
+    }
+
+    #[test]
+    fn camera4_optimal_contains_the_closed_forms() {
+        let (m, limits) = preset("camera4");
+        let spec = GridSpec::uniform(9);
+        let w = |method: Method| {
+            map_with(&m, &spec, &FeasibilitySpec::new(method, limits.clone())).unwrap()
+        };
+        let cf = w(Method::ClosedForm);
+        let icf = w(Method::ImprovedClosedForm);
+        let opt = w(Method::Optimal(Objective::default()));
+        assert_eq!(opt.method, "optimal");
+        for i in 0..cf.points.len() {
+            let p = cf.points[i].p;
+            assert!(!cf.points[i].feasible || opt.points[i].feasible, "{p:?}");
+            assert!(!icf.points[i].feasible || opt.points[i].feasible, "{p:?}");
+            assert!(!cf.points[i].feasible || icf.points[i].feasible, "{p:?}");
+        }
+        assert!(opt.feasible_fraction > 0.0);
+        assert!(opt.feasible_fraction >= icf.feasible_fraction);
+        assert!(icf.feasible_fraction >= cf.feasible_fraction);
+    }
+
+    fn volumes(m: &Model, feas: &FeasibilitySpec) -> Vec<WorkspaceVolume> {
+        [10, 20, 40]
+            .iter()
+            .map(|&n| volume(m, feas, n).unwrap())
+            .collect()
+    }
+
+    fn assert_converges(label: &str, v: &[WorkspaceVolume]) {
+        let x: Vec<f64> = v.iter().map(|v| v.volume_m3).collect();
+        let (d1, d2) = ((x[1] - x[0]).abs(), (x[2] - x[1]).abs());
+        assert!(d2 < d1, "{label}: volumes {x:?}");
+        for v in v {
+            assert!(v.fraction > 0.0 && v.fraction < 1.0, "{label}: {v:?}");
+            assert_eq!(v.cells, v.n_per_axis.pow(3));
+            assert!(v.switches > 0);
+            // The refinement moves the count by less than the switching cells.
+            let cell = v.box_volume_m3 / v.cells as f64;
+            let coarse = v.feasible_cells as f64 * cell;
+            assert!((v.volume_m3 - coarse).abs() <= v.switches as f64 * cell);
+            for e in v.estimates_m3 {
+                assert!(
+                    (e - v.volume_m3).abs() < 0.1 * v.box_volume_m3,
+                    "{label}: {v:?}"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn volume_converges_with_the_grid_for_paper_and_camera4() {
+        let (m, limits) = preset("paper");
+        let v = volumes(&m, &FeasibilitySpec::new(Method::Unique, limits));
+        assert_converges("paper", &v);
+        let (m, limits) = preset("camera4");
+        let v = volumes(
+            &m,
+            &FeasibilitySpec::new(Method::Optimal(Objective::default()), limits),
+        );
+        assert_converges("camera4", &v);
+    }
+
+    #[test]
+    fn volume_without_switches_is_the_cell_count() {
+        // A grid of 2 whose 8 centres agree has no switch: the count times the
+        // cell volume.
+        let (m, _) = preset("camera4");
+        let feas = FeasibilitySpec::new(
+            Method::Optimal(Objective::default()),
+            TensionLimits::uniform(4, 0.0, 1e3).unwrap(),
+        );
+        let v = volume(&m, &feas, 2).unwrap();
+        let cell = v.box_volume_m3 / 8.0;
+        if v.switches == 0 {
+            assert!((v.volume_m3 - v.feasible_cells as f64 * cell).abs() < 1e-15);
+        }
+        assert_eq!(
+            volume(&m, &feas, 1).unwrap_err(),
+            WorkspaceError::Resolution {
+                axis: "nx",
+                value: 1
+            }
+        );
+    }
+
+    /// Volumes for the report: `cargo test --release -p cprrm --lib
+    /// workspace::tests::volume_table -- --ignored --nocapture`.
+    #[test]
+    #[ignore]
+    fn volume_table() {
+        for (name, methods) in [
+            ("paper", vec![Method::Unique]),
+            (
+                "camera4",
+                vec![
+                    Method::ClosedForm,
+                    Method::ImprovedClosedForm,
+                    Method::Optimal(Objective::default()),
+                ],
+            ),
+        ] {
+            let (m, limits) = preset(name);
+            for method in methods {
+                let feas = FeasibilitySpec::new(method, limits.clone());
+                for n in [10, 20, 40] {
+                    let t0 = std::time::Instant::now();
+                    let v = volume(&m, &feas, n).unwrap();
+                    println!(
+                        "{name} {} n = {n}: {:.6e} m^3 = {:.3} % of {:.4e} m^3 ({} switches, {:?})",
+                        v.method,
+                        v.volume_m3,
+                        100.0 * v.fraction,
+                        v.box_volume_m3,
+                        v.switches,
+                        t0.elapsed()
+                    );
+                }
+            }
+        }
     }
 
     /// Run time of a 41^3 map: `cargo test --release -p cprrm --lib
