@@ -235,3 +235,97 @@ fn heavier_carrier_via_set_changes_no_static_feasibility() {
     };
     assert!((t(&heavy) - 2.0 * t(&base)).abs() < 1e-9, "T scales with m");
 }
+
+#[test]
+fn camera4_preset_reports_the_wrench_feasible_volume() {
+    let dir = temp_out("camera4");
+    let out = cprrm()
+        .args([
+            "workspace",
+            "--preset",
+            "camera4",
+            "--resolution",
+            "7",
+            "--volume-resolution",
+            "6",
+            "--samples",
+            "21",
+            "--quiet",
+            "--out",
+        ])
+        .arg(&dir)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let json: serde_json::Value = serde_json::from_str(&read(&dir.join("workspace.json"))).unwrap();
+    assert_eq!(json["method"], "optimal");
+    assert_eq!(json["tension_limits_n"][3], serde_json::json!([0.1, 20.0]));
+    let v = &json["volume"];
+    assert_eq!(v["method"], "optimal");
+    assert_eq!(v["n_per_axis"], 6);
+    let box_v = v["box_volume_m3"].as_f64().unwrap();
+    assert!((box_v - 0.6 * 0.5 * 0.5).abs() < 1e-12, "{v}");
+    let frac = v["fraction"].as_f64().unwrap();
+    assert!(frac > 0.5 && frac < 1.0, "{v}");
+    assert!((v["volume_m3"].as_f64().unwrap() - frac * box_v).abs() < 1e-12);
+    let grid = read(&dir.join("grid.csv"));
+    assert!(
+        grid.starts_with("x,y,z,T1,T2,T3,T4,min_tension,feasible,"),
+        "{grid}"
+    );
+
+    // Printed: the volume with the method and the grid.
+    let out = cprrm()
+        .args([
+            "workspace",
+            "--preset",
+            "camera4",
+            "--method",
+            "closed-form",
+            "--tension-limits",
+            "0.1,20",
+            "--resolution",
+            "5",
+            "--volume-resolution",
+            "4",
+            "--samples",
+            "11",
+            "--out",
+        ])
+        .arg(&dir)
+        .output()
+        .unwrap();
+    assert!(out.status.success());
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    let line = stdout
+        .lines()
+        .find(|l| l.starts_with("wrench-feasible volume (method closed-form, 4^3 cells"))
+        .unwrap_or_else(|| panic!("{stdout}"));
+    assert!(line.contains("m^3") && line.contains("% of the"), "{line}");
+}
+
+#[test]
+fn bad_tension_limits_are_refused_in_one_line() {
+    for (value, why) in [
+        ("5,1", "LO > HI"),
+        ("NaN,3", "not a finite number"),
+        ("1", "missing comma"),
+    ] {
+        let dir = temp_out("bad-limits");
+        let out = cprrm()
+            .args(["workspace", "--tension-limits", value, "--out"])
+            .arg(&dir)
+            .output()
+            .unwrap();
+        assert!(!out.status.success(), "{value}");
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(stderr.trim_end().lines().count(), 1, "{stderr}");
+        assert!(stderr.contains("--tension-limits"), "{stderr}");
+        assert!(stderr.contains(why), "{stderr}");
+        assert!(!dir.exists(), "nothing is written on a bad option");
+    }
+}

@@ -13,8 +13,10 @@ use anyhow::{anyhow, bail, Context, Result};
 use clap::Args;
 use cprrm::scenario::{Scenario, PAPER_TOML};
 use cprrm::sim::Model;
+use cprrm::tension::{Method, TensionLimits};
 use cprrm::workspace::{
-    self, Axis, Field, GridSpec, PathReport, PathSample, PathStretch, WorkspaceMap,
+    self, Axis, FeasibilitySpec, Field, GridSpec, PathReport, PathSample, PathStretch,
+    WorkspaceMap, WorkspaceVolume,
 };
 use rayon::prelude::*;
 use serde_json::{json, Value};
@@ -50,7 +52,11 @@ pub fn grid_header(n: usize) -> String {
 pub fn path_header(n: usize) -> String {
     let t: Vec<String> = (1..=n).map(|i| format!("T{i}")).collect();
     let u: Vec<String> = (1..=n).map(|i| format!("u{i}")).collect();
-    format!("f,t,x,y,z,{},min_tension,feasible,{}", t.join(","), u.join(","))
+    format!(
+        "f,t,x,y,z,{},min_tension,feasible,{}",
+        t.join(","),
+        u.join(",")
+    )
 }
 
 /// Header of `path.csv` and `path_dynamic.csv`.
@@ -61,12 +67,17 @@ Map where the carrier can be held at rest, and check the reference path.
 
 On a grid over the workspace box (cell centres: x_i = (i + 1/2) d / nx, and
 likewise y in [0, s] and z in [-v, 0]) the static cable tensions solve
--A^T T = m g e_z. A point is feasible when all three tensions pull (T_i > 0;
-the rigid model lets a cable push, a real one goes slack), and holdable when
+-A^T T = m g e_z, distributed by --method (unique for 3 cables: the one
+solution; closed-form, improved-closed-form or optimal for more). A point is
+(wrench-)feasible when that distribution lies within --tension-limits (the
+scenario's [tension] limits by default; the rigid model lets a cable push, a
+real one goes slack), and holdable when
 it is feasible, the drums reach it (inverse kinematics) and the hold voltages
 u_i = S_v,i M_i are within the rated voltage. The reference path is sampled
-evenly in time; the ends of every infeasible stretch are located by bisection
-to 1e-9 s. With --dynamic the path is checked again with the reference
+evenly in time; the ends of every infeasible stretch (some T_i <= 0) are
+located by bisection to 1e-9 s. The wrench-feasible volume is computed on a
+--volume-resolution grid with the boundary located by bisection along x, y
+and z (cprrm::workspace::volume). With --dynamic the path is checked again with the reference
 accelerations included, T = -A^-T m (pddot_ref + g e_z), together with the
 feed-forward voltage of eq. (42) along it.
 
@@ -81,7 +92,9 @@ distance travelled over the path length):
                     feasible, u1,u2,u3 [V] (hold voltages at rest)
   path_dynamic.csv  the same with the accelerations, u = feed-forward voltage
                     (with --dynamic)
-  workspace.json    grid, feasible and holdable fractions, the infeasible
+  workspace.json    grid, method, tension_limits_n, volume (volume_m3,
+                    box_volume_m3, fraction, percent, method, n_per_axis),
+                    feasible and holdable fractions, the infeasible
                     stretches of the path (f_start, f_end, t_start_s, t_end_s,
                     cables, min_tension_n), voltages along the path, figures
   *.svg, *.png      minimum-tension heatmaps (white = zero = the feasibility
@@ -103,8 +116,25 @@ Examples:
 pub struct WorkspaceArgs {
     /// Scenario TOML file [default: the embedded paper case study; see
     /// `cprrm scenario`].
-    #[arg(long, value_name = "FILE")]
+    #[arg(long, value_name = "FILE", conflicts_with = "preset")]
     pub scenario: Option<PathBuf>,
+    /// A built-in scenario instead of a file: `paper` or `camera4` (a
+    /// 4-cable robot).
+    #[arg(long, value_name = "NAME")]
+    pub preset: Option<String>,
+    /// Tension distribution that decides feasibility: `unique`,
+    /// `closed-form`, `improved-closed-form` or `optimal` [default: `unique`
+    /// for 3 cables, `optimal` otherwise].
+    #[arg(long, value_name = "METHOD")]
+    pub method: Option<String>,
+    /// Tension limits `LO,HI` [N] of every cable, `0 <= LO <= HI` [default:
+    /// the scenario's `[tension]` limits].
+    #[arg(long, value_name = "LO,HI")]
+    pub tension_limits: Option<String>,
+    /// Cells per axis of the grid of the wrench-feasible volume (refined at
+    /// the boundary by bisection), >= 2.
+    #[arg(long, value_name = "N", default_value_t = 20)]
+    pub volume_resolution: usize,
     /// Override a scenario key, e.g. `--set carrier.mass_kg=0.5` [kg] or
     /// `--set trajectory.end_m=[0.4,0.22,-0.1]` [m]; the unit is in the
     /// key's name. Repeatable.
@@ -150,10 +180,19 @@ pub fn run(args: &WorkspaceArgs) -> Result<()> {
             args.samples
         );
     }
+    if !(2..=128).contains(&args.volume_resolution) {
+        bail!(
+            "--volume-resolution must be in 2..=128, got {}",
+            args.volume_resolution
+        );
+    }
     let (scenario, scenario_text) = load_scenario(args)?;
     let model = scenario.build()?;
+    let feas = feasibility(args, &scenario)?;
 
-    let wmap = workspace::map(&model, &spec).context("workspace map")?;
+    let wmap = workspace::map_with(&model, &spec, &feas).context("workspace map")?;
+    let volume = workspace::volume(&model, &feas, args.volume_resolution)
+        .context("wrench-feasible volume")?;
     let stat = workspace::path_feasibility(&model, args.samples, false).context("path check")?;
     let dynm = if args.dynamic {
         Some(
@@ -163,7 +202,7 @@ pub fn run(args: &WorkspaceArgs) -> Result<()> {
     } else {
         None
     };
-    let start_point = workspace::evaluate(&model, &model.trajectory.eval(0.0).p)?;
+    let start_point = workspace::evaluate_with(&model, &model.trajectory.eval(0.0).p, &feas)?;
 
     ensure_dir(&args.out)?;
     let dir = args.out.as_path();
@@ -181,6 +220,7 @@ pub fn run(args: &WorkspaceArgs) -> Result<()> {
     let text = summary_text(
         &scenario,
         &wmap,
+        &volume,
         &stat,
         dynm.as_ref(),
         &start_point.tensions,
@@ -188,6 +228,7 @@ pub fn run(args: &WorkspaceArgs) -> Result<()> {
     let summary = summary_json(
         &scenario,
         &wmap,
+        &volume,
         &stat,
         dynm.as_ref(),
         &start_point.tensions,
@@ -275,6 +316,54 @@ fn parse_resolution(s: &str) -> Result<GridSpec> {
     Ok(spec)
 }
 
+/// Parse `--tension-limits LO,HI` [N].
+fn parse_tension_limits(s: &str) -> Result<(f64, f64)> {
+    let bad = |why: &str| {
+        anyhow!("--tension-limits expects LO,HI [N] with 0 <= LO <= HI, got `{s}`: {why}")
+    };
+    let (lo, hi) = s.split_once(',').ok_or_else(|| bad("missing comma"))?;
+    let num = |v: &str| {
+        v.trim()
+            .parse::<f64>()
+            .ok()
+            .filter(|x| x.is_finite())
+            .ok_or_else(|| bad("not a finite number"))
+    };
+    let (lo, hi) = (num(lo)?, num(hi)?);
+    if lo < 0.0 {
+        return Err(bad("LO < 0"));
+    }
+    if lo > hi {
+        return Err(bad("LO > HI"));
+    }
+    Ok((lo, hi))
+}
+
+/// The feasibility test of the options: `--method` (default `unique` for 3
+/// cables, `optimal` otherwise) and `--tension-limits` (default the
+/// scenario's).
+fn feasibility(args: &WorkspaceArgs, sc: &Scenario) -> Result<FeasibilitySpec> {
+    let n = sc.n_cables();
+    let limits: Vec<(f64, f64)> = match &args.tension_limits {
+        Some(text) => vec![parse_tension_limits(text)?; n],
+        None => sc.tension_limits()?,
+    };
+    let method = match &args.method {
+        Some(name) => Method::parse(name).map_err(|e| anyhow!("--method: {e}"))?,
+        None if n == 3 => Method::Unique,
+        None => Method::parse("optimal")?,
+    };
+    if method == Method::Unique && n != 3 {
+        bail!("--method unique needs 3 cables, the scenario has {n}");
+    }
+    let limits = TensionLimits::new(
+        limits.iter().map(|l| l.0).collect::<Vec<_>>().into(),
+        limits.iter().map(|l| l.1).collect::<Vec<_>>().into(),
+    )
+    .map_err(|e| anyhow!("--tension-limits: {e}"))?;
+    Ok(FeasibilitySpec::new(method, limits))
+}
+
 /// The scenario with the `--set` overrides, and its text for the report.
 fn load_scenario(args: &WorkspaceArgs) -> Result<(Scenario, String)> {
     let (mut sc, text) = match &args.scenario {
@@ -284,7 +373,13 @@ fn load_scenario(args: &WorkspaceArgs) -> Result<(Scenario, String)> {
                 .with_context(|| format!("cannot read {}", path.display()))?;
             (sc, text)
         }
-        None => (Scenario::paper(), PAPER_TOML.to_string()),
+        None => match args.preset.as_deref() {
+            None => (Scenario::paper(), PAPER_TOML.to_string()),
+            Some(name) => {
+                let (sc, text) = Scenario::preset(name).context("--preset")?;
+                (sc, text.to_string())
+            }
+        },
     };
     for kv in &args.set {
         let (k, v) = kv
@@ -479,9 +574,20 @@ fn path_words(out: &mut String, label: &str, report: &PathReport, rated: f64, wh
     }
 }
 
+fn limits_words(w: &WorkspaceMap) -> String {
+    let (lo, hi) = w
+        .tension_limits
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |a, l| {
+            (a.0.min(l.0), a.1.max(l.1))
+        });
+    format!("{lo}..{hi} N")
+}
+
 fn summary_text(
     sc: &Scenario,
     w: &WorkspaceMap,
+    vol: &WorkspaceVolume,
     stat: &PathReport,
     dynm: Option<&PathReport>,
     start_tensions: &[f64],
@@ -504,8 +610,20 @@ fn summary_text(
     );
     let _ = writeln!(
         out,
-        "feasible (all three cables pull at rest): {:.2} % of the box volume",
+        "feasible (method {}, tensions within {} at rest): {:.2} % of the grid points",
+        w.method,
+        limits_words(w),
         100.0 * w.feasible_fraction
+    );
+    let _ = writeln!(
+        out,
+        "wrench-feasible volume (method {}, {}^3 cells refined by bisection): {:.6} m^3 = {:.2} % \
+         of the {:.6} m^3 box",
+        vol.method,
+        vol.n_per_axis,
+        vol.volume_m3,
+        100.0 * vol.fraction,
+        vol.box_volume_m3
     );
     let _ = writeln!(
         out,
@@ -592,9 +710,11 @@ fn path_json(report: &PathReport, rated: f64) -> Value {
     })
 }
 
+#[allow(clippy::too_many_arguments)]
 fn summary_json(
     sc: &Scenario,
     w: &WorkspaceMap,
+    vol: &WorkspaceVolume,
     stat: &PathReport,
     dynm: Option<&PathReport>,
     start_tensions: &[f64],
@@ -629,6 +749,19 @@ fn summary_json(
         "rated_voltage_v": w.rated_voltage_v,
         "feasible_fraction": w.feasible_fraction,
         "holdable_fraction": w.holdable_fraction,
+        "method": w.method,
+        "tension_limits_n": w.tension_limits,
+        "volume": {
+            "volume_m3": vol.volume_m3,
+            "box_volume_m3": vol.box_volume_m3,
+            "fraction": vol.fraction,
+            "percent": 100.0 * vol.fraction,
+            "method": vol.method,
+            "n_per_axis": vol.n_per_axis,
+            "cells": vol.cells,
+            "switches": vol.switches,
+            "estimates_m3": vol.estimates_m3,
+        },
         "path": {
             "samples": stat.samples.len(),
             "length_m": stat.length_m,
