@@ -191,7 +191,7 @@ fn wrong_type_names_the_key() {
     );
     assert_eq!(
         msg,
-        format!("{file}: 5:6: controller.kp: invalid type: string \"fast\", expected f64")
+        format!("{file}: 5:6: controller.kp: invalid type: string \"fast\", expected f64 or an array of f64 (one per cable)")
     );
 }
 
@@ -302,7 +302,7 @@ fn bad_overrides_name_the_option_and_the_allowed_values() {
     assert_eq!(
         refuse(&["--set", "controller.kq=1"]),
         "--set controller.kq=1: controller.kq is not a scenario key \
-         (unknown field `kq`, expected one of `kp`, `ki`, `kd`, `u_max_v`)"
+         (unknown field `kq`, expected one of `kind`, `kp`, `ki`, `kd`, `u_max_v`, `kp_task_per_s2`, `kd_task_per_s`, `ki_task_per_s3`, `tension_method`, `period_s`, `encoder_counts_per_turn`, `voltage_resolution_v`, `delay`)"
     );
     assert_eq!(
         refuse(&["--set", "winch[4].r0_m=0.01"]),

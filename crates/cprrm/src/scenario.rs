@@ -1264,7 +1264,6 @@ fn control_error(e: ControlError) -> ScenarioError {
             name,
             format!("has {got} values, but the robot has {n} cables: give one value for all cables or one per cable"),
         ),
-        other => invalid("controller", other.to_string()),
     }
 }
 
@@ -1994,7 +1993,10 @@ mod tests {
         assert_eq!(s.carrier.mass_kg, 0.319);
         assert_eq!(s.carrier.gravity_m_per_s2, 9.81);
         let c = s.controller;
-        assert_eq!((c.kp, c.ki, c.kd, c.u_max_v), (75.5, 10.5, 0.9, Some(12.0)));
+        assert_eq!(
+            (c.kp.clone(), c.ki.clone(), c.kd.clone(), c.u_max_v),
+            (Gain::One(75.5), Gain::One(10.5), Gain::One(0.9), Some(12.0))
+        );
         assert_eq!(s.winch.len(), 3);
         let wound: Vec<_> = s.winch.iter().map(|w| w.initial_wound_m).collect();
         assert_eq!(wound, [Some(0.256180), Some(0.241903), Some(0.241903)]);
@@ -2081,9 +2083,25 @@ mod tests {
         assert_eq!(model.dynamics.kin.lengths, kin.lengths);
         // The clamp is the rated 12 V.
         let mut out = crate::control::ControlOutput::new(3, model.controller.n_states(3));
+        let st = model.dynamics.kin.eval_all(theta0.as_slice()).unwrap();
+        let ctx = crate::control::ControlContext {
+            t: 0.0,
+            theta: &[0.0; 3],
+            thetadot: &[0.0; 3],
+            reference: crate::control::ReferencePoint {
+                p: Vector3::new(0.1, 0.1, -0.3),
+                pdot: Vector3::zeros(),
+                pddot: Vector3::zeros(),
+                theta: &[1e3; 3],
+                thetadot: &[0.0; 3],
+                thetaddot: &[0.0; 3],
+                states: &st,
+            },
+            dynamics: &model.dynamics,
+        };
         model
             .controller
-            .output(&[1e3; 3], &[0.0; 3], &vec![0.0; out.dz.len()], &mut out);
+            .output(&ctx, &vec![0.0; out.dz.len()], &mut out);
         assert_eq!(out.u, vec![12.0; 3]);
         assert_eq!(out.saturated, vec![true; 3]);
     }
@@ -2195,7 +2213,7 @@ mod tests {
     fn wrong_type_names_key_and_line() {
         assert_eq!(
             parse_err(&minimal("[controller]\nkp = \"fast\"\n")),
-            "<scenario>: 6:6: controller.kp: invalid type: string \"fast\", expected f64"
+            "<scenario>: 6:6: controller.kp: invalid type: string \"fast\", expected f64 or an array of f64 (one per cable)"
         );
         // Inside a multi-line array, the key is the one above.
         assert_eq!(
@@ -2457,7 +2475,7 @@ mod tests {
     #[test]
     fn set_changes_the_addressed_field() {
         let s = paper_with(&[("controller.kp", "40")]);
-        assert_eq!(s.controller.kp, 40.0);
+        assert_eq!(s.controller.kp, Gain::One(40.0));
         let s = paper_with(&[("winch.r0_m", "0.012")]);
         assert!(s.winch.iter().all(|w| w.r0_m == 0.012));
         let s = paper_with(&[("winch[2].r0_m", "0.012")]);
@@ -2496,13 +2514,13 @@ mod tests {
         );
         assert_eq!(
             err("controller.kq", "1"),
-            "controller.kq is not a scenario key (unknown field `kq`, expected one of `kp`, `ki`, `kd`, `u_max_v`)"
+            "controller.kq is not a scenario key (unknown field `kq`, expected one of `kind`, `kp`, `ki`, `kd`, `u_max_v`, `kp_task_per_s2`, `kd_task_per_s`, `ki_task_per_s3`, `tension_method`, `period_s`, `encoder_counts_per_turn`, `voltage_resolution_v`, `delay`)"
         );
         assert!(err("controler.kp", "1")
             .starts_with("controler.kp is not a scenario key (unknown field `controler`"));
         assert_eq!(
             err("controller.kp", "fast"),
-            "controller.kp cannot be set to `fast`: invalid type: string \"fast\", expected f64"
+            "controller.kp cannot be set to `fast`: invalid type: string \"fast\", expected f64 or an array of f64 (one per cable)"
         );
         assert_eq!(
             err("model.formulation", "literal"),

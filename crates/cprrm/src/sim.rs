@@ -1035,8 +1035,6 @@ struct Eval {
     theta_ref: Vec<f64>,
     thetadot_ref: Vec<f64>,
     ctrl: ControlOutput,
-    e: Vec<f64>,
-    edot: Vec<f64>,
     m_m: Vec<f64>,
     tension: Vec<f64>,
     cond: f64,
@@ -1060,8 +1058,6 @@ impl Eval {
             theta_ref: vec![0.0; n],
             thetadot_ref: vec![0.0; n],
             ctrl: ControlOutput::new(n, nz),
-            e: vec![0.0; n],
-            edot: vec![0.0; n],
             m_m: vec![0.0; n],
             tension: vec![0.0; n],
             cond: 1.0,
@@ -2253,6 +2249,7 @@ pub(crate) mod tests {
             rigid_state: RigidState::Auto,
             trajectory: Arc::new(StraightLine::paper()),
             controller: Arc::new(Pid::default()),
+            sampling: None,
             p0,
             theta0,
             t_end_s: 6.3,
@@ -2491,11 +2488,11 @@ pub(crate) mod tests {
                 .fold(0.0, f64::max)
         };
         // Same Newton solutions, reached from other warm starts: round-off.
-        assert!(max_diff(&|s| s.theta_ref.clone()) < 1e-13, "theta_ref");
-        assert!(max_diff(&|s| s.omega_ref.clone()) < 1e-11, "omega_ref");
+        assert!(max_diff(&|s| s.theta_ref.to_vec()) < 1e-13, "theta_ref");
+        assert!(max_diff(&|s| s.omega_ref.to_vec()) < 1e-11, "omega_ref");
         assert!(max_diff(&|s| s.p.to_vec()) < 1e-12, "p");
-        assert!(max_diff(&|s| s.u.clone()) < 1e-9, "u");
-        assert!(max_diff(&|s| s.tension.clone()) < 1e-9, "tension");
+        assert!(max_diff(&|s| s.u.to_vec()) < 1e-9, "u");
+        assert!(max_diff(&|s| s.tension.to_vec()) < 1e-9, "tension");
 
         // The samples really come from the table: a tampered entry shows.
         let mut tampered = table.clone();
@@ -2508,10 +2505,7 @@ pub(crate) mod tests {
 
         // Other gains share the robot, path and grid, so the table fits.
         let mut other = m.clone();
-        other.controller = Arc::new(Pid {
-            kp: 40.0,
-            ..Pid::default()
-        });
+        other.controller = Arc::new(Pid::uniform(40.0, 10.5, 0.9, 12.0));
         assert!(table.fits(&other));
         let d = run_with_reference(&other, false, &table);
         assert!(d.error.is_none(), "{:?}", d.error);

@@ -1293,7 +1293,13 @@ mod tests {
             assert!(seen.insert(p.point(i)), "point {i} repeats");
         }
         let s = p.scenario(&Scenario::paper(), 7).unwrap();
-        assert_eq!((s.controller.kp, s.controller.kd), (50.0, 0.9));
+        assert_eq!(
+            (s.controller.kp.clone(), s.controller.kd.clone()),
+            (
+                crate::scenario::Gain::One(50.0),
+                crate::scenario::Gain::One(0.9)
+            )
+        );
     }
 
     #[test]

@@ -19,18 +19,28 @@ fn run(sc: &Scenario) -> RunOutput {
 }
 
 fn max_u(out: &RunOutput) -> f64 {
-    out.summary.max_abs_voltage_v.iter().copied().fold(0.0, f64::max)
+    out.summary
+        .max_abs_voltage_v
+        .iter()
+        .copied()
+        .fold(0.0, f64::max)
 }
 
 #[test]
 fn model_based_controllers_cut_the_papers_tracking_error_tenfold() {
     let pid = run(&paper(&[]));
     let e_pid = pid.summary.max_position_error_m;
-    assert!(e_pid > 1e-3, "precondition: the paper's PID lags by ~1.76 mm ({e_pid})");
+    assert!(
+        e_pid > 1e-3,
+        "precondition: the paper's PID lags by ~1.76 mm ({e_pid})"
+    );
     for kind in ["pid-feedforward", "computed-torque"] {
         let out = run(&paper(&[("controller.kind", kind)]));
         let e = out.summary.max_position_error_m;
-        assert!(e < 0.1 * e_pid, "{kind}: {e:.3e} m against the PID's {e_pid:.3e} m");
+        assert!(
+            e < 0.1 * e_pid,
+            "{kind}: {e:.3e} m against the PID's {e_pid:.3e} m"
+        );
         assert!(max_u(&out) < 12.0, "{kind}: {} V", max_u(&out));
     }
 }
@@ -46,7 +56,11 @@ fn model_based_controllers_track_camera4() {
         let e = out.summary.max_position_error_m;
         assert!(e < 0.1 * e_pid, "{kind}: {e:.3e} m against {e_pid:.3e} m");
         // The distribution keeps all four cables pulling.
-        assert!(out.summary.min_tension_n.iter().all(|t| *t > 0.0), "{kind}: {:?}", out.summary.min_tension_n);
+        assert!(
+            out.summary.min_tension_n.iter().all(|t| *t > 0.0),
+            "{kind}: {:?}",
+            out.summary.min_tension_n
+        );
     }
 }
 
@@ -59,7 +73,10 @@ fn sampled_pid_at_1khz_with_a_4096_count_encoder_stays_within_twice_continuous()
     ]))
     .summary
     .max_position_error_m;
-    assert!(samp < 2.0 * cont, "sampled {samp:.4e} m, continuous {cont:.4e} m");
+    assert!(
+        samp < 2.0 * cont,
+        "sampled {samp:.4e} m, continuous {cont:.4e} m"
+    );
     assert!(samp != cont, "precondition: the sampling changes something");
 }
 
@@ -73,11 +90,17 @@ fn longer_periods_and_coarser_encoders_degrade_tracking_monotonically() {
         .summary
         .max_position_error_m
     };
-    let by_period: Vec<f64> = ["0.001", "0.004", "0.01"].iter().map(|h| err(h, "0")).collect();
+    let by_period: Vec<f64> = ["0.001", "0.004", "0.01"]
+        .iter()
+        .map(|h| err(h, "0"))
+        .collect();
     for w in by_period.windows(2) {
         assert!(w[1] > w[0], "error by period {by_period:?}");
     }
-    let by_counts: Vec<f64> = ["65536", "1024", "256"].iter().map(|c| err("0.002", c)).collect();
+    let by_counts: Vec<f64> = ["65536", "1024", "256"]
+        .iter()
+        .map(|c| err("0.002", c))
+        .collect();
     for w in by_counts.windows(2) {
         assert!(w[1] > w[0], "error by encoder resolution {by_counts:?}");
     }
@@ -99,12 +122,22 @@ fn a_control_period_off_the_output_grid_works() {
 
 #[test]
 fn a_delay_and_a_coarse_dac_cost_accuracy() {
-    let base = run(&paper(&[("controller.period_s", "0.002")])).summary.max_position_error_m;
-    let delayed = run(&paper(&[("controller.period_s", "0.002"), ("controller.delay", "true")]))
+    // At a 10 ms period, one period of delay (20 ms of lag in all) pushes
+    // the paper's PID, tuned without it, towards instability.
+    let base = run(&paper(&[("controller.period_s", "0.01")]))
         .summary
         .max_position_error_m;
-    assert!(delayed > base, "delay {delayed} vs {base}");
-    let out = run(&paper(&[("controller.period_s", "0.002"), ("controller.voltage_resolution_v", "0.5")]));
+    let delayed = run(&paper(&[
+        ("controller.period_s", "0.01"),
+        ("controller.delay", "true"),
+    ]))
+    .summary
+    .max_position_error_m;
+    assert!(delayed > 10.0 * base, "delay {delayed} vs {base}");
+    let out = run(&paper(&[
+        ("controller.period_s", "0.002"),
+        ("controller.voltage_resolution_v", "0.5"),
+    ]));
     // Every applied voltage is a multiple of the resolution.
     for s in out.trace.samples.iter().skip(1) {
         for u in &s.u {
@@ -119,7 +152,12 @@ fn per_cable_gains_apply_to_their_cable() {
     let base = run(&paper(&[]));
     let e = &out.summary.max_theta_error_rad;
     let e0 = &base.summary.max_theta_error_rad;
-    assert!(e[1] < e0[1], "winch 2 with twice the gain: {} vs {}", e[1], e0[1]);
+    assert!(
+        e[1] < e0[1],
+        "winch 2 with twice the gain: {} vs {}",
+        e[1],
+        e0[1]
+    );
 }
 
 fn build_err(sets: &[(&str, &str)]) -> String {
@@ -135,7 +173,10 @@ fn build_err(sets: &[(&str, &str)]) -> String {
 #[test]
 fn bad_controllers_are_refused_naming_the_key() {
     let e = build_err(&[("controller.kind", "lqr")]);
-    assert!(e.starts_with("controller.kind cannot be set to `lqr`"), "{e}");
+    assert!(
+        e.starts_with("controller.kind cannot be set to `lqr`"),
+        "{e}"
+    );
     assert!(e.contains("pid-feedforward"), "lists the kinds: {e}");
     assert_eq!(
         build_err(&[("controller.kp", "[1.0, 2.0]")]),
@@ -149,5 +190,8 @@ fn bad_controllers_are_refused_naming_the_key() {
         build_err(&[("controller.period_s", "-0.001")]),
         "controller.period_s must be > 0 (omit it for continuous time), got -0.001"
     );
-    assert_eq!(build_err(&[("controller.kd", "[0.9, -1, 0.9]")]), "controller.kd must be >= 0, got -1");
+    assert_eq!(
+        build_err(&[("controller.kd", "[0.9, -1, 0.9]")]),
+        "controller.kd must be >= 0, got -1"
+    );
 }
