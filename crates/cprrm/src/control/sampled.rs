@@ -74,14 +74,14 @@ mod tests {
         let m = s.measure_angle(10.0);
         assert!((m - 10.0).abs() <= 0.5 * q + 1e-15);
         assert!(((m / q) - (m / q).round()).abs() < 1e-9, "a whole count");
-        assert!((s.apply_voltage(3.14159) - 3.14).abs() < 1e-12);
+        assert!((s.apply_voltage(4.56789) - 4.57).abs() < 1e-12);
         let ideal = SampledData {
             encoder_counts_per_turn: 0,
             voltage_resolution_v: 0.0,
             ..s
         };
         assert_eq!(ideal.measure_angle(10.0), 10.0);
-        assert_eq!(ideal.apply_voltage(3.14159), 3.14159);
+        assert_eq!(ideal.apply_voltage(4.56789), 4.56789);
         assert_eq!(s.instant(3), 3.0 * 1e-3);
     }
 }
