@@ -4,6 +4,11 @@
 //! - `fk/newton`: forward kinematics from a cold guess;
 //! - `sim/paper_case`: the whole 6.3 s case study (`exact`, `rigid`, the 1 ms
 //!   trace), from the embedded scenario, as `cprrm simulate` runs it;
+//! - `sim/paper_sampled_1khz`: the same with the PID sampled at 1 kHz
+//!   (zero-order hold, ideal encoder), against `sim/paper_case`;
+//! - `sim/camera4_rigid`, `sim/camera4_elastic`: the `camera4` preset's 6.3 s
+//!   run (4 cables, carrier-coordinate rigid plant or elastic cables), with
+//!   the 1 ms trace; simulated seconds per wall second = 6.3 s / the time;
 //! - `tension/closed_form_4`, `tension/optimal_4`: the closed form (Pott 2009)
 //!   and the QP nearest to `f_m` for a point mass under four cables.
 
@@ -39,15 +44,31 @@ fn fk_newton(c: &mut Criterion) {
 
 fn paper_case(c: &mut Criterion) {
     let model = Scenario::paper().build().expect("paper scenario builds");
+    let mut sampled = Scenario::paper();
+    sampled.set("controller.period_s", "0.001").expect("a key");
+    let sampled = sampled.build().expect("builds");
+    let camera4 = |cable: &str| {
+        let (mut sc, _) = Scenario::preset("camera4").expect("a preset");
+        sc.set("model.cable", cable).expect("a key");
+        sc.build().expect("builds")
+    };
+    let runs = [
+        ("paper_case", model),
+        ("paper_sampled_1khz", sampled),
+        ("camera4_rigid", camera4("rigid")),
+        ("camera4_elastic", camera4("elastic")),
+    ];
     let mut g = c.benchmark_group("sim");
     g.sample_size(20);
-    g.bench_function("paper_case", |b| {
-        b.iter(|| {
-            let out = cprrm::sim::run(black_box(&model));
-            assert!(out.error.is_none());
-            out.trace.samples.len()
-        })
-    });
+    for (name, model) in &runs {
+        g.bench_function(*name, |b| {
+            b.iter(|| {
+                let out = cprrm::sim::run(black_box(model));
+                assert!(out.error.is_none());
+                out.trace.samples.len()
+            })
+        });
+    }
     g.finish();
 }
 

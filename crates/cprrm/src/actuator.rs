@@ -43,7 +43,10 @@ pub enum ActuatorError {
 ///
 /// Defaults are the assumed 12 V, 26 mm coreless motor of `docs/model.md`,
 /// section 6; replace them with a datasheet.
+///
+/// This is also the `[motor]` table of a scenario (every key optional).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
 pub struct DcMotor {
     /// Armature resistance `R_r` \[Ohm\] (default 1.55).
     pub resistance_ohm: f64,
@@ -58,6 +61,12 @@ pub struct DcMotor {
     pub viscous_friction_nm_s_per_rad: f64,
     /// Rated voltage \[V\] (paper: 12); the controller clamps to it.
     pub rated_voltage_v: f64,
+    /// Peak current rating \[A\] (default 5, assumed for the motor class);
+    /// `cprrm check` and the run summary compare the current against it.
+    pub rated_current_a: f64,
+    /// Speed rating of the motor shaft [rad/s] (default 600, about 5700
+    /// rpm, assumed); compared against `N thetadot`.
+    pub rated_speed_rad_per_s: f64,
 }
 
 impl Default for DcMotor {
@@ -69,6 +78,8 @@ impl Default for DcMotor {
             rotor_inertia_kg_m2: 1.3e-6,
             viscous_friction_nm_s_per_rad: 2.3e-6,
             rated_voltage_v: 12.0,
+            rated_current_a: 5.0,
+            rated_speed_rad_per_s: 600.0,
         }
     }
 }
@@ -229,6 +240,8 @@ impl Drive {
             ("motor.back_emf_v_s_per_rad", m.back_emf_v_s_per_rad),
             ("motor.rotor_inertia_kg_m2", m.rotor_inertia_kg_m2),
             ("motor.rated_voltage_v", m.rated_voltage_v),
+            ("motor.rated_current_a", m.rated_current_a),
+            ("motor.rated_speed_rad_per_s", m.rated_speed_rad_per_s),
             ("gear.ratio", self.gear.ratio),
         ];
         for (name, value) in positive {

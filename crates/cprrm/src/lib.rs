@@ -20,6 +20,7 @@
 //! | [`integrate`] | RK4 and adaptive Dormand-Prince 5(4) with dense output and events |
 //! | [`sim`] | the run loop, its [`sim::Trace`] and [`sim::Summary`] |
 //! | [`scenario`] | the TOML schema, its validation and the embedded paper case study |
+//! | [`check`] | a reference against the tension limits and the motor ratings, from the inverse dynamics |
 //! | [`workspace`] | static and dynamic feasibility maps of the box and the path |
 //! | [`sweep`] | parameter sweeps over scenario keys, in parallel |
 //!
@@ -50,6 +51,7 @@
 #![warn(missing_docs)]
 
 pub mod actuator;
+pub mod check;
 pub mod control;
 pub mod dynamics;
 pub mod geometry;

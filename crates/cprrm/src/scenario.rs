@@ -343,38 +343,10 @@ impl Default for WinchSection {
     }
 }
 
-/// `[motor]`: the DC motor of all three drives (eq. 42), referred to its own
-/// shaft. Defaults: the assumed 12 V, 26 mm coreless motor (`model.md` s. 6).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
-pub struct MotorSection {
-    /// Armature resistance `R_r` \[Ohm\], > 0 (default 1.55).
-    pub resistance_ohm: f64,
-    /// Torque constant `C_M` [N m/A], > 0 (default 0.0191).
-    pub torque_constant_nm_per_a: f64,
-    /// Back-EMF constant `C_E` [V s/rad], > 0 (default 0.0191).
-    pub back_emf_v_s_per_rad: f64,
-    /// Rotor inertia `J_r` [kg m^2], > 0 (default 1.3e-6).
-    pub rotor_inertia_kg_m2: f64,
-    /// Viscous friction `B_C` [N m s/rad], >= 0 (default 2.3e-6).
-    pub viscous_friction_nm_s_per_rad: f64,
-    /// Rated voltage \[V\], > 0 (paper: 12); the default voltage clamp.
-    pub rated_voltage_v: f64,
-}
-
-impl Default for MotorSection {
-    fn default() -> Self {
-        let m = DcMotor::default();
-        Self {
-            resistance_ohm: m.resistance_ohm,
-            torque_constant_nm_per_a: m.torque_constant_nm_per_a,
-            back_emf_v_s_per_rad: m.back_emf_v_s_per_rad,
-            rotor_inertia_kg_m2: m.rotor_inertia_kg_m2,
-            viscous_friction_nm_s_per_rad: m.viscous_friction_nm_s_per_rad,
-            rated_voltage_v: m.rated_voltage_v,
-        }
-    }
-}
+/// `[motor]`: the DC motor of every drive (eq. 42), referred to its own
+/// shaft: the domain type [`DcMotor`] itself. Defaults: the assumed 12 V,
+/// 26 mm coreless motor (`model.md` s. 6).
+pub type MotorSection = DcMotor;
 
 /// `[gear]`: gear and drum inertia of all three drives.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -1560,6 +1532,11 @@ impl Scenario {
                 m.viscous_friction_nm_s_per_rad,
             )?,
             rated_voltage_v: positive(&over("motor", "rated_voltage_v"), m.rated_voltage_v)?,
+            rated_current_a: positive(&over("motor", "rated_current_a"), m.rated_current_a)?,
+            rated_speed_rad_per_s: positive(
+                &over("motor", "rated_speed_rad_per_s"),
+                m.rated_speed_rad_per_s,
+            )?,
         };
         positive(&over("gear", "ratio"), g.ratio)?;
         let eta = finite(&over("gear", "efficiency"), g.efficiency)?;

@@ -439,6 +439,18 @@ pub struct TensionInterval {
     pub min_tension_n: f64,
 }
 
+/// A closed interval `[t_start, t_end]` \[s\] of output samples in which
+/// motor `motor` sat on the controller's voltage clamp.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct SaturationInterval {
+    /// Motor number (1-based).
+    pub motor: usize,
+    /// First clamped sample \[s\].
+    pub t_start_s: f64,
+    /// Last clamped sample \[s\].
+    pub t_end_s: f64,
+}
+
 /// One region change of a winch.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct RegionSwitch {
@@ -541,6 +553,11 @@ pub struct Summary {
     /// `rated - max |u|` over all motors \[V\]; negative means the rating was
     /// exceeded (the controller clamps at its own limit).
     pub voltage_margin_v: f64,
+    /// Time each motor spent on the controller's voltage clamp \[s\]
+    /// (resolved to the output samples).
+    pub time_saturated_s: Vec<f64>,
+    /// The intervals of clamping, by motor and time.
+    pub saturation_intervals: Vec<SaturationInterval>,
     /// Smallest tension per cable \[N\].
     pub min_tension_n: Vec<f64>,
     /// Intervals of negative tension (rigid) or slack cable (elastic).
@@ -617,18 +634,43 @@ impl std::fmt::Display for Summary {
             list(&self.max_theta_error_rad, |v| format!("{v:.3e}"))
         )?;
         let umax = self.max_abs_voltage_v.iter().copied().fold(0.0, f64::max);
+        let clamped: f64 = self.time_saturated_s.iter().sum();
+        let verdict = if clamped > 0.0 {
+            "CLAMPED"
+        } else if umax <= self.rated_voltage_v {
+            "within"
+        } else {
+            "EXCEEDED"
+        };
         writeln!(
             f,
-            "voltage: max |u| = {} V against the {} V rating ({}, margin {:.3} V)",
+            "voltage: max |u| = {} V against the {} V rating ({verdict}, margin {:.3} V)",
             list(&self.max_abs_voltage_v, |v| format!("{v:.3}")),
             self.rated_voltage_v,
-            if umax <= self.rated_voltage_v {
-                "within"
-            } else {
-                "EXCEEDED"
-            },
             self.voltage_margin_v
         )?;
+        if clamped > 0.0 {
+            for (i, t) in self.time_saturated_s.iter().enumerate().filter(|(_, t)| **t > 0.0) {
+                let ivs: Vec<String> = self
+                    .saturation_intervals
+                    .iter()
+                    .filter(|iv| iv.motor == i + 1)
+                    .take(3)
+                    .map(|iv| format!("{:.3}-{:.3} s", iv.t_start_s, iv.t_end_s))
+                    .collect();
+                writeln!(
+                    f,
+                    "  motor {}: on the voltage clamp for {t:.3} s ({}{})",
+                    i + 1,
+                    ivs.join(", "),
+                    if self.saturation_intervals.iter().filter(|iv| iv.motor == i + 1).count() > 3 {
+                        ", ..."
+                    } else {
+                        ""
+                    }
+                )?;
+            }
+        }
         writeln!(
             f,
             "tensions: min T = {} N",
@@ -884,6 +926,21 @@ impl ReferenceSolver {
             a: CableJacobian::<DOF_3T>::zeros(n),
             ap: vec![0.0; n],
         })
+    }
+
+    /// A solver that also solves the reference accelerations
+    /// `thetaddot_ref`, whatever the model's controller needs.
+    pub fn with_accelerations(model: &Model) -> Result<Self, SimError> {
+        let mut s = Self::new(model)?;
+        s.accelerations = true;
+        Ok(s)
+    }
+
+    /// Solve the reference of `model` at `t` \[s\] (warm-started from the
+    /// last solve).
+    pub fn solve_at(&mut self, model: &Model, t: f64) -> Result<(), DynamicsError> {
+        let r = model.trajectory.eval(t);
+        self.solve(model, t, &r, None)
     }
 
     /// Reference winch states (with the angles) of the last solve.
@@ -1596,6 +1653,11 @@ struct Reducer {
     last_t: f64,
     gap_open: Vec<Option<ReferenceGap>>,
     gaps: Vec<ReferenceGap>,
+    sat_open: Vec<Option<SaturationInterval>>,
+    saturation: Vec<SaturationInterval>,
+    time_saturated: Vec<f64>,
+    /// Time \[s\] of the previous sample (NaN before the first).
+    prev_t: f64,
 }
 
 impl Reducer {
@@ -1615,6 +1677,10 @@ impl Reducer {
             last_t: 0.0,
             gap_open: vec![None; n],
             gaps: Vec::new(),
+            sat_open: vec![None; n],
+            saturation: Vec::new(),
+            time_saturated: vec![0.0; n],
+            prev_t: f64::NAN,
         }
     }
 
@@ -1649,6 +1715,26 @@ impl Reducer {
                     })
                 }
                 (Some(_), false) => self.intervals.push(self.open[i].take().expect("open")),
+                (None, false) => {}
+            }
+        }
+        let dt = if self.prev_t.is_nan() { 0.0 } else { t - self.prev_t };
+        self.prev_t = t;
+        for i in 0..ev.ctrl.saturated.len() {
+            let sat = ev.ctrl.saturated[i];
+            if sat {
+                self.time_saturated[i] += dt;
+            }
+            match (&mut self.sat_open[i], sat) {
+                (Some(iv), true) => iv.t_end_s = t,
+                (None, true) => {
+                    self.sat_open[i] = Some(SaturationInterval {
+                        motor: i + 1,
+                        t_start_s: t,
+                        t_end_s: t,
+                    })
+                }
+                (Some(_), false) => self.saturation.push(self.sat_open[i].take().expect("open")),
                 (None, false) => {}
             }
         }
@@ -1697,6 +1783,14 @@ impl Reducer {
         for iv in self.open.iter_mut().filter_map(Option::take) {
             self.intervals.push(iv);
         }
+        for iv in self.sat_open.iter_mut().filter_map(Option::take) {
+            self.saturation.push(iv);
+        }
+        self.saturation.sort_by(|a, b| {
+            a.t_start_s
+                .total_cmp(&b.t_start_s)
+                .then(a.motor.cmp(&b.motor))
+        });
         if let Some(t0) = self.any_bad_since.take() {
             self.bad_time += self.last_t - t0;
         }
@@ -2167,6 +2261,8 @@ pub fn run_observed(
         max_abs_voltage_v: reducer.max_u,
         rated_voltage_v: model.rated_voltage_v,
         voltage_margin_v: model.rated_voltage_v - max_u_all,
+        time_saturated_s: reducer.time_saturated,
+        saturation_intervals: reducer.saturation,
         min_tension_n: reducer.min_t,
         tension_intervals: reducer.intervals,
         time_negative_or_slack_s: reducer.bad_time,

@@ -1,0 +1,365 @@
+//! Checking a reference before running it (`docs/model.md`, section 6;
+//! the specification's section 12).
+//!
+//! Along the reference, at every `dt`, the inverse dynamics gives what the
+//! robot needs to follow it exactly: the tensions (the wrench
+//! `m (pddot_ref + g e_z)` shared out by the tension distribution), and per
+//! drive the voltage `u = G_v thetaddot_ref + L_v thetadot_ref + S_v B T`
+//! (eq. 42 with the virtual-work map), the current `i = (u - C_E N
+//! thetadot) / R_r` and the motor speed `N thetadot`. Each is compared with
+//! its limit: the cable's tension limits, and the motor's rated voltage,
+//! current and speed. The report lists the stretches where a limit is
+//! broken, per quantity and cable, with the worst value.
+
+use crate::sim::{Model, ReferenceSolver};
+use crate::tension::{distribute, Method, TensionLimits};
+use nalgebra::Vector3;
+use serde::Serialize;
+
+/// Errors of the check.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum CheckError {
+    /// The sample interval is not finite and positive.
+    #[error("the check's sample interval must be > 0 s, got {0}")]
+    Interval(f64),
+    /// The tension limits do not have one entry per cable.
+    #[error("the check needs tension limits for {n} cables, got {got}")]
+    Limits {
+        /// Cables.
+        n: usize,
+        /// Limits given.
+        got: usize,
+    },
+}
+
+/// What the check compares.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Quantity {
+    /// Cable tension \[N\] against the cable's limits.
+    Tension,
+    /// Motor voltage \[V\] against the rated voltage.
+    Voltage,
+    /// Motor current \[A\] against the current rating.
+    Current,
+    /// Motor shaft speed [rad/s] against the speed rating.
+    Speed,
+}
+
+impl Quantity {
+    /// Name and unit (`tension`, `N`).
+    pub fn name_unit(self) -> (&'static str, &'static str) {
+        match self {
+            Quantity::Tension => ("tension", "N"),
+            Quantity::Voltage => ("voltage", "V"),
+            Quantity::Current => ("current", "A"),
+            Quantity::Speed => ("motor speed", "rad/s"),
+        }
+    }
+}
+
+/// A stretch of the reference on which one limit is broken.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Violation {
+    /// What is out of its limit.
+    pub quantity: Quantity,
+    /// Cable (and drive) number, 1-based.
+    pub cable: usize,
+    /// First sample out of the limit \[s\].
+    pub t_start_s: f64,
+    /// Last sample out of the limit \[s\].
+    pub t_end_s: f64,
+    /// The worst value in the stretch (in the quantity's unit; signed for
+    /// tensions, magnitude otherwise).
+    pub worst: f64,
+    /// The limit it breaks (the lower or upper tension limit, or the
+    /// rating).
+    pub limit: f64,
+}
+
+/// The result of [`check_reference`].
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct CheckReport {
+    /// Samples checked.
+    pub samples: usize,
+    /// Sample interval \[s\].
+    pub dt_s: f64,
+    /// Tension distribution used (`unique` for 3 cables).
+    pub method: String,
+    /// The stretches out of a limit, in time order.
+    pub violations: Vec<Violation>,
+    /// Smallest and largest tension per cable \[N\].
+    pub tension_range_n: Vec<[f64; 2]>,
+    /// Largest `|u|` per drive \[V\].
+    pub max_abs_voltage_v: Vec<f64>,
+    /// Largest `|i|` per drive \[A\].
+    pub max_abs_current_a: Vec<f64>,
+    /// Largest motor speed per drive [rad/s].
+    pub max_abs_speed_rad_per_s: Vec<f64>,
+    /// Where the reference leaves the drums' reach or the box, if it does:
+    /// the time \[s\] and why. The check stops there.
+    pub stopped: Option<(f64, String)>,
+}
+
+impl CheckReport {
+    /// Whether every limit holds along the whole reference.
+    pub fn passes(&self) -> bool {
+        self.violations.is_empty() && self.stopped.is_none()
+    }
+}
+
+impl std::fmt::Display for CheckReport {
+    /// One line per violating stretch.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        if self.passes() {
+            return write!(
+                f,
+                "check: the reference stays within the tension limits and the motor ratings ({} samples every {} s, tensions by {})",
+                self.samples, self.dt_s, self.method
+            );
+        }
+        write!(
+            f,
+            "check: {} stretch{} out of a limit ({} samples every {} s, tensions by {})",
+            self.violations.len(),
+            if self.violations.len() == 1 { "" } else { "es" },
+            self.samples,
+            self.dt_s,
+            self.method
+        )?;
+        for v in &self.violations {
+            let (name, unit) = v.quantity.name_unit();
+            let what = match v.quantity {
+                Quantity::Tension if v.worst < v.limit => "below",
+                Quantity::Tension => "above",
+                _ => "over",
+            };
+            write!(
+                f,
+                "\n  cable {}: {name} {what} {} {unit} from t = {:.3} s to {:.3} s (worst {:.4} {unit})",
+                v.cable, v.limit, v.t_start_s, v.t_end_s, v.worst
+            )?;
+        }
+        if let Some((t, why)) = &self.stopped {
+            write!(f, "\n  stopped at t = {t:.3} s: {why}")?;
+        }
+        Ok(())
+    }
+}
+
+/// Check `model`'s reference from `t = 0` to the end of the run, every
+/// `dt_s` \[s\], against `limits` (one pair per cable) and each drive's
+/// ratings, with the tension distribution `method` (for 3 cables the unique
+/// solve is used whatever `method` says).
+pub fn check_reference(
+    model: &Model,
+    dt_s: f64,
+    method: &Method,
+    limits: &TensionLimits,
+) -> Result<CheckReport, CheckError> {
+    if !(dt_s.is_finite() && dt_s > 0.0) {
+        return Err(CheckError::Interval(dt_s));
+    }
+    let d = &model.dynamics;
+    let kin = &d.kin;
+    let n = kin.n();
+    if limits.len() != n {
+        return Err(CheckError::Limits {
+            n,
+            got: limits.len(),
+        });
+    }
+    let method = if n == 3 { Method::Unique } else { method.clone() };
+    let coeffs = d.coefficients();
+    let acc = kin.accounting;
+    let mut solver = match ReferenceSolver::with_accelerations(model) {
+        Ok(s) => s,
+        Err(e) => {
+            return Ok(empty_report(n, dt_s, &method, Some((0.0, e.to_string()))));
+        }
+    };
+    let mut report = empty_report(n, dt_s, &method, None);
+    // Open stretches per (quantity, cable).
+    let quantities = [
+        Quantity::Tension,
+        Quantity::Voltage,
+        Quantity::Current,
+        Quantity::Speed,
+    ];
+    let mut open: Vec<Option<Violation>> = vec![None; quantities.len() * n];
+    let steps = (model.t_end_s / dt_s - 1e-9).ceil().max(0.0) as usize;
+    for k in 0..=steps {
+        let t = (k as f64 * dt_s).min(model.t_end_s);
+        if let Err(e) = solver.solve_at(model, t) {
+            report.stopped = Some((t, e.to_string()));
+            break;
+        }
+        let r = model.trajectory.eval(t);
+        let c = &d.carrier;
+        let w = c.mass_kg * (r.pddot + Vector3::new(0.0, 0.0, c.gravity_m_per_s2));
+        let a = kin.geometry.jacobian(&r.p);
+        let tensions = match distribute(&a, &w, limits, &method) {
+            Ok(dist) => dist.tensions,
+            Err(e) => {
+                report.stopped = Some((t, format!("tension distribution: {e}")));
+                break;
+            }
+        };
+        report.samples += 1;
+        let st = solver.states();
+        let (td, tdd) = (solver.rates(), solver.accelerations());
+        for i in 0..n {
+            let drive = &d.drives[i];
+            let u = coeffs[i].g_v * tdd[i] + coeffs[i].l_v * td[i] + coeffs[i].s_v * st[i].b(acc) * tensions[i];
+            let current = drive.current(u, td[i]);
+            let speed = drive.gear.ratio * td[i];
+            let range = &mut report.tension_range_n[i];
+            range[0] = range[0].min(tensions[i]);
+            range[1] = range[1].max(tensions[i]);
+            report.max_abs_voltage_v[i] = report.max_abs_voltage_v[i].max(u.abs());
+            report.max_abs_current_a[i] = report.max_abs_current_a[i].max(current.abs());
+            report.max_abs_speed_rad_per_s[i] = report.max_abs_speed_rad_per_s[i].max(speed.abs());
+            let m = &drive.motor;
+            let (lo, hi) = (limits.lo()[i], limits.hi()[i]);
+            let checks = [
+                (tensions[i] < lo || tensions[i] > hi, tensions[i], if tensions[i] < lo { lo } else { hi }),
+                (u.abs() > m.rated_voltage_v, u.abs(), m.rated_voltage_v),
+                (current.abs() > m.rated_current_a, current.abs(), m.rated_current_a),
+                (speed.abs() > m.rated_speed_rad_per_s, speed.abs(), m.rated_speed_rad_per_s),
+            ];
+            for (q, (bad, value, limit)) in checks.into_iter().enumerate() {
+                let slot = &mut open[q * n + i];
+                match (slot.as_mut(), bad) {
+                    (Some(v), true) => {
+                        v.t_end_s = t;
+                        let worse = if quantities[q] == Quantity::Tension && value < limit {
+                            value < v.worst
+                        } else {
+                            value > v.worst
+                        };
+                        if worse {
+                            v.worst = value;
+                        }
+                    }
+                    (None, true) => {
+                        *slot = Some(Violation {
+                            quantity: quantities[q],
+                            cable: i + 1,
+                            t_start_s: t,
+                            t_end_s: t,
+                            worst: value,
+                            limit,
+                        })
+                    }
+                    (Some(_), false) => report.violations.push(slot.take().expect("open")),
+                    (None, false) => {}
+                }
+            }
+        }
+        if t >= model.t_end_s {
+            break;
+        }
+    }
+    report.violations.extend(open.into_iter().flatten());
+    report.violations.sort_by(|a, b| {
+        a.t_start_s
+            .total_cmp(&b.t_start_s)
+            .then(a.cable.cmp(&b.cable))
+    });
+    Ok(report)
+}
+
+fn empty_report(n: usize, dt_s: f64, method: &Method, stopped: Option<(f64, String)>) -> CheckReport {
+    CheckReport {
+        samples: 0,
+        dt_s,
+        method: method.as_str().to_string(),
+        violations: Vec::new(),
+        tension_range_n: vec![[f64::INFINITY, f64::NEG_INFINITY]; n],
+        max_abs_voltage_v: vec![0.0; n],
+        max_abs_current_a: vec![0.0; n],
+        max_abs_speed_rad_per_s: vec![0.0; n],
+        stopped,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scenario::Scenario;
+
+    fn limits(sc: &Scenario) -> TensionLimits {
+        let l = sc.tension_limits().unwrap();
+        TensionLimits::new(
+            l.iter().map(|x| x.0).collect::<Vec<_>>().into(),
+            l.iter().map(|x| x.1).collect::<Vec<_>>().into(),
+        )
+        .unwrap()
+    }
+
+    fn check(sc: &Scenario) -> CheckReport {
+        let m = sc.build().unwrap();
+        check_reference(&m, 1e-3, &Method::ClosedForm, &limits(sc)).unwrap()
+    }
+
+    #[test]
+    fn the_papers_start_needs_cable_3_to_push() {
+        // model.md section 7: T3 = -0.669 N at rest at the start point; the
+        // inverse dynamics adds the small start acceleration.
+        let r = check(&Scenario::paper());
+        assert_eq!(r.samples, 6301);
+        let v = r
+            .violations
+            .iter()
+            .find(|v| v.quantity == Quantity::Tension && v.cable == 3)
+            .expect("a negative T3");
+        assert_eq!(v.t_start_s, 0.0);
+        assert!(v.worst < -0.6 && v.limit == 0.0, "{v:?}");
+        assert!(v.t_end_s > 0.5 && v.t_end_s < 2.0, "{v:?}");
+        // The paper's voltages and currents stay within the ratings.
+        assert!(r.violations.iter().all(|v| v.quantity == Quantity::Tension), "{r}");
+        assert!(r.max_abs_voltage_v.iter().all(|u| *u < 12.0));
+        assert!(r.to_string().contains("cable 3: tension below 0 N from t = 0.000 s"), "{r}");
+    }
+
+    #[test]
+    fn a_fast_reference_breaks_the_voltage_rating_during_its_ramps() {
+        let mut sc = Scenario::paper();
+        // 2 m/s reached in 10 ms: 200 m/s^2 needs about 60 N of cable force.
+        sc.set("trajectory.v_max_m_per_s", "2.0").unwrap();
+        sc.set("trajectory.ramp_s", "0.01").unwrap();
+        let r = check(&sc);
+        let volt: Vec<&Violation> = r.violations.iter().filter(|v| v.quantity == Quantity::Voltage).collect();
+        assert!(!volt.is_empty(), "{r}");
+        // The ramps are the first and last 10 ms of the 0.219 s motion.
+        let end = 0.4173 / 2.0 + 0.01;
+        for v in &volt {
+            let in_ramp = v.t_end_s <= 0.011 || (v.t_start_s >= end - 0.011 && v.t_end_s <= end + 0.001);
+            assert!(in_ramp, "{v:?} (motion ends at {end} s)");
+            assert!(v.worst > 12.0);
+        }
+    }
+
+    #[test]
+    fn camera4_passes_and_a_too_low_upper_limit_does_not() {
+        let (sc, _) = Scenario::preset("camera4").unwrap();
+        let r = check(&sc);
+        assert!(r.passes(), "{r}");
+        let mut tight = sc.clone();
+        tight.set("tension.max_n", "2.0").unwrap();
+        let r = check(&tight);
+        assert!(r.violations.iter().any(|v| v.quantity == Quantity::Tension && v.limit == 2.0), "{r}");
+        assert!(!r.passes());
+    }
+
+    #[test]
+    fn a_bad_interval_is_refused() {
+        let sc = Scenario::paper();
+        let m = sc.build().unwrap();
+        assert_eq!(
+            check_reference(&m, 0.0, &Method::ClosedForm, &limits(&sc)).unwrap_err(),
+            CheckError::Interval(0.0)
+        );
+    }
+}
