@@ -5,7 +5,7 @@
 
 use anyhow::{bail, Context, Result};
 use clap::{Args, Parser, Subcommand};
-use cprrm::scenario::{format_number, Scenario};
+use cprrm::scenario::{format_number, ControllerKind, Scenario};
 use cprrm::sim::{self, RunOutput, Trace};
 use cprrm_cli::figures::{self, RobotSketch, Run};
 use cprrm_cli::output::{atomic_write, ensure_dir, trace_csv};
@@ -51,6 +51,10 @@ enum Command {
     /// Run one scenario under several variants and overlay them in one
     /// figure set: the three winch kinds, and the three formulations.
     Compare(CompareArgs),
+    /// Check a reference before running it: from the inverse dynamics, the
+    /// tensions against the cable limits and the voltages, currents and
+    /// speeds against the motor ratings, with the violating stretches.
+    Check(CheckArgs),
     /// Sweep scenario parameters over a grid, in parallel, into sweep.csv.
     Sweep(commands::sweep::SweepArgs),
     /// Map where in the box the carrier can be held with positive tensions,
@@ -181,6 +185,18 @@ struct WinchArgs {
 }
 
 #[derive(Args, Debug)]
+struct CheckArgs {
+    #[command(flatten)]
+    scenario: ScenarioArgs,
+    /// Sample interval [s] [default: the scenario's output interval].
+    #[arg(long, value_name = "S")]
+    dt: Option<f64>,
+    /// Print the report as JSON.
+    #[arg(long)]
+    json: bool,
+}
+
+#[derive(Args, Debug)]
 struct CompareArgs {
     #[command(flatten)]
     scenario: ScenarioArgs,
@@ -188,6 +204,11 @@ struct CompareArgs {
     /// single-layer drums), `formulations` (exact, paper-vw, paper) or `all`.
     #[arg(long, default_value = "all")]
     what: String,
+    /// Compare controllers instead: a comma-separated list of
+    /// `pid`, `pid-feedforward` and `computed-torque`, each run on the
+    /// scenario (into the subdirectory `controllers`).
+    #[arg(long, value_name = "LIST")]
+    controllers: Option<String>,
     /// Output directory; each comparison gets a subdirectory.
     #[arg(long, value_name = "DIR", default_value = "out/compare")]
     out: PathBuf,
@@ -222,6 +243,7 @@ fn main() -> ExitCode {
             Ok(())
         }
         Some(Command::Compare(a)) => compare(&a),
+        Some(Command::Check(a)) => check(&a),
         Some(Command::Sweep(a)) => commands::sweep::run(&a),
         Some(Command::Workspace(a)) => commands::workspace::run(&a),
     };
@@ -284,9 +306,19 @@ fn simulate(args: &SimulateArgs) -> Result<()> {
     let model = sc.build()?;
     ensure_dir(&args.out)?;
     let out = run_with_bar(&model, &sc.name);
-    write_run_outputs(&args.out, &sc, &text, &model, &out, !args.no_figures)?;
+    let checked = reference_check(&sc, &model, model.dt_out_s.max(1e-3))?;
+    write_run_outputs(
+        &args.out,
+        &sc,
+        &text,
+        &model,
+        &out,
+        &checked,
+        !args.no_figures,
+    )?;
     if !args.quiet {
         println!("{}", out.summary);
+        println!("{checked}");
         println!("wrote {}", args.out.display());
     }
     if let Some(e) = &out.error {
@@ -299,6 +331,45 @@ fn simulate(args: &SimulateArgs) -> Result<()> {
     Ok(())
 }
 
+/// The reference check of a scenario's model every `dt` [s], with the
+/// scenario's tension limits and the controller's distribution method.
+fn reference_check(
+    sc: &Scenario,
+    model: &sim::Model,
+    dt: f64,
+) -> Result<cprrm::check::CheckReport> {
+    let lim = sc.tension_limits()?;
+    let limits = cprrm::tension::TensionLimits::new(
+        lim.iter().map(|l| l.0).collect::<Vec<_>>().into(),
+        lim.iter().map(|l| l.1).collect::<Vec<_>>().into(),
+    )
+    .map_err(|e| anyhow::anyhow!("tension limits: {e}"))?;
+    Ok(cprrm::check::check_reference(
+        model,
+        dt,
+        &sc.controller.tension_method.method(),
+        &limits,
+    )?)
+}
+
+/// `cprrm check`: the reference against the limits, before running it.
+fn check(args: &CheckArgs) -> Result<()> {
+    let (sc, _) = args.scenario.load()?;
+    let model = sc.build()?;
+    let dt = match args.dt {
+        Some(dt) if !(dt.is_finite() && dt > 0.0) => bail!("--dt must be > 0 s, got {dt}"),
+        Some(dt) => dt,
+        None => model.dt_out_s,
+    };
+    let report = reference_check(&sc, &model, dt)?;
+    if args.json {
+        println!("{}", serde_json::to_string_pretty(&report)?);
+    } else {
+        println!("{report}");
+    }
+    Ok(())
+}
+
 /// Write trace.csv, summary.json, the figures and report.html of one run.
 fn write_run_outputs(
     dir: &Path,
@@ -306,10 +377,12 @@ fn write_run_outputs(
     scenario_text: &str,
     model: &sim::Model,
     out: &RunOutput,
+    checked: &cprrm::check::CheckReport,
     with_figures: bool,
 ) -> Result<()> {
     atomic_write(&dir.join("trace.csv"), trace_csv(&out.trace).as_bytes())?;
-    let json = serde_json::to_value(&out.summary)?;
+    let mut json = serde_json::to_value(&out.summary)?;
+    json["reference_check"] = serde_json::to_value(checked)?;
     atomic_write(
         &dir.join("summary.json"),
         serde_json::to_string_pretty(&json)?.as_bytes(),
@@ -416,7 +489,23 @@ fn compare(args: &CompareArgs) -> Result<()> {
     if !matches!(what, "winches" | "formulations" | "all") {
         bail!("--what must be `winches`, `formulations` or `all`, got `{what}`");
     }
-    if what == "winches" || what == "all" {
+    if let Some(list) = &args.controllers {
+        let mut variants = Vec::new();
+        for name in list.split(',').map(str::trim) {
+            if !ControllerKind::ALL.iter().any(|k| k.as_str() == name) {
+                bail!(
+                    "--controllers: `{name}` is not a controller; the controllers are {}",
+                    ControllerKind::ALL.map(|k| k.as_str()).join(", ")
+                );
+            }
+            variants.push(Variant {
+                label: name.to_string(),
+                sets: vec![("controller.kind".into(), name.to_string())],
+            });
+        }
+        groups.push(("controllers", variants));
+    }
+    if args.controllers.is_none() && (what == "winches" || what == "all") {
         // The single-layer drum gets each winch's starting moment arm, so all
         // three drums start from the same radius.
         let mut single = vec![("winch.kind".to_string(), "single-layer".to_string())];
@@ -442,7 +531,7 @@ fn compare(args: &CompareArgs) -> Result<()> {
             ],
         ));
     }
-    if what == "formulations" || what == "all" {
+    if args.controllers.is_none() && (what == "formulations" || what == "all") {
         groups.push((
             "formulations",
             ["exact", "paper-vw", "paper"]

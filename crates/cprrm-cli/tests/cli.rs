@@ -767,3 +767,77 @@ fn usage_errors_exit_with_2() {
     let err = stderr_of(&run(cprrm().args(["simulate", "--bogus"])));
     assert!(err.contains("unexpected argument '--bogus'"), "{err}");
 }
+
+#[test]
+fn check_reports_the_papers_negative_t3_and_json() {
+    let out = Command::cargo_bin("cprrm")
+        .unwrap()
+        .arg("check")
+        .output()
+        .unwrap();
+    assert!(out.status.success());
+    let text = String::from_utf8(out.stdout).unwrap();
+    assert!(
+        text.contains("cable 3: tension below 0 N from t = 0.000 s"),
+        "{text}"
+    );
+    let out = Command::cargo_bin("cprrm")
+        .unwrap()
+        .args(["check", "--preset", "camera4", "--json"])
+        .output()
+        .unwrap();
+    assert!(out.status.success());
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["violations"].as_array().unwrap().len(), 0, "{v}");
+    assert_eq!(v["samples"], 6301);
+    let out = Command::cargo_bin("cprrm")
+        .unwrap()
+        .args(["check", "--dt", "0"])
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("--dt must be > 0 s, got 0"));
+}
+
+#[test]
+fn compare_controllers_writes_overlays_and_a_csv() {
+    let dir = std::env::temp_dir().join(format!("cprrm-cmp-ctrl-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let out = Command::cargo_bin("cprrm")
+        .unwrap()
+        .args([
+            "compare",
+            "--controllers",
+            "pid,pid-feedforward,computed-torque",
+            "-q",
+            "--out",
+        ])
+        .arg(&dir)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let csv = std::fs::read_to_string(dir.join("controllers/compare.csv")).unwrap();
+    let rows: Vec<&str> = csv.lines().collect();
+    assert_eq!(rows.len(), 4, "{csv}");
+    assert!(rows[1].starts_with("pid,") && rows[2].starts_with("pid-feedforward,"));
+    for fig in [
+        "fig04_voltage.png",
+        "fig09_position_error.png",
+        "fig17_tension.png",
+    ] {
+        assert!(dir.join("controllers").join(fig).exists(), "{fig}");
+    }
+    let bad = Command::cargo_bin("cprrm")
+        .unwrap()
+        .args(["compare", "--controllers", "pid,lqr", "--out"])
+        .arg(&dir)
+        .output()
+        .unwrap();
+    assert!(!bad.status.success());
+    assert!(String::from_utf8_lossy(&bad.stderr).contains("`lqr` is not a controller"));
+    let _ = std::fs::remove_dir_all(&dir);
+}

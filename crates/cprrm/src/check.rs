@@ -170,7 +170,11 @@ pub fn check_reference(
             got: limits.len(),
         });
     }
-    let method = if n == 3 { Method::Unique } else { method.clone() };
+    let method = if n == 3 {
+        Method::Unique
+    } else {
+        method.clone()
+    };
     let coeffs = d.coefficients();
     let acc = kin.accounting;
     let mut solver = match ReferenceSolver::with_accelerations(model) {
@@ -211,7 +215,9 @@ pub fn check_reference(
         let (td, tdd) = (solver.rates(), solver.accelerations());
         for i in 0..n {
             let drive = &d.drives[i];
-            let u = coeffs[i].g_v * tdd[i] + coeffs[i].l_v * td[i] + coeffs[i].s_v * st[i].b(acc) * tensions[i];
+            let u = coeffs[i].g_v * tdd[i]
+                + coeffs[i].l_v * td[i]
+                + coeffs[i].s_v * st[i].b(acc) * tensions[i];
             let current = drive.current(u, td[i]);
             let speed = drive.gear.ratio * td[i];
             let range = &mut report.tension_range_n[i];
@@ -223,10 +229,22 @@ pub fn check_reference(
             let m = &drive.motor;
             let (lo, hi) = (limits.lo()[i], limits.hi()[i]);
             let checks = [
-                (tensions[i] < lo || tensions[i] > hi, tensions[i], if tensions[i] < lo { lo } else { hi }),
+                (
+                    tensions[i] < lo || tensions[i] > hi,
+                    tensions[i],
+                    if tensions[i] < lo { lo } else { hi },
+                ),
                 (u.abs() > m.rated_voltage_v, u.abs(), m.rated_voltage_v),
-                (current.abs() > m.rated_current_a, current.abs(), m.rated_current_a),
-                (speed.abs() > m.rated_speed_rad_per_s, speed.abs(), m.rated_speed_rad_per_s),
+                (
+                    current.abs() > m.rated_current_a,
+                    current.abs(),
+                    m.rated_current_a,
+                ),
+                (
+                    speed.abs() > m.rated_speed_rad_per_s,
+                    speed.abs(),
+                    m.rated_speed_rad_per_s,
+                ),
             ];
             for (q, (bad, value, limit)) in checks.into_iter().enumerate() {
                 let slot = &mut open[q * n + i];
@@ -270,7 +288,12 @@ pub fn check_reference(
     Ok(report)
 }
 
-fn empty_report(n: usize, dt_s: f64, method: &Method, stopped: Option<(f64, String)>) -> CheckReport {
+fn empty_report(
+    n: usize,
+    dt_s: f64,
+    method: &Method,
+    stopped: Option<(f64, String)>,
+) -> CheckReport {
     CheckReport {
         samples: 0,
         dt_s,
@@ -318,9 +341,16 @@ mod tests {
         assert!(v.worst < -0.6 && v.limit == 0.0, "{v:?}");
         assert!(v.t_end_s > 0.5 && v.t_end_s < 2.0, "{v:?}");
         // The paper's voltages and currents stay within the ratings.
-        assert!(r.violations.iter().all(|v| v.quantity == Quantity::Tension), "{r}");
+        assert!(
+            r.violations.iter().all(|v| v.quantity == Quantity::Tension),
+            "{r}"
+        );
         assert!(r.max_abs_voltage_v.iter().all(|u| *u < 12.0));
-        assert!(r.to_string().contains("cable 3: tension below 0 N from t = 0.000 s"), "{r}");
+        assert!(
+            r.to_string()
+                .contains("cable 3: tension below 0 N from t = 0.000 s"),
+            "{r}"
+        );
     }
 
     #[test]
@@ -330,12 +360,17 @@ mod tests {
         sc.set("trajectory.v_max_m_per_s", "2.0").unwrap();
         sc.set("trajectory.ramp_s", "0.01").unwrap();
         let r = check(&sc);
-        let volt: Vec<&Violation> = r.violations.iter().filter(|v| v.quantity == Quantity::Voltage).collect();
+        let volt: Vec<&Violation> = r
+            .violations
+            .iter()
+            .filter(|v| v.quantity == Quantity::Voltage)
+            .collect();
         assert!(!volt.is_empty(), "{r}");
         // The ramps are the first and last 10 ms of the 0.219 s motion.
         let end = 0.4173 / 2.0 + 0.01;
         for v in &volt {
-            let in_ramp = v.t_end_s <= 0.011 || (v.t_start_s >= end - 0.011 && v.t_end_s <= end + 0.001);
+            let in_ramp =
+                v.t_end_s <= 0.011 || (v.t_start_s >= end - 0.011 && v.t_end_s <= end + 0.001);
             assert!(in_ramp, "{v:?} (motion ends at {end} s)");
             assert!(v.worst > 12.0);
         }
@@ -349,7 +384,12 @@ mod tests {
         let mut tight = sc.clone();
         tight.set("tension.max_n", "2.0").unwrap();
         let r = check(&tight);
-        assert!(r.violations.iter().any(|v| v.quantity == Quantity::Tension && v.limit == 2.0), "{r}");
+        assert!(
+            r.violations
+                .iter()
+                .any(|v| v.quantity == Quantity::Tension && v.limit == 2.0),
+            "{r}"
+        );
         assert!(!r.passes());
     }
 

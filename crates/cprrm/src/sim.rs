@@ -650,7 +650,12 @@ impl std::fmt::Display for Summary {
             self.voltage_margin_v
         )?;
         if clamped > 0.0 {
-            for (i, t) in self.time_saturated_s.iter().enumerate().filter(|(_, t)| **t > 0.0) {
+            for (i, t) in self
+                .time_saturated_s
+                .iter()
+                .enumerate()
+                .filter(|(_, t)| **t > 0.0)
+            {
                 let ivs: Vec<String> = self
                     .saturation_intervals
                     .iter()
@@ -663,7 +668,13 @@ impl std::fmt::Display for Summary {
                     "  motor {}: on the voltage clamp for {t:.3} s ({}{})",
                     i + 1,
                     ivs.join(", "),
-                    if self.saturation_intervals.iter().filter(|iv| iv.motor == i + 1).count() > 3 {
+                    if self
+                        .saturation_intervals
+                        .iter()
+                        .filter(|iv| iv.motor == i + 1)
+                        .count()
+                        > 3
+                    {
                         ", ..."
                     } else {
                         ""
@@ -1718,7 +1729,11 @@ impl Reducer {
                 (None, false) => {}
             }
         }
-        let dt = if self.prev_t.is_nan() { 0.0 } else { t - self.prev_t };
+        let dt = if self.prev_t.is_nan() {
+            0.0
+        } else {
+            t - self.prev_t
+        };
         self.prev_t = t;
         for i in 0..ev.ctrl.saturated.len() {
             let sat = ev.ctrl.saturated[i];

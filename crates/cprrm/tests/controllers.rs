@@ -195,3 +195,43 @@ fn bad_controllers_are_refused_naming_the_key() {
         "controller.kd must be >= 0, got -1"
     );
 }
+
+#[test]
+fn the_check_and_the_simulation_agree_where_the_motors_saturate() {
+    // 2 m/s in 10 ms ramps: the inverse dynamics needs far more than 12 V
+    // in both ramps; the simulated PID sits on its clamp there.
+    let sc = paper(&[
+        ("trajectory.v_max_m_per_s", "2.0"),
+        ("trajectory.ramp_s", "0.01"),
+    ]);
+    let model = sc.build().unwrap();
+    let lim = sc.tension_limits().unwrap();
+    let limits = cprrm::tension::TensionLimits::new(
+        lim.iter().map(|l| l.0).collect::<Vec<_>>().into(),
+        lim.iter().map(|l| l.1).collect::<Vec<_>>().into(),
+    )
+    .unwrap();
+    let report =
+        cprrm::check::check_reference(&model, 1e-3, &cprrm::tension::Method::Unique, &limits)
+            .unwrap();
+    let volt: Vec<_> = report
+        .violations
+        .iter()
+        .filter(|v| v.quantity == cprrm::check::Quantity::Voltage)
+        .collect();
+    assert!(!volt.is_empty(), "{report}");
+    let out = sim::run(&model);
+    let s = &out.summary;
+    assert!(!s.saturation_intervals.is_empty(), "the run saturates");
+    assert!(s.to_string().contains("CLAMPED"), "{s}");
+    // The first clamping starts inside the first stretch the check flags.
+    let first_sat = s.saturation_intervals[0];
+    let first_check = volt[0];
+    assert!(
+        first_sat.t_start_s >= first_check.t_start_s
+            && first_sat.t_start_s <= first_check.t_end_s + 1e-3,
+        "simulation clamps at {:?}, the check flags {:?}",
+        first_sat,
+        first_check
+    );
+}
