@@ -9,6 +9,8 @@
 //! - `sim/camera4_rigid`, `sim/camera4_elastic`: the `camera4` preset's 6.3 s
 //!   run (4 cables, carrier-coordinate rigid plant or elastic cables), with
 //!   the 1 ms trace; simulated seconds per wall second = 6.3 s / the time;
+//! - `check/paper`: `cprrm check` of the case study's reference (6301
+//!   samples of inverse dynamics and tension distribution);
 //! - `tension/closed_form_4`, `tension/optimal_4`: the closed form (Pott 2009)
 //!   and the QP nearest to `f_m` for a point mass under four cables.
 
@@ -70,6 +72,16 @@ fn paper_case(c: &mut Criterion) {
         });
     }
     g.finish();
+    let sc = Scenario::paper();
+    let model = sc.build().expect("builds");
+    let limits = TensionLimits::uniform(3, 0.0, 100.0).expect("valid");
+    c.bench_function("check/paper", |b| {
+        b.iter(|| {
+            cprrm::check::check_reference(black_box(&model), 1e-3, &tension::Method::Unique, &limits)
+                .expect("checks")
+                .samples
+        })
+    });
 }
 
 fn tension_4(c: &mut Criterion) {

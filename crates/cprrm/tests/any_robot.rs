@@ -276,3 +276,24 @@ fn old_scenario_files_still_load_as_the_cprrm() {
     assert_eq!(m.n_cables(), 3);
     assert_eq!(m.plant(), sim::Plant::WinchAngles);
 }
+
+#[test]
+fn the_literal_map_is_singular_mid_path_with_either_velocity() {
+    // model.md section 7: the E_d P_d^-1 term of eq. (41) divides by the
+    // velocity components, so the map turns singular where one of them
+    // nears zero while E does not: near t = 4.29 s with the actual velocity,
+    // near t = 6.0 s (the end of the motion) with the reference velocity.
+    for (source, near) in [("actual", 4.2865), ("reference", 6.0)] {
+        let sc = preset(
+            "paper",
+            &[("model.formulation", "paper"), ("model.literal_map.pd_source", source)],
+        );
+        let out = sim::run(&sc.build().unwrap());
+        let sg = out.summary.singularity.unwrap_or_else(|| panic!("{source}: no singularity: {:?}", out.error));
+        assert!((sg.t_s - near).abs() < 0.05, "{source}: singular at {} s", sg.t_s);
+        assert!(sg.cond > 100.0, "{source}: condition number {}", sg.cond);
+        assert!(!out.summary.completed);
+        // The trace up to the stop is kept.
+        assert!(out.trace.samples.last().unwrap().t > near - 0.1);
+    }
+}
