@@ -306,7 +306,9 @@ fn simulate(args: &SimulateArgs) -> Result<()> {
     let model = sc.build()?;
     ensure_dir(&args.out)?;
     let out = run_with_bar(&model, &sc.name);
-    let checked = reference_check(&sc, &model, model.dt_out_s.max(1e-3))?;
+    // Every 10 ms (or the output interval, if longer): `cprrm check` resolves
+    // the stretches finer.
+    let checked = reference_check(&sc, &model, model.dt_out_s.max(0.01))?;
     write_run_outputs(
         &args.out,
         &sc,

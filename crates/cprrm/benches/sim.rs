@@ -77,9 +77,14 @@ fn paper_case(c: &mut Criterion) {
     let limits = TensionLimits::uniform(3, 0.0, 100.0).expect("valid");
     c.bench_function("check/paper", |b| {
         b.iter(|| {
-            cprrm::check::check_reference(black_box(&model), 1e-3, &tension::Method::Unique, &limits)
-                .expect("checks")
-                .samples
+            cprrm::check::check_reference(
+                black_box(&model),
+                1e-3,
+                &tension::Method::Unique,
+                &limits,
+            )
+            .expect("checks")
+            .samples
         })
     });
 }

@@ -57,7 +57,10 @@ pub enum DynamicsError {
 }
 
 /// The carrier: a point mass under gravity.
+///
+/// Also the scenario's table of the same name (every key optional).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
 pub struct Carrier {
     /// Mass `m` \[kg\] (paper: 0.319).
     pub mass_kg: f64,
@@ -131,7 +134,10 @@ pub enum PdSource {
 }
 
 /// Options of the literal eq. (41) torque map.
+///
+/// Also the scenario's table of the same name (every key optional).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
 pub struct LiteralMap {
     /// Velocity used in `P_d` (default actual).
     pub pd_source: PdSource,
@@ -155,7 +161,10 @@ impl Default for LiteralMap {
 }
 
 /// Elastic cable parameters.
+///
+/// Also the scenario's table of the same name (every key optional).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
 pub struct ElasticCable {
     /// Axial stiffness `EA` \[N\] (default 2000, a 0.8 mm polymer cable);
     /// cable `i` has `k_i = EA / L_i`.

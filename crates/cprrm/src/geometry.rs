@@ -237,13 +237,20 @@ impl Geometry {
                 upper: upper.into(),
             });
         }
+        // The paper's robot written out cable by cable is the CPRRM.
+        let (d, s, v) = (upper.x - lower.x, upper.y - lower.y, upper.z - lower.z);
+        let cprrm = (lower.x == 0.0 && lower.y == 0.0 && upper.z == 0.0)
+            .then(|| Self::cprrm(d, s, v).ok())
+            .flatten()
+            .filter(|c| c.routes == routes)
+            .map(|_| [d, s, v]);
         Ok(Self {
             segments: Self::flatten(&routes),
             attached: routes.iter().any(|r| r.attachment_m != Vector3::zeros()),
             routes,
             lower,
             upper,
-            cprrm: None,
+            cprrm,
         })
     }
 

@@ -29,9 +29,7 @@
 
 use crate::actuator::{ActuatorError, DcMotor, Drive, Gear};
 use crate::control::ControlError;
-use crate::dynamics::{
-    CableModel, Carrier, Dynamics, ElasticCable, Formulation, LiteralMap, PdSource,
-};
+use crate::dynamics::{CableModel, Carrier, Dynamics, ElasticCable, Formulation, LiteralMap};
 use crate::geometry::{Geometry, Route, DOF_3T};
 use crate::integrate::{DpOptions, Method};
 use crate::kinematics::{Kinematics, KinematicsError};
@@ -268,25 +266,9 @@ impl Default for WorkspaceSection {
     }
 }
 
-/// `[carrier]`: the carrier, a point mass under gravity.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
-pub struct CarrierSection {
-    /// Mass `m` \[kg\], > 0 (paper: 0.319).
-    pub mass_kg: f64,
-    /// Gravity `g` [m/s^2], >= 0 (default 9.81).
-    pub gravity_m_per_s2: f64,
-}
-
-impl Default for CarrierSection {
-    fn default() -> Self {
-        let c = Carrier::default();
-        Self {
-            mass_kg: c.mass_kg,
-            gravity_m_per_s2: c.gravity_m_per_s2,
-        }
-    }
-}
+/// `[carrier]`: the carrier, a point mass under gravity: the domain type
+/// [`Carrier`] itself (keys `mass_kg`, > 0, and `gravity_m_per_s2`, >= 0).
+pub type CarrierSection = Carrier;
 
 /// The drum of a winch: `kind` in a `[[winch]]` table.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize, Default)]
@@ -617,50 +599,13 @@ pub struct ModelSection {
     pub elastic: ElasticSection,
 }
 
-/// `[model.literal_map]`: see [`LiteralMap`].
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
-pub struct LiteralMapSection {
-    /// Velocity in `P_d = diag(pdot)`: `"actual"` (default) or `"reference"`.
-    pub pd_source: PdSource,
-    /// The term `E_i / pdot_i` is dropped below `|pdot_i| < eps` [m/s], >= 0
-    /// (default 1e-9).
-    pub eps_m_per_s: f64,
-    /// The run stops above this 1-norm condition number [-], >= 1 (default
-    /// [`LiteralMap::default`]'s, 100).
-    pub cond_max: f64,
-}
+/// `[model.literal_map]`: the domain type [`LiteralMap`] itself (keys
+/// `pd_source`, `eps_m_per_s` >= 0, `cond_max` >= 1).
+pub type LiteralMapSection = LiteralMap;
 
-impl Default for LiteralMapSection {
-    fn default() -> Self {
-        let l = LiteralMap::default();
-        Self {
-            pd_source: l.pd_source,
-            eps_m_per_s: l.eps_m_per_s,
-            cond_max: l.cond_max,
-        }
-    }
-}
-
-/// `[model.elastic]`: see [`ElasticCable`].
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
-pub struct ElasticSection {
-    /// Axial stiffness `EA` \[N\], > 0 (default 2000, assumed).
-    pub ea_n: f64,
-    /// Stiffness-proportional damping time `beta` \[s\], >= 0 (default 1e-3).
-    pub damping_time_s: f64,
-}
-
-impl Default for ElasticSection {
-    fn default() -> Self {
-        let e = ElasticCable::default();
-        Self {
-            ea_n: e.ea_n,
-            damping_time_s: e.damping_time_s,
-        }
-    }
-}
+/// `[model.elastic]`: the domain type [`ElasticCable`] itself (keys `ea_n`
+/// > 0, `damping_time_s` >= 0).
+pub type ElasticSection = ElasticCable;
 
 /// Integration method name: `simulation.method`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize, Default)]

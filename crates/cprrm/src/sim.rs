@@ -920,7 +920,7 @@ pub struct ReferenceSolver {
 
 impl ReferenceSolver {
     /// A solver warm-started at the model's initial angles.
-    pub fn new(model: &Model) -> Result<Self, SimError> {
+    pub fn new(model: &Model) -> Result<Self, DynamicsError> {
         let kin = &model.dynamics.kin;
         let st0 = kin
             .eval_all(model.theta0.as_slice())
@@ -941,7 +941,7 @@ impl ReferenceSolver {
 
     /// A solver that also solves the reference accelerations
     /// `thetaddot_ref`, whatever the model's controller needs.
-    pub fn with_accelerations(model: &Model) -> Result<Self, SimError> {
+    pub fn with_accelerations(model: &Model) -> Result<Self, DynamicsError> {
         let mut s = Self::new(model)?;
         s.accelerations = true;
         Ok(s)

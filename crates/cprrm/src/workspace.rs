@@ -22,7 +22,7 @@
 use crate::dynamics::{DynamicsError, Formulation};
 use crate::geometry::{CableVector, Geometry, GeometryError};
 use crate::kinematics::{Kinematics, KinematicsError};
-use crate::sim::Model;
+use crate::sim::{Model, ReferenceSolver};
 use crate::tension::{self, Method, Objective, TensionError, TensionLimits};
 use crate::trajectory::Reference;
 use crate::winch::WinchState;
@@ -881,25 +881,22 @@ pub struct WinchReference {
     pub thetaddot: CableVector,
 }
 
+/// The reference winch motion at `t` through the one reference solver
+/// ([`ReferenceSolver`], with the accelerations), and its winch states.
 fn winch_motion(
-    kin: &Kinematics,
-    r: &Reference,
-) -> Result<(Vec<WinchState>, WinchReference), KinematicsError> {
-    let theta = kin.ik(&r.p)?;
-    let st = kin.eval_all(theta.as_slice())?;
-    let thetadot = kin.winch_rates(&r.p, &st, &r.pdot);
-    let (_, a, adot_pdot) = kin.geometry.rho_jacobian_curvature(&r.p, &r.pdot);
-    let c = a * r.pddot + adot_pdot;
-    let acc = kin.accounting;
-    let thetaddot = CableVector::from_fn(kin.n(), |i, _| {
-        -(c[i] + st[i].db(acc) * thetadot[i] * thetadot[i]) / st[i].b(acc)
-    });
+    model: &Model,
+    t: f64,
+) -> Result<(Vec<WinchState>, WinchReference), WorkspaceError> {
+    let mut solver = ReferenceSolver::with_accelerations(model)?;
+    solver.solve_at(model, t)?;
+    let st = solver.states().to_vec();
+    let n = st.len();
     Ok((
-        st,
+        st.clone(),
         WinchReference {
-            theta,
-            thetadot,
-            thetaddot,
+            theta: CableVector::from_fn(n, |i, _| st[i].theta),
+            thetadot: CableVector::from_column_slice(solver.rates()),
+            thetaddot: CableVector::from_column_slice(solver.accelerations()),
         },
     ))
 }
@@ -907,8 +904,7 @@ fn winch_motion(
 /// The reference winch motion at time `t` \[s\] of the model's trajectory,
 /// under the model's accounting.
 pub fn reference_winch_motion(model: &Model, t: f64) -> Result<WinchReference, WorkspaceError> {
-    let r = model.trajectory.eval(t);
-    Ok(winch_motion(&model.dynamics.kin, &r)?.1)
+    Ok(winch_motion(model, t)?.1)
 }
 
 /// One sample of the path analysis. Index `i` is cable/winch `i+1`.
@@ -991,7 +987,7 @@ fn path_sample(
     let tension = path_tensions(model, r, dynamic)?;
     let dynamics = &model.dynamics;
     let kin = &dynamics.kin;
-    let voltage = match winch_motion(kin, r) {
+    let voltage = match winch_motion(model, t) {
         Err(_) => None,
         Ok((st, w)) => {
             let c = dynamics.coefficients();

@@ -286,11 +286,21 @@ fn the_literal_map_is_singular_mid_path_with_either_velocity() {
     for (source, near) in [("actual", 4.2865), ("reference", 6.0)] {
         let sc = preset(
             "paper",
-            &[("model.formulation", "paper"), ("model.literal_map.pd_source", source)],
+            &[
+                ("model.formulation", "paper"),
+                ("model.literal_map.pd_source", source),
+            ],
         );
         let out = sim::run(&sc.build().unwrap());
-        let sg = out.summary.singularity.unwrap_or_else(|| panic!("{source}: no singularity: {:?}", out.error));
-        assert!((sg.t_s - near).abs() < 0.05, "{source}: singular at {} s", sg.t_s);
+        let sg = out
+            .summary
+            .singularity
+            .unwrap_or_else(|| panic!("{source}: no singularity: {:?}", out.error));
+        assert!(
+            (sg.t_s - near).abs() < 0.05,
+            "{source}: singular at {} s",
+            sg.t_s
+        );
         assert!(sg.cond > 100.0, "{source}: condition number {}", sg.cond);
         assert!(!out.summary.completed);
         // The trace up to the stop is kept.
