@@ -1,12 +1,42 @@
-//! Reference trajectories of the carrier (`docs/model.md`, section 5): a
-//! straight line with a trapezoidal speed profile.
+//! Reference trajectories of the carrier (`docs/model.md`, sections 5 and
+//! 12): a geometric path `p(s)` over its arc length `s` \[m\] and a time
+//! scaling `s(t)` that gives the speed and acceleration along it.
 //!
-//! Every path implements [`Trajectory`], so that the simulator can treat
-//! future paths the same way. A path is C1 in time (position and velocity are
-//! continuous); the acceleration jumps at *breakpoints*, which the simulator
-//! should hit as integration step boundaries ([`Trajectory::next_breakpoint`]).
+//! - [`path`]: the paths, [`Line`], [`Polyline`] (waypoints that stop or
+//!   blend), [`Helix`] (a circle when the pitch is 0) and [`CubicSpline`];
+//! - [`timing`]: the time scalings, [`Trapezoid`] (the paper's),
+//!   [`SCurve`] (jerk-limited, seven phases), [`Quintic`] (rest to rest) and
+//!   [`Timed`] (the time comes from the data), chained rest to rest by
+//!   [`Stops`];
+//! - [`file`]: a CSV file of timed poses, interpolated by a cubic spline in
+//!   time ([`TimedSpline`]);
+//! - [`PathTrajectory`]: a path with a time scaling, and [`StraightLine`],
+//!   the paper's line with its trapezoid, kept bit for bit.
+//!
+//! Every trajectory implements [`Trajectory`], so that the simulator treats
+//! them the same way. A trajectory is C1 in time (position and velocity are
+//! continuous), except at the corners of a stop waypoint, where it is at
+//! rest; the acceleration jumps at *breakpoints*, which the simulator should
+//! hit as integration step boundaries ([`Trajectory::next_breakpoint`]).
+//!
+//! Orientation (the `a, b, c` columns of a pose file, interpolated by slerp)
+//! is for 6-DOF platforms, which do not exist yet: the columns are read and
+//! checked, and ignored.
+
+pub mod file;
+pub mod path;
+mod spline;
+pub mod timing;
+
+pub use file::TimedSpline;
+pub use path::{CubicSpline, Helix, Line, Path, PathPoint, Polyline, SplineEnds, Waypoint};
+pub use timing::{Quintic, SCurve, Stops, Timed, TimeScaling, Trapezoid};
+
+/// The paper's trapezoidal profile, by its former name (now [`Trapezoid`]).
+pub type TrapezoidalProfile = Trapezoid;
 
 use nalgebra::Vector3;
+use std::sync::Arc;
 
 /// Errors of trajectory construction.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -29,6 +59,46 @@ pub enum TrajectoryError {
     CoincidentPoints {
         /// The common point \[m\].
         point: [f64; 3],
+    },
+    /// Too few points to make a path (`waypoints`, rows of a file).
+    #[error("{name} needs at least {min} points, got {count}")]
+    TooFewPoints {
+        /// What was given (`trajectory.waypoints_m`).
+        name: &'static str,
+        /// How many are needed.
+        min: usize,
+        /// How many were given.
+        count: usize,
+    },
+    /// Waypoint `index` (1-based) is invalid: repeats the previous one, or a
+    /// blend that turns back on itself.
+    #[error("{name}: waypoint {index} {reason}")]
+    Waypoint {
+        /// The key (`trajectory.waypoints_m`).
+        name: &'static str,
+        /// 1-based waypoint number.
+        index: usize,
+        /// Why.
+        reason: String,
+    },
+    /// A pose file cannot be read or has a bad row.
+    #[error("{path}:{line}: {reason}")]
+    File {
+        /// The file as given.
+        path: String,
+        /// 1-based line number (0: the file as a whole).
+        line: usize,
+        /// Why, with the offending value.
+        reason: String,
+    },
+    /// The limits of a time scaling cannot meet a requirement, e.g. a given
+    /// duration shorter than the limits allow.
+    #[error("{name} {reason}")]
+    Infeasible {
+        /// The key (`trajectory.duration_s`).
+        name: &'static str,
+        /// Why, with the numbers.
+        reason: String,
     },
 }
 
@@ -57,115 +127,104 @@ pub trait Trajectory: Send + Sync {
     fn point_at_fraction(&self, f: f64) -> Vector3<f64>;
 }
 
-/// Trapezoidal speed profile along a path: the speed ramps linearly from 0 to
-/// `v_max` over `ramp_s`, cruises, and ramps down to 0 over `ramp_s`.
+/// A path traversed with a time scaling: `p(t) = path(s(t))`, so
+/// `pdot = p'(s) sdot` and `pddot = p''(s) sdot^2 + p'(s) sddot` (primes are
+/// derivatives in the arc length `s` \[m\]).
 ///
-/// If the distance is too short to reach `v_max` (`distance < v_max ramp_s`),
-/// the profile is triangular with the same acceleration `a = v_max / ramp_s`:
-/// it peaks at `sqrt(a distance) < v_max` after `sqrt(distance / a)` and has
-/// no cruise.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct TrapezoidalProfile {
-    distance_m: f64,
-    v_max_m_per_s: f64,
-    ramp_s: f64,
-    /// Acceleration magnitude [m/s^2].
-    accel: f64,
-    /// End of the acceleration phase \[s\].
-    t1: f64,
-    /// Start of the deceleration phase \[s\].
-    t2: f64,
-    /// End of the motion \[s\].
-    t_end: f64,
-    /// Peak speed reached [m/s].
-    v_peak: f64,
+/// Its breakpoints are those of the time scaling and the times at which the
+/// path's curvature jumps (the path's breakpoints, mapped through `s(t)`).
+#[derive(Debug, Clone)]
+pub struct PathTrajectory {
+    path: Arc<dyn Path>,
+    timing: Arc<dyn TimeScaling>,
+    /// Sorted, deduplicated breakpoints in time \[s\].
+    breaks: Vec<f64>,
 }
 
-impl TrapezoidalProfile {
-    /// Profile over `distance_m` \[m\] with cruise speed `v_max_m_per_s` [m/s]
-    /// (paper, corrected: 0.083) and ramp time `ramp_s` \[s\] (default 1).
-    /// Each must be finite and > 0.
-    pub fn new(distance_m: f64, v_max_m_per_s: f64, ramp_s: f64) -> Result<Self, TrajectoryError> {
-        positive("trajectory.distance_m", distance_m)?;
-        positive("trajectory.v_max_m_per_s", v_max_m_per_s)?;
-        positive("trajectory.ramp_s", ramp_s)?;
-        let accel = v_max_m_per_s / ramp_s;
-        let (t1, t2, t_end, v_peak) = if distance_m >= v_max_m_per_s * ramp_s {
-            let t_end = distance_m / v_max_m_per_s + ramp_s;
-            (ramp_s, t_end - ramp_s, t_end, v_max_m_per_s)
-        } else {
-            let t1 = (distance_m / accel).sqrt();
-            (t1, t1, 2.0 * t1, accel * t1)
-        };
+impl PathTrajectory {
+    /// `path` traversed by `timing`. Errors if the scaling's distance is not
+    /// the path's length (to a relative 1e-9).
+    pub fn new(
+        path: Arc<dyn Path>,
+        timing: Arc<dyn TimeScaling>,
+    ) -> Result<Self, TrajectoryError> {
+        let (l, d) = (path.length(), timing.distance());
+        if (l - d).abs() > 1e-9 * l.max(d) {
+            return Err(TrajectoryError::Infeasible {
+                name: "trajectory.timing",
+                reason: format!("covers {d} m, but the path is {l} m long"),
+            });
+        }
+        let mut breaks = timing.breakpoints();
+        for sb in path.breakpoints() {
+            breaks.push(time_at_distance(timing.as_ref(), sb));
+        }
+        breaks.retain(|b| b.is_finite());
+        breaks.sort_by(f64::total_cmp);
+        breaks.dedup_by(|a, b| (*a - *b).abs() <= 1e-12);
         Ok(Self {
-            distance_m,
-            v_max_m_per_s,
-            ramp_s,
-            accel,
-            t1,
-            t2,
-            t_end,
-            v_peak,
+            path,
+            timing,
+            breaks,
         })
     }
 
-    /// Distance \[m\].
-    pub fn distance(&self) -> f64 {
-        self.distance_m
+    /// The geometric path.
+    pub fn path(&self) -> &dyn Path {
+        self.path.as_ref()
     }
 
-    /// Requested cruise speed [m/s].
-    pub fn v_max(&self) -> f64 {
-        self.v_max_m_per_s
+    /// The time scaling.
+    pub fn timing(&self) -> &dyn TimeScaling {
+        self.timing.as_ref()
     }
 
-    /// Ramp time \[s\] of the trapezoid.
-    pub fn ramp(&self) -> f64 {
-        self.ramp_s
+    /// Times \[s\] at which the acceleration (or, for an S-curve, the jerk)
+    /// jumps, sorted.
+    pub fn breakpoints(&self) -> &[f64] {
+        &self.breaks
     }
+}
 
-    /// Peak speed actually reached [m/s]: `v_max`, or less when triangular.
-    pub fn peak_speed(&self) -> f64 {
-        self.v_peak
-    }
-
-    /// Whether the distance is too short to reach `v_max`.
-    pub fn is_triangular(&self) -> bool {
-        self.t1 == self.t2
-    }
-
-    /// Duration \[s\]: `distance / v_max + ramp_s`, or `2 sqrt(distance / a)`
-    /// when triangular.
-    pub fn duration(&self) -> f64 {
-        self.t_end
-    }
-
-    /// Times \[s\] where `sddot` jumps: start, end of ramp-up, start of
-    /// ramp-down (absent when triangular), end.
-    pub fn breakpoints(&self) -> Vec<f64> {
-        let mut b = vec![0.0, self.t1, self.t2, self.t_end];
-        b.dedup();
-        b
-    }
-
-    /// `(s \[m\], sdot [m/s], sddot [m/s^2])` at time `t` \[s\]. Clamped: at rest
-    /// at 0 before `t = 0`, at rest at `distance` from `duration()` on.
-    /// `sddot` is right-continuous at the breakpoints.
-    pub fn eval(&self, t: f64) -> (f64, f64, f64) {
-        let a = self.accel;
-        if t < 0.0 {
-            (0.0, 0.0, 0.0)
-        } else if t < self.t1 {
-            (0.5 * a * t * t, a * t, a)
-        } else if t < self.t2 {
-            let s1 = 0.5 * a * self.t1 * self.t1;
-            (s1 + self.v_peak * (t - self.t1), self.v_peak, 0.0)
-        } else if t < self.t_end {
-            let tau = self.t_end - t;
-            (self.distance_m - 0.5 * a * tau * tau, a * tau, -a)
-        } else {
-            (self.distance_m, 0.0, 0.0)
+/// The first time \[s\] at which `timing` reaches distance `s` \[m\], by
+/// bisection (a time scaling is nondecreasing in `s`).
+fn time_at_distance(timing: &dyn TimeScaling, s: f64) -> f64 {
+    let (mut lo, mut hi) = (0.0, timing.duration());
+    for _ in 0..200 {
+        let mid = 0.5 * (lo + hi);
+        if mid <= lo || mid >= hi {
+            break;
         }
+        if timing.eval(mid).0 < s {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    hi
+}
+
+impl Trajectory for PathTrajectory {
+    fn eval(&self, t: f64) -> Reference {
+        let (s, sdot, sddot) = self.timing.eval(t);
+        let q = self.path.eval(s);
+        Reference {
+            p: q.p,
+            pdot: q.dp * sdot,
+            pddot: q.ddp * (sdot * sdot) + q.dp * sddot,
+        }
+    }
+
+    fn duration(&self) -> f64 {
+        self.timing.duration()
+    }
+
+    fn next_breakpoint(&self, t: f64) -> Option<f64> {
+        self.breaks.iter().copied().find(|&b| b > t)
+    }
+
+    fn point_at_fraction(&self, f: f64) -> Vector3<f64> {
+        self.path.eval(f.clamp(0.0, 1.0) * self.path.length()).p
     }
 }
 
@@ -310,7 +369,8 @@ impl Trajectory for StraightLine {
     }
 }
 
-fn positive(name: &'static str, value: f64) -> Result<(), TrajectoryError> {
+/// `Ok` if `value` is finite and > 0, else [`TrajectoryError::InvalidParameter`].
+pub(crate) fn positive(name: &'static str, value: f64) -> Result<(), TrajectoryError> {
     if value.is_finite() && value > 0.0 {
         Ok(())
     } else {
