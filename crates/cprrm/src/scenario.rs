@@ -37,7 +37,11 @@ use crate::integrate::{DpOptions, Method};
 use crate::kinematics::{Kinematics, KinematicsError};
 use crate::sim::RigidState;
 use crate::sim::{Model, Sample};
-use crate::trajectory::{StraightLine, TrajectoryError};
+use crate::trajectory::{
+    file, CubicSpline, Helix, Line, Path as TrajectoryPath, PathTrajectory, Polyline, Quintic, SCurve, SplineEnds,
+    Stops, TimeScaling, Timed, TimedSpline, Trajectory, Trapezoid, StraightLine, TrajectoryError,
+    Waypoint,
+};
 use crate::winch::{MultiLayerDrum, SingleLayerDrum, TwoCylinderWinch, Winch, WinchError};
 use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
@@ -426,34 +430,180 @@ impl Default for ControllerSection {
     }
 }
 
-/// `[trajectory]`: a straight line with a trapezoidal speed profile. The
-/// carrier starts at rest at `start_m`.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+/// `[trajectory]`: a geometric path and a time scaling along it
+/// (`docs/model.md` section 12). The default is the paper's straight line
+/// from `start_m` to `end_m` with a trapezoidal speed profile; the carrier
+/// starts at rest at the trajectory's point at `t = 0` (for a line,
+/// `start_m`).
+///
+/// Every optional key has a default that fits the workspace box `d x s x v`
+/// (`[workspace]`), so each `path` runs as it is. Keys that do not apply to
+/// the chosen `path` and `timing` are ignored (`start_m` and `end_m` apply
+/// to the line only).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct TrajectorySection {
-    /// Start point and initial carrier position \[m\], inside the box (paper:
-    /// `[0.1, 0.1, -0.3]`).
+    /// The path: `"line"` (default), `"waypoints"`, `"circle"`, `"helix"`,
+    /// `"spline"` or `"file"`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub path: Option<PathKind>,
+    /// The time scaling: `"trapezoid"` (default; for `path = "file"`:
+    /// `"timed"`), `"s-curve"`, `"quintic"` or `"timed"` (`path = "file"`,
+    /// or `"spline"` with `times_s`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub timing: Option<TimingKind>,
+    /// Start point of the line and initial carrier position \[m\], inside
+    /// the box (paper: `[0.1, 0.1, -0.3]`).
     pub start_m: [f64; 3],
-    /// End point \[m\], inside the box and distinct from the start (paper:
-    /// `[0.4, 0.31, -0.1]`).
+    /// End point of the line \[m\], inside the box and distinct from the
+    /// start (paper: `[0.4, 0.31, -0.1]`).
     pub end_m: [f64; 3],
-    /// Cruise speed [m/s], > 0 (default 0.083; the paper prints 0.83, which
-    /// contradicts its own timeline, `model.md` section 5).
+    /// Cruise (trapezoid, s-curve) or peak (quintic) speed [m/s], > 0
+    /// (default 0.083; the paper prints 0.83, which contradicts its own
+    /// timeline, `model.md` section 5).
     pub v_max_m_per_s: f64,
-    /// Duration of each speed ramp \[s\], > 0 (default 1).
+    /// Duration of each speed ramp of the trapezoid \[s\], > 0 (default 1).
     pub ramp_s: f64,
+    /// Waypoints of `path = "waypoints"` or `"spline"` \[m\], at least 2,
+    /// each inside the box (default: the four corners
+    /// `[0.3 d, 0.3 s, -0.6 v]`, `[0.7 d, 0.3 s, -0.5 v]`,
+    /// `[0.7 d, 0.7 s, -0.4 v]`, `[0.3 d, 0.7 s, -0.5 v]`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub waypoints_m: Option<Vec<[f64; 3]>>,
+    /// Per interior waypoint (all but the first and the last), whether the
+    /// corner is blended (`true`) or the motion stops there (`false`).
+    /// Default: all blended, unless `stop_at_waypoints = true`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub blend: Option<Vec<bool>>,
+    /// Stop at every interior waypoint (default false: blend them); `blend`
+    /// takes precedence.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub stop_at_waypoints: Option<bool>,
+    /// Radius of the blending arcs \[m\], > 0 (default `0.05 min(d, s)`),
+    /// reduced where an arc would use more than half of a segment.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub blend_radius_m: Option<f64>,
+    /// End conditions of `path = "spline"`: `"natural"` (default) or
+    /// `"clamped"` (tangent along the first and last chord).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub spline_ends: Option<SplineEndsKind>,
+    /// Times of the waypoints \[s\] for `path = "spline"` with
+    /// `timing = "timed"`: one per waypoint, strictly increasing.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub times_s: Option<Vec<f64>>,
+    /// Centre of the circle or helix \[m\] (default: the middle of the box,
+    /// `[d/2, s/2, -v/2]`); the helix rises from it along `normal`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub centre_m: Option<[f64; 3]>,
+    /// Radius of the circle or helix \[m\], > 0 (default `0.25 min(d, s)`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub radius_m: Option<f64>,
+    /// Axis of the circle or helix \[-\], non-zero (default `[0, 0, 1]`).
+    /// The motion starts at `centre + radius u`, `u` the x axis projected
+    /// on the plane normal to it.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub normal: Option<[f64; 3]>,
+    /// Number of turns of the circle or helix \[-\], > 0 (default 1).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub turns: Option<f64>,
+    /// Rise of the helix per turn along `normal` \[m\] (default `0.1 v`; 0 is
+    /// a circle). Not allowed with `path = "circle"`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub pitch_m: Option<f64>,
+    /// CSV file of timed poses for `path = "file"`: rows `t,x,y,z` or
+    /// `t,x,y,z,a,b,c` (\[s\], \[m\], \[rad\]; header optional; orientation
+    /// ignored), relative to the current directory.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub file: Option<String>,
+    /// Acceleration limit of the s-curve [m/s^2], > 0 (default
+    /// `v_max_m_per_s / ramp_s`, the trapezoid's).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub a_max_m_per_s2: Option<f64>,
+    /// Jerk limit of the s-curve [m/s^3], > 0 (default
+    /// `4 a_max_m_per_s2 / ramp_s`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub j_max_m_per_s3: Option<f64>,
+    /// Duration of the motion \[s\], > 0: required length of the s-curve
+    /// (at most its limits allow) or of the quintic (default for the
+    /// quintic: `1.875 L / v_max_m_per_s`, so that it peaks at `v_max`).
+    /// With stop waypoints it is shared in proportion to the lengths.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub duration_s: Option<f64>,
 }
 
 impl Default for TrajectorySection {
     fn default() -> Self {
         let line = StraightLine::paper();
         Self {
+            path: None,
+            timing: None,
             start_m: line.start().into(),
             end_m: line.end().into(),
             v_max_m_per_s: line.profile().v_max(),
             ramp_s: line.profile().ramp(),
+            waypoints_m: None,
+            blend: None,
+            stop_at_waypoints: None,
+            blend_radius_m: None,
+            spline_ends: None,
+            times_s: None,
+            centre_m: None,
+            radius_m: None,
+            normal: None,
+            turns: None,
+            pitch_m: None,
+            file: None,
+            a_max_m_per_s2: None,
+            j_max_m_per_s3: None,
+            duration_s: None,
         }
     }
+}
+
+/// Path kind: `trajectory.path`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum PathKind {
+    /// `"line"`: from `start_m` to `end_m` (default).
+    #[default]
+    Line,
+    /// `"waypoints"`: a polyline through `waypoints_m`, stopping at or
+    /// blending each interior waypoint.
+    Waypoints,
+    /// `"circle"`: `turns` turns of radius `radius_m` about `centre_m`.
+    Circle,
+    /// `"helix"`: a circle rising by `pitch_m` per turn.
+    Helix,
+    /// `"spline"`: a cubic spline through `waypoints_m`.
+    Spline,
+    /// `"file"`: timed poses from the CSV `file`.
+    File,
+}
+
+/// Time scaling kind: `trajectory.timing`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum TimingKind {
+    /// `"trapezoid"`: `v_max_m_per_s` with ramps of `ramp_s` (the paper's).
+    Trapezoid,
+    /// `"s-curve"`: jerk-limited, `v_max_m_per_s`, `a_max_m_per_s2`,
+    /// `j_max_m_per_s3`, optionally `duration_s`.
+    SCurve,
+    /// `"quintic"`: rest to rest over `duration_s`.
+    Quintic,
+    /// `"timed"`: the times come from the data (`file`, or `times_s`).
+    Timed,
+}
+
+/// Spline end conditions: `trajectory.spline_ends`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum SplineEndsKind {
+    /// `"natural"`: zero curvature at the ends (default).
+    #[default]
+    Natural,
+    /// `"clamped"`: tangent along the first and the last chord.
+    Clamped,
 }
 
 /// Cable model name: `model.cable`.
@@ -1069,7 +1219,346 @@ fn trajectory_error(e: TrajectoryError) -> ScenarioError {
                 nums(&point)
             ),
         ),
+        TrajectoryError::TooFewPoints { name, min, count } => {
+            invalid(name, format!("needs at least {min} points, got {count}"))
+        }
+        TrajectoryError::Waypoint {
+            name,
+            index,
+            reason,
+        } => invalid(format!("{name}[{index}]"), reason),
+        TrajectoryError::File { path, line, reason } => invalid(
+            "trajectory.file",
+            if line == 0 {
+                format!("= \"{path}\" {reason}")
+            } else {
+                format!("= \"{path}\", line {line}: {reason}")
+            },
+        ),
+        TrajectoryError::Infeasible { name, reason } => invalid(name, reason),
     }
+}
+
+/// What `[trajectory]` builds.
+struct BuiltTrajectory {
+    /// The reference motion.
+    trajectory: Arc<dyn Trajectory>,
+    /// Its point at `t = 0` \[m\], the initial carrier position.
+    start: Vector3<f64>,
+    /// Whether it is the straight line from `start_m` to `end_m`, whose
+    /// errors name those keys.
+    is_line: bool,
+}
+
+/// The workspace box as the error messages show it.
+fn box_bounds(ws: &WorkspaceSection) -> String {
+    format!(
+        "the workspace box is 0 <= x <= {}, 0 <= y <= {}, -{} <= z < 0 m",
+        num(ws.d_m),
+        num(ws.s_m),
+        num(ws.v_m)
+    )
+}
+
+/// A point of the trajectory's data under `key`: finite, in the box, and not
+/// on a cable's anchor.
+fn trajectory_point(
+    key: &str,
+    p: [f64; 3],
+    geometry: &Geometry,
+    ws: &WorkspaceSection,
+) -> Result<Vector3<f64>, ScenarioError> {
+    finite_all(key, &p)?;
+    let v = Vector3::from(p);
+    if !geometry.contains(&v) {
+        return Err(invalid(
+            key,
+            format!(
+                "= {} m is outside the workspace box 0 <= x <= {}, 0 <= y <= {}, -{} <= z < 0 m",
+                nums(&p),
+                num(ws.d_m),
+                num(ws.s_m),
+                num(ws.v_m)
+            ),
+        ));
+    }
+    if let Some(c) = geometry.degenerate_cable_at(&v) {
+        return Err(invalid(
+            key,
+            format!(
+                "= {} m puts cable {c}'s attachment on its anchor (a route of zero length, where the cable direction is undefined)",
+                nums(&p)
+            ),
+        ));
+    }
+    Ok(v)
+}
+
+/// `[trajectory]`: the path and its time scaling, with the defaults that fit
+/// the box. The paper's line with a trapezoid is a [`StraightLine`], as it
+/// always was.
+fn build_trajectory(
+    tr: &TrajectorySection,
+    ws: &WorkspaceSection,
+    geometry: &Geometry,
+) -> Result<BuiltTrajectory, ScenarioError> {
+    let kind = tr.path.unwrap_or_default();
+    let timing = tr.timing.unwrap_or(if kind == PathKind::File {
+        TimingKind::Timed
+    } else {
+        TimingKind::Trapezoid
+    });
+    let point = |key: &str, p: [f64; 3]| trajectory_point(key, p, geometry, ws);
+    if kind == PathKind::Line && timing == TimingKind::Trapezoid {
+        let start = point("trajectory.start_m", tr.start_m)?;
+        let end = point("trajectory.end_m", tr.end_m)?;
+        positive("trajectory.v_max_m_per_s", tr.v_max_m_per_s)?;
+        positive("trajectory.ramp_s", tr.ramp_s)?;
+        let line =
+            StraightLine::new(start, end, tr.v_max_m_per_s, tr.ramp_s).map_err(trajectory_error)?;
+        return Ok(BuiltTrajectory {
+            trajectory: Arc::new(line),
+            start,
+            is_line: true,
+        });
+    }
+    let v_max = positive("trajectory.v_max_m_per_s", tr.v_max_m_per_s)?;
+    let ramp = positive("trajectory.ramp_s", tr.ramp_s)?;
+    let (d, s, v) = (ws.d_m, ws.s_m, ws.v_m);
+    let waypoints = || -> Result<Vec<Vector3<f64>>, ScenarioError> {
+        let given = tr.waypoints_m.clone().unwrap_or_else(|| {
+            vec![
+                [0.3 * d, 0.3 * s, -0.6 * v],
+                [0.7 * d, 0.3 * s, -0.5 * v],
+                [0.7 * d, 0.7 * s, -0.4 * v],
+                [0.3 * d, 0.7 * s, -0.5 * v],
+            ]
+        });
+        if given.len() < 2 {
+            return Err(invalid(
+                "trajectory.waypoints_m",
+                format!("needs at least 2 points, got {}", given.len()),
+            ));
+        }
+        given
+            .iter()
+            .enumerate()
+            .map(|(i, p)| point(&format!("trajectory.waypoints_m[{}]", i + 1), *p))
+            .collect()
+    };
+    let not_timed = || {
+        invalid(
+            "trajectory.timing",
+            format!(
+                "= \"timed\" takes the times from the data: use path = \"file\", or \"spline\" with times_s (path is \"{}\")",
+                format!("{kind:?}").to_lowercase()
+            ),
+        )
+    };
+    let mut stops: Vec<f64> = Vec::new();
+    let path: Arc<dyn TrajectoryPath> = match kind {
+        PathKind::Line => {
+            let start = point("trajectory.start_m", tr.start_m)?;
+            let end = point("trajectory.end_m", tr.end_m)?;
+            Arc::new(Line::new(start, end).map_err(trajectory_error)?)
+        }
+        PathKind::Waypoints => {
+            let pts = waypoints()?;
+            let interior = pts.len() - 2;
+            let kinds: Vec<Waypoint> = match &tr.blend {
+                Some(b) if b.len() != interior => {
+                    return Err(invalid(
+                        "trajectory.blend",
+                        format!(
+                            "has {} entries; it needs one per interior waypoint (all but the first and the last): {interior}",
+                            b.len()
+                        ),
+                    ))
+                }
+                Some(b) => b
+                    .iter()
+                    .map(|&x| if x { Waypoint::Blend } else { Waypoint::Stop })
+                    .collect(),
+                None if tr.stop_at_waypoints == Some(true) => vec![Waypoint::Stop; interior],
+                None => vec![Waypoint::Blend; interior],
+            };
+            let radius = positive(
+                "trajectory.blend_radius_m",
+                tr.blend_radius_m.unwrap_or(0.05 * d.min(s)),
+            )?;
+            let poly = Polyline::new(&pts, &kinds, radius).map_err(trajectory_error)?;
+            stops = poly.stop_distances().to_vec();
+            Arc::new(poly)
+        }
+        PathKind::Circle | PathKind::Helix => {
+            let centre = tr.centre_m.unwrap_or([0.5 * d, 0.5 * s, -0.5 * v]);
+            finite_all("trajectory.centre_m", &centre)?;
+            let normal = tr.normal.unwrap_or([0.0, 0.0, 1.0]);
+            finite_all("trajectory.normal", &normal)?;
+            let pitch = match (kind, tr.pitch_m) {
+                (PathKind::Circle, Some(p)) if p != 0.0 => {
+                    return Err(invalid(
+                        "trajectory.pitch_m",
+                        format!("= {} is for path = \"helix\"; a circle has none", num(p)),
+                    ))
+                }
+                (PathKind::Circle, _) => 0.0,
+                (_, p) => finite("trajectory.pitch_m", p.unwrap_or(0.1 * v))?,
+            };
+            Arc::new(
+                Helix::new(
+                    Vector3::from(centre),
+                    positive(
+                        "trajectory.radius_m",
+                        tr.radius_m.unwrap_or(0.25 * d.min(s)),
+                    )?,
+                    Vector3::from(normal),
+                    positive("trajectory.turns", tr.turns.unwrap_or(1.0))?,
+                    pitch,
+                )
+                .map_err(trajectory_error)?,
+            )
+        }
+        PathKind::Spline => {
+            let pts = waypoints()?;
+            let n = pts.len();
+            let ends = match tr.spline_ends.unwrap_or_default() {
+                SplineEndsKind::Natural => SplineEnds::Natural,
+                SplineEndsKind::Clamped => SplineEnds::Clamped(
+                    (pts[1] - pts[0]).normalize(),
+                    (pts[n - 1] - pts[n - 2]).normalize(),
+                ),
+            };
+            let spline = CubicSpline::new(&pts, ends).map_err(trajectory_error)?;
+            if timing == TimingKind::Timed {
+                let times = tr.times_s.as_ref().ok_or_else(|| {
+                    invalid(
+                        "trajectory.times_s",
+                        "must be given for timing = \"timed\" with path = \"spline\": one time [s] per waypoint",
+                    )
+                })?;
+                if times.len() != n {
+                    return Err(invalid(
+                        "trajectory.times_s",
+                        format!("has {} entries; it needs one per waypoint: {n}", times.len()),
+                    ));
+                }
+                finite_all("trajectory.times_s", times)?;
+                let scaling =
+                    Timed::new(times, &spline.waypoint_distances()).map_err(trajectory_error)?;
+                let traj = PathTrajectory::new(Arc::new(spline), Arc::new(scaling))
+                    .map_err(trajectory_error)?;
+                return finish(traj, &point, geometry, ws);
+            }
+            Arc::new(spline)
+        }
+        PathKind::File => {
+            let name = tr.file.as_ref().ok_or_else(|| {
+                invalid(
+                    "trajectory.file",
+                    "must be given for path = \"file\": a CSV of rows t,x,y,z",
+                )
+            })?;
+            let poses = file::read_csv(Path::new(name)).map_err(trajectory_error)?;
+            for (k, p) in poses.points.iter().enumerate() {
+                if !geometry.contains(p) {
+                    return Err(invalid(
+                        "trajectory.file",
+                        format!(
+                            "= \"{name}\": data row {} at {} m is outside the workspace box; {}",
+                            k + 1,
+                            nums(p.as_slice()),
+                            box_bounds(ws)
+                        ),
+                    ));
+                }
+            }
+            if timing == TimingKind::Timed {
+                let traj = TimedSpline::new(&poses).map_err(trajectory_error)?;
+                return finish(traj, &point, geometry, ws);
+            }
+            let mut pts = poses.points.clone();
+            pts.dedup();
+            Arc::new(CubicSpline::new(&pts, SplineEnds::Natural).map_err(trajectory_error)?)
+        }
+    };
+    // The time scaling, rest to rest between stops.
+    let length = path.length();
+    let mut bounds = vec![0.0];
+    bounds.extend(stops.iter().copied());
+    bounds.push(length);
+    if let Some(t) = tr.duration_s {
+        positive("trajectory.duration_s", t)?;
+    }
+    let part = |len: f64| -> Result<Arc<dyn TimeScaling>, ScenarioError> {
+        let duration = tr.duration_s.map(|t| t * len / length);
+        Ok(match timing {
+            TimingKind::Trapezoid => {
+                Arc::new(Trapezoid::new(len, v_max, ramp).map_err(trajectory_error)?)
+            }
+            TimingKind::SCurve => {
+                let a = match tr.a_max_m_per_s2 {
+                    Some(a) => positive("trajectory.a_max_m_per_s2", a)?,
+                    None => v_max / ramp,
+                };
+                let j = match tr.j_max_m_per_s3 {
+                    Some(j) => positive("trajectory.j_max_m_per_s3", j)?,
+                    None => 4.0 * a / ramp,
+                };
+                Arc::new(SCurve::new(len, v_max, a, j, duration).map_err(trajectory_error)?)
+            }
+            TimingKind::Quintic => Arc::new(
+                match duration {
+                    Some(t) => Quintic::new(len, t),
+                    None => Quintic::with_peak_speed(len, v_max),
+                }
+                .map_err(trajectory_error)?,
+            ),
+            TimingKind::Timed => return Err(not_timed()),
+        })
+    };
+    let parts = bounds
+        .windows(2)
+        .map(|w| part(w[1] - w[0]))
+        .collect::<Result<Vec<_>, _>>()?;
+    let scaling: Arc<dyn TimeScaling> = if parts.len() == 1 {
+        parts.into_iter().next().expect("one part")
+    } else {
+        Arc::new(Stops::new(parts))
+    };
+    let traj = PathTrajectory::new(path, scaling).map_err(trajectory_error)?;
+    finish(traj, &point, geometry, ws)
+}
+
+/// The built trajectory with its start point, checked like a given point,
+/// and its sampled points checked against the box.
+fn finish(
+    traj: impl Trajectory + 'static,
+    point: &dyn Fn(&str, [f64; 3]) -> Result<Vector3<f64>, ScenarioError>,
+    geometry: &Geometry,
+    ws: &WorkspaceSection,
+) -> Result<BuiltTrajectory, ScenarioError> {
+    let start = point("trajectory", traj.eval(0.0).p.into())?;
+    for k in 0..=REACH_SAMPLES {
+        let f = k as f64 / REACH_SAMPLES as f64;
+        let p = traj.point_at_fraction(f);
+        if !geometry.contains(&p) {
+            return Err(invalid(
+                "trajectory",
+                format!(
+                    "leaves the workspace box at {} m ({:.0}% along the path); {}",
+                    nums(p.as_slice()),
+                    100.0 * f,
+                    box_bounds(ws)
+                ),
+            ));
+        }
+    }
+    Ok(BuiltTrajectory {
+        trajectory: Arc::new(traj),
+        start,
+        is_line: false,
+    })
 }
 
 fn actuator_error(e: ActuatorError) -> ScenarioError {
@@ -1476,45 +1965,11 @@ impl Scenario {
         pid.validate().map_err(control_error)?;
 
         // [trajectory]
-        let tr = &self.trajectory;
-        let mut points = [Vector3::zeros(); 2];
-        for (k, (key, p)) in [
-            ("trajectory.start_m", tr.start_m),
-            ("trajectory.end_m", tr.end_m),
-        ]
-        .into_iter()
-        .enumerate()
-        {
-            finite_all(key, &p)?;
-            let v = Vector3::from(p);
-            if !geometry.contains(&v) {
-                return Err(invalid(
-                    key,
-                    format!(
-                        "= {} m is outside the workspace box 0 <= x <= {}, 0 <= y <= {}, -{} <= z < 0 m",
-                        nums(&p),
-                        num(ws.d_m),
-                        num(ws.s_m),
-                        num(ws.v_m)
-                    ),
-                ));
-            }
-            if let Some(c) = geometry.degenerate_cable_at(&v) {
-                return Err(invalid(
-                    key,
-                    format!(
-                        "= {} m puts cable {c}'s attachment on its anchor (a route of zero length, where the cable direction is undefined)",
-                        nums(&p)
-                    ),
-                ));
-            }
-            points[k] = v;
-        }
-        let [start, end] = points;
-        positive("trajectory.v_max_m_per_s", tr.v_max_m_per_s)?;
-        positive("trajectory.ramp_s", tr.ramp_s)?;
-        let line =
-            StraightLine::new(start, end, tr.v_max_m_per_s, tr.ramp_s).map_err(trajectory_error)?;
+        let BuiltTrajectory {
+            trajectory,
+            start,
+            is_line,
+        } = build_trajectory(&self.trajectory, ws, &geometry)?;
 
         // [model]
         let md = &self.model;
@@ -1638,10 +2093,10 @@ impl Scenario {
                 })?;
         for k in 0..=REACH_SAMPLES {
             let f = k as f64 / REACH_SAMPLES as f64;
-            let p = line.point_at_fraction(f);
+            let p = trajectory.point_at_fraction(f);
             if let Err(e) = kin.ik(&p) {
                 let at = nums(p.as_slice());
-                return Err(if k == REACH_SAMPLES {
+                return Err(if k == REACH_SAMPLES && is_line {
                     invalid(
                         "trajectory.end_m",
                         format!("= {at} m is out of the drums' reach: {e}"),
@@ -1650,8 +2105,9 @@ impl Scenario {
                     invalid(
                         "trajectory",
                         format!(
-                            "leaves the drums' reach at {at} m ({:.0}% along the line): {e}",
-                            100.0 * f
+                            "leaves the drums' reach at {at} m ({:.0}% along the {}): {e}",
+                            100.0 * f,
+                            if is_line { "line" } else { "path" }
                         ),
                     )
                 });
@@ -1663,7 +2119,7 @@ impl Scenario {
             dynamics,
             cable,
             rigid_state: md.rigid_state,
-            trajectory: Arc::new(line),
+            trajectory,
             controller: Arc::new(pid),
             p0: start,
             theta0,

@@ -470,6 +470,11 @@ impl CubicSpline {
         h * GL5.iter().map(|&(x, w)| w * self.speed(m + h * x)).sum::<f64>()
     }
 
+    /// Arc length \[m\] at each waypoint, from 0 to the length.
+    pub fn waypoint_distances(&self) -> Vec<f64> {
+        self.cells.iter().step_by(CELLS).map(|&(_, s)| s).collect()
+    }
+
     /// The spline parameter `u` (chord length) at arc length `s` \[m\].
     pub fn parameter_at(&self, s: f64) -> f64 {
         let n = self.cells.len();
