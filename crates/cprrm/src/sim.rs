@@ -2303,11 +2303,11 @@ pub(crate) mod tests {
                 .fold(0.0, f64::max)
         };
         // Same Newton solutions, reached from other warm starts: round-off.
-        assert!(max_diff(&|s| s.theta_ref.clone()) < 1e-13, "theta_ref");
-        assert!(max_diff(&|s| s.omega_ref.clone()) < 1e-11, "omega_ref");
+        assert!(max_diff(&|s| s.theta_ref.to_vec()) < 1e-13, "theta_ref");
+        assert!(max_diff(&|s| s.omega_ref.to_vec()) < 1e-11, "omega_ref");
         assert!(max_diff(&|s| s.p.to_vec()) < 1e-12, "p");
-        assert!(max_diff(&|s| s.u.clone()) < 1e-9, "u");
-        assert!(max_diff(&|s| s.tension.clone()) < 1e-9, "tension");
+        assert!(max_diff(&|s| s.u.to_vec()) < 1e-9, "u");
+        assert!(max_diff(&|s| s.tension.to_vec()) < 1e-9, "tension");
 
         // The samples really come from the table: a tampered entry shows.
         let mut tampered = table.clone();
