@@ -38,9 +38,9 @@ use crate::kinematics::{Kinematics, KinematicsError};
 use crate::sim::RigidState;
 use crate::sim::{Model, Sample};
 use crate::trajectory::{
-    file, CubicSpline, Helix, Line, Path as TrajectoryPath, PathTrajectory, Polyline, Quintic, SCurve, SplineEnds,
-    Stops, TimeScaling, Timed, TimedSpline, Trajectory, Trapezoid, StraightLine, TrajectoryError,
-    Waypoint,
+    file, CubicSpline, Helix, Line, Path as TrajectoryPath, PathTrajectory, Polyline, Quintic,
+    SCurve, SplineEnds, Stops, StraightLine, TimeScaling, Timed, TimedSpline, Trajectory,
+    TrajectoryError, Trapezoid, Waypoint,
 };
 use crate::winch::{MultiLayerDrum, SingleLayerDrum, TwoCylinderWinch, Winch, WinchError};
 use nalgebra::Vector3;
@@ -1440,7 +1440,10 @@ fn build_trajectory(
                 if times.len() != n {
                     return Err(invalid(
                         "trajectory.times_s",
-                        format!("has {} entries; it needs one per waypoint: {n}", times.len()),
+                        format!(
+                            "has {} entries; it needs one per waypoint: {n}",
+                            times.len()
+                        ),
                     ));
                 }
                 finite_all("trajectory.times_s", times)?;
@@ -1491,7 +1494,13 @@ fn build_trajectory(
         positive("trajectory.duration_s", t)?;
     }
     let part = |len: f64| -> Result<Arc<dyn TimeScaling>, ScenarioError> {
-        let duration = tr.duration_s.map(|t| t * len / length);
+        let duration = tr.duration_s.map(|t| {
+            if stops.is_empty() {
+                t
+            } else {
+                t * len / length
+            }
+        });
         Ok(match timing {
             TimingKind::Trapezoid => {
                 Arc::new(Trapezoid::new(len, v_max, ramp).map_err(trajectory_error)?)

@@ -56,8 +56,11 @@ fn paths() -> Vec<(&'static str, Arc<dyn Path>)> {
         (
             "clamped spline",
             Arc::new(
-                CubicSpline::new(&corners(), SplineEnds::Clamped(v(1.0, 0.0, 0.0), v(0.0, -1.0, 0.0)))
-                    .unwrap(),
+                CubicSpline::new(
+                    &corners(),
+                    SplineEnds::Clamped(v(1.0, 0.0, 0.0), v(0.0, -1.0, 0.0)),
+                )
+                .unwrap(),
             ),
         ),
     ]
@@ -67,8 +70,14 @@ fn paths() -> Vec<(&'static str, Arc<dyn Path>)> {
 fn timings() -> Vec<(&'static str, Arc<dyn TimeScaling>)> {
     let l = 0.4173;
     vec![
-        ("trapezoid", Arc::new(Trapezoid::new(l, 0.083, 1.0).unwrap())),
-        ("triangle", Arc::new(Trapezoid::new(0.05, 0.083, 1.0).unwrap())),
+        (
+            "trapezoid",
+            Arc::new(Trapezoid::new(l, 0.083, 1.0).unwrap()),
+        ),
+        (
+            "triangle",
+            Arc::new(Trapezoid::new(0.05, 0.083, 1.0).unwrap()),
+        ),
         (
             "s-curve",
             Arc::new(SCurve::new(l, 0.083, 0.083, 0.332, None).unwrap()),
@@ -109,7 +118,7 @@ fn gap(x: f64, breaks: &[f64]) -> f64 {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig::with_cases(64))]
+    #![proptest_config(ProptestConfig { cases: 64, failure_persistence: None, ..ProptestConfig::default() })]
 
     /// Central differences of the point and the tangent match the tangent
     /// and the curvature vector away from the breakpoints, and the tangent
@@ -213,14 +222,14 @@ fn timings_jump_only_at_their_breakpoints() {
     for (name, tsc) in timings() {
         let bs = tsc.breakpoints();
         assert_eq!(bs[0], 0.0, "{name}");
-        assert!(
-            (bs[bs.len() - 1] - tsc.duration()).abs() < 1e-12,
-            "{name}"
-        );
+        assert!((bs[bs.len() - 1] - tsc.duration()).abs() < 1e-12, "{name}");
         for &b in &bs {
             // Position and speed are continuous everywhere.
             assert!(jump(|t| tsc.eval(t).0, b).abs() < 1e-9, "{name}: s at {b}");
-            assert!(jump(|t| tsc.eval(t).1, b).abs() < 1e-8, "{name}: sdot at {b}");
+            assert!(
+                jump(|t| tsc.eval(t).1, b).abs() < 1e-8,
+                "{name}: sdot at {b}"
+            );
         }
         let accel_jumps: Vec<f64> = bs
             .iter()
@@ -347,18 +356,19 @@ fn quintic_starts_and_ends_at_rest() {
     assert!((q.eval(q.duration() / 2.0).1 - 0.083).abs() < 1e-15);
 }
 
-/// The paper's line, sampled every 1 ms into a CSV, is reproduced by the
-/// file path to 1e-9 m everywhere (at the rows and between them).
-#[test]
-fn file_sampled_from_the_paper_line_reproduces_it() {
+/// The paper's line sampled every `dt` \[s\] into a CSV in a temporary
+/// directory, read back as a file path: the largest deviation from the line
+/// \[m\] everywhere (at the rows and between them, every `dt / 10`) and
+/// farther than 20 ms from the trapezoid's corners.
+fn file_deviation(dt: f64) -> (f64, f64) {
     let line = StraightLine::paper();
-    let dir = std::env::temp_dir().join(format!("cprrm-traj-{}", std::process::id()));
+    let dir = std::env::temp_dir().join(format!("cprrm-traj-{}-{dt}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let path = dir.join("paper.csv");
-    let n = (line.duration() / 1e-3).ceil() as usize;
+    let n = (line.duration() / dt).ceil() as usize;
     let mut text = String::from("t,x,y,z\n");
     for k in 0..=n {
-        let t = k as f64 * 1e-3;
+        let t = k as f64 * dt;
         let p = line.eval(t).p;
         text.push_str(&format!("{t:?},{:?},{:?},{:?}\n", p.x, p.y, p.z));
     }
@@ -366,22 +376,48 @@ fn file_sampled_from_the_paper_line_reproduces_it() {
     let poses = file::read_csv(&path).unwrap();
     assert_eq!(poses.times.len(), n + 1);
     let tr = TimedSpline::new(&poses).unwrap();
-    let mut worst = 0.0_f64;
+    let (mut worst, mut smooth) = (0.0_f64, 0.0_f64);
+    let corners = line.breakpoints();
     for k in 0..=(n * 10) {
-        let t = k as f64 * 1e-4;
-        worst = worst.max((tr.eval(t).p - line.eval(t).p).norm());
+        let t = k as f64 * dt / 10.0;
+        let e = (tr.eval(t).p - line.eval(t).p).norm();
+        worst = worst.max(e);
+        if gap(t, &corners) > 0.02 {
+            smooth = smooth.max(e);
+        }
     }
-    eprintln!("file vs paper line: max {worst:e} m");
-    assert!(worst < 1e-9, "max deviation {worst:e} m");
     // Through the scenario: the timed file is the default timing.
     let mut sc = Scenario::paper();
     sc.set("trajectory.path", "file").unwrap();
-    sc.set("trajectory.file", &format!("{:?}", path.display().to_string()))
-        .unwrap();
+    sc.set(
+        "trajectory.file",
+        &format!("{:?}", path.display().to_string()),
+    )
+    .unwrap();
     let m = sc.build().unwrap();
     assert_eq!(m.p0, line.start());
     assert!((m.trajectory.eval(3.0).p - line.eval(3.0).p).norm() < 1e-9);
     std::fs::remove_dir_all(&dir).ok();
+    (worst, smooth)
+}
+
+/// A file sampled from the paper's line/trapezoid reproduces it. A C2 spline
+/// cannot follow the trapezoid's acceleration jumps `da = 0.083 m/s^2`
+/// exactly: near a corner it deviates by about `da h^2 / 32` (2.6e-9 m at
+/// h = 1 ms), so 1e-9 m holds everywhere from 0.5 ms rows, and away from the
+/// corners at 1 ms.
+#[test]
+fn file_sampled_from_the_paper_line_reproduces_it() {
+    let (worst, smooth) = file_deviation(1e-3);
+    eprintln!("1 ms rows: max {worst:e} m, {smooth:e} m away from the corners");
+    assert!(smooth < 1e-9, "away from the corners: {smooth:e} m");
+    assert!(
+        worst < 0.083 * 1e-6 / 32.0 * 1.1,
+        "near the corners: {worst:e} m"
+    );
+    let (worst, _) = file_deviation(0.5e-3);
+    eprintln!("0.5 ms rows: max {worst:e} m");
+    assert!(worst < 1e-9, "0.5 ms rows: {worst:e} m");
 }
 
 /// A blended waypoint keeps the speed; a stop waypoint brings the motion to
@@ -465,7 +501,8 @@ fn every_kind_builds_with_its_defaults() {
         let (mut sc, _) = Scenario::preset(preset).unwrap();
         sc.set("trajectory.path", "spline").unwrap();
         sc.set("trajectory.timing", "timed").unwrap();
-        sc.set("trajectory.times_s", "[0.0, 2.0, 5.0, 7.0]").unwrap();
+        sc.set("trajectory.times_s", "[0.0, 2.0, 5.0, 7.0]")
+            .unwrap();
         let m = sc.build().unwrap();
         assert!((m.trajectory.duration() - 7.0).abs() < 1e-12);
     }
@@ -478,17 +515,25 @@ fn helix_on_camera4_tracks_within_10_mm() {
     sc.set("trajectory.path", "helix").unwrap();
     let probe = sc.build().unwrap();
     let t_end = probe.trajectory.duration();
-    sc.set("simulation.duration_s", &format!("{}", (t_end + 0.3).ceil()))
-        .unwrap();
+    sc.set(
+        "simulation.duration_s",
+        &format!("{}", (t_end + 0.3).ceil()),
+    )
+    .unwrap();
     let model = sc.build().unwrap();
     let out = sim::run(&model);
     assert!(out.error.is_none(), "{:?}", out.error);
     let e = out.summary.max_position_error_m;
-    eprintln!("helix on camera4: {t_end:.3} s, max position error {:.3} mm", e * 1e3);
+    eprintln!(
+        "helix on camera4: {t_end:.3} s, max position error {:.3} mm",
+        e * 1e3
+    );
     assert!(e < 0.010, "max position error {e} m");
     // It did move around the circle: the last sample is near the start.
     let last = out.trace.samples.last().unwrap();
-    assert!((Vector3::from(last.p) - model.p0).norm() < 0.01);
+    let end = model.trajectory.eval(t_end).p;
+    assert!((Vector3::from(last.p) - end).norm() < 0.002);
+    assert!((end - model.p0).norm() > 0.04, "one turn of a rising helix");
 }
 
 // ---------------------------------------------------------------------------
@@ -511,11 +556,17 @@ fn unknown_kinds_name_the_key() {
     let e = sc.set("trajectory.path", "zigzag").unwrap_err().to_string();
     assert!(e.starts_with("trajectory.path"), "{e}");
     assert!(e.contains("unknown variant `zigzag`"), "{e}");
-    let e = sc.set("trajectory.timing", "bang-bang").unwrap_err().to_string();
+    let e = sc
+        .set("trajectory.timing", "bang-bang")
+        .unwrap_err()
+        .to_string();
     assert!(e.starts_with("trajectory.timing"), "{e}");
     let toml = "name = \"t\"\n[[winch]]\n[[winch]]\n[[winch]]\n[trajectory]\npath = \"zigzag\"\n";
     let e = Scenario::from_toml_str(toml).unwrap_err().to_string();
-    assert!(e.contains("6:8: trajectory.path: unknown variant `zigzag`"), "{e}");
+    assert!(
+        e.contains("6:8: trajectory.path: unknown variant `zigzag`"),
+        "{e}"
+    );
     assert_eq!(
         build_err(&[("trajectory.path", "waypoints"), ("trajectory.timing", "timed")]),
         "trajectory.timing = \"timed\" takes the times from the data: use path = \"file\", or \"spline\" with times_s (path is \"waypoints\")"
@@ -578,8 +629,14 @@ fn bad_files_name_the_file_and_the_line() {
         e.starts_with(&format!("trajectory.file = \"{shown}\": data row 2 at [0.9, 0.25, -0.25] m is outside the workspace box")),
         "{e}"
     );
-    let e = build_err(&[("trajectory.path", "file"), ("trajectory.file", "\"/nonexistent/x.csv\"")]);
-    assert!(e.starts_with("trajectory.file = \"/nonexistent/x.csv\" cannot be read"), "{e}");
+    let e = build_err(&[
+        ("trajectory.path", "file"),
+        ("trajectory.file", "\"/nonexistent/x.csv\""),
+    ]);
+    assert!(
+        e.starts_with("trajectory.file = \"/nonexistent/x.csv\" cannot be read"),
+        "{e}"
+    );
     assert_eq!(
         build_err(&[("trajectory.path", "file")]),
         "trajectory.file must be given for path = \"file\": a CSV of rows t,x,y,z"
@@ -599,7 +656,10 @@ fn bad_waypoints_are_named_by_index() {
     assert_eq!(
         build_err(&[
             ("trajectory.path", "spline"),
-            ("trajectory.waypoints_m", "[[0.2, 0.2, -0.3], [0.2, 0.2, -0.3]]"),
+            (
+                "trajectory.waypoints_m",
+                "[[0.2, 0.2, -0.3], [0.2, 0.2, -0.3]]"
+            ),
         ]),
         "trajectory.waypoints_m[2] repeats waypoint 1"
     );
@@ -617,13 +677,22 @@ fn bad_waypoints_are_named_by_index() {
     assert_eq!(
         build_err(&[
             ("trajectory.path", "waypoints"),
-            ("trajectory.waypoints_m", "[[0.2, 0.2, -0.3], [0.3, 0.3, -0.3], [0.2, 0.2, -0.3]]"),
+            (
+                "trajectory.waypoints_m",
+                "[[0.2, 0.2, -0.3], [0.3, 0.3, -0.3], [0.2, 0.2, -0.3]]"
+            ),
         ]),
         "trajectory.waypoints_m[2] turns back on the path, so it cannot be blended; make it a stop"
     );
     // A helix that leaves the box.
-    let e = build_err(&[("trajectory.path", "helix"), ("trajectory.radius_m", "0.28")]);
-    assert!(e.starts_with("trajectory leaves the workspace box at "), "{e}");
+    let e = build_err(&[
+        ("trajectory.path", "helix"),
+        ("trajectory.radius_m", "0.28"),
+    ]);
+    assert!(
+        e.starts_with("trajectory leaves the workspace box at "),
+        "{e}"
+    );
 }
 
 #[test]
@@ -636,7 +705,9 @@ fn infeasible_s_curve_says_so_with_the_numbers() {
         e.starts_with("trajectory.duration_s = 3 s is shorter than the s-curve allows: 0.34641016151377546 m within v_max = 0.083 m/s, a_max = 0.083 m/s^2, j_max = 0.332 m/s^3 takes at least "),
         "{e}"
     );
-    let direct = SCurve::new(0.4, 0.1, 0.1, 0.4, Some(1.0)).unwrap_err().to_string();
+    let direct = SCurve::new(0.4, 0.1, 0.1, 0.4, Some(1.0))
+        .unwrap_err()
+        .to_string();
     assert!(direct.contains("takes at least 5.25"), "{direct}");
 }
 
@@ -644,23 +715,38 @@ fn infeasible_s_curve_says_so_with_the_numbers() {
 fn non_positive_limits_are_refused() {
     let cases: [(&[(&str, &str)], &str); 9] = [
         (
-            &[("trajectory.timing", "s-curve"), ("trajectory.a_max_m_per_s2", "0")],
+            &[
+                ("trajectory.timing", "s-curve"),
+                ("trajectory.a_max_m_per_s2", "0"),
+            ],
             "trajectory.a_max_m_per_s2 must be > 0, got 0",
         ),
         (
-            &[("trajectory.timing", "s-curve"), ("trajectory.j_max_m_per_s3", "-1")],
+            &[
+                ("trajectory.timing", "s-curve"),
+                ("trajectory.j_max_m_per_s3", "-1"),
+            ],
             "trajectory.j_max_m_per_s3 must be > 0, got -1",
         ),
         (
-            &[("trajectory.timing", "quintic"), ("trajectory.duration_s", "0")],
+            &[
+                ("trajectory.timing", "quintic"),
+                ("trajectory.duration_s", "0"),
+            ],
             "trajectory.duration_s must be > 0, got 0",
         ),
         (
-            &[("trajectory.timing", "s-curve"), ("trajectory.v_max_m_per_s", "nan")],
+            &[
+                ("trajectory.timing", "s-curve"),
+                ("trajectory.v_max_m_per_s", "nan"),
+            ],
             "trajectory.v_max_m_per_s must be finite, got nan",
         ),
         (
-            &[("trajectory.path", "helix"), ("trajectory.radius_m", "-0.1")],
+            &[
+                ("trajectory.path", "helix"),
+                ("trajectory.radius_m", "-0.1"),
+            ],
             "trajectory.radius_m must be > 0, got -0.1",
         ),
         (
@@ -668,11 +754,17 @@ fn non_positive_limits_are_refused() {
             "trajectory.turns must be > 0, got 0",
         ),
         (
-            &[("trajectory.path", "waypoints"), ("trajectory.blend_radius_m", "0")],
+            &[
+                ("trajectory.path", "waypoints"),
+                ("trajectory.blend_radius_m", "0"),
+            ],
             "trajectory.blend_radius_m must be > 0, got 0",
         ),
         (
-            &[("trajectory.path", "circle"), ("trajectory.normal", "[0, 0, 0]")],
+            &[
+                ("trajectory.path", "circle"),
+                ("trajectory.normal", "[0, 0, 0]"),
+            ],
             "trajectory.normal must be non-zero (its length), got 0",
         ),
         (

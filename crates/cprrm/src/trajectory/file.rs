@@ -68,9 +68,8 @@ pub fn parse_csv(text: &str, name: &str) -> Result<Poses, TrajectoryError> {
         }
         let mut row = [0.0; 7];
         for (k, (f, v)) in fields.iter().zip(&parsed).enumerate() {
-            let v = v.ok_or_else(|| {
-                err(line, format!("{} = `{f}` is not a number", COLUMNS[k]))
-            })?;
+            let v =
+                v.ok_or_else(|| err(line, format!("{} = `{f}` is not a number", COLUMNS[k])))?;
             if !v.is_finite() {
                 return Err(err(line, format!("{} = {v} is not finite", COLUMNS[k])));
             }

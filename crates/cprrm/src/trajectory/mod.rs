@@ -30,7 +30,7 @@ pub mod timing;
 
 pub use file::TimedSpline;
 pub use path::{CubicSpline, Helix, Line, Path, PathPoint, Polyline, SplineEnds, Waypoint};
-pub use timing::{Quintic, SCurve, Stops, Timed, TimeScaling, Trapezoid};
+pub use timing::{Quintic, SCurve, Stops, TimeScaling, Timed, Trapezoid};
 
 /// The paper's trapezoidal profile, by its former name (now [`Trapezoid`]).
 pub type TrapezoidalProfile = Trapezoid;
@@ -144,10 +144,7 @@ pub struct PathTrajectory {
 impl PathTrajectory {
     /// `path` traversed by `timing`. Errors if the scaling's distance is not
     /// the path's length (to a relative 1e-9).
-    pub fn new(
-        path: Arc<dyn Path>,
-        timing: Arc<dyn TimeScaling>,
-    ) -> Result<Self, TrajectoryError> {
+    pub fn new(path: Arc<dyn Path>, timing: Arc<dyn TimeScaling>) -> Result<Self, TrajectoryError> {
         let (l, d) = (path.length(), timing.distance());
         if (l - d).abs() > 1e-9 * l.max(d) {
             return Err(TrajectoryError::Infeasible {

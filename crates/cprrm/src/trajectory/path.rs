@@ -176,7 +176,11 @@ impl Polyline {
                 count: points.len(),
             });
         }
-        assert_eq!(kinds.len(), points.len() - 2, "one kind per interior waypoint");
+        assert_eq!(
+            kinds.len(),
+            points.len() - 2,
+            "one kind per interior waypoint"
+        );
         if kinds.contains(&Waypoint::Blend) {
             positive("trajectory.blend_radius_m", blend_radius_m)?;
         }
@@ -467,7 +471,10 @@ impl CubicSpline {
     /// Arc length from `a` to `b` by 5-point Gauss-Legendre.
     fn integral(&self, a: f64, b: f64) -> f64 {
         let (m, h) = (0.5 * (a + b), 0.5 * (b - a));
-        h * GL5.iter().map(|&(x, w)| w * self.speed(m + h * x)).sum::<f64>()
+        h * GL5
+            .iter()
+            .map(|&(x, w)| w * self.speed(m + h * x))
+            .sum::<f64>()
     }
 
     /// Arc length \[m\] at each waypoint, from 0 to the length.

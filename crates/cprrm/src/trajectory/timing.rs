@@ -141,7 +141,6 @@ impl Trapezoid {
     }
 }
 
-
 impl TimeScaling for Trapezoid {
     fn eval(&self, t: f64) -> (f64, f64, f64) {
         Trapezoid::eval(self, t)
@@ -267,7 +266,10 @@ impl SCurve {
             t_end: 0.0,
         };
         let (s_a, _, _) = me.accel(ta);
-        me.tc = ((l - 2.0 * s_a) / v_peak).max(0.0);
+        me.tc = (l - 2.0 * s_a) / v_peak;
+        if me.tc < 1e-12 * ta {
+            me.tc = 0.0; // no cruise (round-off)
+        }
         me.t_end = 2.0 * ta + me.tc;
         Ok(me)
     }
@@ -331,16 +333,12 @@ impl TimeScaling for SCurve {
     }
     fn breakpoints(&self) -> Vec<f64> {
         let (tj, ta, te) = (self.tj, self.ta, self.t_end);
-        clean(vec![
-            0.0,
-            tj,
-            ta - tj,
-            ta,
-            te - ta,
-            te - ta + tj,
-            te - tj,
-            te,
-        ])
+        let mut b = vec![0.0, tj, ta - tj, te - ta + tj, te - tj, te];
+        if self.tc > 0.0 {
+            // Without a cruise the jerk stays -j through the middle.
+            b.extend([ta, te - ta]);
+        }
+        clean(b)
     }
 }
 
