@@ -15,7 +15,7 @@
 //! | [`actuator`] | DC motor + gear: the `G_v`, `L_v`, `S_v` of eq. (42) |
 //! | [`dynamics`] | torque maps (eq. 41, virtual work), tensions, rigid and elastic forward dynamics |
 //! | [`tension`] | tension distribution for `n` cables and `k` DOF: unique, closed forms (Pott 2009, 2014), QP/LP optimum |
-//! | [`trajectory`] | straight line with a trapezoidal speed profile |
+//! | [`trajectory`] | paths (line, waypoints, helix, spline, pose file) and time scalings (trapezoid, S-curve, quintic, timed) |
 //! | [`control`] | the [`control::Controller`] trait and the paper's [`control::Pid`] |
 //! | [`integrate`] | RK4 and adaptive Dormand-Prince 5(4) with dense output and events |
 //! | [`sim`] | the run loop, its [`sim::Trace`] and [`sim::Summary`] |

@@ -1451,7 +1451,7 @@ fn build_trajectory(
                     Timed::new(times, &spline.waypoint_distances()).map_err(trajectory_error)?;
                 let traj = PathTrajectory::new(Arc::new(spline), Arc::new(scaling))
                     .map_err(trajectory_error)?;
-                return finish(traj, &point, geometry, ws);
+                return finish(traj, geometry, ws);
             }
             Arc::new(spline)
         }
@@ -1478,7 +1478,7 @@ fn build_trajectory(
             }
             if timing == TimingKind::Timed {
                 let traj = TimedSpline::new(&poses).map_err(trajectory_error)?;
-                return finish(traj, &point, geometry, ws);
+                return finish(traj, geometry, ws);
             }
             let mut pts = poses.points.clone();
             pts.dedup();
@@ -1536,18 +1536,17 @@ fn build_trajectory(
         Arc::new(Stops::new(parts))
     };
     let traj = PathTrajectory::new(path, scaling).map_err(trajectory_error)?;
-    finish(traj, &point, geometry, ws)
+    finish(traj, geometry, ws)
 }
 
 /// The built trajectory with its start point, checked like a given point,
 /// and its sampled points checked against the box.
 fn finish(
     traj: impl Trajectory + 'static,
-    point: &dyn Fn(&str, [f64; 3]) -> Result<Vector3<f64>, ScenarioError>,
     geometry: &Geometry,
     ws: &WorkspaceSection,
 ) -> Result<BuiltTrajectory, ScenarioError> {
-    let start = point("trajectory", traj.eval(0.0).p.into())?;
+    let start = trajectory_point("trajectory", traj.eval(0.0).p.into(), geometry, ws)?;
     for k in 0..=REACH_SAMPLES {
         let f = k as f64 / REACH_SAMPLES as f64;
         let p = traj.point_at_fraction(f);

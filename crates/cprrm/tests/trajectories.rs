@@ -167,12 +167,11 @@ proptest! {
     fn path_trajectories_are_c2_between_breakpoints(f in 0.0..1.0f64) {
         let h = 1e-5;
         for (pname, path) in paths() {
-            for (tname, t0) in timings() {
+            for (tname, _) in timings() {
                 if tname == "stops" || tname == "triangle" || tname == "s-curve, v_max not reached" {
                     continue;
                 }
                 let tsc = rescale(tname, path.length());
-                let _ = t0;
                 let tr = PathTrajectory::new(path.clone(), tsc).unwrap();
                 let t = h + f * (tr.duration() - 2.0 * h);
                 if gap(t, tr.breakpoints()) < 2.0 * h {
@@ -545,7 +544,10 @@ fn build_err(sets: &[(&str, &str)]) -> String {
     for (k, val) in sets {
         sc.set(k, val).unwrap();
     }
-    let e = sc.build().err().expect("build must fail").to_string();
+    let e = match sc.build() {
+        Ok(_) => panic!("build must fail: {sets:?}"),
+        Err(e) => e.to_string(),
+    };
     assert!(!e.contains('\n'), "one line: {e:?}");
     e
 }
