@@ -8,7 +8,7 @@
 //!   [`SCurve`] (jerk-limited, seven phases), [`Quintic`] (rest to rest) and
 //!   [`Timed`] (the time comes from the data), chained rest to rest by
 //!   [`Stops`];
-//! - [`file`]: a CSV file of timed poses, interpolated by a cubic spline in
+//! - [`file`](mod@file): a CSV file of timed poses, interpolated by a cubic spline in
 //!   time ([`TimedSpline`]);
 //! - [`PathTrajectory`]: a path with a time scaling, and [`StraightLine`],
 //!   the paper's line with its trapezoid, kept bit for bit.
