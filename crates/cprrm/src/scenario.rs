@@ -1926,8 +1926,8 @@ impl Scenario {
     /// Checks, besides the per-key ranges documented on each field:
     /// finiteness everywhere (TOML allows `nan` and `inf`); exactly three
     /// winches and initial wound lengths within the drums
-    /// ([`Scenario::winch_models`]); start and end points inside the box and
-    /// reachable by the drums; `model.cable = "elastic"` not combined with
+    /// ([`Scenario::winch_models`]); the trajectory's data points and sampled
+    /// path points inside the box and reachable by the drums; `model.cable = "elastic"` not combined with
     /// `model.formulation = "paper"`; `output_interval_s <= duration_s`; and
     /// the trace estimate ([`Scenario::estimated_trace_bytes`]) within
     /// `simulation.max_trace_mib`.
