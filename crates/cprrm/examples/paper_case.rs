@@ -1,14 +1,21 @@
 //! Run the paper's case study once through the library and print the summary.
 //!
 //! `cargo run --release -p cprrm --example paper_case` (add `-- --no-trace` to
-//! skip recording the trace). Used for the README's instruction count:
+//! skip recording the trace, and `KEY=VALUE` arguments to override scenario
+//! keys, e.g. `controller.period_s=0.001`). Used for the README's
+//! instruction counts:
 //! `valgrind --tool=callgrind target/release/examples/paper_case --no-trace`.
 
 use cprrm::scenario::Scenario;
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let record = !std::env::args().any(|a| a == "--no-trace");
-    let model = Scenario::paper().build()?;
+    let mut sc = Scenario::paper();
+    for kv in std::env::args().skip(1).filter(|a| a.contains('=')) {
+        let (k, v) = kv.split_once('=').expect("contains =");
+        sc.set(k, v)?;
+    }
+    let model = sc.build()?;
     let out = if record {
         cprrm::sim::run(&model)
     } else {

@@ -202,9 +202,24 @@ pub fn check_reference(
         let r = model.trajectory.eval(t);
         let c = &d.carrier;
         let w = c.mass_kg * (r.pddot + Vector3::new(0.0, 0.0, c.gravity_m_per_s2));
-        let a = kin.geometry.jacobian(&r.p);
-        let tensions = match distribute(&a, &w, limits, &method) {
-            Ok(dist) => dist.tensions,
+        let solved = if n == 3 {
+            // The unique solve in fixed-size types (what `distribute` with
+            // `Method::Unique` computes, without its allocations).
+            let (_, a3) = kin.geometry.rho_jacobian3(&r.p);
+            a3.transpose()
+                .lu()
+                .solve(&-w)
+                .filter(|t| t.iter().all(|v| v.is_finite()))
+                .map(|t| crate::geometry::CableVector::from_column_slice(t.as_slice()))
+                .ok_or_else(|| "the cable Jacobian A is singular".to_string())
+        } else {
+            let a = kin.geometry.jacobian(&r.p);
+            distribute(&a, &w, limits, &method)
+                .map(|dist| dist.tensions)
+                .map_err(|e| e.to_string())
+        };
+        let tensions = match solved {
+            Ok(t) => t,
             Err(e) => {
                 report.stopped = Some((t, format!("tension distribution: {e}")));
                 break;

@@ -1005,24 +1005,23 @@ impl ReferenceSolver {
         let kin = &model.dynamics.kin;
         kin.check_box(p_ref)?;
         let n = kin.n();
-        if n == 3 {
+        let fixed;
+        let (rho, ap): (&[f64], &[f64]) = if n == 3 {
             // Fixed-size types for the 3-cable robots (the same numbers).
             let (rho, a) = kin.geometry.rho_jacobian3(p_ref);
-            let ap = a * pdot_ref;
-            for i in 0..3 {
-                self.rho[i] = rho[i];
-                self.ap[i] = ap[i];
-            }
+            fixed = (rho, a * pdot_ref);
+            (fixed.0.as_slice(), fixed.1.as_slice())
         } else {
             kin.geometry
                 .rho_jacobian_into(p_ref, &mut self.rho, &mut self.a);
             for i in 0..n {
                 self.ap[i] = (0..3).map(|c| self.a[(i, c)] * pdot_ref[c]).sum();
             }
-        }
+            (self.rho.as_slice(), &self.ap)
+        };
         let acc = kin.accounting;
         for i in 0..n {
-            let target = kin.lengths[i] - self.rho[i];
+            let target = kin.lengths[i] - rho[i];
             let w = &kin.winches[i];
             let guess = &self.st[i];
             let arc = guess.arc;
@@ -1058,12 +1057,21 @@ impl ReferenceSolver {
             self.thetadot[i] = if self.gap[i] {
                 0.0
             } else {
-                -self.ap[i] / self.st[i].b(acc)
+                -ap[i] / self.st[i].b(acc)
             };
         }
         if self.accelerations {
-            let (_, a, adot) = kin.geometry.rho_jacobian_curvature(p_ref, pdot_ref);
-            let apdd = &a * r.pddot;
+            let fixed;
+            let general;
+            let (apdd, adot): (&[f64], &[f64]) = if n == 3 {
+                let (_, a, adot) = kin.geometry.rho_jacobian_curvature3(p_ref, pdot_ref);
+                fixed = (a * r.pddot, adot);
+                (fixed.0.as_slice(), fixed.1.as_slice())
+            } else {
+                let (_, a, adot) = kin.geometry.rho_jacobian_curvature(p_ref, pdot_ref);
+                general = (&a * r.pddot, adot);
+                (general.0.as_slice(), general.1.as_slice())
+            };
             for i in 0..n {
                 let td = self.thetadot[i];
                 self.thetaddot[i] = if self.gap[i] {
@@ -1845,13 +1853,26 @@ fn sample_of(sys: &ClosedLoop, t: f64) -> Result<Sample, DynamicsError> {
     let m_ref = reference_torques(sys, t)?;
     let st = &sys.st;
     let a3 = |v: &Vector3<f64>| [v[0], v[1], v[2]];
-    let omega = CableValues::from_slice(&ev.thetadot);
+    let omega = vals(&ev.thetadot);
     fn per(n: usize, f: impl Fn(usize) -> f64) -> CableValues {
-        let mut v = CableValues::new();
-        for i in 0..n {
-            v.push(f(i));
+        if n <= INLINE_CABLES {
+            let mut buf = [0.0; INLINE_CABLES];
+            for (i, b) in buf.iter_mut().enumerate().take(n) {
+                *b = f(i);
+            }
+            CableValues::from_buf_and_len(buf, n)
+        } else {
+            (0..n).map(f).collect()
         }
-        v
+    }
+    fn vals(v: &[f64]) -> CableValues {
+        if v.len() <= INLINE_CABLES {
+            let mut buf = [0.0; INLINE_CABLES];
+            buf[..v.len()].copy_from_slice(v);
+            CableValues::from_buf_and_len(buf, v.len())
+        } else {
+            vals(v)
+        }
     }
     Ok(Sample {
         t,
@@ -1861,14 +1882,14 @@ fn sample_of(sys: &ClosedLoop, t: f64) -> Result<Sample, DynamicsError> {
         v_ref: a3(&r.pdot),
         vc: ev.pdot.norm(),
         vc_ref: r.pdot.norm(),
-        theta: CableValues::from_slice(&ev.theta),
-        theta_ref: CableValues::from_slice(&ev.theta_ref),
+        theta: vals(&ev.theta),
+        theta_ref: vals(&ev.theta_ref),
         i: per(n, |i| dynamics.drives[i].current(ev.ctrl.u[i], omega[i])),
-        omega_ref: CableValues::from_slice(&ev.thetadot_ref),
-        u: CableValues::from_slice(&ev.ctrl.u),
-        m: CableValues::from_slice(&ev.m_m),
+        omega_ref: vals(&ev.thetadot_ref),
+        u: vals(&ev.ctrl.u),
+        m: vals(&ev.m_m),
         m_ref,
-        tension: CableValues::from_slice(&ev.tension),
+        tension: vals(&ev.tension),
         r: per(n, |i| st[i].r),
         dr_dt: per(n, |i| st[i].dr * omega[i]),
         lw: per(n, |i| st[i].lw),

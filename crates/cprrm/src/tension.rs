@@ -403,16 +403,19 @@ pub fn unique<const K: usize>(
     if p.n() != K {
         return Err(TensionError::NotSquare { n: p.n(), k: K });
     }
-    let all: Vec<usize> = (0..p.n()).collect();
-    if let Err(ratio) = PinvT::new(&p.a, &all) {
+    // The LU's pivots tell a singular A (cheaper than the SVD the
+    // rectangular methods need): the ratio of the smallest to the largest.
+    let lu = p.a.transpose().lu();
+    let d = lu.u().diagonal().map(f64::abs);
+    let (d_min, d_max) = (d.min(), d.max());
+    let ratio = if d_max > 0.0 { d_min / d_max } else { 0.0 };
+    if !(ratio > RANK_TOL) {
         return Err(TensionError::Singular { k: K, ratio });
     }
-    let t =
-        p.a.transpose()
-            .lu()
-            .solve(&(-&p.w))
-            .filter(|t| t.iter().all(|v| v.is_finite()))
-            .ok_or(TensionError::Singular { k: K, ratio: 0.0 })?;
+    let t = lu
+        .solve(&(-&p.w))
+        .filter(|t| t.iter().all(|v| v.is_finite()))
+        .ok_or(TensionError::Singular { k: K, ratio: 0.0 })?;
     Ok(p.finish(t, Method::Unique))
 }
 

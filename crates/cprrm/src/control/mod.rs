@@ -292,19 +292,16 @@ impl Controller for Pid {
     }
 
     fn output(&self, ctx: &ControlContext, z: &[f64], out: &mut ControlOutput) {
-        let n = ctx.theta.len();
-        // Stack buffers for the common sizes: no allocation per call.
-        let mut e = [0.0; 16];
-        let mut edot = [0.0; 16];
-        if n <= 16 {
-            for k in 0..n {
-                e[k] = ctx.reference.theta[k] - ctx.theta[k];
-                edot[k] = ctx.reference.thetadot[k] - ctx.thetadot[k];
-            }
-            self.law(&e[..n], &edot[..n], z, None, out);
-        } else {
-            let (e, edot) = angle_errors(ctx);
-            self.law(&e, &edot, z, None, out);
+        let r = &ctx.reference;
+        for k in 0..ctx.theta.len() {
+            let e = r.theta[k] - ctx.theta[k];
+            let edot = r.thetadot[k] - ctx.thetadot[k];
+            let g = self.gains_of(k);
+            let v = g.kp * e + g.ki * z[k] + g.kd * edot;
+            let clamped = v.abs() > self.u_max;
+            out.u[k] = v.clamp(-self.u_max, self.u_max);
+            out.saturated[k] = clamped;
+            out.dz[k] = if clamped && e * v > 0.0 { 0.0 } else { e };
         }
     }
 
