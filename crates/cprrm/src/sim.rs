@@ -981,6 +981,8 @@ impl ReferenceSolver {
 
     /// Solve the reference at `t` (point `p_ref`, velocity `pdot_ref`), or
     /// take it from `shared` when that holds this instant.
+    // Several arrays indexed by cable: range loops read clearest.
+    #[allow(clippy::needless_range_loop)]
     fn solve(
         &mut self,
         model: &Model,

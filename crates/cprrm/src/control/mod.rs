@@ -291,6 +291,8 @@ impl Controller for Pid {
         n
     }
 
+    // Five arrays indexed by cable: a range loop reads clearest.
+    #[allow(clippy::needless_range_loop)]
     fn output(&self, ctx: &ControlContext, z: &[f64], out: &mut ControlOutput) {
         let r = &ctx.reference;
         for k in 0..ctx.theta.len() {
