@@ -540,6 +540,11 @@ pub struct Summary {
     pub error: Option<String>,
     /// Time reached \[s\].
     pub t_reached_s: f64,
+    /// When the reference motion ends \[s\] (the trajectory's duration).
+    pub motion_end_s: f64,
+    /// Whether the run ended before the motion did (`simulation.duration_s`
+    /// shorter than the trajectory): the carrier was stopped mid-path.
+    pub stopped_mid_path: bool,
     /// Largest `|p_ref - p|` (Euclidean) \[m\].
     pub max_position_error_m: f64,
     /// Largest `|p_ref - p|` per axis \[m\].
@@ -625,6 +630,13 @@ impl std::fmt::Display for Summary {
                 self.cable,
                 self.plant_note()
             )?,
+        }
+        if self.stopped_mid_path && self.error.is_none() {
+            writeln!(
+                f,
+                "  WARNING: the run ends at t = {:.3} s, before the reference motion ends at {:.3} s: the carrier stops mid-path (raise simulation.duration_s)",
+                self.t_reached_s, self.motion_end_s
+            )?;
         }
         let [ex, ey, ez] = self.max_position_error_xyz_m.map(mm);
         writeln!(
@@ -2293,6 +2305,8 @@ pub fn run_observed(
         completed: error.is_none(),
         error: error.as_ref().map(|e| e.to_string()),
         t_reached_s: t_reached,
+        motion_end_s: model.trajectory.duration(),
+        stopped_mid_path: t_reached < model.trajectory.duration(),
         max_position_error_m: reducer.max_pos_err,
         max_position_error_xyz_m: reducer.max_pos_err_xyz,
         max_theta_error_rad: reducer.max_theta_err,
