@@ -8,7 +8,7 @@ use clap::{Args, Parser, Subcommand};
 use cprrm::scenario::{format_number, ControllerKind, Scenario};
 use cprrm::sim::{self, RunOutput, Trace};
 use cprrm_cli::figures::{self, RobotSketch, Run};
-use cprrm_cli::output::{atomic_write, ensure_dir, trace_csv};
+use cprrm_cli::output::{atomic_write, emit, ensure_dir, trace_csv};
 use cprrm_cli::{commands, report};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -234,7 +234,12 @@ fn main() -> ExitCode {
         Some(Command::Scenario(a)) => {
             let name = a.preset.as_deref().unwrap_or("paper");
             match Scenario::preset(name) {
-                Ok((_, text)) => print!("{text}"),
+                Ok((_, text)) => {
+                    if let Err(e) = cprrm_cli::output::emit(text) {
+                        eprintln!("error: {e:#}");
+                        return ExitCode::FAILURE;
+                    }
+                }
                 Err(e) => {
                     eprintln!("error: {e}");
                     return ExitCode::FAILURE;
@@ -319,9 +324,11 @@ fn simulate(args: &SimulateArgs) -> Result<()> {
         !args.no_figures,
     )?;
     if !args.quiet {
-        println!("{}", out.summary);
-        println!("{checked}");
-        println!("wrote {}", args.out.display());
+        emit(&format!(
+            "{}\n{checked}\nwrote {}\n",
+            out.summary,
+            args.out.display()
+        ))?;
     }
     if let Some(e) = &out.error {
         bail!(
@@ -365,9 +372,9 @@ fn check(args: &CheckArgs) -> Result<()> {
     };
     let report = reference_check(&sc, &model, dt)?;
     if args.json {
-        println!("{}", serde_json::to_string_pretty(&report)?);
+        emit(&format!("{}\n", serde_json::to_string_pretty(&report)?))?;
     } else {
-        println!("{report}");
+        emit(&format!("{report}\n"))?;
     }
     Ok(())
 }
@@ -469,12 +476,7 @@ fn winch_table(args: &WinchArgs) -> Result<()> {
             st.theta, st.u, st.r, st.dr, st.lw, st.dlw, st.gamma, st.s, st.region
         );
     }
-    use std::io::Write as _;
-    let mut stdout = std::io::stdout().lock();
-    match stdout.write_all(s.as_bytes()) {
-        Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => Ok(()),
-        other => other.context("cannot write to stdout"),
-    }
+    emit(&s)
 }
 
 /// One variant of a comparison: a label and the scenario overrides.
@@ -643,8 +645,7 @@ fn compare(args: &CompareArgs) -> Result<()> {
             + "\n";
         atomic_write(&dir.join("compare.csv"), csv.as_bytes())?;
         if !args.quiet {
-            print!("{text}");
-            println!("wrote {}", dir.display());
+            emit(&format!("{text}wrote {}\n", dir.display()))?;
         }
     }
     Ok(())

@@ -15,6 +15,22 @@ use anyhow::{anyhow, Context, Result};
 /// Counter that keeps temporary names unique across threads of one process.
 static TEMP_COUNTER: AtomicU64 = AtomicU64::new(0);
 
+/// Write `text` to standard output. A closed pipe (`cprrm ... | head`)
+/// ends the program quietly with status 0, as command-line tools do; any
+/// other failure (a full device) is an error naming standard output.
+///
+/// # Errors
+/// If standard output cannot be written for another reason than a closed
+/// pipe.
+pub fn emit(text: &str) -> Result<()> {
+    let mut out = std::io::stdout().lock();
+    match out.write_all(text.as_bytes()).and_then(|()| out.flush()) {
+        Ok(()) => Ok(()),
+        Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => std::process::exit(0),
+        Err(e) => Err(e).context("cannot write to standard output"),
+    }
+}
+
 /// Create `dir` and its parents if they do not exist yet.
 ///
 /// # Errors

@@ -841,3 +841,48 @@ fn compare_controllers_writes_overlays_and_a_csv() {
     assert!(String::from_utf8_lossy(&bad.stderr).contains("`lqr` is not a controller"));
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn a_closed_pipe_ends_quietly_and_a_full_device_is_one_line() {
+    //! `cprrm simulate | head` used to panic with exit 101.
+    use std::process::Stdio;
+    let dir = std::env::temp_dir().join(format!("cprrm-pipe-{}", std::process::id()));
+    for args in [vec!["check"], vec!["simulate", "--no-figures", "--out"]] {
+        let mut cmd = std::process::Command::new(assert_cmd::cargo::cargo_bin("cprrm"));
+        cmd.args(&args);
+        if args[0] == "simulate" {
+            cmd.arg(&dir);
+        }
+        let mut child = cmd
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap();
+        // Close the pipe before the command writes (simulate and check
+        // compute first), as `| head -0` would.
+        drop(child.stdout.take());
+        let out = child.wait_with_output().unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(out.status.success(), "{args:?}: {:?} {err}", out.status);
+        assert!(!err.contains("panicked"), "{args:?}: {err}");
+    }
+    if std::path::Path::new("/dev/full").exists() {
+        let full = std::fs::OpenOptions::new()
+            .write(true)
+            .open("/dev/full")
+            .unwrap();
+        let out = std::process::Command::new(assert_cmd::cargo::cargo_bin("cprrm"))
+            .arg("scenario")
+            .stdout(full)
+            .output()
+            .unwrap();
+        assert_eq!(out.status.code(), Some(1));
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(
+            err.starts_with("error: cannot write to standard output"),
+            "{err}"
+        );
+        assert_eq!(err.lines().count(), 1, "{err}");
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -269,8 +269,7 @@ pub fn run(args: &WorkspaceArgs) -> Result<()> {
     report::write_page(&dir.join("workspace.html"), &page)?;
 
     if !args.quiet {
-        print!("{text}");
-        println!("wrote {}", dir.display());
+        crate::output::emit(&format!("{text}wrote {}\n", dir.display()))?;
     }
     Ok(())
 }
