@@ -1,4 +1,6 @@
-//! Library part of the cprrm command-line tool: figures, report, output helpers.
+//! Library part of the cprrm command-line tool: the subcommands, and (from
+//! the `cprrm-plot` crate, re-exported here) figures, report and output
+//! helpers.
 //!
 //! - [`figures`]: the paper's time plots of a run (or a comparison of runs),
 //!   a sketch of the robot, and generic line plots and heatmaps, each written
@@ -8,6 +10,4 @@
 #![warn(missing_docs)]
 
 pub mod commands;
-pub mod figures;
-pub mod output;
-pub mod report;
+pub use cprrm_plot::{figures, output, report};

@@ -270,6 +270,62 @@ pub fn write_run_figures(dir: &Path, runs: &[Run], sketch: &RobotSketch) -> Resu
     jobs.par_iter().map(|job| write_job(dir, job)).collect()
 }
 
+/// Image format of a figure rendered to bytes ([`render_run_figures`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Format {
+    /// SVG text (UTF-8), as written to `<stem>.svg`.
+    #[default]
+    Svg,
+    /// PNG image, the same picture as `<stem>.png`.
+    Png,
+}
+
+impl Format {
+    /// The format of a name: `svg` or `png` (any case).
+    ///
+    /// # Errors
+    /// For any other name.
+    pub fn parse(name: &str) -> Result<Self> {
+        match name.to_ascii_lowercase().as_str() {
+            "svg" => Ok(Self::Svg),
+            "png" => Ok(Self::Png),
+            other => bail!("unknown figure format `{other}`: use \"svg\" or \"png\""),
+        }
+    }
+
+    /// The file extension, `svg` or `png`.
+    pub fn extension(self) -> &'static str {
+        match self {
+            Self::Svg => "svg",
+            Self::Png => "png",
+        }
+    }
+}
+
+/// Render figures 3-19 of one or several runs (as [`write_run_figures`]
+/// draws them) to bytes in `format`, without touching the file system:
+/// `(stem, bytes)` pairs in figure order, e.g. `("fig03_speed", <svg>)`.
+///
+/// # Errors
+/// If `runs` is empty, a trace is empty, or drawing fails.
+pub fn render_run_figures(
+    runs: &[Run],
+    sketch: &RobotSketch,
+    format: Format,
+) -> Result<Vec<(String, Vec<u8>)>> {
+    let jobs = run_jobs(runs, sketch)?;
+    register_fonts();
+    jobs.par_iter()
+        .map(|job| {
+            let bytes = match format {
+                Format::Svg => render_svg(job)?.into_bytes(),
+                Format::Png => render_png(job)?,
+            };
+            Ok((job.stem.clone(), bytes))
+        })
+        .collect()
+}
+
 /// Write a line plot (lines with point markers, one colour per series) as
 /// `<stem>.svg` and `<stem>.png` in `dir`. NaN points are skipped.
 ///
@@ -1322,6 +1378,34 @@ fn write_job(dir: &Path, job: &Job) -> Result<Figure> {
     })
 }
 
+/// A job as SVG text.
+fn render_svg(job: &Job) -> Result<String> {
+    let mut svg = String::new();
+    {
+        let root = SVGBackend::with_string(&mut svg, job.size()).into_drawing_area();
+        draw_job(&root, job, Strokes::Vector).map_err(drawing_error)?;
+        root.present().map_err(drawing_error)?;
+    }
+    Ok(svg)
+}
+
+/// A job as PNG bytes (drawn as [`write_job`] draws the `.png` file).
+fn render_png(job: &Job) -> Result<Vec<u8>> {
+    use image::ImageEncoder as _;
+    let (w, h) = job.size();
+    let mut rgb = vec![0u8; w as usize * h as usize * 3];
+    {
+        let root = BitMapBackend::with_buffer(&mut rgb, (w, h)).into_drawing_area();
+        draw_job(&root, job, Strokes::Brush).map_err(drawing_error)?;
+        root.present().map_err(drawing_error)?;
+    }
+    let mut png = Vec::new();
+    image::codecs::png::PngEncoder::new(&mut png)
+        .write_image(&rgb, w, h, image::ColorType::Rgb8)
+        .with_context(|| format!("figure {}: PNG encoding", job.stem))?;
+    Ok(png)
+}
+
 /// How wide lines are drawn.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 enum Strokes {
@@ -2285,6 +2369,31 @@ mod tests {
         // Only the figures are left in the directory: no temporary files.
         let count = std::fs::read_dir(&dir).unwrap().count();
         assert_eq!(count, 2 * figs.len());
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn figures_render_to_bytes_as_the_files_show_them() {
+        let trace = synthetic::trace(300);
+        let runs = [Run {
+            label: "synthetic",
+            trace: &trace,
+        }];
+        let dir = scratch_dir("bytes");
+        let files = write_run_figures(&dir, &runs, &synthetic::sketch()).unwrap();
+        let svg = render_run_figures(&runs, &synthetic::sketch(), Format::Svg).unwrap();
+        assert_eq!(svg.len(), files.len());
+        for ((stem, bytes), f) in svg.iter().zip(&files) {
+            assert_eq!(stem, &f.stem);
+            assert_eq!(bytes, &std::fs::read(&f.svg).unwrap(), "{stem}");
+        }
+        let png = render_run_figures(&runs, &synthetic::sketch(), Format::Png).unwrap();
+        for (stem, bytes) in &png {
+            assert!(bytes.starts_with(b"\x89PNG\r\n\x1a\n"), "{stem}");
+            assert!(bytes.len() > 5_000, "{stem}");
+        }
+        assert_eq!(Format::parse("PNG").unwrap(), Format::Png);
+        assert!(Format::parse("pdf").is_err());
         std::fs::remove_dir_all(&dir).unwrap();
     }
 

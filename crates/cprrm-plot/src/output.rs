@@ -203,7 +203,7 @@ pub fn trace_csv(trace: &Trace) -> String {
 pub(crate) fn scratch_dir(name: &str) -> PathBuf {
     let n = TEMP_COUNTER.fetch_add(1, Ordering::Relaxed);
     let dir =
-        std::env::temp_dir().join(format!("cprrm-cli-test-{name}-{}-{n}", std::process::id()));
+        std::env::temp_dir().join(format!("cprrm-plot-test-{name}-{}-{n}", std::process::id()));
     let _ = fs::remove_dir_all(&dir);
     fs::create_dir_all(&dir).unwrap();
     dir
