@@ -1850,6 +1850,15 @@ pub trait Observer {
 
     /// The simulated time \[s\] reached at each output sample.
     fn progress(&mut self, _t: f64) {}
+
+    /// Whether the run should go on; asked after each output sample (after
+    /// [`Observer::progress`]). Returning `false` ends the run there, as a
+    /// completed run of the time reached (`Summary::t_reached_s`): a way for
+    /// a front end to abort (Ctrl-C, an error in a user callback). The
+    /// default always goes on.
+    fn keep_going(&self) -> bool {
+        true
+    }
 }
 
 impl Observer for () {}
@@ -1873,6 +1882,9 @@ impl<A: Observer, B: Observer> Observer for (A, B) {
         self.0.progress(t);
         self.1.progress(t);
     }
+    fn keep_going(&self) -> bool {
+        self.0.keep_going() && self.1.keep_going()
+    }
 }
 
 impl<O: Observer + ?Sized> Observer for &mut O {
@@ -1887,6 +1899,9 @@ impl<O: Observer + ?Sized> Observer for &mut O {
     }
     fn progress(&mut self, t: f64) {
         (**self).progress(t);
+    }
+    fn keep_going(&self) -> bool {
+        (**self).keep_going()
     }
 }
 
@@ -2107,6 +2122,9 @@ pub fn run_observed(
                         }
                         t_last = t;
                         observer.progress(t);
+                        if !observer.keep_going() {
+                            return Ok(EventAction::Stop);
+                        }
                         Ok(EventAction::Continue)
                     },
                 )

@@ -1,0 +1,88 @@
+"""Type stubs of cprrm (the Rust extension cprrm._cprrm)."""
+
+from os import PathLike
+from typing import Any, Callable, Dict, List, Mapping, Optional, Sequence, Union
+
+import numpy as np
+import numpy.typing as npt
+
+__version__: str
+
+#: A value for ``Scenario.set``: int, float, str, bool or a list of them.
+Value = Union[int, float, str, bool, Sequence[Any], npt.NDArray[Any]]
+
+#: ``f(t [s], measured, reference) -> voltages [V]``, one per cable.
+ControllerFn = Callable[
+    [float, Dict[str, npt.NDArray[np.float64]], Dict[str, npt.NDArray[np.float64]]],
+    Union[Sequence[float], npt.NDArray[np.float64]],
+]
+
+class SimulationError(RuntimeError):
+    """A run that stopped on an error; ``.trace`` and ``.summary`` hold
+    what it recorded up to there."""
+
+    trace: Dict[str, npt.NDArray[Any]]
+    summary: Dict[str, Any]
+
+class Scenario:
+    """A scenario, as in a scenario TOML file (``docs/scenario.md``)."""
+
+    @staticmethod
+    def preset(name: str) -> "Scenario":
+        """``"paper"`` (3 cables, the paper's case study) or ``"camera4"``."""
+    @staticmethod
+    def from_file(path: Union[str, "PathLike[str]"]) -> "Scenario": ...
+    @staticmethod
+    def from_toml(text: str) -> "Scenario": ...
+    def set(self, key: str, value: Value) -> None:
+        """Set a dotted key (``controller.kp``, ``winch[2].r0_m``); ValueError
+        with the CLI's message for an unknown key or a wrong type."""
+    def validate(self) -> None: ...
+    def to_toml(self) -> str: ...
+    def copy(self) -> "Scenario": ...
+    @property
+    def name(self) -> str: ...
+    @property
+    def n_cables(self) -> int: ...
+
+class Result:
+    """The result of ``simulate``."""
+
+    @property
+    def trace(self) -> Dict[str, npt.NDArray[Any]]:
+        """One numpy array per ``trace.csv`` column (float64; str for regions)."""
+    @property
+    def units(self) -> Dict[str, str]: ...
+    @property
+    def summary(self) -> Dict[str, Any]: ...
+    @property
+    def elapsed_s(self) -> float:
+        """Wall time of the simulation in Rust [s]."""
+    @property
+    def controller_calls(self) -> int: ...
+    def summary_text(self) -> str: ...
+    def to_csv(self) -> str:
+        """The CLI's ``trace.csv``, byte for byte."""
+    def to_pandas(self) -> Any:
+        """A pandas DataFrame of the trace (ImportError without pandas)."""
+    def figures(self, format: str = "svg") -> Dict[str, bytes]:
+        """Figures 3-19: stem -> SVG text (UTF-8 bytes) or PNG image."""
+
+def simulate(scenario: Scenario, controller: Optional[ControllerFn] = None) -> Result:
+    """Run a scenario; with ``controller``, a sampled-data Python controller
+    at ``controller.period_s`` [s] (required)."""
+
+def sweep(
+    scenario: Scenario,
+    vary: Mapping[str, Sequence[Value]],
+    threads: Optional[int] = None,
+) -> Dict[str, Union[List[Any], npt.NDArray[np.float64]]]:
+    """The runs of the product of ``vary``, in parallel: a dict of columns."""
+
+def workspace(scenario: Scenario, n: int = 20, method: Optional[str] = None) -> Dict[str, Any]:
+    """The wrench-feasible volume [m^3] on ``n``^3 cells."""
+
+def pose(
+    scenario: Scenario, position: Sequence[float], method: Optional[str] = None
+) -> Dict[str, Any]:
+    """Lengths, structure matrix, tensions, feasibility and winch angles at rest."""

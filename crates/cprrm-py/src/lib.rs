@@ -1,0 +1,846 @@
+//! Python bindings of cprrm: the extension module `cprrm._cprrm`, re-exported
+//! by the Python package `cprrm` (`python/cprrm/__init__.py`, with type
+//! stubs in `__init__.pyi`).
+//!
+//! - [`PyScenario`] (`cprrm.Scenario`): presets, files, TOML text, `set`.
+//! - [`simulate`]: one run, its trace as numpy arrays ([`PyRunResult`],
+//!   `cprrm.Result`), optionally with a controller written in Python
+//!   ([`PyController`], run as a sampled-data controller).
+//! - [`sweep`]: parameter sweeps in parallel, the GIL released.
+//! - [`workspace`] and [`pose`]: the wrench-feasible volume, and the
+//!   statics and kinematics of one carrier position.
+//!
+//! Errors never cross the FFI boundary as panics: a panic in the library is
+//! caught and raised as `RuntimeError`; scenario errors are `ValueError`s
+//! with the CLI's one-line message; a failed run is `cprrm.SimulationError`.
+
+use std::panic::{catch_unwind, AssertUnwindSafe};
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::{Arc, Mutex};
+use std::time::Instant;
+
+use cprrm::control::{ControlContext, ControlOutput, Controller};
+use cprrm::scenario::Scenario;
+use cprrm::sim::{self, ColumnValues, Observer, RunOutput, Summary, Trace, TraceRecorder};
+use cprrm::sweep::{Axis, Plan, METRIC_COLUMNS};
+use cprrm::tension::{self, Method, TensionLimits};
+use cprrm::workspace::{self as ws, FeasibilitySpec};
+use cprrm_plot::figures::{self, Format, RobotSketch, Run};
+use nalgebra::{DVector, Vector3};
+use numpy::{PyArray1, PyArray2};
+use pyo3::create_exception;
+use pyo3::exceptions::{PyImportError, PyRuntimeError, PyTypeError, PyValueError};
+use pyo3::prelude::*;
+use pyo3::types::{PyBool, PyBytes, PyDict, PyList, PyString, PyTuple};
+
+create_exception!(
+    cprrm,
+    SimulationError,
+    pyo3::exceptions::PyRuntimeError,
+    "A run that stopped on an error (numerical failure, a cable leaving its drum, ...). `.trace` holds the partial trace (a dict of numpy arrays, as `Result.trace`) and `.summary` the summary dict, up to where the run stopped."
+);
+
+/// Output samples between two checks for Ctrl-C (`py.check_signals()`).
+const SIGNAL_CHECK_EVERY: u64 = 100;
+
+/// A `ValueError` with the one-line message of a scenario error.
+fn value_error(e: impl std::fmt::Display) -> PyErr {
+    PyValueError::new_err(e.to_string())
+}
+
+/// The message of a caught panic.
+fn panic_message(p: &(dyn std::any::Any + Send)) -> String {
+    p.downcast_ref::<&str>()
+        .map(|s| (*s).to_string())
+        .or_else(|| p.downcast_ref::<String>().cloned())
+        .unwrap_or_else(|| "unknown panic".into())
+}
+
+/// Run `f` with the GIL released, turning a panic into a `RuntimeError`.
+fn detached<T: Send>(py: Python<'_>, f: impl FnOnce() -> T + Send) -> PyResult<T> {
+    py.detach(|| catch_unwind(AssertUnwindSafe(f)))
+        .map_err(|p| {
+            PyRuntimeError::new_err(format!(
+                "internal error in cprrm (a panic, please report it): {}",
+                panic_message(&*p)
+            ))
+        })
+}
+
+// ---------------------------------------------------------------------------
+// Python values as TOML value text
+// ---------------------------------------------------------------------------
+
+/// A Python value as the TOML value text of [`Scenario::set`]: bool, int,
+/// float (`nan`, `inf` included), str (quoted, so a string for a number is
+/// the scenario's type error), or a list/tuple/numpy array of these.
+fn toml_text(v: &Bound<'_, PyAny>) -> PyResult<String> {
+    if v.is_instance_of::<PyBool>() {
+        return Ok(if v.is_truthy()? { "true" } else { "false" }.into());
+    }
+    if let Ok(s) = v.cast::<PyString>() {
+        let s = s.to_cow()?;
+        // A JSON string is a TOML basic string.
+        return serde_json::to_string(&*s).map_err(|e| PyValueError::new_err(e.to_string()));
+    }
+    if v.is_instance_of::<PyList>()
+        || v.is_instance_of::<PyTuple>()
+        || v.hasattr("tolist")? && v.hasattr("ndim")? && v.getattr("ndim")?.extract::<usize>()? > 0
+    {
+        let items = if v.hasattr("tolist")? && !v.is_instance_of::<PyList>() {
+            v.call_method0("tolist")?
+        } else {
+            v.clone()
+        };
+        let mut parts = Vec::new();
+        for item in items.try_iter()? {
+            parts.push(toml_text(&item?)?);
+        }
+        return Ok(format!("[{}]", parts.join(", ")));
+    }
+    let is_float = v.is_instance_of::<pyo3::types::PyFloat>();
+    if !is_float {
+        if let Ok(i) = v.extract::<i64>() {
+            return Ok(i.to_string());
+        }
+    }
+    if let Ok(x) = v.extract::<f64>() {
+        return Ok(if x.is_nan() {
+            "nan".into()
+        } else if x.is_infinite() {
+            if x > 0.0 { "inf" } else { "-inf" }.into()
+        } else {
+            // Debug keeps the shortest round trip and a `.0` or exponent,
+            // both valid TOML floats.
+            format!("{x:?}")
+        });
+    }
+    Err(PyTypeError::new_err(format!(
+        "cannot use a value of type {} for a scenario key: give an int, float, str, bool or a list of them",
+        v.get_type().name()?
+    )))
+}
+
+// ---------------------------------------------------------------------------
+// Scenario
+// ---------------------------------------------------------------------------
+
+/// A scenario: robot, winches, motors, controller, trajectory and simulation
+/// settings, as in a scenario TOML file (see `docs/scenario.md`).
+#[pyclass(name = "Scenario", module = "cprrm")]
+#[derive(Clone)]
+pub struct PyScenario {
+    inner: Scenario,
+}
+
+#[pymethods]
+impl PyScenario {
+    /// A built-in preset: `"paper"` (the paper's 3-cable case study) or
+    /// `"camera4"` (a 4-cable camera robot). An unknown name raises
+    /// ValueError listing the presets.
+    #[staticmethod]
+    fn preset(name: &str) -> PyResult<Self> {
+        let (inner, _) = Scenario::preset(name).map_err(value_error)?;
+        Ok(Self { inner })
+    }
+
+    /// Read a scenario TOML file. Errors (unreadable file, bad TOML, unknown
+    /// key) raise ValueError naming the file and line.
+    #[staticmethod]
+    fn from_file(path: std::path::PathBuf) -> PyResult<Self> {
+        let inner = Scenario::from_file(path).map_err(value_error)?;
+        Ok(Self { inner })
+    }
+
+    /// Parse a scenario from TOML text.
+    #[staticmethod]
+    fn from_toml(text: &str) -> PyResult<Self> {
+        let inner = Scenario::from_toml_str(text).map_err(value_error)?;
+        Ok(Self { inner })
+    }
+
+    /// Set one value by its dotted key, as `cprrm simulate --set key=value`:
+    /// `s.set("controller.kp", 60)`, `s.set("winch[2].r0_m", 0.02)`,
+    /// `s.set("trajectory.end_m", [0.4, 0.3, -0.2])`,
+    /// `s.set("model.formulation", "paper")`. Values in SI units (the key's
+    /// suffix names it). An unknown key or a value of the wrong type raises
+    /// ValueError with the CLI's message; the scenario is then unchanged.
+    /// Ranges are checked when the scenario is run.
+    fn set(&mut self, key: &str, value: &Bound<'_, PyAny>) -> PyResult<()> {
+        let text = toml_text(value)?;
+        self.inner.set(key, &text).map_err(value_error)
+    }
+
+    /// Check every value (as a run does) without running: raises ValueError
+    /// on the first problem.
+    fn validate(&self) -> PyResult<()> {
+        self.inner.build().map(|_| ()).map_err(value_error)
+    }
+
+    /// The scenario as TOML text (no comments); `Scenario.from_toml` reads
+    /// it back unchanged.
+    fn to_toml(&self) -> String {
+        self.inner.to_toml_string()
+    }
+
+    /// A copy (`set` on it leaves this one unchanged).
+    fn copy(&self) -> Self {
+        self.clone()
+    }
+
+    /// The scenario's name.
+    #[getter]
+    fn name(&self) -> String {
+        self.inner.name.clone()
+    }
+
+    /// Number of cables.
+    #[getter]
+    fn n_cables(&self) -> usize {
+        self.inner.n_cables()
+    }
+
+    fn __repr__(&self) -> String {
+        format!(
+            "cprrm.Scenario(name={:?}, n_cables={})",
+            self.inner.name,
+            self.inner.n_cables()
+        )
+    }
+
+    fn __eq__(&self, other: &Self) -> bool {
+        self.inner == other.inner
+    }
+}
+
+// ---------------------------------------------------------------------------
+// Python values of Rust results
+// ---------------------------------------------------------------------------
+
+/// A serializable value as a Python object, through the json module.
+fn to_py_json<'py>(py: Python<'py>, v: &impl serde::Serialize) -> PyResult<Bound<'py, PyAny>> {
+    let text = serde_json::to_string(v).map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
+    py.import("json")?.call_method1("loads", (text,))
+}
+
+/// The trace as a dict of columns, named as in `trace.csv`: numpy float64
+/// arrays, and numpy str arrays for the regions.
+fn trace_dict<'py>(py: Python<'py>, trace: &Trace) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    let np = py.import("numpy")?;
+    if trace.samples.is_empty() {
+        // Still every column, empty.
+        for (name, _) in Trace::column_names(0) {
+            d.set_item(name, PyArray1::<f64>::from_vec(py, Vec::new()))?;
+        }
+        return Ok(d);
+    }
+    for c in trace.columns() {
+        match c.values {
+            ColumnValues::Numbers(v) => d.set_item(c.name, PyArray1::from_vec(py, v))?,
+            ColumnValues::Names(v) => d.set_item(c.name, np.call_method1("asarray", (v,))?)?,
+        }
+    }
+    Ok(d)
+}
+
+/// Units of the trace columns, name -> unit.
+fn units_dict<'py>(py: Python<'py>, n: usize) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    for (name, unit) in Trace::column_names(n) {
+        d.set_item(name, unit)?;
+    }
+    Ok(d)
+}
+
+/// The sketch of the robot for the figures (as the CLI draws it).
+fn sketch_of(model: &sim::Model) -> RobotSketch {
+    let g = &model.dynamics.kin.geometry;
+    let ext = g.extent();
+    RobotSketch {
+        box_m: [ext.x, ext.y, ext.z],
+        anchors: g.hanging_points().iter().map(|a| [a.x, a.y, a.z]).collect(),
+        rated_voltage_v: model.rated_voltage_v,
+    }
+}
+
+// ---------------------------------------------------------------------------
+// Results
+// ---------------------------------------------------------------------------
+
+/// The result of `cprrm.simulate`: the trace, its units, the summary,
+/// figures.
+#[pyclass(name = "Result", module = "cprrm", frozen)]
+pub struct PyRunResult {
+    trace: Trace,
+    summary: Summary,
+    sketch: RobotSketch,
+    label: String,
+    elapsed_s: f64,
+    controller_calls: u64,
+    trace_py: Py<PyDict>,
+    summary_py: Py<PyAny>,
+}
+
+#[pymethods]
+impl PyRunResult {
+    /// The trace: a dict of numpy arrays, one per `trace.csv` column (`t`
+    /// [s], `x` [m], ..., `T1` [N], ..., `region1`), in SI units (see
+    /// `units`), one value per output sample.
+    #[getter]
+    fn trace(&self, py: Python<'_>) -> Py<PyDict> {
+        self.trace_py.clone_ref(py)
+    }
+
+    /// Unit of each trace column: name -> SI unit (`s`, `m`, `m/s`, `rad`,
+    /// `rad/s`, `V`, `A`, `N m`, `N`, `-`).
+    #[getter]
+    fn units<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        units_dict(py, self.trace.n_cables())
+    }
+
+    /// The summary as a dict (the CLI's `summary.json`): tracking errors [m,
+    /// rad], voltages [V], tensions [N], regions, integrator statistics.
+    #[getter]
+    fn summary(&self, py: Python<'_>) -> Py<PyAny> {
+        self.summary_py.clone_ref(py)
+    }
+
+    /// The summary in words, as `cprrm simulate` prints it.
+    fn summary_text(&self) -> String {
+        self.summary.to_string()
+    }
+
+    /// Wall time of the simulation in Rust [s] (without building the
+    /// Python objects).
+    #[getter]
+    fn elapsed_s(&self) -> f64 {
+        self.elapsed_s
+    }
+
+    /// Number of calls of the Python controller (0 without one).
+    #[getter]
+    fn controller_calls(&self) -> u64 {
+        self.controller_calls
+    }
+
+    /// The trace as CSV text, byte for byte the CLI's `trace.csv`.
+    fn to_csv(&self) -> String {
+        cprrm_plot::output::trace_csv(&self.trace)
+    }
+
+    /// The trace as a pandas DataFrame (needs pandas).
+    fn to_pandas<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        let pd = py.import("pandas").map_err(|_| {
+            PyImportError::new_err(
+                "Result.to_pandas() needs pandas (pip install pandas); without it, Result.trace is a dict of numpy arrays",
+            )
+        })?;
+        pd.call_method1("DataFrame", (self.trace_py.bind(py),))
+    }
+
+    /// Figures 3-19 of the run (the CLI's figures): a dict stem -> bytes,
+    /// e.g. `"fig03_speed"` -> SVG text (`format="svg"`, UTF-8) or PNG
+    /// image (`format="png"`).
+    #[pyo3(signature = (format = "svg"))]
+    fn figures<'py>(&self, py: Python<'py>, format: &str) -> PyResult<Bound<'py, PyDict>> {
+        let fmt = Format::parse(format).map_err(value_error)?;
+        let figs = detached(py, || {
+            figures::render_run_figures(
+                &[Run {
+                    label: &self.label,
+                    trace: &self.trace,
+                }],
+                &self.sketch,
+                fmt,
+            )
+        })?
+        .map_err(|e| PyRuntimeError::new_err(format!("{e:#}")))?;
+        let d = PyDict::new(py);
+        for (stem, bytes) in figs {
+            d.set_item(stem, PyBytes::new(py, &bytes))?;
+        }
+        Ok(d)
+    }
+
+    fn __repr__(&self) -> String {
+        format!(
+            "cprrm.Result({:?}, {} samples to t = {} s, max |p_ref - p| = {:.4} mm)",
+            self.label,
+            self.trace.samples.len(),
+            self.summary.t_reached_s,
+            self.summary.max_position_error_m * 1e3
+        )
+    }
+}
+
+// ---------------------------------------------------------------------------
+// A controller written in Python
+// ---------------------------------------------------------------------------
+
+/// What a Python controller and the run's watcher share.
+#[derive(Default)]
+struct Abort {
+    /// Set when the run must stop (an error in the controller, Ctrl-C).
+    flag: AtomicBool,
+    /// The Python error that stopped it.
+    error: Mutex<Option<PyErr>>,
+}
+
+impl Abort {
+    /// Keep the first error and ask the run to stop.
+    fn fail(&self, e: PyErr) {
+        if let Ok(mut slot) = self.error.lock() {
+            if slot.is_none() {
+                *slot = Some(e);
+            }
+        }
+        self.flag.store(true, Ordering::SeqCst);
+    }
+
+    fn take(&self) -> Option<PyErr> {
+        self.error.lock().ok().and_then(|mut s| s.take())
+    }
+}
+
+/// A controller `f(t, measured, reference) -> voltages` written in Python,
+/// called (with the GIL) at each control instant of a sampled-data run.
+/// An exception in `f`, or a result of the wrong length, is kept and stops
+/// the run (the voltages are then 0 until it stops, at the next output
+/// sample), and `simulate` raises it.
+struct PyController {
+    func: Py<PyAny>,
+    abort: Arc<Abort>,
+    calls: AtomicU64,
+}
+
+impl PyController {
+    fn call(&self, ctx: &ControlContext, out: &mut ControlOutput) -> PyResult<()> {
+        Python::attach(|py| {
+            let n = ctx.theta.len();
+            let measured = PyDict::new(py);
+            measured.set_item("theta", PyArray1::from_slice(py, ctx.theta))?;
+            measured.set_item("thetadot", PyArray1::from_slice(py, ctx.thetadot))?;
+            let r = &ctx.reference;
+            let reference = PyDict::new(py);
+            reference.set_item("p", PyArray1::from_slice(py, r.p.as_slice()))?;
+            reference.set_item("pdot", PyArray1::from_slice(py, r.pdot.as_slice()))?;
+            reference.set_item("pddot", PyArray1::from_slice(py, r.pddot.as_slice()))?;
+            reference.set_item("theta", PyArray1::from_slice(py, r.theta))?;
+            reference.set_item("thetadot", PyArray1::from_slice(py, r.thetadot))?;
+            reference.set_item("thetaddot", PyArray1::from_slice(py, r.thetaddot))?;
+            let result = self.func.bind(py).call1((ctx.t, measured, reference))?;
+            let u: Vec<f64> = result.extract().map_err(|_| {
+                PyValueError::new_err(format!(
+                    "the controller must return {n} voltages [V] (a sequence of floats, one per cable), got {}",
+                    result.repr().map_or_else(|_| "?".into(), |r| r.to_string())
+                ))
+            })?;
+            if u.len() != n {
+                return Err(PyValueError::new_err(format!(
+                    "the controller returned {} voltages, expected {n} (one per cable)",
+                    u.len()
+                )));
+            }
+            out.u.copy_from_slice(&u);
+            Ok(())
+        })
+    }
+}
+
+impl Controller for PyController {
+    fn n_states(&self, _n: usize) -> usize {
+        0
+    }
+
+    fn output(&self, ctx: &ControlContext, _z: &[f64], out: &mut ControlOutput) {
+        out.u.iter_mut().for_each(|u| *u = 0.0);
+        out.saturated.iter_mut().for_each(|s| *s = false);
+        if self.abort.flag.load(Ordering::SeqCst) {
+            return;
+        }
+        self.calls.fetch_add(1, Ordering::Relaxed);
+        if let Err(e) = self.call(ctx, out) {
+            out.u.iter_mut().for_each(|u| *u = 0.0);
+            self.abort.fail(e);
+        }
+    }
+
+    fn name(&self) -> &'static str {
+        "python"
+    }
+}
+
+/// Watches a run: Ctrl-C every [`SIGNAL_CHECK_EVERY`] output samples, and
+/// the abort flag after every sample.
+struct Watch {
+    abort: Arc<Abort>,
+    samples: u64,
+}
+
+impl Observer for Watch {
+    fn progress(&mut self, _t: f64) {
+        self.samples += 1;
+        if self.samples % SIGNAL_CHECK_EVERY == 0 {
+            if let Err(e) = Python::attach(|py| py.check_signals()) {
+                self.abort.fail(e);
+            }
+        }
+    }
+
+    fn keep_going(&self) -> bool {
+        !self.abort.flag.load(Ordering::SeqCst)
+    }
+}
+
+// ---------------------------------------------------------------------------
+// simulate
+// ---------------------------------------------------------------------------
+
+/// Run a scenario and return its `Result`.
+///
+/// With `controller`, a function `f(t, measured, reference) -> voltages`
+/// replaces the scenario's controller: `t` [s]; `measured` a dict with
+/// `theta` [rad] and `thetadot` [rad/s] (numpy arrays, one value per
+/// cable); `reference` a dict with `p` [m], `pdot` [m/s], `pddot` [m/s^2]
+/// (3 each) and `theta` [rad], `thetadot` [rad/s], `thetaddot` [rad/s^2]
+/// (per cable); it returns the motor voltages [V], one per cable (not
+/// clamped: clamp them yourself). It runs as a sampled-data controller at
+/// the scenario's `controller.period_s` [s] (required), with the scenario's
+/// encoder, voltage resolution and delay.
+///
+/// Raises ValueError for a bad scenario, `cprrm.SimulationError` (with
+/// `.trace` and `.summary`) for a run that stopped on an error, the
+/// controller's own exception if it raised, and KeyboardInterrupt on Ctrl-C.
+#[pyfunction]
+#[pyo3(signature = (scenario, controller = None))]
+fn simulate(
+    py: Python<'_>,
+    scenario: &PyScenario,
+    controller: Option<Py<PyAny>>,
+) -> PyResult<PyRunResult> {
+    let sc = &scenario.inner;
+    let mut model = sc.build().map_err(value_error)?;
+    let abort = Arc::new(Abort::default());
+    let py_ctrl = match controller {
+        None => None,
+        Some(f) => {
+            if !f.bind(py).is_callable() {
+                return Err(PyTypeError::new_err(
+                    "controller must be a function f(t, measured, reference) -> voltages",
+                ));
+            }
+            if model.sampling.is_none() {
+                return Err(PyValueError::new_err(
+                    "a Python controller runs as a sampled-data controller: set controller.period_s (e.g. s.set(\"controller.period_s\", 0.001))",
+                ));
+            }
+            let c = Arc::new(PyController {
+                func: f,
+                abort: abort.clone(),
+                calls: AtomicU64::new(0),
+            });
+            model.controller = c.clone();
+            Some(c)
+        }
+    };
+    let (out, elapsed_s) = {
+        let model = &model;
+        let abort = abort.clone();
+        detached(py, move || {
+            let start = Instant::now();
+            let mut observer = (Watch { abort, samples: 0 }, TraceRecorder::default());
+            let mut out: RunOutput = sim::run_observed(model, None, &mut observer);
+            out.trace = std::mem::take(&mut observer.1.trace);
+            (out, start.elapsed().as_secs_f64())
+        })?
+    };
+    if let Some(e) = abort.take() {
+        return Err(e);
+    }
+    let trace_py = trace_dict(py, &out.trace)?;
+    let summary_py = to_py_json(py, &out.summary)?;
+    if let Some(e) = &out.error {
+        let err = SimulationError::new_err(format!(
+            "{e} (at t = {:.4} s; the partial trace is in .trace)",
+            out.summary.t_reached_s
+        ));
+        let v = err.value(py);
+        v.setattr("trace", trace_py)?;
+        v.setattr("summary", summary_py)?;
+        return Err(err);
+    }
+    Ok(PyRunResult {
+        sketch: sketch_of(&model),
+        label: sc.name.clone(),
+        elapsed_s,
+        controller_calls: py_ctrl.map_or(0, |c| c.calls.load(Ordering::Relaxed)),
+        trace: out.trace,
+        summary: out.summary,
+        trace_py: trace_py.unbind(),
+        summary_py: summary_py.unbind(),
+    })
+}
+
+// ---------------------------------------------------------------------------
+// sweep
+// ---------------------------------------------------------------------------
+
+/// Run `scenario` over the Cartesian product of `vary` (a dict key -> list
+/// of values, e.g. `{"controller.kp": [40, 60, 80]}`; the last key varies
+/// fastest), in parallel in Rust on `threads` threads (default: all cores)
+/// with the GIL released, as `cprrm sweep` does.
+///
+/// Returns a dict of columns, one entry per run: `index`, each varied key
+/// (the values given), then the metrics `completed`, `t_reached_s` [s],
+/// `max_position_error_m` [m], `max_theta_error_rad` [rad],
+/// `max_abs_voltage_v` [V], `min_tension_n` [N], `time_negative_or_slack_s`
+/// [s], `region_switches`, `rhs_evals` (numpy arrays; NaN for a run that did
+/// not start) and `error` (None or the message). A run that fails does not
+/// stop the sweep; a misspelt key or a value of the wrong type raises
+/// ValueError before any run.
+#[pyfunction]
+#[pyo3(signature = (scenario, vary, threads = None))]
+fn sweep<'py>(
+    py: Python<'py>,
+    scenario: &PyScenario,
+    vary: &Bound<'py, PyDict>,
+    threads: Option<usize>,
+) -> PyResult<Bound<'py, PyDict>> {
+    let mut axes = Vec::new();
+    let mut originals: Vec<Vec<Bound<'py, PyAny>>> = Vec::new();
+    for (k, vs) in vary.iter() {
+        let key: String = k
+            .extract()
+            .map_err(|_| PyTypeError::new_err("vary keys must be scenario keys (str)"))?;
+        let items: Vec<Bound<'py, PyAny>> = vs
+            .try_iter()
+            .map_err(|_| PyTypeError::new_err(format!("vary[{key:?}] must be a list of values")))?
+            .collect::<PyResult<_>>()?;
+        let values = items.iter().map(toml_text).collect::<PyResult<Vec<_>>>()?;
+        let numeric: Option<Vec<f64>> = items
+            .iter()
+            .map(|v| {
+                (!v.is_instance_of::<PyBool>() && !v.is_instance_of::<PyString>())
+                    .then(|| v.extract::<f64>().ok())
+                    .flatten()
+            })
+            .collect();
+        axes.push(Axis {
+            key,
+            values,
+            numeric,
+        });
+        originals.push(items);
+    }
+    let base = &scenario.inner;
+    let plan = Plan::new(base, axes).map_err(value_error)?;
+    if threads == Some(0) {
+        return Err(PyValueError::new_err(
+            "threads must be >= 1 (or None for all cores)",
+        ));
+    }
+    let rows = {
+        let plan = &plan;
+        detached(py, move || -> Result<Vec<cprrm::sweep::Row>, String> {
+            let all: Vec<usize> = (0..plan.total).collect();
+            let go = || {
+                cprrm::sweep::run_sweep(base, plan, &all, false, &|_| {})
+                    .into_iter()
+                    .map(|(row, _)| row)
+                    .collect::<Vec<_>>()
+            };
+            match threads {
+                None => Ok(go()),
+                Some(t) => rayon::ThreadPoolBuilder::new()
+                    .num_threads(t)
+                    .build()
+                    .map(|pool| pool.install(go))
+                    .map_err(|e| e.to_string()),
+            }
+        })?
+        .map_err(PyRuntimeError::new_err)?
+    };
+    let out = PyDict::new(py);
+    out.set_item("index", rows.iter().map(|r| r.index).collect::<Vec<_>>())?;
+    for (a, axis) in plan.axes.iter().enumerate() {
+        let col = PyList::empty(py);
+        for r in &rows {
+            col.append(&originals[a][plan.coords(r.index)[a]])?;
+        }
+        out.set_item(&axis.key, col)?;
+    }
+    let metric = |f: &dyn Fn(&cprrm::sweep::Metrics) -> f64| -> Vec<f64> {
+        rows.iter()
+            .map(|r| r.metrics.as_ref().map_or(f64::NAN, f))
+            .collect()
+    };
+    for name in METRIC_COLUMNS {
+        match name {
+            "completed" => {
+                out.set_item(name, rows.iter().map(|r| r.completed()).collect::<Vec<_>>())?
+            }
+            "error" => out.set_item(
+                name,
+                rows.iter().map(|r| r.error.clone()).collect::<Vec<_>>(),
+            )?,
+            _ => {
+                let v = metric(&|m| match name {
+                    "t_reached_s" => m.t_reached_s,
+                    "max_position_error_m" => m.max_position_error_m,
+                    "max_theta_error_rad" => m.max_theta_error_rad,
+                    "max_abs_voltage_v" => m.max_abs_voltage_v,
+                    "min_tension_n" => m.min_tension_n,
+                    "time_negative_or_slack_s" => m.time_negative_or_slack_s,
+                    "region_switches" => m.region_switches as f64,
+                    "rhs_evals" => m.rhs_evals as f64,
+                    _ => f64::NAN,
+                });
+                out.set_item(name, PyArray1::from_vec(py, v))?;
+            }
+        }
+    }
+    Ok(out)
+}
+
+// ---------------------------------------------------------------------------
+// workspace, pose
+// ---------------------------------------------------------------------------
+
+/// The tension limits and the method of the workspace functions.
+fn feasibility(
+    sc: &Scenario,
+    n: usize,
+    method: Option<&str>,
+) -> PyResult<(Vec<(f64, f64)>, Method)> {
+    let limits = sc.tension_limits().map_err(value_error)?;
+    let method = match method {
+        Some(name) => Method::parse(name).map_err(value_error)?,
+        None if n == 3 => Method::Unique,
+        None => Method::Optimal(tension::Objective::default()),
+    };
+    if method == Method::Unique && n != 3 {
+        return Err(PyValueError::new_err(format!(
+            "method \"unique\" needs 3 cables, the scenario has {n}"
+        )));
+    }
+    Ok((limits, method))
+}
+
+fn tension_limits(limits: &[(f64, f64)]) -> PyResult<TensionLimits> {
+    TensionLimits::new(
+        DVector::from_iterator(limits.len(), limits.iter().map(|l| l.0)),
+        DVector::from_iterator(limits.len(), limits.iter().map(|l| l.1)),
+    )
+    .map_err(value_error)
+}
+
+/// The wrench-feasible volume of the workspace box: the points where the
+/// cables hold the carrier at rest (gravity) with tensions within the
+/// scenario's limits (`[tension]`), on `n`^3 cells refined by bisection, as
+/// `cprrm workspace`. `method`: `"unique"` (default for 3 cables),
+/// `"closed-form"`, `"improved-closed-form"` or `"optimal"` (default for
+/// more). Returns a dict: `volume_m3` [m^3], `box_volume_m3` [m^3],
+/// `fraction`, `estimates_m3`, `n_per_axis`, `cells`, `feasible_cells`,
+/// `switches`, `method`, `tension_limits_n` [N].
+#[pyfunction]
+#[pyo3(signature = (scenario, n = 20, method = None))]
+fn workspace<'py>(
+    py: Python<'py>,
+    scenario: &PyScenario,
+    n: usize,
+    method: Option<&str>,
+) -> PyResult<Bound<'py, PyAny>> {
+    let sc = &scenario.inner;
+    let model = sc.build().map_err(value_error)?;
+    let (limits, method) = feasibility(sc, model.n_cables(), method)?;
+    let spec = FeasibilitySpec::new(method, tension_limits(&limits)?);
+    let vol = detached(py, || ws::volume(&model, &spec, n))?.map_err(value_error)?;
+    let d = to_py_json(py, &vol)?;
+    d.set_item(
+        "tension_limits_n",
+        limits.iter().map(|l| vec![l.0, l.1]).collect::<Vec<_>>(),
+    )?;
+    Ok(d)
+}
+
+/// Statics and kinematics of the carrier at rest at `position` [m]
+/// (`[x, y, z]`, inside the box): `lengths_m` (free cable lengths [m]),
+/// `structure_matrix` (n x 3: row i is the unit vector u_i from the carrier
+/// to the anchor of cable i, so the cables pull with `sum T_i u_i`),
+/// `tensions_n` [N] that hold gravity (`method` as for `workspace`),
+/// `feasible` (within the tension limits), `margin_n` [N] (to the nearest
+/// limit; negative outside), `residual` [N] (equilibrium residual), and
+/// `winch_angles_rad` [rad] (inverse kinematics; None when a drum cannot
+/// reach the point, with the reason in `ik_error`).
+#[pyfunction]
+#[pyo3(signature = (scenario, position, method = None))]
+fn pose<'py>(
+    py: Python<'py>,
+    scenario: &PyScenario,
+    position: [f64; 3],
+    method: Option<&str>,
+) -> PyResult<Bound<'py, PyDict>> {
+    let sc = &scenario.inner;
+    let model = sc.build().map_err(value_error)?;
+    let n = model.n_cables();
+    let kin = &model.dynamics.kin;
+    let p = Vector3::from(position);
+    if !position.iter().all(|v| v.is_finite()) || !kin.geometry.contains(&p) {
+        return Err(PyValueError::new_err(format!(
+            "position {position:?} m is not inside the workspace box"
+        )));
+    }
+    let (limits, method) = feasibility(sc, n, method)?;
+    let limits = tension_limits(&limits)?;
+    let (rho, a) = kin.geometry.rho_jacobian(&p);
+    let c = &model.dynamics.carrier;
+    let w = Vector3::new(0.0, 0.0, c.mass_kg * c.gravity_m_per_s2);
+    let dist = tension::distribute(&a, &w, &limits, &method).map_err(value_error)?;
+    let rows: Vec<Vec<f64>> = (0..n)
+        .map(|i| (0..3).map(|k| -a[(i, k)]).collect())
+        .collect();
+    let d = PyDict::new(py);
+    d.set_item("position_m", PyArray1::from_slice(py, &position))?;
+    d.set_item("lengths_m", PyArray1::from_slice(py, rho.as_slice()))?;
+    d.set_item(
+        "structure_matrix",
+        PyArray2::from_vec2(py, &rows).map_err(|e| PyRuntimeError::new_err(e.to_string()))?,
+    )?;
+    d.set_item(
+        "tensions_n",
+        PyArray1::from_slice(py, dist.tensions.as_slice()),
+    )?;
+    d.set_item("feasible", dist.feasible)?;
+    d.set_item("margin_n", dist.margin_n)?;
+    d.set_item("residual", dist.residual)?;
+    d.set_item("method", dist.method.as_str())?;
+    match kin.ik(&p) {
+        Ok(theta) => {
+            d.set_item(
+                "winch_angles_rad",
+                PyArray1::from_slice(py, theta.as_slice()),
+            )?;
+            d.set_item("ik_error", py.None())?;
+        }
+        Err(e) => {
+            d.set_item("winch_angles_rad", py.None())?;
+            d.set_item("ik_error", e.to_string())?;
+        }
+    }
+    Ok(d)
+}
+
+/// The extension module `cprrm._cprrm`.
+#[pymodule]
+fn _cprrm(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_class::<PyScenario>()?;
+    m.add_class::<PyRunResult>()?;
+    m.add_function(wrap_pyfunction!(simulate, m)?)?;
+    m.add_function(wrap_pyfunction!(sweep, m)?)?;
+    m.add_function(wrap_pyfunction!(workspace, m)?)?;
+    m.add_function(wrap_pyfunction!(pose, m)?)?;
+    m.add("SimulationError", m.py().get_type::<SimulationError>())?;
+    m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    Ok(())
+}
