@@ -1,0 +1,363 @@
+"""Tests of the Python package cprrm (run with pytest after installing it).
+
+The CLI comparisons use the `cprrm` binary named by $CPRRM_BIN, else the
+one on PATH; without either they are skipped (the trace is then still
+compared with the library's own trace.csv writer, `Result.to_csv`).
+"""
+
+import os
+import shutil
+import subprocess
+import threading
+import _thread
+
+import numpy as np
+import pytest
+
+import cprrm
+
+
+def cli():
+    path = os.environ.get("CPRRM_BIN") or shutil.which("cprrm")
+    if not path or not os.path.exists(path):
+        pytest.skip("no cprrm binary (set CPRRM_BIN)")
+    return path
+
+
+def short(s):
+    """A scenario of the paper, 0.3 s long."""
+    s = s.copy()
+    s.set("simulation.duration_s", 0.3)
+    return s
+
+
+def parse_csv(text):
+    """trace.csv as a dict of columns: floats parsed exactly, regions as str."""
+    lines = text.strip("\n").split("\n")
+    header = lines[0].split(",")
+    rows = [line.split(",") for line in lines[1:]]
+    out = {}
+    for j, name in enumerate(header):
+        col = [r[j] for r in rows]
+        out[name] = np.array(col) if name.startswith("region") else np.array([float(v) for v in col])
+    return out
+
+
+def assert_trace_equal(trace, csv_columns):
+    assert list(trace) == list(csv_columns)
+    for name, expected in csv_columns.items():
+        got = trace[name]
+        assert got.shape == expected.shape, name
+        if name.startswith("region"):
+            assert list(got) == list(expected), name
+        else:
+            # Shortest round-trip text parses back to the very same double.
+            assert np.array_equal(got, expected), name
+
+
+# ---------------------------------------------------------------------------
+# Scenario
+# ---------------------------------------------------------------------------
+
+
+def test_presets_toml_round_trip_and_set():
+    s = cprrm.Scenario.preset("paper")
+    assert s.n_cables == 3
+    assert cprrm.Scenario.preset("camera4").n_cables == 4
+    s.set("controller.kp", 60)
+    s.set("controller.ki", 10.5)
+    s.set("model.formulation", "paper")
+    s.set("controller.delay", True)
+    s.set("trajectory.end_m", [0.4, 0.3, -0.2])
+    s.set("controller.kd", np.float64(0.8))
+    back = cprrm.Scenario.from_toml(s.to_toml())
+    assert back == s
+    assert "kp = 60" in s.to_toml()
+    with pytest.raises(ValueError, match="not a preset"):
+        cprrm.Scenario.preset("nope")
+
+
+def test_from_file(tmp_path):
+    p = tmp_path / "s.toml"
+    p.write_text(cprrm.Scenario.preset("paper").to_toml())
+    assert cprrm.Scenario.from_file(p) == cprrm.Scenario.preset("paper")
+    with pytest.raises(ValueError, match="cannot read scenario"):
+        cprrm.Scenario.from_file(tmp_path / "missing.toml")
+
+
+def test_bad_key_and_bad_type_raise_value_error_and_leave_the_scenario():
+    s = cprrm.Scenario.preset("paper")
+    before = s.to_toml()
+    with pytest.raises(ValueError) as e:
+        s.set("controller.kpp", 1)
+    assert str(e.value).startswith("controller.kpp is not a scenario key")
+    assert "\n" not in str(e.value)
+    with pytest.raises(ValueError) as e:
+        s.set("controller.kp", "abc")
+    assert str(e.value).startswith("controller.kp cannot be set to")
+    with pytest.raises(ValueError):
+        s.set("controller.kp", "60")  # a string, not a number
+    with pytest.raises(TypeError):
+        s.set("controller.kp", object())
+    assert s.to_toml() == before
+
+
+def test_error_messages_are_the_clis(tmp_path):
+    exe = cli()
+    s = cprrm.Scenario.preset("paper")
+    for key, value, text in [
+        ("controller.kpp", 1, "1"),
+        ("controller.kp", "abc", '"abc"'),
+    ]:
+        with pytest.raises(ValueError) as e:
+            s.set(key, value)
+        p = subprocess.run(
+            [exe, "simulate", "--set", f"{key}={text}", "--out", str(tmp_path / "o"), "--quiet"],
+            capture_output=True,
+            text=True,
+        )
+        assert p.returncode != 0
+        assert str(e.value) in p.stderr
+
+
+def test_nan_and_out_of_range_values_fail_at_run_time():
+    s = cprrm.Scenario.preset("paper")
+    s.set("controller.kp", float("nan"))
+    with pytest.raises(ValueError, match="controller.kp must be finite"):
+        cprrm.simulate(s)
+    s = cprrm.Scenario.preset("paper")
+    s.set("carrier.mass_kg", 0)
+    with pytest.raises(ValueError, match="carrier.mass_kg"):
+        s.validate()
+
+
+# ---------------------------------------------------------------------------
+# simulate
+# ---------------------------------------------------------------------------
+
+
+def test_trace_equals_the_clis_trace_csv(tmp_path):
+    exe = cli()
+    out = tmp_path / "out"
+    subprocess.run([exe, "simulate", "--out", str(out), "--quiet", "--no-figures"], check=True)
+    r = cprrm.simulate(cprrm.Scenario.preset("paper"))
+    text = (out / "trace.csv").read_text()
+    assert_trace_equal(r.trace, parse_csv(text))
+    assert r.to_csv() == text
+
+
+def test_trace_columns_units_summary_and_csv_helper():
+    r = cprrm.simulate(short(cprrm.Scenario.preset("paper")))
+    assert list(r.trace)[:4] == ["t", "x", "y", "z"]
+    assert r.trace["t"].dtype == np.float64
+    assert len(r.trace["t"]) == 301
+    assert r.units["T1"] == "N" and r.units["t"] == "s" and r.units["region3"] == "-"
+    assert set(r.units) == set(r.trace)
+    assert r.summary["completed"] is True
+    assert r.summary["n_cables"] == 3
+    assert r.elapsed_s > 0
+    assert_trace_equal(r.trace, parse_csv(r.to_csv()))
+    assert "run: completed" in r.summary_text()
+
+
+def test_to_pandas():
+    pd = pytest.importorskip("pandas")
+    r = cprrm.simulate(short(cprrm.Scenario.preset("paper")))
+    df = r.to_pandas()
+    assert isinstance(df, pd.DataFrame)
+    assert list(df.columns) == list(r.trace)
+
+
+def test_figures_as_bytes():
+    r = cprrm.simulate(short(cprrm.Scenario.preset("paper")))
+    svg = r.figures()
+    assert "fig03_speed" in svg and len(svg) == 17
+    assert b"<svg" in svg["fig03_speed"][:200]
+    png = r.figures(format="png")
+    assert png["fig05_theta"].startswith(b"\x89PNG\r\n\x1a\n")
+    with pytest.raises(ValueError, match="unknown figure format"):
+        r.figures("pdf")
+
+
+def test_a_failed_run_raises_simulation_error_with_the_partial_trace():
+    s = cprrm.Scenario.preset("paper")
+    # The paper's literal torque map turns singular at t = 4.29 s.
+    s.set("model.formulation", "paper")
+    with pytest.raises(cprrm.SimulationError, match="singular at t = 4.28") as e:
+        cprrm.simulate(s)
+    assert isinstance(e.value, RuntimeError)
+    assert e.value.summary["completed"] is False
+    assert e.value.summary["error"]
+    assert len(e.value.trace["t"]) >= 1
+    assert e.value.trace["t"][-1] < 6.3
+
+
+# ---------------------------------------------------------------------------
+# Python controllers
+# ---------------------------------------------------------------------------
+
+
+def make_pid(kp=75.5, ki=10.5, kd=0.9, u_max=12.0, h=1e-3):
+    """The Rust sampled-data PID, written in Python: u = kp e + ki z + kd edot
+    clamped to +-u_max; z += h e after each instant unless clamped in the
+    direction of e."""
+    state = {"z": None}
+
+    def pid(t, measured, reference):
+        e = reference["theta"] - measured["theta"]
+        edot = reference["thetadot"] - measured["thetadot"]
+        z = state["z"] if state["z"] is not None else np.zeros_like(e)
+        v = kp * e + ki * z + kd * edot
+        clamped = np.abs(v) > u_max
+        state["z"] = z + np.where(clamped & (e * v > 0), 0.0, h * e)
+        return np.clip(v, -u_max, u_max)
+
+    return pid
+
+
+def test_python_pid_reproduces_the_rust_sampled_pid():
+    s = cprrm.Scenario.preset("paper")
+    s.set("controller.kind", "pid")
+    s.set("controller.period_s", 0.001)
+    rust = cprrm.simulate(s)
+    py = cprrm.simulate(s, controller=make_pid())
+    assert py.controller_calls > 6000
+    for k in ["x", "y", "z"]:
+        assert np.max(np.abs(rust.trace[k] - py.trace[k])) <= 1e-9, k
+    assert np.max(np.abs(rust.trace["u1"] - py.trace["u1"])) <= 1e-6
+
+
+def test_the_controller_sees_the_reference_and_measurement():
+    s = short(cprrm.Scenario.preset("paper"))
+    s.set("controller.period_s", 0.01)
+    seen = []
+    pid = make_pid(h=0.01)
+
+    def f(t, measured, reference):
+        seen.append((t, {k: v.shape for k, v in measured.items()}, {k: v.shape for k, v in reference.items()}))
+        return pid(t, measured, reference)
+
+    cprrm.simulate(s, controller=f)
+    t, m, r = seen[1]
+    assert abs(t - 0.01) < 1e-12
+    assert m == {"theta": (3,), "thetadot": (3,)}
+    assert r == {"p": (3,), "pdot": (3,), "pddot": (3,), "theta": (3,), "thetadot": (3,), "thetaddot": (3,)}
+
+
+def test_a_controller_needs_a_period():
+    with pytest.raises(ValueError, match="controller.period_s"):
+        cprrm.simulate(cprrm.Scenario.preset("paper"), controller=make_pid())
+
+
+def test_a_controller_that_raises_stops_the_run_with_its_exception():
+    s = cprrm.Scenario.preset("paper")
+    s.set("controller.period_s", 0.001)
+    calls = []
+
+    def f(t, measured, reference):
+        calls.append(t)
+        if len(calls) == 50:
+            raise ZeroDivisionError("boom in my controller")
+        return [0.0, 0.0, 0.0]
+
+    with pytest.raises(ZeroDivisionError, match="boom in my controller") as e:
+        cprrm.simulate(s, controller=f)
+    # The traceback reaches into the controller.
+    assert any(fr.name == "f" for fr in e.traceback)
+    # The run stopped at once: no call after the failing one.
+    assert len(calls) == 50
+
+
+def test_a_controller_of_the_wrong_length_raises_value_error():
+    s = short(cprrm.Scenario.preset("paper"))
+    s.set("controller.period_s", 0.001)
+    with pytest.raises(ValueError, match="returned 2 voltages, expected 3"):
+        cprrm.simulate(s, controller=lambda t, m, r: [1.0, 2.0])
+    with pytest.raises(ValueError, match="must return 3 voltages"):
+        cprrm.simulate(s, controller=lambda t, m, r: "abc")
+
+
+def test_keyboard_interrupt_from_the_controller():
+    s = cprrm.Scenario.preset("paper")
+    s.set("controller.period_s", 0.001)
+    n = {"calls": 0}
+
+    def f(t, measured, reference):
+        n["calls"] += 1
+        if n["calls"] == 10:
+            raise KeyboardInterrupt
+        return [0.0, 0.0, 0.0]
+
+    with pytest.raises(KeyboardInterrupt):
+        cprrm.simulate(s, controller=f)
+    assert n["calls"] == 10
+
+
+def test_ctrl_c_during_a_long_run_raises_keyboard_interrupt():
+    s = cprrm.Scenario.preset("paper")
+    s.set("simulation.duration_s", 60)
+    timer = threading.Timer(0.2, _thread.interrupt_main)
+    timer.start()
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            cprrm.simulate(s)
+    finally:
+        timer.cancel()
+    # The interpreter survives and runs again.
+    assert cprrm.simulate(short(cprrm.Scenario.preset("paper"))).summary["completed"]
+
+
+# ---------------------------------------------------------------------------
+# sweep, workspace, pose
+# ---------------------------------------------------------------------------
+
+
+def test_sweep_matches_single_runs():
+    s = short(cprrm.Scenario.preset("paper"))
+    res = cprrm.sweep(s, vary={"controller.kp": [40, 60], "controller.kd": [0.5, 0.9]}, threads=2)
+    assert res["index"] == [0, 1, 2, 3]
+    assert res["controller.kp"] == [40, 40, 60, 60]
+    assert res["controller.kd"] == [0.5, 0.9, 0.5, 0.9]
+    assert all(res["completed"])
+    one = s.copy()
+    one.set("controller.kp", 60)
+    one.set("controller.kd", 0.5)
+    r = cprrm.simulate(one)
+    assert abs(res["max_position_error_m"][2] - r.summary["max_position_error_m"]) < 1e-12
+
+
+def test_sweep_errors():
+    s = short(cprrm.Scenario.preset("paper"))
+    with pytest.raises(ValueError, match="controller.kpp"):
+        cprrm.sweep(s, vary={"controller.kpp": [1]})
+    res = cprrm.sweep(s, vary={"controller.kp": [-1, 50]})
+    assert res["completed"] == [False, True]
+    assert res["error"][0] == "controller.kp must be > 0, got -1"
+    assert np.isnan(res["max_position_error_m"][0])
+
+
+def test_workspace_volume():
+    w = cprrm.workspace(cprrm.Scenario.preset("paper"), n=8)
+    assert 0 < w["volume_m3"] < w["box_volume_m3"]
+    assert w["method"] == "unique" and w["cells"] == 512
+    w4 = cprrm.workspace(cprrm.Scenario.preset("camera4"), n=6)
+    assert w4["method"] == "optimal"
+    with pytest.raises(ValueError):
+        cprrm.workspace(cprrm.Scenario.preset("camera4"), n=6, method="unique")
+
+
+def test_pose_statics():
+    s = cprrm.Scenario.preset("paper")
+    d = cprrm.pose(s, position=[0.3, 0.25, -0.4])
+    a = d["structure_matrix"]
+    assert a.shape == (3, 3)
+    t = d["tensions_n"]
+    assert d["residual"] < 1e-9
+    assert d["feasible"] == bool(np.all(t >= 0))
+    assert d["lengths_m"].shape == (3,)
+    assert d["winch_angles_rad"] is None or d["winch_angles_rad"].shape == (3,)
+    # sum T_i u_i holds the carrier up: a vertical force.
+    f = a.T @ t
+    assert abs(f[0]) < 1e-9 and abs(f[1]) < 1e-9 and f[2] > 0
+    with pytest.raises(ValueError, match="not inside"):
+        cprrm.pose(s, position=[5.0, 0.0, -0.1])
