@@ -766,8 +766,9 @@ fn workspace<'py>(
 
 /// Statics and kinematics of the carrier at rest at `position` [m]
 /// (`[x, y, z]`, inside the box): `lengths_m` (free cable lengths [m]),
-/// `structure_matrix` (n x 3: row i is the unit vector u_i from the carrier
-/// to the anchor of cable i, so the cables pull with `sum T_i u_i`),
+/// `structure_matrix` (n x 3: row i is `u_i = -d rho_i / d p`, for a cable
+/// straight from its anchor the unit vector from the carrier to the anchor;
+/// the cables pull the carrier with `sum_i T_i u_i`),
 /// `tensions_n` [N] that hold gravity (`method` as for `workspace`),
 /// `feasible` (within the tension limits), `margin_n` [N] (to the nearest
 /// limit; negative outside), `residual` [N] (equilibrium residual), and
