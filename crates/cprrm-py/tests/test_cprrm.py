@@ -295,7 +295,10 @@ def test_keyboard_interrupt_from_the_controller():
 
 def test_ctrl_c_during_a_long_run_raises_keyboard_interrupt():
     s = cprrm.Scenario.preset("paper")
-    s.set("simulation.duration_s", 60)
+    # About 4 s of work in Rust (a coarse trace keeps the memory small), so
+    # that the interrupt comes during the run.
+    s.set("simulation.duration_s", 600)
+    s.set("simulation.output_interval_s", 0.01)
     timer = threading.Timer(0.2, _thread.interrupt_main)
     timer.start()
     try:
