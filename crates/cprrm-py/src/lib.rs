@@ -598,7 +598,8 @@ fn simulate(
 /// [s], `region_switches`, `rhs_evals` (numpy arrays; NaN for a run that did
 /// not start) and `error` (None or the message). A run that fails does not
 /// stop the sweep; a misspelt key or a value of the wrong type raises
-/// ValueError before any run.
+/// ValueError before any run. A sweep runs to its end: Ctrl-C during it
+/// raises KeyboardInterrupt once it returns.
 #[pyfunction]
 #[pyo3(signature = (scenario, vary, threads = None))]
 fn sweep<'py>(
