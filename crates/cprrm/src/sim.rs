@@ -1994,6 +1994,15 @@ pub trait Observer {
 
     /// The simulated time \[s\] reached at each output sample.
     fn progress(&mut self, _t: f64) {}
+
+    /// Whether the run should go on; asked after each output sample (after
+    /// [`Observer::progress`]). Returning `false` ends the run there, as a
+    /// completed run of the time reached (`Summary::t_reached_s`): a way for
+    /// a front end to abort (Ctrl-C, an error in a user callback). The
+    /// default always goes on.
+    fn keep_going(&self) -> bool {
+        true
+    }
 }
 
 impl Observer for () {}
@@ -2017,6 +2026,9 @@ impl<A: Observer, B: Observer> Observer for (A, B) {
         self.0.progress(t);
         self.1.progress(t);
     }
+    fn keep_going(&self) -> bool {
+        self.0.keep_going() && self.1.keep_going()
+    }
 }
 
 impl<O: Observer + ?Sized> Observer for &mut O {
@@ -2031,6 +2043,9 @@ impl<O: Observer + ?Sized> Observer for &mut O {
     }
     fn progress(&mut self, t: f64) {
         (**self).progress(t);
+    }
+    fn keep_going(&self) -> bool {
+        (**self).keep_going()
     }
 }
 
@@ -2251,6 +2266,9 @@ pub fn run_observed(
                         }
                         t_last = t;
                         observer.progress(t);
+                        if !observer.keep_going() {
+                            return Ok(EventAction::Stop);
+                        }
                         Ok(EventAction::Continue)
                     },
                 )
