@@ -238,7 +238,20 @@ fn trace_dict<'py>(py: Python<'py>, trace: &Trace) -> PyResult<Bound<'py, PyDict
     for c in trace.columns() {
         match c.values {
             ColumnValues::Numbers(v) => d.set_item(c.name, PyArray1::from_vec(py, v))?,
-            ColumnValues::Names(v) => d.set_item(c.name, np.call_method1("asarray", (v,))?)?,
+            ColumnValues::Names(v) => {
+                // One fixed-width byte buffer, turned into a numpy str array
+                // in C (a list of Python str objects costs a millisecond
+                // per column).
+                let w = v.iter().map(|s| s.len()).max().unwrap_or(1).max(1);
+                let mut buf = vec![0u8; w * v.len()];
+                for (i, s) in v.iter().enumerate() {
+                    buf[i * w..i * w + s.len()].copy_from_slice(s.as_bytes());
+                }
+                let arr = np
+                    .call_method1("frombuffer", (PyBytes::new(py, &buf), format!("S{w}")))?
+                    .call_method1("astype", (format!("U{w}"),))?;
+                d.set_item(c.name, arr)?
+            }
         }
     }
     Ok(d)

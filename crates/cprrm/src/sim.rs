@@ -176,49 +176,48 @@ impl Trace {
     }
 
     /// The trace as columns (struct of arrays), with names and units, in
-    /// `trace.csv` order (see [`Trace::column_names`]).
+    /// `trace.csv` order (see [`Trace::column_names`]). One pass over the
+    /// samples.
     pub fn columns(&self) -> Vec<Column> {
         let n = self.n_cables();
+        let m = self.samples.len();
         let names = Self::column_names(n);
-        let mut values: Vec<Vec<f64>> = Vec::with_capacity(names.len());
-        let col = |f: &dyn Fn(&Sample) -> f64| self.samples.iter().map(f).collect::<Vec<f64>>();
-        values.push(col(&|s| s.t));
-        for k in 0..3 {
-            values.push(col(&|s| s.p[k]));
-        }
-        for k in 0..3 {
-            values.push(col(&|s| s.p_ref[k]));
-        }
-        for k in 0..3 {
-            values.push(col(&|s| s.v[k]));
-        }
-        for k in 0..3 {
-            values.push(col(&|s| s.v_ref[k]));
-        }
-        values.push(col(&|s| s.vc));
-        values.push(col(&|s| s.vc_ref));
-        for (_, _, field) in CABLE_FIELDS {
-            for i in 0..n {
-                values.push(col(&|s| field(s)[i]));
+        let n_numbers = names.len() - n;
+        let mut cols: Vec<Vec<f64>> = (0..n_numbers).map(|_| Vec::with_capacity(m)).collect();
+        let mut regions: Vec<Vec<&'static str>> = (0..n).map(|_| Vec::with_capacity(m)).collect();
+        for s in &self.samples {
+            let mut it = cols.iter_mut();
+            let mut put = |v: f64| it.next().expect("one column per value").push(v);
+            put(s.t);
+            for v in s.p.iter().chain(&s.p_ref).chain(&s.v).chain(&s.v_ref) {
+                put(*v);
+            }
+            put(s.vc);
+            put(s.vc_ref);
+            for (_, _, field) in CABLE_FIELDS {
+                for v in field(s).iter() {
+                    put(*v);
+                }
+            }
+            for (i, r) in s.region.iter().enumerate() {
+                regions[i].push(r.as_str());
             }
         }
         let mut out: Vec<Column> = names
             .iter()
-            .zip(values)
+            .zip(cols)
             .map(|((name, unit), v)| Column {
                 name: name.clone(),
                 unit,
                 values: ColumnValues::Numbers(v),
             })
             .collect();
-        for i in 0..n {
-            let (name, unit) = &names[names.len() - n + i];
+        for (i, v) in regions.into_iter().enumerate() {
+            let (name, unit) = &names[n_numbers + i];
             out.push(Column {
                 name: name.clone(),
                 unit,
-                values: ColumnValues::Names(
-                    self.samples.iter().map(|s| s.region[i].as_str()).collect(),
-                ),
+                values: ColumnValues::Names(v),
             });
         }
         out
