@@ -20,8 +20,10 @@ Simulate and design cable-suspended parallel robots with realistic winches.
 
 cprrm implements the CPRRM robot of Filipovic and Kevac: a camera carrier hung
 from three cables, each driven by a DC motor and a two-cylinder winch that
-winds the cable in smooth radial layers. All quantities are SI (m, s, rad, V,
-A, N, N m).
+winds the cable in smooth radial layers. It simulates any point-mass cable
+robot the same way: n cables, each with its own route, drum and drive
+(`--preset camera4` is a 4-cable camera robot). All quantities are SI (m, s,
+rad, V, A, N, N m).
 
 Run with no arguments to reproduce the paper's case study (Section 4): the
 embedded scenario is simulated and trace.csv, summary.json, the figures
@@ -29,6 +31,7 @@ embedded scenario is simulated and trace.csv, summary.json, the figures
 
 Start your own design from the default scenario:
     cprrm scenario > mine.toml      # commented TOML, edit it
+    cprrm check --scenario mine.toml  # can the robot follow the reference?
     cprrm simulate --scenario mine.toml --out mine/";
 
 #[derive(Parser, Debug)]
@@ -49,7 +52,8 @@ enum Command {
     /// study) or a preset (`--preset camera4`).
     Scenario(PresetArgs),
     /// Run one scenario under several variants and overlay them in one
-    /// figure set: the three winch kinds, and the three formulations.
+    /// figure set: the three winch kinds, the three formulations, or the
+    /// controllers (`--controllers`).
     Compare(CompareArgs),
     /// Check a reference before running it: from the inverse dynamics, the
     /// tensions against the cable limits and the voltages, currents and
@@ -57,8 +61,8 @@ enum Command {
     Check(CheckArgs),
     /// Sweep scenario parameters over a grid, in parallel, into sweep.csv.
     Sweep(commands::sweep::SweepArgs),
-    /// Map where in the box the carrier can be held with positive tensions,
-    /// and which stretches of the path are infeasible.
+    /// Map the wrench-feasible workspace (tensions within limits, by the
+    /// chosen distribution method) with its volume, and check the path.
     Workspace(commands::workspace::WorkspaceArgs),
 }
 
