@@ -22,8 +22,8 @@ cprrm implements the CPRRM robot of Filipovic and Kevac: a camera carrier hung
 from three cables, each driven by a DC motor and a two-cylinder winch that
 winds the cable in smooth radial layers. It simulates any point-mass cable
 robot the same way: n cables, each with its own route, drum and drive
-(`--preset camera4` is a 4-cable camera robot). All quantities are SI (m, s,
-rad, V, A, N, N m).
+(`--preset camera4` is a 4-cable camera robot).
+All quantities are SI (m, s, rad, V, A, N, N m).
 
 Run with no arguments to reproduce the paper's case study (Section 4): the
 embedded scenario is simulated and trace.csv, summary.json, the figures
