@@ -307,3 +307,30 @@ fn the_literal_map_is_singular_mid_path_with_either_velocity() {
         assert!(out.trace.samples.last().unwrap().t > near - 0.1);
     }
 }
+
+#[test]
+fn the_paper_written_as_cable_tables_gives_the_same_trace() {
+    // The new format: the CPRRM's three routes as [[cable]] tables, cable 1
+    // through the ring. It is recognised as the CPRRM and runs bit for bit
+    // as the old format (the box and three [[winch]] tables).
+    let text = format!(
+        "{}\n{}",
+        cprrm::scenario::PAPER_TOML,
+        "[[cable]]\nanchor_m = [0.0, 0.0, 0.0]\nring_end_m = [0.0, 0.44, 0.0]\n\n\
+         [[cable]]\nanchor_m = [0.5, 0.0, 0.0]\n\n[[cable]]\nanchor_m = [0.5, 0.44, 0.0]\n"
+    );
+    let new = Scenario::from_toml_str(&text).unwrap();
+    assert_eq!(new.cable.len(), 3);
+    for formulation in ["exact", "paper"] {
+        let mut a = Scenario::paper();
+        a.set("model.formulation", formulation).unwrap();
+        let mut b = new.clone();
+        b.set("model.formulation", formulation).unwrap();
+        let (ma, mb) = (a.build().unwrap(), b.build().unwrap());
+        assert!(mb.dynamics.kin.geometry.is_cprrm());
+        let (ra, rb) = (sim::run(&ma), sim::run(&mb));
+        assert_eq!(ra.trace.samples.len(), rb.trace.samples.len());
+        assert!(ra.trace == rb.trace, "{formulation}: the traces differ");
+        assert_eq!(ra.summary.t_reached_s, rb.summary.t_reached_s);
+    }
+}
