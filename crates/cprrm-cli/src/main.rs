@@ -266,17 +266,6 @@ fn main() -> ExitCode {
     }
 }
 
-/// The sketch of the robot for the figures.
-fn sketch_of(model: &sim::Model) -> RobotSketch {
-    let g = &model.dynamics.kin.geometry;
-    let ext = g.extent();
-    RobotSketch {
-        box_m: [ext.x, ext.y, ext.z],
-        anchors: g.hanging_points().iter().map(|a| [a.x, a.y, a.z]).collect(),
-        rated_voltage_v: model.rated_voltage_v,
-    }
-}
-
 /// Run a model with a progress bar that appears only for runs longer than a
 /// second, and only on a terminal.
 fn run_with_bar(model: &sim::Model, label: &str) -> RunOutput {
@@ -407,7 +396,7 @@ fn write_run_outputs(
                 label: &sc.name,
                 trace: &out.trace,
             }],
-            &sketch_of(model),
+            &RobotSketch::of(model),
         )?;
         report::write_report(
             &dir.join("report.html"),
@@ -551,7 +540,7 @@ fn compare(args: &CompareArgs) -> Result<()> {
                 .collect(),
         ));
     }
-    let sketch = sketch_of(&base_model);
+    let sketch = RobotSketch::of(&base_model);
     for (group, variants) in groups {
         let dir = args.out.join(group);
         ensure_dir(&dir)?;

@@ -134,6 +134,20 @@ pub struct RobotSketch {
     pub rated_voltage_v: f64,
 }
 
+impl RobotSketch {
+    /// The sketch of `model`'s robot: its box, its hanging points and the
+    /// rated voltage.
+    pub fn of(model: &cprrm::sim::Model) -> Self {
+        let g = &model.dynamics.kin.geometry;
+        let ext = g.extent();
+        Self {
+            box_m: [ext.x, ext.y, ext.z],
+            anchors: g.hanging_points().iter().map(|a| [a.x, a.y, a.z]).collect(),
+            rated_voltage_v: model.rated_voltage_v,
+        }
+    }
+}
+
 /// Colour scale of a [`heatmap`].
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum HeatmapScale {

@@ -266,17 +266,6 @@ fn units_dict<'py>(py: Python<'py>, n: usize) -> PyResult<Bound<'py, PyDict>> {
     Ok(d)
 }
 
-/// The sketch of the robot for the figures (as the CLI draws it).
-fn sketch_of(model: &sim::Model) -> RobotSketch {
-    let g = &model.dynamics.kin.geometry;
-    let ext = g.extent();
-    RobotSketch {
-        box_m: [ext.x, ext.y, ext.z],
-        anchors: g.hanging_points().iter().map(|a| [a.x, a.y, a.z]).collect(),
-        rated_voltage_v: model.rated_voltage_v,
-    }
-}
-
 // ---------------------------------------------------------------------------
 // Results
 // ---------------------------------------------------------------------------
@@ -584,7 +573,7 @@ fn simulate(
         return Err(err);
     }
     Ok(PyRunResult {
-        sketch: sketch_of(&model),
+        sketch: RobotSketch::of(&model),
         label: sc.name.clone(),
         elapsed_s,
         controller_calls: py_ctrl.map_or(0, |c| c.calls.load(Ordering::Relaxed)),
