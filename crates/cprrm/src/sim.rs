@@ -522,9 +522,46 @@ pub struct Singularity {
     pub cond: f64,
 }
 
+/// The overall verdict of a run: `ok` (nothing to report), `warnings` (it
+/// ran, but a finding limits what its numbers mean: a clamped motor, a
+/// cable that pushed or went slack, a run stopped mid-path, ...) or `failed`
+/// (an error stopped it). The reasons are in [`Summary::verdict_reasons`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Verdict {
+    /// Completed, with no finding against it.
+    Ok,
+    /// Completed, with findings (see the reasons).
+    Warnings,
+    /// Stopped by an error.
+    Failed,
+}
+
+impl Verdict {
+    /// `ok`, `warnings` or `failed`.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Verdict::Ok => "ok",
+            Verdict::Warnings => "warnings",
+            Verdict::Failed => "failed",
+        }
+    }
+}
+
+impl std::fmt::Display for Verdict {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
 /// What a run found, in numbers. Serialized to `summary.json`.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Summary {
+    /// The overall verdict (see [`Verdict`]).
+    pub verdict: Verdict,
+    /// Why the verdict is not `ok`, one finding per entry, in words (empty
+    /// for `ok`).
+    pub verdict_reasons: Vec<String>,
     /// Formulation name.
     pub formulation: &'static str,
     /// Cable model name.
@@ -597,6 +634,68 @@ fn list(v: &[f64], f: impl Fn(f64) -> String) -> String {
 }
 
 impl Summary {
+    /// The verdict and its reasons, from the findings of this summary. Run
+    /// by [`run_observed`]; call it again after changing a finding.
+    pub fn judge(&mut self) {
+        let mut reasons = Vec::new();
+        if let Some(e) = &self.error {
+            reasons.push(format!("stopped at t = {:.4} s: {e}", self.t_reached_s));
+        }
+        if self.stopped_mid_path {
+            reasons.push(format!(
+                "the run ends at t = {:.3} s, before the reference motion ends at {:.3} s",
+                self.t_reached_s, self.motion_end_s
+            ));
+        }
+        for (i, t) in self.time_saturated_s.iter().enumerate() {
+            if *t > 0.0 {
+                reasons.push(format!("motor {} on the voltage clamp for {t:.3} s", i + 1));
+            }
+        }
+        if self.voltage_margin_v < 0.0 {
+            reasons.push(format!(
+                "the voltage exceeds the {} V rating by {:.3} V",
+                self.rated_voltage_v, -self.voltage_margin_v
+            ));
+        }
+        let what = if self.cable == "elastic" {
+            "slack"
+        } else {
+            "negative tension (the rigid model lets it push)"
+        };
+        for c in 1..=self.n_cables {
+            let ivs: Vec<&TensionInterval> = self
+                .tension_intervals
+                .iter()
+                .filter(|iv| iv.cable == c)
+                .collect();
+            if let Some(first) = ivs.first() {
+                let time: f64 = ivs.iter().map(|iv| iv.t_end_s - iv.t_start_s).sum();
+                reasons.push(format!(
+                    "cable {c}: {what} for {time:.3} s in {} interval{} (first from t = {:.3} s, min {:.4} N)",
+                    ivs.len(),
+                    if ivs.len() == 1 { "" } else { "s" },
+                    first.t_start_s,
+                    ivs.iter().map(|iv| iv.min_tension_n).fold(f64::INFINITY, f64::min)
+                ));
+            }
+        }
+        for g in &self.reference_gaps {
+            reasons.push(format!(
+                "winch {}: the reference holds at a layer junction from t = {:.3} s to {:.3} s",
+                g.winch, g.t_start_s, g.t_end_s
+            ));
+        }
+        self.verdict = if self.error.is_some() {
+            Verdict::Failed
+        } else if reasons.is_empty() {
+            Verdict::Ok
+        } else {
+            Verdict::Warnings
+        };
+        self.verdict_reasons = reasons;
+    }
+
     /// `, 4 cables in carrier coordinates` and the like; empty for the
     /// paper's 3-cable winch-angle plant, whose first line stays as it was.
     fn plant_note(&self) -> String {
@@ -759,11 +858,23 @@ impl std::fmt::Display for Summary {
             )?;
         }
         let st = &self.stats;
-        write!(
+        writeln!(
             f,
             "integrator: {} rhs evaluations, {} accepted and {} rejected steps, {} events",
             st.rhs_evals, st.accepted, st.rejected, st.events
-        )
+        )?;
+        write!(f, "verdict: {}", self.verdict.as_str().to_uppercase())?;
+        match self.verdict_reasons.as_slice() {
+            [] => Ok(()),
+            [one] => write!(f, ": {one}"),
+            many => {
+                write!(f, ", {} findings:", many.len())?;
+                for r in many {
+                    write!(f, "\n  - {r}")?;
+                }
+                Ok(())
+            }
+        }
     }
 }
 
@@ -2314,7 +2425,9 @@ pub fn run_observed(
         })
         .collect();
     let max_u_all = reducer.max_u.iter().copied().fold(0.0, f64::max);
-    let summary = Summary {
+    let mut summary = Summary {
+        verdict: Verdict::Ok,
+        verdict_reasons: Vec::new(),
         formulation: model.dynamics.formulation.as_str(),
         cable: model.cable.as_str(),
         plant: plant.as_str(),
@@ -2344,6 +2457,7 @@ pub fn run_observed(
         max_constraint_residual_m: reducer.max_residual,
         stats,
     };
+    summary.judge();
     RunOutput {
         trace: Trace::default(),
         summary,
