@@ -21,13 +21,13 @@ use std::time::Instant;
 
 use cprrm::control::{ControlContext, ControlOutput, Controller};
 use cprrm::scenario::Scenario;
-use cprrm::sim::{self, ColumnValues, Observer, RunOutput, Summary, Trace, TraceRecorder};
+use cprrm::sim::{self, Column, ColumnRecorder, ColumnValues, Observer, RunOutput, Summary, Trace};
 use cprrm::sweep::{Axis, Plan, METRIC_COLUMNS};
 use cprrm::tension::{self, Method, TensionLimits};
 use cprrm::workspace::{self as ws, FeasibilitySpec};
 use cprrm_plot::figures::{self, Format, RobotSketch, Run};
 use nalgebra::{DVector, Vector3};
-use numpy::{PyArray1, PyArray2};
+use numpy::{PyArray1, PyArray2, PyFixedUnicode, PyReadonlyArray1};
 use pyo3::create_exception;
 use pyo3::exceptions::{PyImportError, PyRuntimeError, PyTypeError, PyValueError};
 use pyo3::prelude::*;
@@ -223,38 +223,92 @@ fn to_py_json<'py>(py: Python<'py>, v: &impl serde::Serialize) -> PyResult<Bound
     py.import("json")?.call_method1("loads", (text,))
 }
 
-/// The trace as a dict of columns, named as in `trace.csv`: numpy float64
-/// arrays, and numpy str arrays for the regions.
-fn trace_dict<'py>(py: Python<'py>, trace: &Trace) -> PyResult<Bound<'py, PyDict>> {
-    let d = PyDict::new(py);
-    let np = py.import("numpy")?;
-    if trace.samples.is_empty() {
-        // Still every column, empty.
-        for (name, _) in Trace::column_names(0) {
-            d.set_item(name, PyArray1::<f64>::from_vec(py, Vec::new()))?;
-        }
-        return Ok(d);
+/// Characters of a region name in the trace's numpy str arrays (`smvar`,
+/// the longest).
+const REGION_CHARS: usize = 5;
+
+/// A region name as a numpy str element.
+fn region_char(name: &str) -> PyResult<PyFixedUnicode<REGION_CHARS>> {
+    let mut out = [0u32; REGION_CHARS];
+    if name.chars().count() > REGION_CHARS {
+        return Err(PyRuntimeError::new_err(format!(
+            "region name `{name}` is longer than {REGION_CHARS} characters"
+        )));
     }
-    for c in trace.columns() {
+    for (o, c) in out.iter_mut().zip(name.chars()) {
+        *o = c as u32;
+    }
+    Ok(PyFixedUnicode(out))
+}
+
+/// The trace as a dict of columns, named as in `trace.csv`: numpy float64
+/// arrays, and numpy str arrays for the regions. The arrays take the
+/// columns' memory over, without a copy.
+fn trace_dict(py: Python<'_>, columns: Vec<Column>) -> PyResult<Bound<'_, PyDict>> {
+    let d = PyDict::new(py);
+    for c in columns {
         match c.values {
             ColumnValues::Numbers(v) => d.set_item(c.name, PyArray1::from_vec(py, v))?,
             ColumnValues::Names(v) => {
-                // One fixed-width byte buffer, turned into a numpy str array
-                // in C (a list of Python str objects costs a millisecond
-                // per column).
-                let w = v.iter().map(|s| s.len()).max().unwrap_or(1).max(1);
-                let mut buf = vec![0u8; w * v.len()];
-                for (i, s) in v.iter().enumerate() {
-                    buf[i * w..i * w + s.len()].copy_from_slice(s.as_bytes());
+                // Few distinct names: convert each once.
+                let mut seen: Vec<(&'static str, PyFixedUnicode<REGION_CHARS>)> = Vec::new();
+                let mut out = Vec::with_capacity(v.len());
+                for s in v {
+                    let u = match seen.iter().find(|(n, _)| *n == s) {
+                        Some((_, u)) => *u,
+                        None => {
+                            let u = region_char(s)?;
+                            seen.push((s, u));
+                            u
+                        }
+                    };
+                    out.push(u);
                 }
-                let arr = np
-                    .call_method1("frombuffer", (PyBytes::new(py, &buf), format!("S{w}")))?
-                    .call_method1("astype", (format!("U{w}"),))?;
-                d.set_item(c.name, arr)?
+                d.set_item(c.name, PyArray1::from_vec(py, out))?
             }
         }
     }
     Ok(d)
+}
+
+/// The Rust trace of a trace dict made by [`trace_dict`] (as the user may
+/// have changed it: the arrays must keep their names, lengths and types).
+fn trace_of_dict(d: &Bound<'_, PyDict>, n: usize) -> PyResult<Trace> {
+    let mut columns = Vec::new();
+    for (name, unit) in Trace::column_names(n) {
+        let item = d.get_item(&name)?.ok_or_else(|| {
+            PyValueError::new_err(format!("the trace has no column `{name}` any more"))
+        })?;
+        let values = if name.starts_with("region") {
+            let a: PyReadonlyArray1<'_, PyFixedUnicode<REGION_CHARS>> =
+                item.extract().map_err(|_| {
+                    PyValueError::new_err(format!(
+                        "trace column `{name}` must stay a numpy array of dtype <U{REGION_CHARS}"
+                    ))
+                })?;
+            let names = a
+                .as_array()
+                .iter()
+                .map(|u| match u.to_string().as_str() {
+                    "con" => Ok("con"),
+                    "smvar" => Ok("smvar"),
+                    other => Err(PyValueError::new_err(format!(
+                        "trace column `{name}`: `{other}` is not con or smvar"
+                    ))),
+                })
+                .collect::<PyResult<Vec<&'static str>>>()?;
+            ColumnValues::Names(names)
+        } else {
+            let a: PyReadonlyArray1<'_, f64> = item.extract().map_err(|_| {
+                PyValueError::new_err(format!(
+                    "trace column `{name}` must stay a 1-D numpy float64 array"
+                ))
+            })?;
+            ColumnValues::Numbers(a.as_array().to_vec())
+        };
+        columns.push(Column { name, unit, values });
+    }
+    Trace::from_columns(&columns).map_err(|e| PyValueError::new_err(format!("the trace: {e}")))
 }
 
 /// Units of the trace columns, name -> unit.
@@ -274,7 +328,8 @@ fn units_dict<'py>(py: Python<'py>, n: usize) -> PyResult<Bound<'py, PyDict>> {
 /// figures.
 #[pyclass(name = "Result", module = "cprrm", frozen)]
 pub struct PyRunResult {
-    trace: Trace,
+    n_cables: usize,
+    n_samples: usize,
     summary: Summary,
     sketch: RobotSketch,
     label: String,
@@ -298,7 +353,7 @@ impl PyRunResult {
     /// `rad/s`, `V`, `A`, `N m`, `N`, `-`).
     #[getter]
     fn units<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        units_dict(py, self.trace.n_cables())
+        units_dict(py, self.n_cables)
     }
 
     /// The summary as a dict (the CLI's `summary.json`): tracking errors [m,
@@ -326,9 +381,11 @@ impl PyRunResult {
         self.controller_calls
     }
 
-    /// The trace as CSV text, byte for byte the CLI's `trace.csv`.
-    fn to_csv(&self) -> String {
-        cprrm_plot::output::trace_csv(&self.trace)
+    /// The trace as CSV text, byte for byte the CLI's `trace.csv` (from
+    /// `.trace` as it is now).
+    fn to_csv(&self, py: Python<'_>) -> PyResult<String> {
+        let trace = self.rust_trace(py)?;
+        Ok(cprrm_plot::output::trace_csv(&trace))
     }
 
     /// The trace as a pandas DataFrame (needs pandas).
@@ -347,11 +404,12 @@ impl PyRunResult {
     #[pyo3(signature = (format = "svg"))]
     fn figures<'py>(&self, py: Python<'py>, format: &str) -> PyResult<Bound<'py, PyDict>> {
         let fmt = Format::parse(format).map_err(value_error)?;
+        let trace = self.rust_trace(py)?;
         let figs = detached(py, || {
             figures::render_run_figures(
                 &[Run {
                     label: &self.label,
-                    trace: &self.trace,
+                    trace: &trace,
                 }],
                 &self.sketch,
                 fmt,
@@ -369,10 +427,17 @@ impl PyRunResult {
         format!(
             "cprrm.Result({:?}, {} samples to t = {} s, max |p_ref - p| = {:.4} mm)",
             self.label,
-            self.trace.samples.len(),
+            self.n_samples,
             self.summary.t_reached_s,
             self.summary.max_position_error_m * 1e3
         )
+    }
+}
+
+impl PyRunResult {
+    /// The Rust trace of `.trace` (for the CSV and the figures).
+    fn rust_trace(&self, py: Python<'_>) -> PyResult<Trace> {
+        trace_of_dict(self.trace_py.bind(py), self.n_cables)
     }
 }
 
@@ -546,21 +611,25 @@ fn simulate(
             Some(c)
         }
     };
-    let (out, elapsed_s) = {
+    let (out, columns, elapsed_s) = {
         let model = &model;
         let abort = abort.clone();
         detached(py, move || {
             let start = Instant::now();
-            let mut observer = (Watch { abort, samples: 0 }, TraceRecorder::default());
-            let mut out: RunOutput = sim::run_observed(model, None, &mut observer);
-            out.trace = std::mem::take(&mut observer.1.trace);
-            (out, start.elapsed().as_secs_f64())
+            // The trace recorded as columns, handed to numpy as they are.
+            let mut observer = (
+                Watch { abort, samples: 0 },
+                ColumnRecorder::for_model(model),
+            );
+            let out: RunOutput = sim::run_observed(model, None, &mut observer);
+            (out, observer.1, start.elapsed().as_secs_f64())
         })?
     };
     if let Some(e) = abort.take() {
         return Err(e);
     }
-    let trace_py = trace_dict(py, &out.trace)?;
+    let n_samples = columns.len();
+    let trace_py = trace_dict(py, columns.into_columns())?;
     let summary_py = to_py_json(py, &out.summary)?;
     if let Some(e) = &out.error {
         let err = SimulationError::new_err(format!(
@@ -577,7 +646,8 @@ fn simulate(
         label: sc.name.clone(),
         elapsed_s,
         controller_calls: py_ctrl.map_or(0, |c| c.calls.load(Ordering::Relaxed)),
-        trace: out.trace,
+        n_cables: model.n_cables(),
+        n_samples,
         summary: out.summary,
         trace_py: trace_py.unbind(),
         summary_py: summary_py.unbind(),

@@ -160,6 +160,21 @@ def test_trace_columns_units_summary_and_csv_helper():
     assert "run: completed" in r.summary_text()
 
 
+def test_the_csv_and_figures_follow_the_trace_dict():
+    r = cprrm.simulate(short(cprrm.Scenario.preset("paper")))
+    assert r.trace["region1"].dtype == np.dtype("<U5")
+    assert set(r.trace["region1"]) <= {"con", "smvar"}
+    # The arrays are the run's own memory, writable; the CSV is made from them.
+    r.trace["x"][0] = 0.125
+    assert r.to_csv().splitlines()[1].split(",")[1] == "0.125"
+    r.trace["T2"] = r.trace["T2"][:-1]
+    with pytest.raises(ValueError, match="column `T2` has 300 values"):
+        r.to_csv()
+    r.trace["T2"] = np.zeros(301, dtype=np.int64)
+    with pytest.raises(ValueError, match="`T2` must stay a 1-D numpy float64 array"):
+        r.figures()
+
+
 def test_to_pandas():
     pd = pytest.importorskip("pandas")
     r = cprrm.simulate(short(cprrm.Scenario.preset("paper")))

@@ -177,50 +177,211 @@ impl Trace {
 
     /// The trace as columns (struct of arrays), with names and units, in
     /// `trace.csv` order (see [`Trace::column_names`]). One pass over the
-    /// samples.
+    /// samples, through a [`ColumnRecorder`].
     pub fn columns(&self) -> Vec<Column> {
-        let n = self.n_cables();
-        let m = self.samples.len();
-        let names = Self::column_names(n);
-        let n_numbers = names.len() - n;
-        let mut cols: Vec<Vec<f64>> = (0..n_numbers).map(|_| Vec::with_capacity(m)).collect();
-        let mut regions: Vec<Vec<&'static str>> = (0..n).map(|_| Vec::with_capacity(m)).collect();
+        let mut rec = ColumnRecorder::with_capacity(self.samples.len());
         for s in &self.samples {
-            let mut it = cols.iter_mut();
-            let mut put = |v: f64| it.next().expect("one column per value").push(v);
-            put(s.t);
-            for v in s.p.iter().chain(&s.p_ref).chain(&s.v).chain(&s.v_ref) {
-                put(*v);
+            rec.push(s);
+        }
+        rec.into_columns()
+    }
+
+    /// The trace of `columns`, as [`Trace::columns`] gives them (the round
+    /// trip is exact): the names must be those of [`Trace::column_names`]
+    /// for some number of cables, in order, all of one length.
+    ///
+    /// # Errors
+    /// A message naming the first column that is missing, misnamed, of
+    /// another length or kind, or a region that is not `con`/`smvar`.
+    pub fn from_columns(columns: &[Column]) -> Result<Trace, String> {
+        let len = columns.len();
+        if len < 15 || (len - 15) % 15 != 0 {
+            return Err(format!("{len} columns: a trace has 15 + 15 n (n cables)"));
+        }
+        let n = (len - 15) / 15;
+        let names = Self::column_names(n);
+        let m = columns.first().map_or(0, |c| c.len());
+        let mut numbers: Vec<&[f64]> = Vec::with_capacity(len - n);
+        let mut regions: Vec<&[&'static str]> = Vec::with_capacity(n);
+        for (c, (name, _)) in columns.iter().zip(&names) {
+            if &c.name != name {
+                return Err(format!("column `{}` where `{name}` belongs", c.name));
             }
-            put(s.vc);
-            put(s.vc_ref);
-            for (_, _, field) in CABLE_FIELDS {
-                for v in field(s).iter() {
-                    put(*v);
-                }
+            if c.len() != m {
+                return Err(format!(
+                    "column `{name}` has {} values, `t` has {m}",
+                    c.len()
+                ));
             }
-            for (i, r) in s.region.iter().enumerate() {
-                regions[i].push(r.as_str());
+            match (&c.values, numbers.len() < len - n) {
+                (ColumnValues::Numbers(v), true) => numbers.push(v),
+                (ColumnValues::Names(v), false) => regions.push(v),
+                _ => return Err(format!("column `{name}` holds the wrong kind of values")),
             }
         }
-        let mut out: Vec<Column> = names
-            .iter()
-            .zip(cols)
-            .map(|((name, unit), v)| Column {
-                name: name.clone(),
-                unit,
-                values: ColumnValues::Numbers(v),
-            })
-            .collect();
-        for (i, v) in regions.into_iter().enumerate() {
-            let (name, unit) = &names[n_numbers + i];
-            out.push(Column {
-                name: name.clone(),
-                unit,
-                values: ColumnValues::Names(v),
+        let cable = |first: usize, k: usize| -> CableValues {
+            (0..n).map(|i| numbers[first + i][k]).collect()
+        };
+        let xyz = |first: usize, k: usize| [0, 1, 2].map(|a| numbers[first + a][k]);
+        let mut samples = Vec::with_capacity(m);
+        for k in 0..m {
+            let region = (0..n)
+                .map(|i| {
+                    [Region::Con, Region::Smvar]
+                        .into_iter()
+                        .find(|r| r.as_str() == regions[i][k])
+                        .ok_or_else(|| {
+                            format!(
+                                "column `region{}` row {k}: `{}` is not con or smvar",
+                                i + 1,
+                                regions[i][k]
+                            )
+                        })
+                })
+                .collect::<Result<_, _>>()?;
+            let c = |j: usize| cable(15 + j * n, k);
+            samples.push(Sample {
+                t: numbers[0][k],
+                p: xyz(1, k),
+                p_ref: xyz(4, k),
+                v: xyz(7, k),
+                v_ref: xyz(10, k),
+                vc: numbers[13][k],
+                vc_ref: numbers[14][k],
+                theta: c(0),
+                theta_ref: c(1),
+                omega: c(2),
+                omega_ref: c(3),
+                u: c(4),
+                i: c(5),
+                m: c(6),
+                m_ref: c(7),
+                tension: c(8),
+                r: c(9),
+                dr_dt: c(10),
+                lw: c(11),
+                dlw_dt: c(12),
+                gamma: c(13),
+                region,
             });
         }
-        out
+        Ok(Trace { samples })
+    }
+}
+
+impl Column {
+    /// Number of values.
+    pub fn len(&self) -> usize {
+        match &self.values {
+            ColumnValues::Numbers(v) => v.len(),
+            ColumnValues::Names(v) => v.len(),
+        }
+    }
+
+    /// Whether the column holds no values.
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+}
+
+/// Records the trace as columns (struct of arrays) while the run goes, in
+/// [`Trace::columns`]' order, without keeping the samples: for front ends
+/// that hand columns on (numpy arrays), with no conversion after the run.
+/// [`ColumnRecorder::into_columns`] gives them, named and with units.
+#[derive(Debug, Default)]
+pub struct ColumnRecorder {
+    /// Samples to reserve room for.
+    capacity: usize,
+    /// Cables of the recorded robot (set by the first sample).
+    n: usize,
+    /// The numeric columns, in order.
+    numbers: Vec<Vec<f64>>,
+    /// The region columns, one per cable.
+    regions: Vec<Vec<&'static str>>,
+}
+
+impl ColumnRecorder {
+    /// A recorder with room for `samples` samples.
+    pub fn with_capacity(samples: usize) -> Self {
+        Self {
+            capacity: samples,
+            ..Self::default()
+        }
+    }
+
+    /// A recorder with room for the samples a run of `model` records.
+    pub fn for_model(model: &Model) -> Self {
+        Self::with_capacity(trace_capacity(model).unwrap_or(0))
+    }
+
+    /// Samples recorded.
+    pub fn len(&self) -> usize {
+        self.numbers.first().map_or(0, Vec::len)
+    }
+
+    /// Whether no sample was recorded.
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// Append one sample.
+    pub fn push(&mut self, s: &Sample) {
+        if self.numbers.is_empty() {
+            self.n = s.tension.len();
+            let cap = self.capacity.max(1);
+            self.numbers = (0..15 + 14 * self.n)
+                .map(|_| Vec::with_capacity(cap))
+                .collect();
+            self.regions = (0..self.n).map(|_| Vec::with_capacity(cap)).collect();
+        }
+        debug_assert_eq!(s.tension.len(), self.n, "one robot per recorder");
+        let mut cols = self.numbers.iter_mut();
+        let mut put = |values: &[f64]| {
+            // `values` first: zip stops on it without taking a column.
+            for (v, c) in values.iter().zip(cols.by_ref()) {
+                c.push(*v);
+            }
+        };
+        put(&[s.t]);
+        for xyz in [&s.p, &s.p_ref, &s.v, &s.v_ref] {
+            put(xyz);
+        }
+        put(&[s.vc, s.vc_ref]);
+        for (_, _, field) in CABLE_FIELDS {
+            put(field(s));
+        }
+        for (col, r) in self.regions.iter_mut().zip(&s.region) {
+            col.push(r.as_str());
+        }
+    }
+
+    /// The columns, named and with units as in `trace.csv` (every column,
+    /// empty, for a robot of no cables if nothing was recorded).
+    pub fn into_columns(self) -> Vec<Column> {
+        let names = Trace::column_names(self.n);
+        let numbers = if self.numbers.is_empty() {
+            vec![Vec::new(); names.len()]
+        } else {
+            self.numbers
+        };
+        let values = numbers
+            .into_iter()
+            .map(ColumnValues::Numbers)
+            .chain(self.regions.into_iter().map(ColumnValues::Names));
+        names
+            .into_iter()
+            .zip(values)
+            .map(|((name, unit), values)| Column { name, unit, values })
+            .collect()
+    }
+}
+
+impl Observer for ColumnRecorder {
+    fn wants_samples(&self) -> bool {
+        true
+    }
+    fn sample(&mut self, sample: &Sample, _power: Option<&PowerBalance>) {
+        self.push(sample);
     }
 }
 
