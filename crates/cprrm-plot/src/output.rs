@@ -1,8 +1,13 @@
-//! Output helpers: atomic file writes and output directories.
+//! Output helpers: atomic file writes, output directories and their locks.
 //!
 //! Every figure and report goes through [`atomic_write`] (or
 //! [`atomic_write_with`]), so a reader never sees a half-written file and an
 //! interrupted run never leaves a truncated one under the final name.
+//!
+//! A run holds an [`OutDirLock`] on its output directory while it writes, so
+//! two runs into one directory cannot mix their files: the second refuses
+//! with a one-line error naming the lock. Taking the lock also removes the
+//! temporary files that killed runs left behind ([`remove_stale_temps`]).
 
 use cprrm::sim::Trace;
 use std::fs::{self, File, OpenOptions};
@@ -141,7 +146,261 @@ fn create_temp_beside(path: &Path, suffix: &str) -> Result<PathBuf> {
     ))
 }
 
-/// A fresh, empty directory under the system temp directory (tests only).
+/// Name of the lock file a run holds in its output directory.
+pub const LOCK_FILE: &str = ".cprrm.lock";
+/// Name of the short-lived lock that serialises taking over a stale
+/// [`LOCK_FILE`].
+const TAKEOVER_FILE: &str = ".cprrm.lock.takeover";
+
+/// The identity of a process as a lock records it: its PID and, on Linux,
+/// its start time (clock ticks since boot, field 22 of `/proc/PID/stat`), so
+/// that a PID reused by another process does not keep a stale lock alive.
+#[derive(Debug, Clone, PartialEq, Eq)]
+struct Holder {
+    pid: u32,
+    start: Option<u64>,
+}
+
+impl Holder {
+    fn me() -> Self {
+        let pid = std::process::id();
+        Self {
+            pid,
+            start: process_start(pid),
+        }
+    }
+
+    fn parse(text: &str) -> Option<Self> {
+        let mut it = text.split_whitespace();
+        let pid = it.next()?.parse().ok()?;
+        let start = it.next().and_then(|s| s.parse().ok());
+        Some(Self { pid, start })
+    }
+
+    fn line(&self) -> String {
+        match self.start {
+            Some(t) => format!("{} {t}\n", self.pid),
+            None => format!("{}\n", self.pid),
+        }
+    }
+
+    /// Whether the process that wrote this record still runs: `Some(false)`
+    /// only when that is known (Linux, `/proc`); `None` where it cannot be
+    /// told.
+    fn alive(&self) -> Option<bool> {
+        match pid_alive(self.pid) {
+            Some(true) => match (self.start, process_start(self.pid)) {
+                (Some(a), Some(b)) => Some(a == b),
+                _ => Some(true),
+            },
+            other => other,
+        }
+    }
+}
+
+/// Whether process `pid` exists: from `/proc/PID` where `/proc` is mounted
+/// (Linux); `None` elsewhere.
+pub fn pid_alive(pid: u32) -> Option<bool> {
+    if !Path::new("/proc/self").exists() {
+        return None;
+    }
+    Some(Path::new(&format!("/proc/{pid}")).exists())
+}
+
+/// Start time of process `pid` in clock ticks since boot (Linux).
+fn process_start(pid: u32) -> Option<u64> {
+    let stat = fs::read_to_string(format!("/proc/{pid}/stat")).ok()?;
+    // The command name (field 2) is in parentheses and may hold spaces.
+    let rest = &stat[stat.rfind(')')? + 1..];
+    rest.split_whitespace().nth(19)?.parse().ok()
+}
+
+/// An exclusive claim on an output directory, held for the length of a run
+/// and released when dropped: the file [`LOCK_FILE`], created with
+/// `create_new` and holding the run's PID.
+///
+/// A second run into the same directory refuses with a one-line error that
+/// names the lock file and its holder. A lock left by a run that was killed
+/// (its PID no longer runs, checked in `/proc` on Linux) is taken over;
+/// where liveness cannot be checked, the error says to remove the file.
+#[derive(Debug)]
+pub struct OutDirLock {
+    path: PathBuf,
+    holder: Holder,
+    removed_temps: usize,
+}
+
+impl OutDirLock {
+    /// Create `dir` if needed, lock it, and remove the temporary files of
+    /// dead runs in it ([`remove_stale_temps`]).
+    ///
+    /// # Errors
+    /// If the directory cannot be created, another live run holds it, or the
+    /// lock file cannot be written; the message names the lock file.
+    pub fn acquire(dir: &Path) -> Result<Self> {
+        ensure_dir(dir)?;
+        let base = if dir.as_os_str().is_empty() {
+            Path::new(".")
+        } else {
+            dir
+        };
+        let path = base.join(LOCK_FILE);
+        let me = Holder::me();
+        // A few rounds: a stale lock is taken over, then created anew.
+        for _ in 0..50 {
+            match create_with(&path, &me.line()) {
+                Ok(()) => {
+                    let removed_temps = remove_stale_temps(base).unwrap_or(0);
+                    return Ok(Self {
+                        path,
+                        holder: me,
+                        removed_temps,
+                    });
+                }
+                Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => {}
+                Err(e) => {
+                    return Err(e).with_context(|| {
+                        format!("cannot create the lock file {}", path.display())
+                    })
+                }
+            }
+            let text = fs::read_to_string(&path).unwrap_or_default();
+            let holder = Holder::parse(&text);
+            match holder.as_ref().map(Holder::alive) {
+                Some(Some(false)) => take_over(base, &path, &text)?,
+                Some(None) => {
+                    return Err(anyhow!(
+                        "output directory {} is locked by process {} ({}): remove the lock file if no cprrm run is writing there",
+                        base.display(),
+                        holder.map_or(0, |h| h.pid),
+                        path.display()
+                    ))
+                }
+                Some(Some(true)) => {
+                    return Err(anyhow!(
+                        "output directory {} is in use by another cprrm run (process {}, lock file {}): wait for it to finish or choose another output directory",
+                        base.display(),
+                        holder.map_or(0, |h| h.pid),
+                        path.display()
+                    ))
+                }
+                // Empty or unreadable: a run between create and write, or
+                // a lock from a crash during that instant. Wait a moment.
+                None => std::thread::sleep(std::time::Duration::from_millis(20)),
+            }
+        }
+        Err(anyhow!(
+            "cannot lock output directory {}: the lock file {} stays unreadable; remove it if no cprrm run is writing there",
+            base.display(),
+            path.display()
+        ))
+    }
+
+    /// Path of the lock file.
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+
+    /// How many stale temporary files taking the lock removed.
+    pub fn removed_temps(&self) -> usize {
+        self.removed_temps
+    }
+}
+
+impl Drop for OutDirLock {
+    fn drop(&mut self) {
+        // Remove only our own lock (best effort).
+        let ours = fs::read_to_string(&self.path)
+            .ok()
+            .and_then(|t| Holder::parse(&t))
+            .is_some_and(|h| h == self.holder);
+        if ours {
+            let _ = fs::remove_file(&self.path);
+        }
+    }
+}
+
+/// Create `path` with `create_new` and write `text` into it.
+fn create_with(path: &Path, text: &str) -> std::io::Result<()> {
+    let mut f = OpenOptions::new().write(true).create_new(true).open(path)?;
+    f.write_all(text.as_bytes())?;
+    f.flush()
+}
+
+/// Remove the stale lock at `path` (whose content was `seen`), serialised by
+/// a takeover lock so that two runs cannot both remove it and one of them
+/// then remove the other's fresh lock.
+fn take_over(dir: &Path, path: &Path, seen: &str) -> Result<()> {
+    let guard = dir.join(TAKEOVER_FILE);
+    let me = Holder::me();
+    match create_with(&guard, &me.line()) {
+        Ok(()) => {
+            // Under the takeover lock, the lock can only change by its owner
+            // (dead) or by a fresh `create_new` after a removal (ours).
+            if fs::read_to_string(path).ok().as_deref() == Some(seen) {
+                let _ = fs::remove_file(path);
+            }
+            let _ = fs::remove_file(&guard);
+            Ok(())
+        }
+        Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => {
+            let other = fs::read_to_string(&guard)
+                .ok()
+                .and_then(|t| Holder::parse(&t));
+            if other.and_then(|h| h.alive()) == Some(false) {
+                // A run killed within its takeover.
+                let _ = fs::remove_file(&guard);
+            } else {
+                std::thread::sleep(std::time::Duration::from_millis(10));
+            }
+            Ok(())
+        }
+        Err(e) => Err(e).with_context(|| format!("cannot create {}", guard.display())),
+    }
+}
+
+/// The PID in a temporary file name of [`atomic_write`]
+/// (`.NAME.tmp-PID-N[SUFFIX]`), if `name` is one.
+fn temp_pid(name: &str) -> Option<u32> {
+    if !name.starts_with('.') {
+        return None;
+    }
+    let rest = &name[name.rfind(".tmp-")? + ".tmp-".len()..];
+    let (pid, tail) = rest.split_once('-')?;
+    let n_len = tail.bytes().take_while(u8::is_ascii_digit).count();
+    if pid.is_empty() || !pid.bytes().all(|b| b.is_ascii_digit()) || n_len == 0 {
+        return None;
+    }
+    pid.parse().ok()
+}
+
+/// Remove the temporary files (`.NAME.tmp-PID-N...`) that runs killed
+/// mid-write left in `dir`: those whose PID no longer runs, checked in
+/// `/proc` (Linux; elsewhere nothing is removed). Files of this process
+/// are removed too: call this before the run writes, under its
+/// [`OutDirLock`]. Returns how many were removed.
+///
+/// # Errors
+/// If `dir` cannot be listed.
+pub fn remove_stale_temps(dir: &Path) -> Result<usize> {
+    let me = std::process::id();
+    let mut removed = 0;
+    let entries =
+        fs::read_dir(dir).with_context(|| format!("cannot list directory {}", dir.display()))?;
+    for entry in entries.flatten() {
+        let name = entry.file_name();
+        let Some(pid) = name.to_str().and_then(temp_pid) else {
+            continue;
+        };
+        let stale = pid == me || pid_alive(pid) == Some(false);
+        let is_file = entry.file_type().is_ok_and(|t| t.is_file());
+        if stale && is_file && fs::remove_file(entry.path()).is_ok() {
+            removed += 1;
+        }
+    }
+    Ok(removed)
+}
+
 /// The exact column order of trace.csv.
 pub const TRACE_HEADER: &str = "t,x,y,z,x_ref,y_ref,z_ref,vx,vy,vz,vx_ref,vy_ref,vz_ref,vc,vc_ref,\
 theta1,theta2,theta3,theta1_ref,theta2_ref,theta3_ref,\
@@ -285,6 +544,70 @@ mod tests {
         fs::write(&file, b"").unwrap();
         let msg = format!("{:#}", ensure_dir(&file).unwrap_err());
         assert!(msg.contains(&file.display().to_string()), "{msg}");
+        fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn temp_names_are_recognised() {
+        assert_eq!(temp_pid(".trace.csv.tmp-123-4"), Some(123));
+        assert_eq!(temp_pid(".fig03_speed.png.tmp-77-0.png"), Some(77));
+        assert_eq!(temp_pid("trace.csv.tmp-123-4"), None);
+        assert_eq!(temp_pid(".a.tmp-x-4"), None);
+        assert_eq!(temp_pid(".a.tmp-12-"), None);
+        assert_eq!(temp_pid(".cprrm.lock"), None);
+    }
+
+    /// A PID that does not run: above the kernel's `pid_max` (at most 2^22).
+    const DEAD_PID: u32 = 4_194_999;
+
+    #[test]
+    fn stale_temps_of_dead_runs_are_removed_and_live_ones_kept() {
+        let dir = scratch_dir("stale");
+        // Precondition: liveness can be told here, and DEAD_PID is dead.
+        assert_eq!(pid_alive(DEAD_PID), Some(false), "needs /proc");
+        let dead = format!(".trace.csv.tmp-{DEAD_PID}-3");
+        let dead_png = format!(".fig05_theta.png.tmp-{DEAD_PID}-9.png");
+        // PID 1 runs (init); its file is not ours to remove.
+        let live = ".summary.json.tmp-1-0".to_string();
+        for n in [&dead, &dead_png, &live] {
+            fs::write(dir.join(n), vec![0u8; 1000]).unwrap();
+        }
+        fs::write(dir.join("trace.csv"), b"t\n").unwrap();
+        assert_eq!(remove_stale_temps(&dir).unwrap(), 2);
+        assert_eq!(entries(&dir), vec![live, "trace.csv".to_string()]);
+        fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn lock_refuses_a_live_holder_takes_over_a_dead_one_and_is_released() {
+        let dir = scratch_dir("lock");
+        fs::write(dir.join(format!(".x.tmp-{DEAD_PID}-0")), b"left by kill -9").unwrap();
+        {
+            let lock = OutDirLock::acquire(&dir).unwrap();
+            assert_eq!(lock.removed_temps(), 1);
+            let text = fs::read_to_string(lock.path()).unwrap();
+            assert!(text.starts_with(&format!("{} ", std::process::id())), "{text}");
+            // A second claim (as a second run would) is refused in one line.
+            let err = format!("{:#}", OutDirLock::acquire(&dir).unwrap_err());
+            assert!(err.contains(LOCK_FILE) && err.contains("in use"), "{err}");
+            assert!(!err.contains('\n'), "{err}");
+        }
+        assert_eq!(entries(&dir), Vec::<String>::new(), "lock released");
+        // A lock of a dead process (kill -9) is taken over.
+        fs::write(dir.join(LOCK_FILE), format!("{DEAD_PID} 12345\n")).unwrap();
+        let lock = OutDirLock::acquire(&dir).unwrap();
+        let text = fs::read_to_string(lock.path()).unwrap();
+        assert!(text.starts_with(&format!("{} ", std::process::id())), "{text}");
+        // A live PID with another start time is a reused PID: stale too.
+        drop(lock);
+        fs::write(dir.join(LOCK_FILE), "1 0\n").unwrap();
+        let init_start = process_start(1);
+        if init_start.is_some_and(|t| t != 0) {
+            drop(OutDirLock::acquire(&dir).unwrap());
+        }
+        // PID 1 as recorded (no start time): live, refused.
+        fs::write(dir.join(LOCK_FILE), "1\n").unwrap();
+        assert!(OutDirLock::acquire(&dir).is_err());
         fs::remove_dir_all(&dir).unwrap();
     }
 }
