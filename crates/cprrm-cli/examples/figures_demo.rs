@@ -136,21 +136,23 @@ fn main() -> Result<()> {
         HeatmapScale::Diverging,
     )?;
 
-    let summary = serde_json::json!({
-        "samples": trace.samples.len(),
-        "max_position_error_m": 0.00131,
-        "min_tension_n": -9.2,
-        "voltage": {"max_abs_v": 4.1, "rated_v": 12.0},
-    });
-    let toml = "# synthetic demo, not a scenario\nname = \"demo <synthetic>\"\n";
+    // The report of a real run (the paper's case): verdict, key numbers,
+    // timelines; with the synthetic figures.
+    let model = cprrm::scenario::Scenario::paper().build()?;
+    let run = cprrm::sim::run(&model);
+    let toml = "# synthetic figures, the paper's summary\nname = \"demo <synthetic>\"\n";
+    let words = run.summary.to_string();
     let started = Instant::now();
     report::write_report(
         &out.join("report.html"),
-        "Synthetic run",
-        toml,
-        "A synthetic trace from analytic functions, to check the figures.",
-        &summary,
-        &figs,
+        &report::RunReport {
+            title: "Synthetic run",
+            summary: &run.summary,
+            summary_text: &words,
+            figures: &figs,
+            scenario_toml: toml,
+            paper_case: true,
+        },
     )?;
     let sweep_figs = vec![line, map_seq, map_div];
     report::write_page(

@@ -8,7 +8,7 @@ use clap::{Args, Parser, Subcommand};
 use cprrm::scenario::{format_number, ControllerKind, Scenario};
 use cprrm::sim::{self, RunOutput, Trace};
 use cprrm_cli::figures::{self, RobotSketch, Run};
-use cprrm_cli::output::{atomic_write, emit, ensure_dir, trace_csv};
+use cprrm_cli::output::{atomic_write, emit, trace_csv, OutDirLock};
 use cprrm_cli::{commands, report};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -302,11 +302,15 @@ fn run_with_bar(model: &sim::Model, label: &str) -> RunOutput {
 fn simulate(args: &SimulateArgs) -> Result<()> {
     let (sc, text) = args.scenario.load()?;
     let model = sc.build()?;
-    ensure_dir(&args.out)?;
+    // Held until the outputs are written: a second run into the same
+    // directory refuses, so that no file set mixes two runs. Taking it also
+    // removes the temporary files of killed runs.
+    let lock = OutDirLock::acquire(&args.out)?;
     let out = run_with_bar(&model, &sc.name);
     // Every 10 ms (or the output interval, if longer): `cprrm check` resolves
     // the stretches finer.
     let checked = reference_check(&sc, &model, model.dt_out_s.max(0.01))?;
+    let words = format!("{}\n{checked}\n", out.summary);
     write_run_outputs(
         &args.out,
         &sc,
@@ -315,13 +319,11 @@ fn simulate(args: &SimulateArgs) -> Result<()> {
         &out,
         &checked,
         !args.no_figures,
+        &words,
     )?;
+    drop(lock);
     if !args.quiet {
-        emit(&format!(
-            "{}\n{checked}\nwrote {}\n",
-            out.summary,
-            args.out.display()
-        ))?;
+        emit(&format!("{words}wrote {}\n", args.out.display()))?;
     }
     if let Some(e) = &out.error {
         bail!(
@@ -372,7 +374,23 @@ fn check(args: &CheckArgs) -> Result<()> {
     Ok(())
 }
 
-/// Write trace.csv, summary.json, the figures and report.html of one run.
+/// Whether `sc` is the paper's case study: its robot, drums and reference
+/// (the formulation, cable model, controller and output may differ), so
+/// that its region timeline can be set against the paper's Section 4.
+fn is_paper_case(sc: &Scenario) -> bool {
+    let p = Scenario::paper();
+    sc.robot == p.robot
+        && sc.workspace == p.workspace
+        && sc.cable == p.cable
+        && sc.winch == p.winch
+        && sc.carrier == p.carrier
+        && sc.trajectory == p.trajectory
+}
+
+/// Write trace.csv, summary.json, the figures and report.html of one run
+/// (`words`: the summary as printed, for the report).
+// One call site; the arguments are the run's parts, named.
+#[allow(clippy::too_many_arguments)]
 fn write_run_outputs(
     dir: &Path,
     sc: &Scenario,
@@ -381,6 +399,7 @@ fn write_run_outputs(
     out: &RunOutput,
     checked: &cprrm::check::CheckReport,
     with_figures: bool,
+    words: &str,
 ) -> Result<()> {
     atomic_write(&dir.join("trace.csv"), trace_csv(&out.trace).as_bytes())?;
     let mut json = serde_json::to_value(&out.summary)?;
@@ -400,11 +419,14 @@ fn write_run_outputs(
         )?;
         report::write_report(
             &dir.join("report.html"),
-            &format!("cprrm: {}", sc.name),
-            scenario_text,
-            &out.summary.to_string(),
-            &json,
-            &figs,
+            &report::RunReport {
+                title: &format!("cprrm: {}", sc.name),
+                summary: &out.summary,
+                summary_text: words,
+                figures: &figs,
+                scenario_toml: scenario_text,
+                paper_case: is_paper_case(sc),
+            },
         )?;
     }
     Ok(())
@@ -543,7 +565,7 @@ fn compare(args: &CompareArgs) -> Result<()> {
     let sketch = RobotSketch::of(&base_model);
     for (group, variants) in groups {
         let dir = args.out.join(group);
-        ensure_dir(&dir)?;
+        let _lock = OutDirLock::acquire(&dir)?;
         let mut outs = Vec::new();
         for v in &variants {
             let mut sc = base.clone();

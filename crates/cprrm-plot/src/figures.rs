@@ -15,7 +15,7 @@
 //! samples break a line instead of being drawn.
 
 use std::path::{Path, PathBuf};
-use std::sync::Once;
+use std::sync::{Arc, Once, OnceLock};
 
 use anyhow::{anyhow, bail, Context, Result};
 use cprrm::sim::{Sample, Trace};
@@ -28,7 +28,7 @@ use plotters::style::text_anchor::{HPos, Pos, VPos};
 use plotters::style::{register_font, FontStyle};
 use rayon::prelude::*;
 
-use crate::output::{atomic_write, atomic_write_with, ensure_dir};
+use crate::output::{atomic_write, ensure_dir};
 
 /// Largest number of points drawn per line series; longer series are
 /// decimated to the minimum and maximum of each bucket.
@@ -96,8 +96,10 @@ pub struct Run<'a> {
     pub trace: &'a Trace,
 }
 
-/// A written figure: its SVG and PNG files.
-#[derive(Debug, Clone, PartialEq, Eq)]
+/// A written figure: its SVG and PNG files, and the PNG's bytes as written
+/// (so that a report embeds the picture of this run, never a file another
+/// run may have replaced since).
+#[derive(Clone, PartialEq, Eq)]
 pub struct Figure {
     /// Figure number (the paper's numbering for figures 3-16; `None` for
     /// sweep plots and maps).
@@ -110,9 +112,29 @@ pub struct Figure {
     pub svg: PathBuf,
     /// Path of the PNG file.
     pub png: PathBuf,
+    /// The PNG image written to [`Figure::png`].
+    png_data: Arc<[u8]>,
+}
+
+impl std::fmt::Debug for Figure {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Figure")
+            .field("number", &self.number)
+            .field("stem", &self.stem)
+            .field("title", &self.title)
+            .field("svg", &self.svg)
+            .field("png", &self.png)
+            .field("png_bytes", &self.png_data.len())
+            .finish()
+    }
 }
 
 impl Figure {
+    /// The PNG image as it was written to [`Figure::png`] (from memory).
+    pub fn png_bytes(&self) -> &[u8] {
+        &self.png_data
+    }
+
     /// Caption: `Figure 3. Title`, or the bare title without a number.
     pub fn caption(&self) -> String {
         match self.number {
@@ -130,20 +152,49 @@ pub struct RobotSketch {
     pub box_m: [f64; 3],
     /// Hanging points (guide pulleys) [m].
     pub anchors: Vec<[f64; 3]>,
+    /// The cables, in order (cable `i` is index `i - 1`): each drawn from
+    /// its anchor to the carrier, and on to its ring end for a ring route.
+    pub cables: Vec<SketchCable>,
     /// Rated motor voltage [V] (paper: 12), drawn as `+-` rules in figure 4.
     pub rated_voltage_v: f64,
+    /// Whether the cables are elastic (unilateral): the tension figure then
+    /// shades the slack intervals (`T <= 0`) of each cable; for rigid
+    /// cables, the intervals of negative tension.
+    pub elastic: bool,
+}
+
+/// One cable of a [`RobotSketch`]: its route.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SketchCable {
+    /// Frame anchor (guide pulley) where the cable leaves the frame [m].
+    pub anchor_m: [f64; 3],
+    /// For a ring route (cable 1 of the paper's CPRRM): the second anchor
+    /// where the cable ends after the ring on the carrier [m].
+    pub ring_end_m: Option<[f64; 3]>,
+    /// Attachment on the carrier, as an offset from the carrier point [m].
+    pub attachment_m: [f64; 3],
 }
 
 impl RobotSketch {
-    /// The sketch of `model`'s robot: its box, its hanging points and the
-    /// rated voltage.
+    /// The sketch of `model`'s robot: its box, hanging points, cable routes,
+    /// rated voltage and cable model.
     pub fn of(model: &cprrm::sim::Model) -> Self {
         let g = &model.dynamics.kin.geometry;
         let ext = g.extent();
         Self {
             box_m: [ext.x, ext.y, ext.z],
             anchors: g.hanging_points().iter().map(|a| [a.x, a.y, a.z]).collect(),
+            cables: g
+                .routes()
+                .iter()
+                .map(|r| SketchCable {
+                    anchor_m: [r.anchor_m.x, r.anchor_m.y, r.anchor_m.z],
+                    ring_end_m: r.ring_end_m.map(|e| [e.x, e.y, e.z]),
+                    attachment_m: [r.attachment_m.x, r.attachment_m.y, r.attachment_m.z],
+                })
+                .collect(),
             rated_voltage_v: model.rated_voltage_v,
+            elastic: matches!(model.cable, cprrm::dynamics::CableModel::Elastic(_)),
         }
     }
 }
@@ -213,10 +264,14 @@ struct PanelChart {
 struct RobotChart {
     box_m: [f64; 3],
     anchors: Vec<[f64; 3]>,
+    cables: Vec<SketchCable>,
     reference: Vec<[f64; 3]>,
     real: Vec<(String, RGBColor, Vec<[f64; 3]>)>,
     start: [f64; 3],
+    /// The reached end (the first run's last position).
     end: [f64; 3],
+    /// The target: the reference's last position.
+    target: [f64; 3],
 }
 
 /// A colour map over a grid.
@@ -759,7 +814,7 @@ fn run_jobs(runs: &[Run], sketch: &RobotSketch) -> Result<Vec<Job>> {
                 number: Some(17),
                 stem: "fig17_tension".into(),
                 title: format!("Cable tensions {}", cables("T")),
-                chart: panels(tension_panels(runs)),
+                chart: panels(tension_panels(runs, sketch.elastic)),
             });
         }
         jobs.push(Job {
@@ -769,10 +824,17 @@ fn run_jobs(runs: &[Run], sketch: &RobotSketch) -> Result<Vec<Job>> {
             chart: panels(quantity_panels(&q, runs)),
         });
     }
+    for job in &mut jobs {
+        if let Chart::Panels(c) = &mut job.chart {
+            for p in &mut c.panels {
+                references_on_top(&mut p.lines);
+            }
+        }
+    }
     jobs.push(Job {
         number: Some(19),
         stem: "fig19_robot".into(),
-        title: "The robot: workspace box, hanging points and carrier path".into(),
+        title: "The robot: workspace box, cables and carrier path".into(),
         chart: Chart::Robot(robot_chart(runs, sketch)),
     });
     Ok(jobs)
@@ -830,10 +892,11 @@ fn run_color(k: usize) -> RGBColor {
     RUN_COLORS[k % RUN_COLORS.len()]
 }
 
-/// A darker shade of `c` for reference lines next to their real signal.
-fn darker(c: RGBColor) -> RGBColor {
-    let f = |v: u8| (f64::from(v) * 0.55).round() as u8;
-    RGBColor(f(c.0), f(c.1), f(c.2))
+/// Reorder `lines` so that the dashed references come after (are drawn on
+/// top of) every real line, keeping the order within each group: a real
+/// line drawn later would hide the reference of an earlier component.
+fn references_on_top(lines: &mut [Line]) {
+    lines.sort_by_key(|l| l.dashed);
 }
 
 fn speed_panel(runs: &[Run]) -> Panel {
@@ -856,14 +919,9 @@ fn speed_panel(runs: &[Run]) -> Panel {
             runs.len(),
         ));
     }
-    let ref_color = if single {
-        darker(run_color(0))
-    } else {
-        REFERENCE_COLOR
-    };
     panel.lines.push(reference_line(
         "vc reference".into(),
-        ref_color,
+        REFERENCE_COLOR,
         trace_line(runs[0].trace, |s| s.vc_ref),
     ));
     panel
@@ -922,26 +980,43 @@ fn voltage_panels(runs: &[Run], rated: f64) -> Vec<Panel> {
     }
 }
 
-fn tension_panels(runs: &[Run]) -> Vec<Panel> {
+/// The tension panels. Rigid cables: intervals of negative tension shaded
+/// red. Elastic cables: each cable's slack intervals (`T <= 0`, the cable
+/// cannot pull) shaded in its colour.
+fn tension_panels(runs: &[Run], elastic: bool) -> Vec<Panel> {
     let zero = || Rule {
         label: Some("T = 0".into()),
         y: 0.0,
         color: BLACK,
         dashed: false,
     };
+    let slack = |s: &Sample, w: usize| s.tension[w] <= 0.0;
     if runs.len() == 1 {
         let trace = runs[0].trace;
         let mut panel = Panel {
             y_label: "T [N]".into(),
             ..Panel::default()
         };
-        let negative = intervals(trace, |s| s.tension.iter().any(|&t| t < 0.0));
-        if !negative.is_empty() {
-            panel.bands.push(Band {
-                label: "T < 0 (a cable would push)".into(),
-                color: NEGATIVE_COLOR,
-                intervals: negative,
-            });
+        if elastic {
+            for w in 0..trace.n_cables() {
+                let iv = intervals(trace, |s| slack(s, w));
+                if !iv.is_empty() {
+                    panel.bands.push(Band {
+                        label: format!("cable {} slack (T{} = 0)", w + 1, w + 1),
+                        color: winch_color(w),
+                        intervals: iv,
+                    });
+                }
+            }
+        } else {
+            let negative = intervals(trace, |s| s.tension.iter().any(|&t| t < 0.0));
+            if !negative.is_empty() {
+                panel.bands.push(Band {
+                    label: "T < 0 (a cable would push)".into(),
+                    color: NEGATIVE_COLOR,
+                    intervals: negative,
+                });
+            }
         }
         for w in 0..trace.n_cables() {
             panel.lines.push(real_line(
@@ -959,15 +1034,25 @@ fn tension_panels(runs: &[Run]) -> Vec<Panel> {
                     y_label: format!("T{} [N]", w + 1),
                     ..Panel::default()
                 };
-                let negative: Vec<(f64, f64)> = runs
+                let bad: Vec<(f64, f64)> = runs
                     .iter()
-                    .flat_map(|r| intervals(r.trace, |s| s.tension[w] < 0.0))
+                    .flat_map(|r| {
+                        if elastic {
+                            intervals(r.trace, |s| slack(s, w))
+                        } else {
+                            intervals(r.trace, |s| s.tension[w] < 0.0)
+                        }
+                    })
                     .collect();
-                if !negative.is_empty() {
+                if !bad.is_empty() {
                     panel.bands.push(Band {
-                        label: format!("T{} < 0 in some run", w + 1),
+                        label: if elastic {
+                            format!("cable {} slack in some run", w + 1)
+                        } else {
+                            format!("T{} < 0 in some run", w + 1)
+                        },
                         color: NEGATIVE_COLOR,
-                        intervals: negative,
+                        intervals: bad,
                     });
                 }
                 for (k, run) in runs.iter().enumerate() {
@@ -1041,11 +1126,9 @@ fn quantity_panels(q: &Quantity, runs: &[Run]) -> Vec<Panel> {
             lines.push(run_line(label, color, real, k, runs.len()));
         }
         if let Some(reference) = q.reference {
-            let color = if single && !stacked {
-                darker(color_of(w))
-            } else {
-                REFERENCE_COLOR
-            };
+            // One contrasting colour for every reference, drawn dashed on
+            // top of its real line (see `references_on_top`).
+            let color = REFERENCE_COLOR;
             lines.push(reference_line(
                 format!("{} reference", names[w]),
                 color,
@@ -1107,10 +1190,14 @@ fn robot_chart(runs: &[Run], sketch: &RobotSketch) -> RobotChart {
     let real_first = path(first, |s| s.p);
     let start = real_first.first().copied().unwrap_or([f64::NAN; 3]);
     let end = real_first.last().copied().unwrap_or([f64::NAN; 3]);
+    let reference = path(first, |s| s.p_ref);
+    let target = reference.last().copied().unwrap_or([f64::NAN; 3]);
     RobotChart {
         box_m: sketch.box_m,
         anchors: sketch.anchors.clone(),
-        reference: path(first, |s| s.p_ref),
+        cables: sketch.cables.clone(),
+        target,
+        reference,
         real: runs
             .iter()
             .enumerate()
@@ -1362,33 +1449,22 @@ fn drawing_error<E: std::error::Error + Send + Sync>(e: DrawingAreaErrorKind<E>)
     anyhow!("drawing failed: {e}")
 }
 
-/// Render a job to `<stem>.svg` and `<stem>.png` in `dir`.
+/// Render a job to `<stem>.svg` and `<stem>.png` in `dir`; the figure keeps
+/// the PNG bytes it wrote.
 fn write_job(dir: &Path, job: &Job) -> Result<Figure> {
-    let size = job.size();
     let svg_path = dir.join(format!("{}.svg", job.stem));
     let png_path = dir.join(format!("{}.png", job.stem));
-    let mut svg = String::new();
-    {
-        let root = SVGBackend::with_string(&mut svg, size).into_drawing_area();
-        draw_job(&root, job, Strokes::Vector).map_err(drawing_error)?;
-        root.present().map_err(drawing_error)?;
-    }
+    let svg = render_svg(job)?;
     atomic_write(&svg_path, svg.as_bytes()).with_context(|| format!("figure {}", job.stem))?;
-    // The bitmap encoder picks the format from the file extension, so the
-    // temporary file ends in `.png`.
-    atomic_write_with(&png_path, ".png", |tmp| {
-        let root = BitMapBackend::new(tmp, size).into_drawing_area();
-        draw_job(&root, job, Strokes::Brush).map_err(drawing_error)?;
-        root.present().map_err(drawing_error)?;
-        Ok(())
-    })
-    .with_context(|| format!("figure {}", job.stem))?;
+    let png = render_png(job)?;
+    atomic_write(&png_path, &png).with_context(|| format!("figure {}", job.stem))?;
     Ok(Figure {
         number: job.number,
         stem: job.stem.clone(),
         title: job.title.clone(),
         svg: svg_path,
         png: png_path,
+        png_data: png.into(),
     })
 }
 
@@ -1409,7 +1485,7 @@ fn render_png(job: &Job) -> Result<Vec<u8>> {
     let (w, h) = job.size();
     let mut rgb = vec![0u8; w as usize * h as usize * 3];
     {
-        let root = BitMapBackend::with_buffer(&mut rgb, (w, h)).into_drawing_area();
+        let root = GlyphFix(BitMapBackend::with_buffer(&mut rgb, (w, h))).into_drawing_area();
         draw_job(&root, job, Strokes::Brush).map_err(drawing_error)?;
         root.present().map_err(drawing_error)?;
     }
@@ -1419,6 +1495,192 @@ fn render_png(job: &Job) -> Result<Vec<u8>> {
         .with_context(|| format!("figure {}: PNG encoding", job.stem))?;
     Ok(png)
 }
+
+/// The bitmap backend with text drawn by ab_glyph directly.
+///
+/// plotters 0.3.7 (`style/font/ab_glyph.rs`) places each glyph's coverage
+/// at the pen position and drops the glyph's left side bearing
+/// (`px_bounds().min.x`), so glyphs with a wide bearing sit too far left and
+/// leave a gap after them: "0.0182" reads "0.01 82", "Figure 12" reads
+/// "Figure 1 2". This wrapper draws each glyph at its pen position plus its
+/// bearing, at sub-pixel positions, with kerning, and otherwise keeps
+/// plotters' layout (the same anchor and vertical placement), so that text
+/// boxes and label areas are unchanged. Everything else goes to the inner
+/// backend.
+struct GlyphFix<B>(B);
+
+/// The bundled fonts, parsed once: regular and bold.
+fn glyph_fonts() -> &'static (ab_glyph::FontRef<'static>, ab_glyph::FontRef<'static>) {
+    static FONTS: OnceLock<(ab_glyph::FontRef<'static>, ab_glyph::FontRef<'static>)> =
+        OnceLock::new();
+    FONTS.get_or_init(|| {
+        // The bundled files are valid fonts (checked by `register_fonts`
+        // and the tests); a failure is a build error.
+        let regular = ab_glyph::FontRef::try_from_slice(FONT_REGULAR)
+            .expect("bundled DejaVu Sans font is invalid");
+        let bold = ab_glyph::FontRef::try_from_slice(FONT_BOLD)
+            .expect("bundled DejaVu Sans Bold font is invalid");
+        (regular, bold)
+    })
+}
+
+/// Coverage of the glyphs of `text` at `size` px: `(x, y, coverage)` with
+/// `x` from the start of the text box and `y` as plotters places it
+/// (the glyph's top at `size / 2 + bounds.min.y`).
+fn glyph_coverage(
+    font: &ab_glyph::FontRef<'static>,
+    size: f32,
+    text: &str,
+    mut put: impl FnMut(i32, i32, f32),
+) {
+    use ab_glyph::{Font as _, ScaleFont as _};
+    let font = font.as_scaled(size);
+    let mut pen = 0f32;
+    let mut prev = None;
+    for c in text.chars() {
+        let id = font.glyph_id(c);
+        if let Some(p) = prev {
+            pen += font.kern(p, id);
+        }
+        prev = Some(id);
+        let glyph = id.with_scale_and_position(size, ab_glyph::point(pen, 0.0));
+        if let Some(outline) = font.outline_glyph(glyph) {
+            let b = outline.px_bounds();
+            let (x0, y0) = (b.min.x as i32, (size / 2.0 + b.min.y) as i32);
+            outline.draw(|x, y, a| put(x0 + x as i32, y0 + y as i32, a));
+        }
+        pen += font.h_advance(id);
+    }
+}
+
+impl<B: DrawingBackend> DrawingBackend for GlyphFix<B> {
+    type ErrorType = B::ErrorType;
+
+    fn get_size(&self) -> (u32, u32) {
+        self.0.get_size()
+    }
+    fn ensure_prepared(&mut self) -> Result<(), BackendError<B::ErrorType>> {
+        self.0.ensure_prepared()
+    }
+    fn present(&mut self) -> Result<(), BackendError<B::ErrorType>> {
+        self.0.present()
+    }
+    fn draw_pixel(
+        &mut self,
+        point: plotters_backend::BackendCoord,
+        color: plotters_backend::BackendColor,
+    ) -> Result<(), BackendError<B::ErrorType>> {
+        self.0.draw_pixel(point, color)
+    }
+    fn draw_line<S: plotters_backend::BackendStyle>(
+        &mut self,
+        from: plotters_backend::BackendCoord,
+        to: plotters_backend::BackendCoord,
+        style: &S,
+    ) -> Result<(), BackendError<B::ErrorType>> {
+        self.0.draw_line(from, to, style)
+    }
+    fn draw_rect<S: plotters_backend::BackendStyle>(
+        &mut self,
+        upper_left: plotters_backend::BackendCoord,
+        bottom_right: plotters_backend::BackendCoord,
+        style: &S,
+        fill: bool,
+    ) -> Result<(), BackendError<B::ErrorType>> {
+        self.0.draw_rect(upper_left, bottom_right, style, fill)
+    }
+    fn draw_path<S: plotters_backend::BackendStyle, I: IntoIterator<Item = (i32, i32)>>(
+        &mut self,
+        path: I,
+        style: &S,
+    ) -> Result<(), BackendError<B::ErrorType>> {
+        self.0.draw_path(path, style)
+    }
+    fn draw_circle<S: plotters_backend::BackendStyle>(
+        &mut self,
+        center: plotters_backend::BackendCoord,
+        radius: u32,
+        style: &S,
+        fill: bool,
+    ) -> Result<(), BackendError<B::ErrorType>> {
+        self.0.draw_circle(center, radius, style, fill)
+    }
+    fn fill_polygon<S: plotters_backend::BackendStyle, I: IntoIterator<Item = (i32, i32)>>(
+        &mut self,
+        vert: I,
+        style: &S,
+    ) -> Result<(), BackendError<B::ErrorType>> {
+        self.0.fill_polygon(vert, style)
+    }
+    fn blit_bitmap(
+        &mut self,
+        pos: plotters_backend::BackendCoord,
+        size: (u32, u32),
+        src: &[u8],
+    ) -> Result<(), BackendError<B::ErrorType>> {
+        self.0.blit_bitmap(pos, size, src)
+    }
+    fn estimate_text_size<TStyle: plotters_backend::BackendTextStyle>(
+        &self,
+        text: &str,
+        style: &TStyle,
+    ) -> Result<(u32, u32), BackendError<B::ErrorType>> {
+        self.0.estimate_text_size(text, style)
+    }
+
+    /// As plotters' default `draw_text`, with the glyphs of [`glyph_coverage`].
+    fn draw_text<TStyle: plotters_backend::BackendTextStyle>(
+        &mut self,
+        text: &str,
+        style: &TStyle,
+        pos: plotters_backend::BackendCoord,
+    ) -> Result<(), BackendError<B::ErrorType>> {
+        use plotters_backend::text_anchor::{HPos, VPos};
+        let color = style.color();
+        if color.alpha == 0.0 {
+            return Ok(());
+        }
+        let ((min_x, min_y), (max_x, max_y)) = style
+            .layout_box(text)
+            .map_err(|e| plotters_backend::DrawingErrorKind::FontError(Box::new(e)))?;
+        let (width, height) = (max_x - min_x, max_y - min_y);
+        let dx = match style.anchor().h_pos {
+            HPos::Left => 0,
+            HPos::Right => -width,
+            HPos::Center => -width / 2,
+        };
+        let dy = match style.anchor().v_pos {
+            VPos::Top => 0,
+            VPos::Center => -height / 2,
+            VPos::Bottom => -height,
+        };
+        let fonts = glyph_fonts();
+        let font = match style.style() {
+            plotters_backend::FontStyle::Bold => &fonts.1,
+            _ => &fonts.0,
+        };
+        let trans = style.transform();
+        let (w, h) = self.0.get_size();
+        let mut result = Ok(());
+        glyph_coverage(font, style.size() as f32, text, |x, y, a| {
+            if result.is_err() {
+                return;
+            }
+            let (x, y) = trans.transform(x + dx - min_x, y + dy - min_y);
+            let (x, y) = (pos.0 + x, pos.1 + y);
+            if x >= 0 && x < w as i32 && y >= 0 && y < h as i32 {
+                let c = plotters_backend::BackendColor {
+                    alpha: color.alpha * f64::from(a.clamp(0.0, 1.0)),
+                    rgb: color.rgb,
+                };
+                result = self.0.draw_pixel((x, y), c);
+            }
+        });
+        result
+    }
+}
+
+type BackendError<E> = plotters_backend::DrawingErrorKind<E>;
 
 /// How wide lines are drawn.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -1474,6 +1736,8 @@ enum MarkerShape {
     Circle,
     Square,
     Triangle,
+    /// A hollow ring (the target), drawn around whatever lies there.
+    Ring,
 }
 
 const LEGEND_FONT: u32 = 16;
@@ -1565,6 +1829,11 @@ fn draw_marker<DB: DrawingBackend>(
                 [(x - 6, y - 6), (x + 6, y + 6)],
                 BLACK.stroke_width(1),
             ))?;
+        }
+        MarkerShape::Ring => {
+            for r in 10..=12 {
+                area.draw(&Circle::new((x, y), r, color.stroke_width(1)))?;
+            }
         }
         MarkerShape::Triangle => {
             let pts = vec![(x, y - 8), (x - 7, y + 6), (x + 7, y + 6)];
@@ -1831,6 +2100,20 @@ fn robot_legend(c: &RobotChart) -> Vec<LegendEntry> {
                 markers: false,
             },
         },
+    ];
+    out.extend(c.cables.iter().enumerate().map(|(i, cable)| LegendEntry {
+        label: match cable.ring_end_m {
+            Some(_) => format!("cable {} at the end: anchor → ring → end", i + 1),
+            None => format!("cable {} at the end", i + 1),
+        },
+        color: winch_color(i),
+        kind: LegendKind::Line {
+            dashed: false,
+            width: 2,
+            markers: false,
+        },
+    }));
+    out.extend([
         LegendEntry {
             label: "reference path".into(),
             color: REFERENCE_COLOR,
@@ -1840,7 +2123,7 @@ fn robot_legend(c: &RobotChart) -> Vec<LegendEntry> {
                 markers: false,
             },
         },
-    ];
+    ]);
     out.extend(c.real.iter().map(|(label, color, _)| LegendEntry {
         label: label.clone(),
         color: *color,
@@ -1856,7 +2139,12 @@ fn robot_legend(c: &RobotChart) -> Vec<LegendEntry> {
         kind: LegendKind::Marker(MarkerShape::Circle),
     });
     out.push(LegendEntry {
-        label: "end".into(),
+        label: "target (reference end)".into(),
+        color: BLACK,
+        kind: LegendKind::Marker(MarkerShape::Ring),
+    });
+    out.push(LegendEntry {
+        label: "reached end".into(),
         color: NEGATIVE_COLOR,
         kind: LegendKind::Marker(MarkerShape::Square),
     });
@@ -1946,11 +2234,43 @@ fn draw_robot_view<DB: DrawingBackend>(
         [(lo[ix], lo[iy]), (hi[ix], hi[iy])],
         RGBColor(90, 90, 90).stroke_width(2),
     )))?;
-    // Cables from the start position to each hanging point.
-    if c.start.iter().all(|v| v.is_finite()) {
-        for a in &c.anchors {
-            let pen = Pen::new(RGBColor(150, 150, 150), 1, false, strokes);
-            stroke(&chart, &[pt(a), pt(&c.start)], pen)?;
+    let finite = |p: &[f64; 3]| p.iter().all(|v| v.is_finite());
+    let at = |p: &[f64; 3], off: &[f64; 3]| [p[0] + off[0], p[1] + off[1], p[2] + off[2]];
+    // The cables at the start (thin grey) and at the reached end (each in
+    // its winch's colour, numbered; a ring route runs anchor -> ring on the
+    // carrier -> its end anchor).
+    if finite(&c.start) {
+        let pen = Pen::new(RGBColor(150, 150, 150), 1, false, strokes);
+        if c.cables.is_empty() {
+            for a in &c.anchors {
+                stroke(&chart, &[pt(a), pt(&c.start)], pen)?;
+            }
+        }
+        for cable in &c.cables {
+            let b = at(&c.start, &cable.attachment_m);
+            let mut route = vec![pt(&cable.anchor_m), pt(&b)];
+            route.extend(cable.ring_end_m.as_ref().map(pt));
+            stroke(&chart, &route, pen)?;
+        }
+    }
+    if finite(&c.end) {
+        for (i, cable) in c.cables.iter().enumerate() {
+            let b = at(&c.end, &cable.attachment_m);
+            let mut route = vec![pt(&cable.anchor_m), pt(&b)];
+            route.extend(cable.ring_end_m.as_ref().map(pt));
+            stroke(&chart, &route, Pen::new(winch_color(i), 2, false, strokes))?;
+            // The number at 40 % of the way from the anchor.
+            let (a, q) = (pt(&cable.anchor_m), pt(&b));
+            let label = (a.0 + 0.4 * (q.0 - a.0), a.1 + 0.4 * (q.1 - a.1));
+            let style = (FONT, 20, FontStyle::Bold)
+                .into_font()
+                .color(&winch_color(i))
+                .pos(Pos::new(HPos::Center, VPos::Center));
+            chart.draw_series(std::iter::once(Text::new(
+                format!("{}", i + 1),
+                label,
+                style,
+            )))?;
         }
     }
     for (k, (_, color, path)) in c.real.iter().enumerate() {
@@ -1990,6 +2310,14 @@ fn draw_robot_view<DB: DrawingBackend>(
             rel(to_px(pt(&c.end))),
             MarkerShape::Square,
             NEGATIVE_COLOR,
+        )?;
+    }
+    if c.target.iter().all(|v| v.is_finite()) {
+        draw_marker(
+            &root,
+            rel(to_px(pt(&c.target))),
+            MarkerShape::Ring,
+            BLACK,
         )?;
     }
     Ok(())
@@ -2313,13 +2641,25 @@ pub mod synthetic {
     }
 
     /// The robot of the synthetic trace: a 1.0 x 0.9 x 0.8 m box with the
-    /// four hanging points at its upper corners and a 12 V rating.
+    /// four hanging points at its upper corners, the paper's three cables
+    /// (cable 1 through the ring), rigid, and a 12 V rating.
     pub fn sketch() -> RobotSketch {
         let (d, s, v) = (1.0, 0.9, 0.8);
+        let cable = |a: [f64; 3], ring: Option<[f64; 3]>| super::SketchCable {
+            anchor_m: a,
+            ring_end_m: ring,
+            attachment_m: [0.0; 3],
+        };
         RobotSketch {
             box_m: [d, s, v],
             anchors: vec![[0.0, 0.0, 0.0], [0.0, s, 0.0], [d, 0.0, 0.0], [d, s, 0.0]],
+            cables: vec![
+                cable([0.0, 0.0, 0.0], Some([0.0, s, 0.0])),
+                cable([d, 0.0, 0.0], None),
+                cable([d, s, 0.0], None),
+            ],
             rated_voltage_v: 12.0,
+            elastic: false,
         }
     }
 }

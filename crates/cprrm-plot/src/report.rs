@@ -2,17 +2,24 @@
 //!
 //! A report is one HTML file with inline CSS and the figures embedded as
 //! base64 PNG data URIs, so it opens offline in any browser and can be mailed
-//! as a single file. Links to the SVG and PNG files are added when they sit
-//! below the report's directory. All text is HTML-escaped.
+//! as a single file. The PNGs are embedded from memory, as the run rendered
+//! them ([`Figure::png_bytes`]), never read back from disk, so a page cannot
+//! mix this run's text with another run's pictures. Links to the SVG and PNG
+//! files are added when they sit below the report's directory. All text is
+//! HTML-escaped.
 //!
-//! [`write_report`] writes the page of one run; [`write_page`] writes any
-//! sequence of [`Section`]s (e.g. the page of a parameter sweep).
+//! [`write_report`] writes the page of one run ([`RunReport`]): the verdict
+//! with its reasons, a per-cable table of the key numbers, the region
+//! timelines (winch 1 next to the paper's Section 4 values for the paper's
+//! case), the figures and the scenario. [`write_page`] writes any sequence
+//! of [`Section`]s (e.g. the page of a parameter sweep).
 
 use std::fmt::Write as _;
 use std::path::Path;
 
-use anyhow::{Context, Result};
+use anyhow::Result;
 use base64::Engine as _;
+use cprrm::sim::{Summary, Verdict};
 
 use crate::figures::Figure;
 use crate::output::atomic_write;
@@ -41,6 +48,14 @@ pub enum Section<'a> {
         heading: &'a str,
         /// The value to tabulate.
         value: &'a serde_json::Value,
+    },
+    /// The verdict of a run (`ok`, `warnings` or `failed`), prominently,
+    /// with its reasons as a list.
+    Verdict {
+        /// The verdict.
+        verdict: Verdict,
+        /// The reasons, one per finding.
+        reasons: &'a [String],
     },
     /// A table with a header row.
     Table {
@@ -76,48 +91,318 @@ pub struct Page<'a> {
     pub sections: Vec<Section<'a>>,
 }
 
-/// Write the report of one run to `path`: title, the summary in words, a
-/// table of the numbers in `summary_json`, every figure with its caption, and
-/// the scenario TOML in full.
+/// What the report of one run shows.
+#[derive(Debug, Clone, Copy)]
+pub struct RunReport<'a> {
+    /// Page title.
+    pub title: &'a str,
+    /// The run's summary: verdict, key numbers, region timelines.
+    pub summary: &'a Summary,
+    /// The summary in words (as printed on stdout), shown in full.
+    pub summary_text: &'a str,
+    /// The figures of the run (their PNGs are embedded from memory).
+    pub figures: &'a [Figure],
+    /// The scenario TOML, shown in full.
+    pub scenario_toml: &'a str,
+    /// Whether the run is the paper's case study (its robot and reference):
+    /// then winch 1's region timeline is set next to the paper's Section 4
+    /// values ([`PAPER_WINCH1_TIMELINE`]).
+    pub paper_case: bool,
+}
+
+/// Winch 1's region switches in the paper's Section 4 (Filipovic and Kevac,
+/// the text under Figures 12 and 13): `(time [s], region entered, R [m])`.
+/// It winds in `con` at `R = 0.018` m until 0.8 s, is in `smvar` from 0.8 to
+/// 3.2 s, back in `con` at 0.018 m from 3.2 to 4.2 s, in `smvar` from 4.2
+/// to 5.2 s (R falls to 0.0172 m), in `con` at 0.0172 m from 5.2 to 5.8 s,
+/// and in `smvar` from 5.8 s to the end. The paper gives no `R` at the last
+/// switch.
+pub const PAPER_WINCH1_TIMELINE: [(f64, &str, Option<f64>); 5] = [
+    (0.8, "smvar", Some(0.018)),
+    (3.2, "con", Some(0.018)),
+    (4.2, "smvar", Some(0.018)),
+    (5.2, "con", Some(0.0172)),
+    (5.8, "smvar", None),
+];
+
+/// Write the report of one run to `path` (atomically): title, the verdict
+/// with its reasons, the summary in words, a per-cable table of the key
+/// numbers (cables numbered from 1), the region timelines, every figure
+/// with its caption, and the scenario TOML in full.
 ///
 /// # Errors
-/// If a figure's PNG cannot be read or the file cannot be written.
-pub fn write_report(
-    path: &Path,
-    title: &str,
-    scenario_toml: &str,
-    summary_text: &str,
-    summary_json: &serde_json::Value,
-    figures: &[Figure],
-) -> Result<()> {
+/// If the file cannot be written.
+pub fn write_report(path: &Path, report: &RunReport) -> Result<()> {
+    let s = report.summary;
+    let (cable_cols, cable_rows) = cable_table(s);
+    let (run_cols, run_rows) = run_table(s);
+    let (tl_cols, tl_rows) = timeline_table(s);
+    let (w1_cols, w1_rows) = winch1_table(s, report.paper_case);
+    let w1_heading = if report.paper_case {
+        "Winch 1 region timeline against the paper (Section 4)"
+    } else {
+        "Winch 1 region timeline"
+    };
+    let mut sections = vec![
+        Section::Verdict {
+            verdict: s.verdict,
+            reasons: &s.verdict_reasons,
+        },
+        Section::Table {
+            heading: "Key numbers per cable",
+            columns: &cable_cols,
+            rows: &cable_rows,
+        },
+        Section::Table {
+            heading: "Run",
+            columns: &run_cols,
+            rows: &run_rows,
+        },
+    ];
+    if !w1_rows.is_empty() {
+        sections.push(Section::Table {
+            heading: w1_heading,
+            columns: &w1_cols,
+            rows: &w1_rows,
+        });
+    }
+    sections.extend([
+        Section::Table {
+            heading: "Region timelines",
+            columns: &tl_cols,
+            rows: &tl_rows,
+        },
+        Section::Text {
+            heading: "Summary",
+            text: report.summary_text,
+        },
+        Section::Figures {
+            heading: "Figures",
+            figures: report.figures,
+        },
+        Section::Code {
+            heading: "Scenario",
+            text: report.scenario_toml,
+        },
+    ]);
     let page = Page {
-        title,
-        sections: vec![
-            Section::Text {
-                heading: "Summary",
-                text: summary_text,
-            },
-            Section::Numbers {
-                heading: "Key numbers",
-                value: summary_json,
-            },
-            Section::Figures {
-                heading: "Figures",
-                figures,
-            },
-            Section::Code {
-                heading: "Scenario",
-                text: scenario_toml,
-            },
-        ],
+        title: report.title,
+        sections,
     };
     write_page(path, &page)
+}
+
+/// A number with `digits` decimals, or `–` if it is not finite.
+fn num(v: f64, digits: usize) -> String {
+    if v.is_finite() {
+        format!("{v:.digits$}")
+    } else {
+        "–".to_string()
+    }
+}
+
+/// The per-cable table: one row per quantity, one column per cable 1..n.
+fn cable_table(s: &Summary) -> (Vec<String>, Vec<Vec<String>>) {
+    let n = s.n_cables;
+    let mut cols = vec!["quantity".to_string()];
+    cols.extend((1..=n).map(|i| format!("cable {i}")));
+    let per = |label: String, f: &dyn Fn(usize) -> String| {
+        let mut row = vec![label];
+        row.extend((0..n).map(f));
+        row
+    };
+    let get = |v: &[f64], i: usize| v.get(i).copied().unwrap_or(f64::NAN);
+    let slack_word = if s.cable == "elastic" {
+        "slack"
+    } else {
+        "negative tension"
+    };
+    let bad_time = |i: usize| -> f64 {
+        s.tension_intervals
+            .iter()
+            .filter(|iv| iv.cable == i + 1)
+            .map(|iv| iv.t_end_s - iv.t_start_s)
+            .sum()
+    };
+    let timeline = |i: usize| s.regions.iter().find(|r| r.winch == i + 1);
+    let rows = vec![
+        per(
+            format!(
+                "max |u| [V] (rating {} V)",
+                fmt_float(s.rated_voltage_v)
+            ),
+            &|i| num(get(&s.max_abs_voltage_v, i), 3),
+        ),
+        per("time on the voltage clamp [s]".into(), &|i| {
+            num(get(&s.time_saturated_s, i), 3)
+        }),
+        per("min T [N]".into(), &|i| num(get(&s.min_tension_n, i), 4)),
+        per(format!("time with {slack_word} [s]"), &|i| num(bad_time(i), 3)),
+        per("max |θref − θ| [rad]".into(), &|i| {
+            format!("{:.3e}", get(&s.max_theta_error_rad, i))
+        }),
+        per("R at start [m]".into(), &|i| {
+            timeline(i).map_or("–".into(), |t| num(t.initial_r_m, 4))
+        }),
+        per("region at start".into(), &|i| {
+            timeline(i).map_or("–".into(), |t| t.initial_region.as_str().to_string())
+        }),
+        per("region switches".into(), &|i| {
+            timeline(i).map_or("–".into(), |t| t.switches.len().to_string())
+        }),
+        per("layer changes".into(), &|i| {
+            timeline(i).map_or("–".into(), |t| t.layer_changes.len().to_string())
+        }),
+    ];
+    (cols, rows)
+}
+
+/// The run-wide numbers: a quantity/value table.
+fn run_table(s: &Summary) -> (Vec<String>, Vec<Vec<String>>) {
+    let cols = vec!["quantity".to_string(), "value".to_string()];
+    let mm = |v: f64| num(v * 1e3, 4);
+    let [ex, ey, ez] = s.max_position_error_xyz_m;
+    let mut rows = vec![
+        vec![
+            "model".into(),
+            format!(
+                "{} formulation, {} cables, {} plant, {} cables",
+                s.formulation, s.cable, s.plant, s.n_cables
+            ),
+        ],
+        vec![
+            "run".into(),
+            if s.completed {
+                format!("completed to t = {} s", num(s.t_reached_s, 3))
+            } else {
+                format!("stopped at t = {} s", num(s.t_reached_s, 4))
+            },
+        ],
+        vec!["motion ends at [s]".into(), num(s.motion_end_s, 3)],
+        vec![
+            "max |pref − p| [mm]".into(),
+            format!("{} (x {}, y {}, z {})", mm(s.max_position_error_m), mm(ex), mm(ey), mm(ez)),
+        ],
+        vec![
+            "voltage margin [V]".into(),
+            format!(
+                "{} (rating {} V minus the largest |u|)",
+                num(s.voltage_margin_v, 3),
+                fmt_float(s.rated_voltage_v)
+            ),
+        ],
+        vec![
+            "time with a negative or slack cable [s]".into(),
+            num(s.time_negative_or_slack_s, 3),
+        ],
+        vec![
+            "largest cable-length residual [m]".into(),
+            format!("{:.2e}", s.max_constraint_residual_m),
+        ],
+        vec![
+            "integrator".into(),
+            format!(
+                "{} rhs evaluations, {} accepted and {} rejected steps, {} events",
+                s.stats.rhs_evals, s.stats.accepted, s.stats.rejected, s.stats.events
+            ),
+        ],
+    ];
+    if let Some(e) = &s.error {
+        rows.push(vec!["stopped by".into(), e.clone()]);
+    }
+    (cols, rows)
+}
+
+/// Every winch's timeline in one row: start, then each switch.
+fn timeline_table(s: &Summary) -> (Vec<String>, Vec<Vec<String>>) {
+    let cols = vec![
+        "winch".to_string(),
+        "at t = 0".to_string(),
+        "switches: t [s] → region (R [m])".to_string(),
+    ];
+    let rows = s
+        .regions
+        .iter()
+        .map(|r| {
+            let switches: Vec<String> = r
+                .switches
+                .iter()
+                .map(|w| format!("{} → {} ({})", num(w.t_s, 3), w.region.as_str(), num(w.r_m, 4)))
+                .collect();
+            vec![
+                r.winch.to_string(),
+                format!("{} (R = {} m)", r.initial_region.as_str(), num(r.initial_r_m, 4)),
+                if switches.is_empty() {
+                    "none".to_string()
+                } else {
+                    switches.join("; ")
+                },
+            ]
+        })
+        .collect();
+    (cols, rows)
+}
+
+/// Winch 1's switches, one per row; for the paper's case, next to the
+/// paper's [`PAPER_WINCH1_TIMELINE`] and the difference.
+fn winch1_table(s: &Summary, paper: bool) -> (Vec<String>, Vec<Vec<String>>) {
+    let Some(w1) = s.regions.iter().find(|r| r.winch == 1) else {
+        return (Vec::new(), Vec::new());
+    };
+    let mut cols: Vec<String> = ["switch", "region entered", "cprrm t [s]", "cprrm R [m]"]
+        .iter()
+        .map(|c| c.to_string())
+        .collect();
+    if paper {
+        cols.extend(
+            ["paper t [s]", "paper R [m]", "cprrm − paper [s]"]
+                .iter()
+                .map(|c| c.to_string()),
+        );
+    }
+    let n = if paper {
+        w1.switches.len().max(PAPER_WINCH1_TIMELINE.len())
+    } else {
+        w1.switches.len()
+    };
+    let rows = (0..n)
+        .map(|k| {
+            let ours = w1.switches.get(k);
+            let theirs = paper.then(|| PAPER_WINCH1_TIMELINE.get(k)).flatten();
+            let region = ours
+                .map(|w| w.region.as_str())
+                .or(theirs.map(|p| p.1))
+                .unwrap_or("–");
+            let mut row = vec![
+                (k + 1).to_string(),
+                region.to_string(),
+                ours.map_or("–".into(), |w| num(w.t_s, 3)),
+                ours.map_or("–".into(), |w| num(w.r_m, 4)),
+            ];
+            if paper {
+                row.push(theirs.map_or("–".into(), |p| num(p.0, 1)));
+                row.push(
+                    theirs
+                        .and_then(|p| p.2)
+                        .map_or("–".into(), |r| num(r, 4)),
+                );
+                let same_region = matches!((ours, theirs), (Some(w), Some(p)) if w.region.as_str() == p.1);
+                row.push(match (ours, theirs) {
+                    (Some(w), Some(p)) if same_region => format!("{:+.3}", w.t_s - p.0),
+                    (Some(_), Some(_)) => "other region".into(),
+                    _ => "–".into(),
+                });
+            }
+            row
+        })
+        .collect();
+    (cols, rows)
 }
 
 /// Write `page` as one self-contained HTML file at `path` (atomically).
 ///
 /// # Errors
-/// If a figure's PNG cannot be read or the file cannot be written.
+/// If the file cannot be written.
 pub fn write_page(path: &Path, page: &Page) -> Result<()> {
     let base = path.parent().filter(|p| !p.as_os_str().is_empty());
     let html = render_page(page, base)?;
@@ -127,7 +412,8 @@ pub fn write_page(path: &Path, page: &Page) -> Result<()> {
 /// Render `page` to HTML. Figure files below `base_dir` get relative links.
 ///
 /// # Errors
-/// If a figure's PNG cannot be read.
+/// None today (the figures are embedded from memory); kept for renderers
+/// that may fail.
 pub fn render_page(page: &Page, base_dir: Option<&Path>) -> Result<String> {
     let mut h = String::with_capacity(64 * 1024);
     let title = escape(page.title);
@@ -189,6 +475,26 @@ pub fn render_page(page: &Page, base_dir: Option<&Path>) -> Result<String> {
                 }
                 h.push_str("</tbody></table>\n");
             }
+            Section::Verdict { verdict, reasons } => {
+                let (class, words) = match verdict {
+                    Verdict::Ok => ("ok", "nothing to report"),
+                    Verdict::Warnings => ("warnings", "the run completed, with findings"),
+                    Verdict::Failed => ("failed", "an error stopped the run"),
+                };
+                let _ = write!(
+                    h,
+                    "<section class=\"verdict {class}\">\n<p class=\"verdict-line\">Verdict: <strong>{}</strong> <span>({words})</span></p>\n",
+                    escape(verdict.as_str())
+                );
+                if !reasons.is_empty() {
+                    h.push_str("<ul>\n");
+                    for r in reasons {
+                        let _ = writeln!(h, "<li>{}</li>", escape(r));
+                    }
+                    h.push_str("</ul>\n");
+                }
+                h.push_str("</section>\n");
+            }
             Section::Table {
                 heading,
                 columns,
@@ -232,9 +538,9 @@ fn heading_html(h: &mut String, heading: &str) {
 }
 
 fn figure_html(h: &mut String, f: &Figure, base_dir: Option<&Path>) -> Result<()> {
-    let png = std::fs::read(&f.png)
-        .with_context(|| format!("cannot read figure {} for the report", f.png.display()))?;
-    let data = base64::engine::general_purpose::STANDARD.encode(png);
+    // From memory: the bytes this run rendered and wrote, not the file,
+    // which a concurrent run may have replaced.
+    let data = base64::engine::general_purpose::STANDARD.encode(f.png_bytes());
     let caption = escape(&f.caption());
     let _ = write!(
         h,
@@ -392,6 +698,14 @@ figure { margin: 1.5em 0; page-break-inside: avoid; }
 figure img { max-width: 100%; height: auto; border: 1px solid #e4e4e4; }
 figcaption { font-size: .95em; margin-top: .3em; }
 figcaption .links { font-size: .85em; color: #666; }
+section.verdict { border-left: 8px solid; padding: .6em 1.2em; margin: 1em 0 1.5em; border-radius: 3px; }
+section.verdict p.verdict-line { font-size: 1.35em; margin: .2em 0; }
+section.verdict p.verdict-line strong { text-transform: uppercase; letter-spacing: .05em; }
+section.verdict p.verdict-line span { font-size: .7em; color: #444; }
+section.verdict ul { margin: .4em 0 .2em; }
+section.verdict.ok { border-color: #2ca02c; background: #eef8ee; }
+section.verdict.warnings { border-color: #e6a100; background: #fff7e0; }
+section.verdict.failed { border-color: #d62728; background: #fdecec; }
 ";
 
 #[cfg(test)]
@@ -400,17 +714,14 @@ mod tests {
     use crate::figures::line_plot;
     use crate::output::scratch_dir;
 
-    #[test]
-    fn report_embeds_every_figure_and_escapes_text() {
-        let dir = scratch_dir("report");
-        // Two small figures keep this test quick; `figures` tests the run figures.
-        let figs: Vec<Figure> = ["fig03_a", "fig04_b"]
+    fn two_figures(dir: &Path) -> Vec<Figure> {
+        ["fig03_a", "fig04_b"]
             .iter()
             .enumerate()
             .map(|(k, stem)| {
                 let points = vec![(0.0, 1.0), (1.0, 2.0 + k as f64)];
                 let mut f = line_plot(
-                    &dir,
+                    dir,
                     stem,
                     "Speed <vc>",
                     "t [s]",
@@ -421,18 +732,62 @@ mod tests {
                 f.number = Some(3 + k as u32);
                 f
             })
-            .collect();
+            .collect()
+    }
+
+    /// The paper's case, run once for the report tests.
+    fn paper_summary() -> Summary {
+        let model = cprrm::scenario::Scenario::paper().build().unwrap();
+        cprrm::sim::run(&model).summary
+    }
+
+    /// The base64 payloads of the `<img>` tags, decoded.
+    fn embedded(html: &str) -> Vec<Vec<u8>> {
+        html.split("src=\"data:image/png;base64,")
+            .skip(1)
+            .map(|rest| {
+                let b64 = &rest[..rest.find('"').unwrap()];
+                base64::engine::general_purpose::STANDARD
+                    .decode(b64)
+                    .unwrap()
+            })
+            .collect()
+    }
+
+    #[test]
+    fn page_embeds_every_figure_and_escapes_text() {
+        let dir = scratch_dir("report");
+        let figs = two_figures(&dir);
         let toml = "name = \"a<b & c>\"\n[carrier]\nmass_kg = 2.5\n";
         let summary = serde_json::json!({
             "max_position_error_m": 0.0012345678,
-            "steps": 6300,
-            "ok": true,
             "winch": [{"r_min_m": 0.018}, {"r_min_m": 0.0184}],
             "tension": {"min_n": -3.5, "where": "<t=3.1 s>"},
             "theta_rad": [1.0, 2.5],
         });
+        let page = Page {
+            title: "Run <1>",
+            sections: vec![
+                Section::Text {
+                    heading: "Summary",
+                    text: "all good & fine",
+                },
+                Section::Numbers {
+                    heading: "Numbers",
+                    value: &summary,
+                },
+                Section::Figures {
+                    heading: "Figures",
+                    figures: &figs,
+                },
+                Section::Code {
+                    heading: "Scenario",
+                    text: toml,
+                },
+            ],
+        };
         let path = dir.join("report.html");
-        write_report(&path, "Run <1>", toml, "all good & fine", &summary, &figs).unwrap();
+        write_page(&path, &page).unwrap();
         let html = std::fs::read_to_string(&path).unwrap();
         assert!(html.starts_with("<!DOCTYPE html>"));
         assert!(html.contains("<title>Run &lt;1&gt;</title>"));
@@ -443,10 +798,7 @@ mod tests {
         assert!(html.contains("<td>winch[1].r_min_m</td><td>0.0184</td>"));
         assert!(html.contains("<td>max_position_error_m</td><td>0.00123457</td>"));
         assert!(html.contains("<td>theta_rad</td><td>[1, 2.5]</td>"));
-        assert_eq!(
-            html.matches("src=\"data:image/png;base64,").count(),
-            figs.len()
-        );
+        assert_eq!(embedded(&html).len(), figs.len());
         for f in &figs {
             assert!(html.contains(&escape(&f.caption())), "{}", f.caption());
             assert!(html.contains(&format!("id=\"{}\"", f.stem)));
@@ -459,21 +811,38 @@ mod tests {
         std::fs::remove_dir_all(&dir).unwrap();
     }
 
+    /// Regression: the report read the PNGs back from disk, so a second run
+    /// into the same directory could put its figures under this run's text.
     #[test]
-    fn page_with_table_and_missing_png_errors() {
-        let dir = scratch_dir("page");
-        let fig = line_plot(
-            &dir,
-            "sweep",
-            "Sweep",
-            "k",
-            "e",
-            &[("a".to_string(), vec![(0.0, 1.0), (1.0, 2.0)])],
-        )
-        .unwrap();
+    fn report_embeds_the_pngs_this_run_rendered_not_the_files_on_disk() {
+        let dir = scratch_dir("memory");
+        let figs = two_figures(&dir);
+        // Another run replaces one PNG and deletes the other.
+        std::fs::write(&figs[0].png, b"\x89PNG\r\n\x1a\nsomeone else's picture").unwrap();
+        std::fs::remove_file(&figs[1].png).unwrap();
+        let page = Page {
+            title: "Sweep",
+            sections: vec![Section::Figures {
+                heading: "Plots",
+                figures: &figs,
+            }],
+        };
+        let path = dir.join("index.html");
+        write_page(&path, &page).unwrap();
+        let html = std::fs::read_to_string(&path).unwrap();
+        let images = embedded(&html);
+        assert_eq!(images.len(), 2);
+        for (img, f) in images.iter().zip(&figs) {
+            assert!(img.starts_with(b"\x89PNG\r\n\x1a\n") && img.len() > 5_000);
+            assert_eq!(img.as_slice(), f.png_bytes(), "{}", f.stem);
+        }
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn page_with_table_and_paragraphs() {
         let columns = vec!["k".to_string(), "error <m>".to_string()];
         let rows = vec![vec!["1".to_string(), "0.5".to_string()]];
-        let figures = vec![fig.clone()];
         let page = Page {
             title: "Sweep",
             sections: vec![
@@ -486,22 +855,77 @@ mod tests {
                     columns: &columns,
                     rows: &rows,
                 },
-                Section::Figures {
-                    heading: "Plots",
-                    figures: &figures,
-                },
             ],
         };
-        let path = dir.join("index.html");
-        write_page(&path, &page).unwrap();
-        let html = std::fs::read_to_string(&path).unwrap();
+        let html = render_page(&page, None).unwrap();
         assert!(html.contains("<p>first</p>\n<p>second</p>"));
         assert!(html.contains("<th>error &lt;m&gt;</th>"));
-        assert!(html.contains("Sweep</figcaption>") || html.contains("Sweep <span"));
+    }
 
-        std::fs::remove_file(&fig.png).unwrap();
-        let err = write_page(&path, &page).unwrap_err();
-        assert!(format!("{err:#}").contains("sweep.png"), "{err:#}");
+    /// Regression: the key numbers were ~100 rows of flattened JSON with the
+    /// winches numbered from 0, and the verdict was not shown.
+    #[test]
+    fn run_report_shows_the_verdict_a_per_cable_table_and_the_paper_timeline() {
+        let dir = scratch_dir("run-report");
+        let summary = paper_summary();
+        // Precondition: the paper's case warns (cable 3 pushes, rigid model).
+        assert_eq!(summary.verdict, Verdict::Warnings);
+        assert!(!summary.verdict_reasons.is_empty());
+        let figs = two_figures(&dir);
+        let path = dir.join("report.html");
+        let report = RunReport {
+            title: "cprrm: paper-case-study",
+            summary: &summary,
+            summary_text: "run: completed",
+            figures: &figs,
+            scenario_toml: "name = \"paper-case-study\"\n",
+            paper_case: true,
+        };
+        write_report(&path, &report).unwrap();
+        let html = std::fs::read_to_string(&path).unwrap();
+        // The verdict comes first, before any table, with its reasons.
+        let v = html.find("class=\"verdict warnings\"").expect("verdict box");
+        assert!(v < html.find("<table").unwrap());
+        assert!(html.contains("Verdict: <strong>warnings</strong>"));
+        for r in &summary.verdict_reasons {
+            assert!(html.contains(&format!("<li>{}</li>", escape(r))), "{r}");
+        }
+        // Cables numbered from 1, as columns; no flattened JSON keys.
+        assert!(html.contains("<th>quantity</th><th>cable 1</th><th>cable 2</th><th>cable 3</th></tr>"));
+        assert!(!html.contains("cable 0") && !html.contains("[0]"));
+        assert!(!html.contains("regions[") && !html.contains("stats.rhs_evals"));
+        let row = |label: &str| {
+            let start = html.find(&format!("<td>{label}")).unwrap_or_else(|| panic!("{label}"));
+            html[start..start + html[start..].find("</tr>").unwrap()].to_string()
+        };
+        let u = row("max |u| [V] (rating 12 V)");
+        for v in &summary.max_abs_voltage_v {
+            assert!(u.contains(&format!("<td>{v:.3}</td>")), "{u}");
+        }
+        assert!(row("min T [N]").contains(&format!("<td>{:.4}</td>", summary.min_tension_n[2])));
+        assert!(html.contains("<td>time on the voltage clamp [s]"));
+        assert!(html.contains("<td>max |θref − θ| [rad]"));
+        // Winch 1's timeline next to the paper's Section 4 values.
+        assert!(html.contains("against the paper (Section 4)"));
+        let w1 = &summary.regions[0].switches;
+        assert_eq!(w1.len(), PAPER_WINCH1_TIMELINE.len(), "precondition");
+        for (w, p) in w1.iter().zip(PAPER_WINCH1_TIMELINE) {
+            assert_eq!(w.region.as_str(), p.1);
+            let cells = format!(
+                "<td>{}</td><td>{:.3}</td><td>{:.4}</td><td>{:.1}</td>",
+                p.1, w.t_s, w.r_m, p.0
+            );
+            assert!(html.contains(&cells), "{cells}");
+            assert!((w.t_s - p.0).abs() < 0.3, "within 0.3 s of the paper");
+        }
+        // Not the paper's case: no paper column.
+        let other = RunReport {
+            paper_case: false,
+            ..report
+        };
+        write_report(&path, &other).unwrap();
+        let html = std::fs::read_to_string(&path).unwrap();
+        assert!(!html.contains("paper t [s]") && html.contains("Winch 1 region timeline"));
         std::fs::remove_dir_all(&dir).unwrap();
     }
 

@@ -22,7 +22,7 @@ use rayon::prelude::*;
 use serde_json::{json, Value};
 
 use crate::figures::{self, Figure, HeatmapScale};
-use crate::output::{atomic_write, ensure_dir};
+use crate::output::{atomic_write, OutDirLock};
 use crate::report::{self, Page, Section};
 
 /// Most grid points the command accepts (`128^3`): the map of that many
@@ -204,7 +204,8 @@ pub fn run(args: &WorkspaceArgs) -> Result<()> {
     };
     let start_point = workspace::evaluate_with(&model, &model.trajectory.eval(0.0).p, &feas)?;
 
-    ensure_dir(&args.out)?;
+    // Held while the files are written, so that they all come from this run.
+    let _lock = OutDirLock::acquire(&args.out)?;
     let dir = args.out.as_path();
     atomic_write(&dir.join("grid.csv"), grid_csv(&wmap).as_bytes())?;
     atomic_write(&dir.join("path.csv"), path_csv(&stat.samples).as_bytes())?;
