@@ -80,8 +80,11 @@ const RUN_COLORS: [RGBColor; 8] = [
 
 /// Shading of intervals of negative tension.
 const NEGATIVE_COLOR: RGBColor = RGBColor(214, 39, 40);
-/// Grey of reference lines drawn once for several runs.
-const REFERENCE_COLOR: RGBColor = RGBColor(40, 40, 40);
+/// Near-black of every reference line, dashed and drawn on top of the real
+/// signals, so that it contrasts with every winch and run colour.
+const REFERENCE_COLOR: RGBColor = RGBColor(20, 20, 20);
+/// Colour of a single run's real path in the robot sketch (no cable's).
+const SINGLE_PATH_COLOR: RGBColor = RGBColor(0, 150, 150);
 /// Opacity of shaded bands.
 const BAND_ALPHA: f64 = 0.18;
 /// Grey of heatmap cells without a value.
@@ -1202,12 +1205,13 @@ fn robot_chart(runs: &[Run], sketch: &RobotSketch) -> RobotChart {
             .iter()
             .enumerate()
             .map(|(k, r)| {
-                let label = if runs.len() == 1 {
-                    "real path".to_string()
+                // One run: a colour no cable has (cable 1 is blue).
+                let (label, color) = if runs.len() == 1 {
+                    ("real path".to_string(), SINGLE_PATH_COLOR)
                 } else {
-                    format!("real path ({})", r.label)
+                    (format!("real path ({})", r.label), run_color(k))
                 };
-                (label, run_color(k), path(r.trace, |s| s.p))
+                (label, color, path(r.trace, |s| s.p))
             })
             .collect(),
         start,
@@ -2259,18 +2263,6 @@ fn draw_robot_view<DB: DrawingBackend>(
             let mut route = vec![pt(&cable.anchor_m), pt(&b)];
             route.extend(cable.ring_end_m.as_ref().map(pt));
             stroke(&chart, &route, Pen::new(winch_color(i), 2, false, strokes))?;
-            // The number at 40 % of the way from the anchor.
-            let (a, q) = (pt(&cable.anchor_m), pt(&b));
-            let label = (a.0 + 0.4 * (q.0 - a.0), a.1 + 0.4 * (q.1 - a.1));
-            let style = (FONT, 20, FontStyle::Bold)
-                .into_font()
-                .color(&winch_color(i))
-                .pos(Pos::new(HPos::Center, VPos::Center));
-            chart.draw_series(std::iter::once(Text::new(
-                format!("{}", i + 1),
-                label,
-                style,
-            )))?;
         }
     }
     for (k, (_, color, path)) in c.real.iter().enumerate() {
@@ -2319,6 +2311,23 @@ fn draw_robot_view<DB: DrawingBackend>(
             MarkerShape::Ring,
             BLACK,
         )?;
+    }
+    // Each cable's number in a badge on its segment to the carrier, at a
+    // different fraction of the way for each cable, so that cables that
+    // coincide in a projection keep their numbers apart.
+    if finite(&c.end) {
+        let style = (FONT, 17, FontStyle::Bold)
+            .into_font()
+            .color(&BLACK)
+            .pos(Pos::new(HPos::Center, VPos::Center));
+        for (i, cable) in c.cables.iter().enumerate() {
+            let (a, q) = (pt(&cable.anchor_m), pt(&at(&c.end, &cable.attachment_m)));
+            let f = 0.22 + 0.16 * (i % 4) as f64;
+            let p = rel(to_px((a.0 + f * (q.0 - a.0), a.1 + f * (q.1 - a.1))));
+            root.draw(&Circle::new(p, 11, WHITE.filled()))?;
+            root.draw(&Circle::new(p, 11, winch_color(i).stroke_width(2)))?;
+            root.draw(&Text::new(format!("{}", i + 1), p, style.clone()))?;
+        }
     }
     Ok(())
 }
@@ -2946,5 +2955,146 @@ mod tests {
         let empty = vec![("a".to_string(), vec![(f64::NAN, 1.0)])];
         assert!(line_plot(&dir, "empty", "Empty", "x", "y", &empty).is_err());
         std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    /// Regression: in fig05, fig07, fig08 and fig10 the dashed references
+    /// were drawn before later components' real lines, and in a darker shade
+    /// of the same colour, so the real lines hid them.
+    #[test]
+    fn references_are_drawn_last_in_a_contrasting_colour() {
+        let trace = synthetic::trace(300);
+        let runs = [Run {
+            label: "synthetic",
+            trace: &trace,
+        }];
+        let jobs = run_jobs(&runs, &synthetic::sketch()).unwrap();
+        let mut checked = 0;
+        for job in &jobs {
+            let Chart::Panels(c) = &job.chart else {
+                continue;
+            };
+            for p in &c.panels {
+                let first_dashed = p.lines.iter().position(|l| l.dashed);
+                let last_solid = p.lines.iter().rposition(|l| !l.dashed);
+                if let (Some(d), Some(r)) = (first_dashed, last_solid) {
+                    assert!(r < d, "{}: a real line is drawn over a reference", job.stem);
+                    checked += 1;
+                }
+                for l in p.lines.iter().filter(|l| l.dashed) {
+                    assert_eq!(l.color, REFERENCE_COLOR, "{}", job.stem);
+                    assert!(
+                        p.lines.iter().filter(|m| !m.dashed).all(|m| m.color != l.color),
+                        "{}",
+                        job.stem
+                    );
+                }
+            }
+        }
+        // Figures 3, 5, 7, 8, 10 and 11 have references.
+        assert!(checked >= 6, "precondition: {checked} panels with references");
+    }
+
+    /// Ink columns of `text` drawn at x = 20 by a backend.
+    fn ink_columns(text: &str, fix: bool) -> Vec<u32> {
+        register_fonts();
+        let (w, h) = (300u32, 80u32);
+        let mut rgb = vec![255u8; (w * h * 3) as usize];
+        {
+            let style = (FONT, 40)
+                .into_font()
+                .color(&BLACK)
+                .pos(Pos::new(HPos::Left, VPos::Top));
+            let bitmap = BitMapBackend::with_buffer(&mut rgb, (w, h));
+            if fix {
+                let root = GlyphFix(bitmap).into_drawing_area();
+                root.draw_text(text, &style, (20, 10)).unwrap();
+                root.present().unwrap();
+            } else {
+                let root = bitmap.into_drawing_area();
+                root.draw_text(text, &style, (20, 10)).unwrap();
+                root.present().unwrap();
+            }
+        }
+        (0..w)
+            .filter(|&x| (0..h).any(|y| rgb[((y * w + x) * 3) as usize] < 128))
+            .collect()
+    }
+
+    /// Regression: PNG text read "Figure 1 2." and "0.01 82": plotters'
+    /// ab_glyph backend drops each glyph's left bearing.
+    #[test]
+    fn png_text_keeps_each_glyphs_left_bearing() {
+        use ab_glyph::{Font as _, ScaleFont as _};
+        let font = &glyph_fonts().0;
+        let scaled = font.as_scaled(40.0);
+        let one = scaled.glyph_id('1');
+        let lsb = scaled.h_side_bearing(one);
+        // Precondition: '1' has a wide left bearing (the gap before it).
+        assert!(lsb > 3.0, "{lsb}");
+        let ours = ink_columns("1", true);
+        // (within a pixel: anti-aliased edges)
+        let start = ours[0] as f32;
+        assert!((start - (20.0 + lsb)).abs() <= 1.0, "ink at {start}, bearing {lsb}");
+        // "11": the two strokes are one advance apart, as the font says.
+        let two = ink_columns("11", true);
+        let second = two.windows(2).find(|p| p[1] > p[0] + 1).map(|p| p[1]).unwrap();
+        let advance = scaled.h_advance(one);
+        assert!(((second - ours[0]) as f32 - advance).abs() <= 1.0);
+        // plotters' own drawing starts the ink at the pen (the bug fixed).
+        let plain = ink_columns("1", false)[0] as f32;
+        assert!(plain <= 21.0 && start - plain > 2.0, "plotters {plain}, ours {start}");
+        // "0.0182": every gap between glyphs is narrower than a digit.
+        let cols = ink_columns("0.0182", true);
+        let gaps: Vec<u32> = cols.windows(2).map(|p| p[1] - p[0] - 1).filter(|&g| g > 0).collect();
+        assert_eq!(gaps.len(), 5, "six glyphs apart: {gaps:?}");
+        assert!(gaps.iter().all(|&g| (g as f32) < 0.4 * advance), "{gaps:?}");
+    }
+
+    /// Regression: the robot view drew four anonymous hanging points and
+    /// cables for a 3-cable robot, and no target.
+    #[test]
+    fn robot_view_names_each_cable_the_ring_route_and_the_target() {
+        let trace = synthetic::trace(300);
+        let runs = [Run {
+            label: "synthetic",
+            trace: &trace,
+        }];
+        let chart = robot_chart(&runs, &synthetic::sketch());
+        assert_eq!(chart.cables.len(), 3);
+        let labels: Vec<String> = robot_legend(&chart).into_iter().map(|e| e.label).collect();
+        assert!(labels.iter().any(|l| l.starts_with("cable 1") && l.contains("ring")), "{labels:?}");
+        assert!(labels.iter().any(|l| l == "cable 3 at the end"), "{labels:?}");
+        assert!(!labels.iter().any(|l| l.starts_with("cable 4")));
+        assert!(labels.iter().any(|l| l.starts_with("target")));
+        let last_ref = trace.samples.last().unwrap().p_ref;
+        assert_eq!(chart.target, last_ref);
+        assert_ne!(chart.target, chart.end, "precondition: the carrier lags");
+        let svg = render_svg(&run_jobs(&runs, &synthetic::sketch()).unwrap()[16]).unwrap();
+        for n in ["cable 1 at the end", "target (reference end)", "reached end"] {
+            assert!(svg.contains(n), "{n}");
+        }
+    }
+
+    /// Regression: with elastic cables the slack intervals (T = 0) were not
+    /// shaded in the tension figure.
+    #[test]
+    fn elastic_slack_intervals_are_shaded() {
+        let mut trace = synthetic::trace(631);
+        for s in &mut trace.samples {
+            s.tension[2] = s.tension[2].max(0.0);
+        }
+        let runs = [Run {
+            label: "elastic",
+            trace: &trace,
+        }];
+        let rigid = tension_panels(&runs, false);
+        assert!(rigid[0].bands.is_empty(), "precondition: no negative tension");
+        let elastic = tension_panels(&runs, true);
+        let band = elastic[0].bands.iter().find(|b| b.label.starts_with("cable 3 slack"));
+        let band = band.expect("cable 3's slack is shaded");
+        assert_eq!(band.intervals.len(), 1);
+        let (a, b) = band.intervals[0];
+        assert!(a < 3.1 && b > 3.1, "{a} {b}");
+        assert_eq!(band.color, winch_color(2));
     }
 }
