@@ -195,6 +195,8 @@ pub fn write_report(path: &Path, report: &RunReport) -> Result<()> {
 /// A number with `digits` decimals, or `–` if it is not finite.
 fn num(v: f64, digits: usize) -> String {
     if v.is_finite() {
+        // `+ 0.0` turns -0.0 (an empty sum) into 0.0.
+        let v = v + 0.0;
         format!("{v:.digits$}")
     } else {
         "–".to_string()
