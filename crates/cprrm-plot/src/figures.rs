@@ -252,7 +252,26 @@ struct Panel {
     lines: Vec<Line>,
     bands: Vec<Band>,
     rules: Vec<Rule>,
+    /// Vertical marks (e.g. the paper's design point of a sweep).
+    marks: Vec<DesignMark>,
 }
+
+/// A mark at the design point of a sweep: the base scenario's value of the
+/// swept key(s), drawn as a dashed vertical line in a line plot and as a
+/// ringed cross in a heatmap, and named in the legend.
+#[derive(Debug, Clone, PartialEq)]
+pub struct DesignMark {
+    /// Legend label, e.g. `paper design point (controller.kp = 75.5)`.
+    pub label: String,
+    /// x of the mark (the first axis's value).
+    pub x: f64,
+    /// y of the mark in a heatmap (the second axis's value); unused in a
+    /// line plot.
+    pub y: Option<f64>,
+}
+
+/// Colour of a [`DesignMark`].
+const MARK_COLOR: RGBColor = RGBColor(214, 39, 40);
 
 /// Panels stacked vertically, sharing the x axis.
 #[derive(Debug, Clone)]
@@ -288,6 +307,7 @@ struct HeatChart {
     colorbar_label: String,
     overlay: Vec<(String, Vec<(f64, f64)>)>,
     scale: HeatmapScale,
+    mark: Option<DesignMark>,
 }
 
 #[derive(Debug, Clone)]
@@ -411,6 +431,23 @@ pub fn line_plot(
     y_label: &str,
     series: &[(String, Vec<(f64, f64)>)],
 ) -> Result<Figure> {
+    line_plot_with_mark(dir, stem, title, x_label, y_label, series, None)
+}
+
+/// [`line_plot`] with an optional [`DesignMark`] (a dashed vertical line at
+/// `mark.x`, within the x range shown).
+///
+/// # Errors
+/// If there is no finite point to draw, or a file cannot be written.
+pub fn line_plot_with_mark(
+    dir: &Path,
+    stem: &str,
+    title: &str,
+    x_label: &str,
+    y_label: &str,
+    series: &[(String, Vec<(f64, f64)>)],
+    mark: Option<&DesignMark>,
+) -> Result<Figure> {
     let mut lines = Vec::with_capacity(series.len());
     let (mut x_lo, mut x_hi) = (f64::INFINITY, f64::NEG_INFINITY);
     for (k, (label, points)) in series.iter().enumerate() {
@@ -431,12 +468,18 @@ pub fn line_plot(
     if !x_lo.is_finite() {
         bail!("line plot {stem}: no finite point to draw");
     }
+    let marks: Vec<DesignMark> = mark.filter(|m| m.x.is_finite()).cloned().into_iter().collect();
+    for m in &marks {
+        x_lo = x_lo.min(m.x);
+        x_hi = x_hi.max(m.x);
+    }
     let chart = PanelChart {
         x_label: x_label.to_string(),
         x_range: padded_range(x_lo, x_hi, 0.03),
         panels: vec![Panel {
             y_label: y_label.to_string(),
             lines,
+            marks,
             ..Panel::default()
         }],
     };
@@ -476,6 +519,42 @@ pub fn heatmap(
     overlay: &[(String, Vec<(f64, f64)>)],
     scale: HeatmapScale,
 ) -> Result<Figure> {
+    heatmap_with_mark(
+        dir,
+        stem,
+        title,
+        x_label,
+        y_label,
+        xs,
+        ys,
+        values,
+        colorbar_label,
+        overlay,
+        scale,
+        None,
+    )
+}
+
+/// [`heatmap`] with an optional [`DesignMark`] at `(mark.x, mark.y)` (drawn
+/// if both are finite and inside the grid).
+///
+/// # Errors
+/// As [`heatmap`].
+#[allow(clippy::too_many_arguments)]
+pub fn heatmap_with_mark(
+    dir: &Path,
+    stem: &str,
+    title: &str,
+    x_label: &str,
+    y_label: &str,
+    xs: &[f64],
+    ys: &[f64],
+    values: &[Vec<f64>],
+    colorbar_label: &str,
+    overlay: &[(String, Vec<(f64, f64)>)],
+    scale: HeatmapScale,
+    mark: Option<&DesignMark>,
+) -> Result<Figure> {
     check_axis(stem, "xs", xs)?;
     check_axis(stem, "ys", ys)?;
     if values.len() != ys.len() {
@@ -505,11 +584,104 @@ pub fn heatmap(
             colorbar_label: colorbar_label.to_string(),
             overlay: overlay.to_vec(),
             scale,
+            mark: mark
+                .filter(|m| m.x.is_finite() && m.y.is_some_and(f64::is_finite))
+                .cloned(),
         }),
     };
     ensure_dir(dir)?;
     register_fonts();
     write_job(dir, &job)
+}
+
+/// The unit of a scenario key from its suffix, as the TOML keys carry
+/// them (`v_max_m_per_s` gives `m/s`, `rated_voltage_v` gives `V`,
+/// `drum_inertia_kg_m2` gives `kg m²`, `viscous_friction_nm_s_per_rad`
+/// gives `N m s/rad`); `None` for a key without one (`controller.kp`).
+pub fn key_unit(key: &str) -> Option<String> {
+    let last = key.rsplit('.').next().unwrap_or(key);
+    let last = last.split('[').next().unwrap_or(last);
+    let unit = |t: &str| -> Option<&'static str> {
+        Some(match t {
+            "m" => "m",
+            "s" => "s",
+            "v" => "V",
+            "n" => "N",
+            "a" => "A",
+            "kg" => "kg",
+            "rad" => "rad",
+            "ohm" => "Ω",
+            "nm" => "N m",
+            "mib" => "MiB",
+            "m2" => "m²",
+            "s2" => "s²",
+            "s3" => "s³",
+            "per" => "/",
+            _ => return None,
+        })
+    };
+    let tokens: Vec<&str> = last.split('_').collect();
+    // The longest run of unit tokens at the end, leaving a name in front.
+    let mut start = tokens.len();
+    while start > 1 && unit(tokens[start - 1]).is_some() {
+        start -= 1;
+    }
+    let tail = &tokens[start..];
+    if tail.is_empty() || tail[0] == "per" || tail[tail.len() - 1] == "per" {
+        return None;
+    }
+    let mut out = String::new();
+    for t in tail {
+        let u = unit(t)?;
+        if u == "/" {
+            out.push('/');
+        } else {
+            if !out.is_empty() && !out.ends_with('/') {
+                out.push(' ');
+            }
+            out.push_str(u);
+        }
+    }
+    Some(out)
+}
+
+/// An axis label for a scenario key: `key [unit]` (see [`key_unit`]), or
+/// the key alone when it names no unit.
+pub fn key_axis_label(key: &str) -> String {
+    match key_unit(key) {
+        Some(u) => format!("{key} [{u}]"),
+        None => key.to_string(),
+    }
+}
+
+/// The number at a dotted scenario key (`controller.kp`,
+/// `winch[2].r0_m`, tables numbered from 1) in a serialized scenario; a key
+/// over an array without an index (`winch.r0_m`) gives the value all items
+/// share. `None` when the key is absent, not a number, or differs between
+/// items.
+pub fn key_value(scenario: &serde_json::Value, key: &str) -> Option<f64> {
+    fn walk(v: &serde_json::Value, parts: &[&str]) -> Option<f64> {
+        let Some((head, rest)) = parts.split_first() else {
+            return v.as_f64();
+        };
+        let (name, index) = match head.split_once('[') {
+            Some((n, i)) => (n, Some(i.strip_suffix(']')?.trim().parse::<usize>().ok()?)),
+            None => (*head, None),
+        };
+        let child = v.get(name)?;
+        match (child, index) {
+            (serde_json::Value::Array(items), Some(i)) => walk(items.get(i.checked_sub(1)?)?, rest),
+            (serde_json::Value::Array(items), None) => {
+                let mut vals = items.iter().map(|it| walk(it, rest));
+                let first = vals.next()??;
+                vals.all(|x| x == Some(first)).then_some(first)
+            }
+            (_, Some(_)) => None,
+            (c, None) => walk(c, rest),
+        }
+    }
+    let parts: Vec<&str> = key.split('.').collect();
+    walk(scenario, &parts).filter(|x| x.is_finite())
 }
 
 fn check_axis(stem: &str, name: &str, v: &[f64]) -> Result<()> {
@@ -1167,6 +1339,7 @@ fn quantity_panels(q: &Quantity, runs: &[Run]) -> Vec<Panel> {
                 lines,
                 bands: smvar_band(w).into_iter().collect(),
                 rules: Vec::new(),
+                marks: Vec::new(),
             })
             .collect()
     }
@@ -1742,6 +1915,8 @@ enum MarkerShape {
     Triangle,
     /// A hollow ring (the target), drawn around whatever lies there.
     Ring,
+    /// A cross in a white ring (a design point on a heatmap).
+    Cross,
 }
 
 const LEGEND_FONT: u32 = 16;
@@ -1834,6 +2009,20 @@ fn draw_marker<DB: DrawingBackend>(
                 BLACK.stroke_width(1),
             ))?;
         }
+        MarkerShape::Cross => {
+            area.draw(&Circle::new((x, y), 11, WHITE.filled()))?;
+            area.draw(&Circle::new((x, y), 11, color.stroke_width(2)))?;
+            for d in -1..=1 {
+                area.draw(&PathElement::new(
+                    vec![(x - 7 + d, y - 7), (x + 7 + d, y + 7)],
+                    color.stroke_width(1),
+                ))?;
+                area.draw(&PathElement::new(
+                    vec![(x - 7 + d, y + 7), (x + 7 + d, y - 7)],
+                    color.stroke_width(1),
+                ))?;
+            }
+        }
         MarkerShape::Ring => {
             for r in 10..=12 {
                 area.draw(&Circle::new((x, y), r, color.stroke_width(1)))?;
@@ -1874,6 +2063,15 @@ fn panel_legend(panel: &Panel) -> Vec<LegendEntry> {
                 markers: false,
             },
         })
+    }));
+    out.extend(panel.marks.iter().map(|m| LegendEntry {
+        label: m.label.clone(),
+        color: MARK_COLOR,
+        kind: LegendKind::Line {
+            dashed: true,
+            width: 2,
+            markers: false,
+        },
     }));
     out.extend(panel.bands.iter().map(|b| LegendEntry {
         label: b.label.clone(),
@@ -1965,6 +2163,10 @@ fn draw_panel<DB: DrawingBackend>(
         let width = if r.label.is_some() || r.dashed { 2 } else { 1 };
         let pen = Pen::new(r.color, width, r.dashed, strokes);
         stroke(&chart, &[(x0, r.y), (x1, r.y)], pen)?;
+    }
+    for m in &panel.marks {
+        let pen = Pen::new(MARK_COLOR, 2, true, strokes);
+        stroke(&chart, &[(m.x, y0), (m.x, y1)], pen)?;
     }
     let (pw, ph) = chart.plotting_area().dim_in_pixel();
     let (sx, sy) = (f64::from(pw) / (x1 - x0), f64::from(ph) / (y1 - y0));
@@ -2428,6 +2630,13 @@ fn draw_heatmap<DB: DrawingBackend>(
             },
         })
         .collect();
+    if let Some(m) = &c.mark {
+        legend.push(LegendEntry {
+            label: m.label.clone(),
+            color: MARK_COLOR,
+            kind: LegendKind::Marker(MarkerShape::Cross),
+        });
+    }
     if any_missing {
         legend.push(LegendEntry {
             label: "no value (failed or missing)".into(),
@@ -2482,6 +2691,17 @@ fn draw_heatmap<DB: DrawingBackend>(
             // A white halo keeps the line visible on any colour.
             stroke(&chart, &seg, Pen::new(WHITE, 6, false, strokes))?;
             stroke(&chart, &seg, Pen::new(overlay_color(k), 2, false, strokes))?;
+        }
+    }
+
+    if let Some(m) = &c.mark {
+        let (mx, my) = (m.x, m.y.unwrap_or(f64::NAN));
+        if (x0..=x1).contains(&mx) && (y0..=y1).contains(&my) {
+            let plot = chart.plotting_area();
+            let p = plot.map_coordinate(&(mx, my));
+            let root = plot.strip_coord_spec();
+            let base = root.get_base_pixel();
+            draw_marker(&root, (p.0 - base.0, p.1 - base.1), MarkerShape::Cross, MARK_COLOR)?;
         }
     }
 
@@ -3096,5 +3316,90 @@ mod tests {
         let (a, b) = band.intervals[0];
         assert!(a < 3.1 && b > 3.1, "{a} {b}");
         assert_eq!(band.color, winch_color(2));
+    }
+
+    #[test]
+    fn key_units_come_from_the_suffix() {
+        let u = |k: &str| key_unit(k);
+        assert_eq!(u("trajectory.v_max_m_per_s").as_deref(), Some("m/s"));
+        assert_eq!(u("motor.rated_voltage_v").as_deref(), Some("V"));
+        assert_eq!(u("winch[2].r0_m").as_deref(), Some("m"));
+        assert_eq!(u("trajectory.ramp_s").as_deref(), Some("s"));
+        assert_eq!(u("cable.ea_n").as_deref(), Some("N"));
+        assert_eq!(u("workspace.s_m").as_deref(), Some("m"));
+        assert_eq!(u("carrier.gravity_m_per_s2").as_deref(), Some("m/s²"));
+        assert_eq!(u("gear.drum_inertia_kg_m2").as_deref(), Some("kg m²"));
+        assert_eq!(
+            u("motor.viscous_friction_nm_s_per_rad").as_deref(),
+            Some("N m s/rad")
+        );
+        assert_eq!(u("motor.torque_constant_nm_per_a").as_deref(), Some("N m/A"));
+        assert_eq!(u("motor.resistance_ohm").as_deref(), Some("Ω"));
+        assert_eq!(u("controller.kp"), None);
+        assert_eq!(u("winch.kind"), None);
+        assert_eq!(key_axis_label("controller.kp"), "controller.kp");
+        assert_eq!(key_axis_label("motor.u_max_v"), "motor.u_max_v [V]");
+    }
+
+    #[test]
+    fn key_values_are_read_from_a_serialized_scenario() {
+        let v = serde_json::json!({
+            "controller": {"kp": 75.5, "kind": "pid"},
+            "winch": [{"r0_m": 0.0164}, {"r0_m": 0.0164}, {"r0_m": 0.02}],
+            "motor": {"u_max_v": 12}
+        });
+        assert_eq!(key_value(&v, "controller.kp"), Some(75.5));
+        assert_eq!(key_value(&v, "motor.u_max_v"), Some(12.0));
+        assert_eq!(key_value(&v, "winch[3].r0_m"), Some(0.02));
+        assert_eq!(key_value(&v, "winch[1].r0_m"), Some(0.0164));
+        assert_eq!(key_value(&v, "winch.r0_m"), None, "items differ");
+        assert_eq!(key_value(&v, "winch[0].r0_m"), None);
+        assert_eq!(key_value(&v, "winch[9].r0_m"), None);
+        assert_eq!(key_value(&v, "controller.kind"), None);
+        assert_eq!(key_value(&v, "controller.nope"), None);
+    }
+
+    #[test]
+    fn design_marks_are_drawn_and_named() {
+        let dir = scratch_dir("marks");
+        let series = vec![("a".to_string(), vec![(50.0, 2.0), (60.0, 1.0), (70.0, 1.5)])];
+        let mark = DesignMark {
+            label: "paper design point (controller.kp = 75.5)".into(),
+            x: 75.5,
+            y: Some(0.9),
+        };
+        let fig = line_plot_with_mark(
+            &dir,
+            "sweep",
+            "Sweep",
+            &key_axis_label("controller.kp"),
+            "e [mm]",
+            &series,
+            Some(&mark),
+        )
+        .unwrap();
+        let svg = std::fs::read_to_string(&fig.svg).unwrap();
+        assert!(svg.contains("paper design point (controller.kp = 75.5)"));
+        let xs = [50.0, 60.0, 70.0, 80.0];
+        let ys = [0.5, 0.9, 1.3];
+        let values = vec![vec![1.0; 4]; 3];
+        let fig = heatmap_with_mark(
+            &dir,
+            "map",
+            "Map",
+            "kp",
+            "kd [-]",
+            &xs,
+            &ys,
+            &values,
+            "e",
+            &[],
+            HeatmapScale::Sequential,
+            Some(&mark),
+        )
+        .unwrap();
+        let svg = std::fs::read_to_string(&fig.svg).unwrap();
+        assert!(svg.contains("paper design point"));
+        std::fs::remove_dir_all(&dir).unwrap();
     }
 }
