@@ -206,3 +206,33 @@ fn runs_killed_mid_write_leave_nothing_after_the_next_run() {
     assert_one_run(&out);
     eprintln!("{killed_with_leftovers} of 6 kills left files behind");
 }
+
+/// Regression: the sweep figures' axes had no units and no mark at the
+/// base scenario's (the paper's) design point.
+#[test]
+fn sweep_figures_have_units_and_the_design_point() {
+    let scratch = Scratch::new("sweep-marks");
+    let out = scratch.0.join("sweep");
+    let o = cprrm()
+        .args([
+            "sweep",
+            "--vary",
+            "controller.kp=60,90",
+            "--vary",
+            "winch[1].r0_m=0.015,0.017",
+            "--set",
+            "simulation.duration_s=0.3",
+            "--set",
+            "simulation.output_interval_s=0.01",
+            "--out",
+        ])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let line = fs::read_to_string(out.join("figures/sweep_max_position_error.svg")).unwrap();
+    assert!(line.contains("controller.kp = 75.5"), "the paper's kp is marked");
+    let map = fs::read_to_string(out.join("figures/heatmap_max_position_error.svg")).unwrap();
+    assert!(map.contains("winch[1].r0_m [m]"), "the y axis has its unit");
+    assert!(map.contains("design point (75.5, 0.0164)"), "the paper's design point");
+}

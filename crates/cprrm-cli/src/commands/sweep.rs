@@ -291,7 +291,7 @@ fn sweep_run(a: &RunArgs) -> Result<()> {
     let mut wrote = vec![csv_path.display().to_string()];
     if a.shard.is_none() {
         let fig_dir = a.out.join("figures");
-        let (figs, notes) = pool.install(|| sweep_figures(&fig_dir, &plan, &rows))?;
+        let (figs, notes) = pool.install(|| sweep_figures(&fig_dir, &base, &plan, &rows))?;
         let html = a.out.join("sweep.html");
         write_html(&html, &base, &plan, &rows, &text, &figs, &notes)?;
         wrote.push(html.display().to_string());
@@ -445,7 +445,7 @@ impl PlotAxis {
                 return PlotAxis {
                     xs,
                     order,
-                    label: axis.key.clone(),
+                    label: figures::key_axis_label(&axis.key),
                 };
             }
         }
@@ -565,11 +565,40 @@ fn metric_of(row: &Row, get: fn(&Metrics) -> f64) -> f64 {
 /// plots of each metric against the first axis (one series per combination
 /// of the other axes, if at most [`MAX_SERIES`]), and heatmaps for two axes.
 /// Returns the figures and notes on what was skipped.
-fn sweep_figures(dir: &Path, plan: &Plan, rows: &[Row]) -> Result<(Vec<Figure>, Vec<String>)> {
+/// The design point of `base` on each axis: the base scenario's value of the
+/// swept key, if it is a number (numeric axes only).
+fn design_values(base: &Scenario, plan: &Plan) -> Vec<Option<f64>> {
+    let json = serde_json::to_value(base).unwrap_or_default();
+    plan.axes
+        .iter()
+        .map(|a| a.numeric.as_ref().and(figures::key_value(&json, &a.key)))
+        .collect()
+}
+
+fn sweep_figures(
+    dir: &Path,
+    base: &Scenario,
+    plan: &Plan,
+    rows: &[Row],
+) -> Result<(Vec<Figure>, Vec<String>)> {
     let mut notes = Vec::new();
     let mut jobs = Vec::new();
     let first = &plan.axes[0];
     let x = PlotAxis::of(first);
+    let design = design_values(base, plan);
+    let line_mark = design[0].map(|v| figures::DesignMark {
+        label: format!("base scenario's design point ({} = {v})", first.key),
+        x: v,
+        y: None,
+    });
+    let heat_mark = match (design.first(), design.get(1)) {
+        (Some(&Some(a)), Some(&Some(b))) if plan.axes.len() == 2 => Some(figures::DesignMark {
+            label: format!("design point ({a}, {b})"),
+            x: a,
+            y: Some(b),
+        }),
+        _ => None,
+    };
     let combos = plan.total / first.len();
     if combos > MAX_SERIES {
         notes.push(format!(
@@ -662,7 +691,15 @@ fn sweep_figures(dir: &Path, plan: &Plan, rows: &[Row]) -> Result<(Vec<Figure>, 
                 x_label,
                 y_label,
                 series,
-            } => figures::line_plot(dir, stem, title, x_label, y_label, series),
+            } => figures::line_plot_with_mark(
+                dir,
+                stem,
+                title,
+                x_label,
+                y_label,
+                series,
+                line_mark.as_ref(),
+            ),
             PlotJob::Heat {
                 stem,
                 title,
@@ -673,7 +710,7 @@ fn sweep_figures(dir: &Path, plan: &Plan, rows: &[Row]) -> Result<(Vec<Figure>, 
                 values,
                 colorbar,
                 scale,
-            } => figures::heatmap(
+            } => figures::heatmap_with_mark(
                 dir,
                 stem,
                 title,
@@ -685,6 +722,7 @@ fn sweep_figures(dir: &Path, plan: &Plan, rows: &[Row]) -> Result<(Vec<Figure>, 
                 colorbar,
                 &[],
                 *scale,
+                heat_mark.as_ref(),
             ),
         })
         .collect::<Result<Vec<_>>>()?;
@@ -887,7 +925,7 @@ fn merge(m: &MergeArgs) -> Result<()> {
             .map_err(|e| anyhow!("sweep merge --figures: {e}"))?;
         let summary = summary_text(&plan, None, &(0..plan.total), &rows, None);
         let fig_dir = dir.join("figures");
-        let (figs, notes) = sweep_figures(&fig_dir, &plan, &rows)?;
+        let (figs, notes) = sweep_figures(&fig_dir, &base, &plan, &rows)?;
         let html = dir.join("sweep.html");
         write_html(&html, &base, &plan, &rows, &summary, &figs, &notes)?;
         let _ = writeln!(
