@@ -98,7 +98,10 @@ fn concurrent_runs_into_one_out_never_mix_and_the_losers_refuse_in_one_line() {
                 if (k + round) % 2 == 1 {
                     c.args(["--set", "controller.kp=40"]);
                 }
-                c.stdout(Stdio::null()).stderr(Stdio::piped()).spawn().unwrap()
+                c.stdout(Stdio::null())
+                    .stderr(Stdio::piped())
+                    .spawn()
+                    .unwrap()
             })
             .collect();
         for child in children {
@@ -110,12 +113,19 @@ fn concurrent_runs_into_one_out_never_mix_and_the_losers_refuse_in_one_line() {
                 refused += 1;
                 assert_eq!(o.status.code(), Some(1), "{err}");
                 assert_eq!(err.trim_end().lines().count(), 1, "one line: {err}");
-                assert!(err.contains(".cprrm.lock") && err.contains("in use"), "{err}");
+                assert!(
+                    err.contains(".cprrm.lock") && err.contains("in use"),
+                    "{err}"
+                );
                 assert!(!err.contains("panicked"), "{err}");
             }
         }
         assert_one_run(&out);
-        assert_eq!(leftovers(&out), Vec::<String>::new(), "no lock or temp file left");
+        assert_eq!(
+            leftovers(&out),
+            Vec::<String>::new(),
+            "no lock or temp file left"
+        );
     }
     assert!(succeeded >= 3, "at least one run per round succeeds");
     eprintln!("{succeeded} runs succeeded, {refused} refused");
@@ -137,7 +147,10 @@ fn a_live_lock_is_refused_and_nothing_is_written() {
         .unwrap();
     let err = String::from_utf8_lossy(&o.stderr);
     assert_eq!(o.status.code(), Some(1), "{err}");
-    assert!(err.contains("process 1") && err.contains(".cprrm.lock"), "{err}");
+    assert!(
+        err.contains("process 1") && err.contains(".cprrm.lock"),
+        "{err}"
+    );
     assert_eq!(err.trim_end().lines().count(), 1, "{err}");
     assert!(!out.join("trace.csv").exists());
 }
@@ -231,8 +244,14 @@ fn sweep_figures_have_units_and_the_design_point() {
         .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let line = fs::read_to_string(out.join("figures/sweep_max_position_error.svg")).unwrap();
-    assert!(line.contains("controller.kp = 75.5"), "the paper's kp is marked");
+    assert!(
+        line.contains("controller.kp = 75.5"),
+        "the paper's kp is marked"
+    );
     let map = fs::read_to_string(out.join("figures/heatmap_max_position_error.svg")).unwrap();
     assert!(map.contains("winch[1].r0_m [m]"), "the y axis has its unit");
-    assert!(map.contains("design point (75.5, 0.0164)"), "the paper's design point");
+    assert!(
+        map.contains("design point (75.5, 0.0164)"),
+        "the paper's design point"
+    );
 }

@@ -468,7 +468,11 @@ pub fn line_plot_with_mark(
     if !x_lo.is_finite() {
         bail!("line plot {stem}: no finite point to draw");
     }
-    let marks: Vec<DesignMark> = mark.filter(|m| m.x.is_finite()).cloned().into_iter().collect();
+    let marks: Vec<DesignMark> = mark
+        .filter(|m| m.x.is_finite())
+        .cloned()
+        .into_iter()
+        .collect();
     for m in &marks {
         x_lo = x_lo.min(m.x);
         x_hi = x_hi.max(m.x);
@@ -2319,17 +2323,15 @@ fn robot_legend(c: &RobotChart) -> Vec<LegendEntry> {
             markers: false,
         },
     }));
-    out.extend([
-        LegendEntry {
-            label: "reference path".into(),
-            color: REFERENCE_COLOR,
-            kind: LegendKind::Line {
-                dashed: true,
-                width: 2,
-                markers: false,
-            },
+    out.extend([LegendEntry {
+        label: "reference path".into(),
+        color: REFERENCE_COLOR,
+        kind: LegendKind::Line {
+            dashed: true,
+            width: 2,
+            markers: false,
         },
-    ]);
+    }]);
     out.extend(c.real.iter().map(|(label, color, _)| LegendEntry {
         label: label.clone(),
         color: *color,
@@ -2507,12 +2509,7 @@ fn draw_robot_view<DB: DrawingBackend>(
         )?;
     }
     if c.target.iter().all(|v| v.is_finite()) {
-        draw_marker(
-            &root,
-            rel(to_px(pt(&c.target))),
-            MarkerShape::Ring,
-            BLACK,
-        )?;
+        draw_marker(&root, rel(to_px(pt(&c.target))), MarkerShape::Ring, BLACK)?;
     }
     // Each cable's number in a badge on its segment to the carrier, at a
     // different fraction of the way for each cable, so that cables that
@@ -2701,7 +2698,12 @@ fn draw_heatmap<DB: DrawingBackend>(
             let p = plot.map_coordinate(&(mx, my));
             let root = plot.strip_coord_spec();
             let base = root.get_base_pixel();
-            draw_marker(&root, (p.0 - base.0, p.1 - base.1), MarkerShape::Cross, MARK_COLOR)?;
+            draw_marker(
+                &root,
+                (p.0 - base.0, p.1 - base.1),
+                MarkerShape::Cross,
+                MARK_COLOR,
+            )?;
         }
     }
 
@@ -3203,7 +3205,10 @@ mod tests {
                 for l in p.lines.iter().filter(|l| l.dashed) {
                     assert_eq!(l.color, REFERENCE_COLOR, "{}", job.stem);
                     assert!(
-                        p.lines.iter().filter(|m| !m.dashed).all(|m| m.color != l.color),
+                        p.lines
+                            .iter()
+                            .filter(|m| !m.dashed)
+                            .all(|m| m.color != l.color),
                         "{}",
                         job.stem
                     );
@@ -3211,7 +3216,10 @@ mod tests {
             }
         }
         // Figures 3, 5, 7, 8, 10 and 11 have references.
-        assert!(checked >= 6, "precondition: {checked} panels with references");
+        assert!(
+            checked >= 6,
+            "precondition: {checked} panels with references"
+        );
     }
 
     /// Ink columns of `text` drawn at x = 20 by a backend.
@@ -3254,18 +3262,32 @@ mod tests {
         let ours = ink_columns("1", true);
         // (within a pixel: anti-aliased edges)
         let start = ours[0] as f32;
-        assert!((start - (20.0 + lsb)).abs() <= 1.0, "ink at {start}, bearing {lsb}");
+        assert!(
+            (start - (20.0 + lsb)).abs() <= 1.0,
+            "ink at {start}, bearing {lsb}"
+        );
         // "11": the two strokes are one advance apart, as the font says.
         let two = ink_columns("11", true);
-        let second = two.windows(2).find(|p| p[1] > p[0] + 1).map(|p| p[1]).unwrap();
+        let second = two
+            .windows(2)
+            .find(|p| p[1] > p[0] + 1)
+            .map(|p| p[1])
+            .unwrap();
         let advance = scaled.h_advance(one);
         assert!(((second - ours[0]) as f32 - advance).abs() <= 1.0);
         // plotters' own drawing starts the ink at the pen (the bug fixed).
         let plain = ink_columns("1", false)[0] as f32;
-        assert!(plain <= 21.0 && start - plain > 2.0, "plotters {plain}, ours {start}");
+        assert!(
+            plain <= 21.0 && start - plain > 2.0,
+            "plotters {plain}, ours {start}"
+        );
         // "0.0182": every gap between glyphs is narrower than a digit.
         let cols = ink_columns("0.0182", true);
-        let gaps: Vec<u32> = cols.windows(2).map(|p| p[1] - p[0] - 1).filter(|&g| g > 0).collect();
+        let gaps: Vec<u32> = cols
+            .windows(2)
+            .map(|p| p[1] - p[0] - 1)
+            .filter(|&g| g > 0)
+            .collect();
         assert_eq!(gaps.len(), 5, "six glyphs apart: {gaps:?}");
         assert!(gaps.iter().all(|&g| (g as f32) < 0.4 * advance), "{gaps:?}");
     }
@@ -3282,15 +3304,27 @@ mod tests {
         let chart = robot_chart(&runs, &synthetic::sketch());
         assert_eq!(chart.cables.len(), 3);
         let labels: Vec<String> = robot_legend(&chart).into_iter().map(|e| e.label).collect();
-        assert!(labels.iter().any(|l| l.starts_with("cable 1") && l.contains("ring")), "{labels:?}");
-        assert!(labels.iter().any(|l| l == "cable 3 at the end"), "{labels:?}");
+        assert!(
+            labels
+                .iter()
+                .any(|l| l.starts_with("cable 1") && l.contains("ring")),
+            "{labels:?}"
+        );
+        assert!(
+            labels.iter().any(|l| l == "cable 3 at the end"),
+            "{labels:?}"
+        );
         assert!(!labels.iter().any(|l| l.starts_with("cable 4")));
         assert!(labels.iter().any(|l| l.starts_with("target")));
         let last_ref = trace.samples.last().unwrap().p_ref;
         assert_eq!(chart.target, last_ref);
         assert_ne!(chart.target, chart.end, "precondition: the carrier lags");
         let svg = render_svg(&run_jobs(&runs, &synthetic::sketch()).unwrap()[16]).unwrap();
-        for n in ["cable 1 at the end", "target (reference end)", "reached end"] {
+        for n in [
+            "cable 1 at the end",
+            "target (reference end)",
+            "reached end",
+        ] {
             assert!(svg.contains(n), "{n}");
         }
     }
@@ -3308,9 +3342,15 @@ mod tests {
             trace: &trace,
         }];
         let rigid = tension_panels(&runs, false);
-        assert!(rigid[0].bands.is_empty(), "precondition: no negative tension");
+        assert!(
+            rigid[0].bands.is_empty(),
+            "precondition: no negative tension"
+        );
         let elastic = tension_panels(&runs, true);
-        let band = elastic[0].bands.iter().find(|b| b.label.starts_with("cable 3 slack"));
+        let band = elastic[0]
+            .bands
+            .iter()
+            .find(|b| b.label.starts_with("cable 3 slack"));
         let band = band.expect("cable 3's slack is shaded");
         assert_eq!(band.intervals.len(), 1);
         let (a, b) = band.intervals[0];
@@ -3333,7 +3373,10 @@ mod tests {
             u("motor.viscous_friction_nm_s_per_rad").as_deref(),
             Some("N m s/rad")
         );
-        assert_eq!(u("motor.torque_constant_nm_per_a").as_deref(), Some("N m/A"));
+        assert_eq!(
+            u("motor.torque_constant_nm_per_a").as_deref(),
+            Some("N m/A")
+        );
         assert_eq!(u("motor.resistance_ohm").as_deref(), Some("Ω"));
         assert_eq!(u("controller.kp"), None);
         assert_eq!(u("winch.kind"), None);

@@ -259,9 +259,8 @@ impl OutDirLock {
                 }
                 Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => {}
                 Err(e) => {
-                    return Err(e).with_context(|| {
-                        format!("cannot create the lock file {}", path.display())
-                    })
+                    return Err(e)
+                        .with_context(|| format!("cannot create the lock file {}", path.display()))
                 }
             }
             let text = fs::read_to_string(&path).unwrap_or_default();
@@ -586,7 +585,10 @@ mod tests {
             let lock = OutDirLock::acquire(&dir).unwrap();
             assert_eq!(lock.removed_temps(), 1);
             let text = fs::read_to_string(lock.path()).unwrap();
-            assert!(text.starts_with(&format!("{} ", std::process::id())), "{text}");
+            assert!(
+                text.starts_with(&format!("{} ", std::process::id())),
+                "{text}"
+            );
             // A second claim (as a second run would) is refused in one line.
             let err = format!("{:#}", OutDirLock::acquire(&dir).unwrap_err());
             assert!(err.contains(LOCK_FILE) && err.contains("in use"), "{err}");
@@ -597,7 +599,10 @@ mod tests {
         fs::write(dir.join(LOCK_FILE), format!("{DEAD_PID} 12345\n")).unwrap();
         let lock = OutDirLock::acquire(&dir).unwrap();
         let text = fs::read_to_string(lock.path()).unwrap();
-        assert!(text.starts_with(&format!("{} ", std::process::id())), "{text}");
+        assert!(
+            text.starts_with(&format!("{} ", std::process::id())),
+            "{text}"
+        );
         // A live PID with another start time is a reused PID: stale too.
         drop(lock);
         fs::write(dir.join(LOCK_FILE), "1 0\n").unwrap();

@@ -229,17 +229,16 @@ fn cable_table(s: &Summary) -> (Vec<String>, Vec<Vec<String>>) {
     let timeline = |i: usize| s.regions.iter().find(|r| r.winch == i + 1);
     let rows = vec![
         per(
-            format!(
-                "max |u| [V] (rating {} V)",
-                fmt_float(s.rated_voltage_v)
-            ),
+            format!("max |u| [V] (rating {} V)", fmt_float(s.rated_voltage_v)),
             &|i| num(get(&s.max_abs_voltage_v, i), 3),
         ),
         per("time on the voltage clamp [s]".into(), &|i| {
             num(get(&s.time_saturated_s, i), 3)
         }),
         per("min T [N]".into(), &|i| num(get(&s.min_tension_n, i), 4)),
-        per(format!("time with {slack_word} [s]"), &|i| num(bad_time(i), 3)),
+        per(format!("time with {slack_word} [s]"), &|i| {
+            num(bad_time(i), 3)
+        }),
         per("max |θref − θ| [rad]".into(), &|i| {
             format!("{:.3e}", get(&s.max_theta_error_rad, i))
         }),
@@ -283,7 +282,13 @@ fn run_table(s: &Summary) -> (Vec<String>, Vec<Vec<String>>) {
         vec!["motion ends at [s]".into(), num(s.motion_end_s, 3)],
         vec![
             "max |pref − p| [mm]".into(),
-            format!("{} (x {}, y {}, z {})", mm(s.max_position_error_m), mm(ex), mm(ey), mm(ez)),
+            format!(
+                "{} (x {}, y {}, z {})",
+                mm(s.max_position_error_m),
+                mm(ex),
+                mm(ey),
+                mm(ez)
+            ),
         ],
         vec![
             "voltage margin [V]".into(),
@@ -329,11 +334,22 @@ fn timeline_table(s: &Summary) -> (Vec<String>, Vec<Vec<String>>) {
             let switches: Vec<String> = r
                 .switches
                 .iter()
-                .map(|w| format!("{} → {} ({})", num(w.t_s, 3), w.region.as_str(), num(w.r_m, 4)))
+                .map(|w| {
+                    format!(
+                        "{} → {} ({})",
+                        num(w.t_s, 3),
+                        w.region.as_str(),
+                        num(w.r_m, 4)
+                    )
+                })
                 .collect();
             vec![
                 r.winch.to_string(),
-                format!("{} (R = {} m)", r.initial_region.as_str(), num(r.initial_r_m, 4)),
+                format!(
+                    "{} (R = {} m)",
+                    r.initial_region.as_str(),
+                    num(r.initial_r_m, 4)
+                ),
                 if switches.is_empty() {
                     "none".to_string()
                 } else {
@@ -383,12 +399,9 @@ fn winch1_table(s: &Summary, paper: bool) -> (Vec<String>, Vec<Vec<String>>) {
             ];
             if paper {
                 row.push(theirs.map_or("–".into(), |p| num(p.0, 1)));
-                row.push(
-                    theirs
-                        .and_then(|p| p.2)
-                        .map_or("–".into(), |r| num(r, 4)),
-                );
-                let same_region = matches!((ours, theirs), (Some(w), Some(p)) if w.region.as_str() == p.1);
+                row.push(theirs.and_then(|p| p.2).map_or("–".into(), |r| num(r, 4)));
+                let same_region =
+                    matches!((ours, theirs), (Some(w), Some(p)) if w.region.as_str() == p.1);
                 row.push(match (ours, theirs) {
                     (Some(w), Some(p)) if same_region => format!("{:+.3}", w.t_s - p.0),
                     (Some(_), Some(_)) => "other region".into(),
@@ -886,18 +899,24 @@ mod tests {
         write_report(&path, &report).unwrap();
         let html = std::fs::read_to_string(&path).unwrap();
         // The verdict comes first, before any table, with its reasons.
-        let v = html.find("class=\"verdict warnings\"").expect("verdict box");
+        let v = html
+            .find("class=\"verdict warnings\"")
+            .expect("verdict box");
         assert!(v < html.find("<table").unwrap());
         assert!(html.contains("Verdict: <strong>warnings</strong>"));
         for r in &summary.verdict_reasons {
             assert!(html.contains(&format!("<li>{}</li>", escape(r))), "{r}");
         }
         // Cables numbered from 1, as columns; no flattened JSON keys.
-        assert!(html.contains("<th>quantity</th><th>cable 1</th><th>cable 2</th><th>cable 3</th></tr>"));
+        assert!(
+            html.contains("<th>quantity</th><th>cable 1</th><th>cable 2</th><th>cable 3</th></tr>")
+        );
         assert!(!html.contains("cable 0") && !html.contains("[0]"));
         assert!(!html.contains("regions[") && !html.contains("stats.rhs_evals"));
         let row = |label: &str| {
-            let start = html.find(&format!("<td>{label}")).unwrap_or_else(|| panic!("{label}"));
+            let start = html
+                .find(&format!("<td>{label}"))
+                .unwrap_or_else(|| panic!("{label}"));
             html[start..start + html[start..].find("</tr>").unwrap()].to_string()
         };
         let u = row("max |u| [V] (rating 12 V)");
