@@ -111,6 +111,8 @@ Examples:
     cprrm workspace --set carrier.mass_kg=0.5 --out heavy/";
 
 /// Options of `cprrm workspace`.
+// The field docs are clap's help text: `[N]`, `[kg]` are units, not links.
+#[allow(rustdoc::broken_intra_doc_links)]
 #[derive(Args, Debug, Clone)]
 #[command(long_about = LONG_ABOUT)]
 pub struct WorkspaceArgs {
