@@ -283,8 +283,12 @@ impl OutDirLock {
                         path.display()
                     ))
                 }
-                // Empty or unreadable: a run between create and write, or
-                // a lock from a crash during that instant. Wait a moment.
+                // Empty or unreadable: a run between create and write (a
+                // moment), or a run killed in that instant: stale once it
+                // is older than a run could take to write its PID.
+                None if is_file_older_than(&path, STALE_UNREADABLE_S) => {
+                    take_over(base, &path, &text)?
+                }
                 None => std::thread::sleep(std::time::Duration::from_millis(20)),
             }
         }
@@ -317,6 +321,19 @@ impl Drop for OutDirLock {
             let _ = fs::remove_file(&self.path);
         }
     }
+}
+
+/// Age [s] after which a lock file without a readable PID is stale.
+const STALE_UNREADABLE_S: u64 = 10;
+
+/// Whether `path` is a regular file last modified more than `secs` ago.
+fn is_file_older_than(path: &Path, secs: u64) -> bool {
+    fs::metadata(path)
+        .ok()
+        .filter(fs::Metadata::is_file)
+        .and_then(|m| m.modified().ok())
+        .and_then(|t| t.elapsed().ok())
+        .is_some_and(|age| age.as_secs() > secs)
 }
 
 /// Create `path` with `create_new` and write `text` into it.
@@ -613,6 +630,18 @@ mod tests {
         // PID 1 as recorded (no start time): live, refused.
         fs::write(dir.join(LOCK_FILE), "1\n").unwrap();
         assert!(OutDirLock::acquire(&dir).is_err());
+        // Garbage, fresh: refused with a hint after a moment; old: stale.
+        fs::write(dir.join(LOCK_FILE), "not a pid").unwrap();
+        let err = format!("{:#}", OutDirLock::acquire(&dir).unwrap_err());
+        assert!(err.contains("remove it"), "{err}");
+        let old = std::time::SystemTime::now() - std::time::Duration::from_secs(60);
+        fs::File::options()
+            .write(true)
+            .open(dir.join(LOCK_FILE))
+            .unwrap()
+            .set_modified(old)
+            .unwrap();
+        drop(OutDirLock::acquire(&dir).unwrap());
         fs::remove_dir_all(&dir).unwrap();
     }
 }

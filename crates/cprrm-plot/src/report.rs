@@ -203,6 +203,16 @@ fn num(v: f64, digits: usize) -> String {
     }
 }
 
+/// A number in scientific notation with 3 decimals, or `–` if it is not
+/// finite.
+fn sci(v: f64) -> String {
+    if v.is_finite() {
+        format!("{v:.3e}")
+    } else {
+        "–".to_string()
+    }
+}
+
 /// The per-cable table: one row per quantity, one column per cable 1..n.
 fn cable_table(s: &Summary) -> (Vec<String>, Vec<Vec<String>>) {
     let n = s.n_cables;
@@ -240,7 +250,7 @@ fn cable_table(s: &Summary) -> (Vec<String>, Vec<Vec<String>>) {
             num(bad_time(i), 3)
         }),
         per("max |θref − θ| [rad]".into(), &|i| {
-            format!("{:.3e}", get(&s.max_theta_error_rad, i))
+            sci(get(&s.max_theta_error_rad, i))
         }),
         per("R at start [m]".into(), &|i| {
             timeline(i).map_or("–".into(), |t| num(t.initial_r_m, 4))
@@ -304,7 +314,7 @@ fn run_table(s: &Summary) -> (Vec<String>, Vec<Vec<String>>) {
         ],
         vec![
             "largest cable-length residual [m]".into(),
-            format!("{:.2e}", s.max_constraint_residual_m),
+            sci(s.max_constraint_residual_m),
         ],
         vec![
             "integrator".into(),
