@@ -589,6 +589,7 @@ fn compare(args: &CompareArgs) -> Result<()> {
         let columns: Vec<String> = [
             "variant",
             "completed",
+            "verdict",
             "max |p err| [mm]",
             "max |u| [V]",
             "min T [N]",
@@ -615,6 +616,7 @@ fn compare(args: &CompareArgs) -> Result<()> {
             rows.push(vec![
                 label.clone(),
                 s.completed.to_string(),
+                s.verdict.as_str().to_string(),
                 format!("{:.4}", s.max_position_error_m * 1e3),
                 format!("{umax:.3}"),
                 format!("{tmin:.4}"),
@@ -626,7 +628,8 @@ fn compare(args: &CompareArgs) -> Result<()> {
             ]);
             let _ = writeln!(
                 text,
-                "{group}/{label}: max |p err| {:.4} mm, max |u| {umax:.3} V, min T {tmin:.4} N, largest step in R between samples {jump:.5} m{}",
+                "{group}/{label}: {}, max |p err| {:.4} mm, max |u| {umax:.3} V, min T {tmin:.4} N, largest step in R between samples {jump:.5} m{}",
+                s.verdict.as_str(),
                 s.max_position_error_m * 1e3,
                 s.error.as_ref().map(|e| format!(", stopped: {e}")).unwrap_or_default()
             );
