@@ -605,6 +605,15 @@ pub fn heatmap_with_mark(
 pub fn key_unit(key: &str) -> Option<String> {
     let last = key.rsplit('.').next().unwrap_or(key);
     let last = last.split('[').next().unwrap_or(last);
+    // The PID gains carry no suffix; their units are the scenario's.
+    if key.starts_with("controller.") {
+        match last {
+            "kp" => return Some("V/rad".into()),
+            "ki" => return Some("V/(rad s)".into()),
+            "kd" => return Some("V s/rad".into()),
+            _ => {}
+        }
+    }
     let unit = |t: &str| -> Option<&'static str> {
         Some(match t {
             "m" => "m",
@@ -631,10 +640,11 @@ pub fn key_unit(key: &str) -> Option<String> {
         start -= 1;
     }
     let tail = &tokens[start..];
-    if tail.is_empty() || tail[0] == "per" || tail[tail.len() - 1] == "per" {
+    if tail.is_empty() || tail[tail.len() - 1] == "per" {
         return None;
     }
-    let mut out = String::new();
+    // `kp_task_per_s2`: a unit of `1/s²`.
+    let mut out = String::from(if tail[0] == "per" { "1" } else { "" });
     for t in tail {
         let u = unit(t)?;
         if u == "/" {
@@ -3378,9 +3388,12 @@ mod tests {
             Some("N m/A")
         );
         assert_eq!(u("motor.resistance_ohm").as_deref(), Some("Ω"));
-        assert_eq!(u("controller.kp"), None);
+        assert_eq!(u("controller.kp").as_deref(), Some("V/rad"));
+        assert_eq!(u("controller.kd").as_deref(), Some("V s/rad"));
+        assert_eq!(u("controller.kp_task_per_s2").as_deref(), Some("1/s²"));
         assert_eq!(u("winch.kind"), None);
-        assert_eq!(key_axis_label("controller.kp"), "controller.kp");
+        assert_eq!(u("simulation.rtol"), None);
+        assert_eq!(key_axis_label("winch.layers"), "winch.layers");
         assert_eq!(key_axis_label("motor.u_max_v"), "motor.u_max_v [V]");
     }
 
