@@ -152,13 +152,18 @@ pub const LOCK_FILE: &str = ".cprrm.lock";
 /// [`LOCK_FILE`].
 const TAKEOVER_FILE: &str = ".cprrm.lock.takeover";
 
-/// The identity of a process as a lock records it: its PID and, on Linux,
-/// its start time (clock ticks since boot, field 22 of `/proc/PID/stat`), so
-/// that a PID reused by another process does not keep a stale lock alive.
+/// The identity of a process as a lock records it: its PID, on Linux its
+/// start time (clock ticks since boot, field 22 of `/proc/PID/stat`), so
+/// that a PID reused by another process does not keep a stale lock alive,
+/// and its host name, so that a run on another machine sharing the
+/// directory (a cluster's network file system) is never judged dead from
+/// this machine's process table. The file holds one line,
+/// `PID START HOST` (`-` for an unknown start time or host).
 #[derive(Debug, Clone, PartialEq, Eq)]
 struct Holder {
     pid: u32,
     start: Option<u64>,
+    host: Option<String>,
 }
 
 impl Holder {
@@ -167,6 +172,7 @@ impl Holder {
         Self {
             pid,
             start: process_start(pid),
+            host: host_name(),
         }
     }
 
@@ -174,20 +180,28 @@ impl Holder {
         let mut it = text.split_whitespace();
         let pid = it.next()?.parse().ok()?;
         let start = it.next().and_then(|s| s.parse().ok());
-        Some(Self { pid, start })
+        let host = it.next().filter(|h| *h != "-").map(str::to_string);
+        Some(Self { pid, start, host })
     }
 
     fn line(&self) -> String {
-        match self.start {
-            Some(t) => format!("{} {t}\n", self.pid),
-            None => format!("{}\n", self.pid),
-        }
+        let start = self
+            .start
+            .map_or_else(|| "-".to_string(), |t| t.to_string());
+        format!(
+            "{} {start} {}\n",
+            self.pid,
+            self.host.as_deref().unwrap_or("-")
+        )
     }
 
     /// Whether the process that wrote this record still runs: `Some(false)`
-    /// only when that is known (Linux, `/proc`); `None` where it cannot be
-    /// told.
+    /// only when that is known (Linux, `/proc`, the same host); `None` where
+    /// it cannot be told (another host, no `/proc`).
     fn alive(&self) -> Option<bool> {
+        if self.host.is_some() && self.host != host_name() {
+            return None;
+        }
         match pid_alive(self.pid) {
             Some(true) => match (self.start, process_start(self.pid)) {
                 (Some(a), Some(b)) => Some(a == b),
@@ -196,6 +210,27 @@ impl Holder {
             other => other,
         }
     }
+
+    /// `process P` or `process P on host H` (another host).
+    fn describe(&self) -> String {
+        match &self.host {
+            Some(h) if Some(h) != host_name().as_ref() => {
+                format!("process {} on host {h}", self.pid)
+            }
+            _ => format!("process {}", self.pid),
+        }
+    }
+}
+
+/// This machine's host name (Linux: `/proc/sys/kernel/hostname`; else the
+/// `HOSTNAME` or `COMPUTERNAME` variable), without white space.
+fn host_name() -> Option<String> {
+    fs::read_to_string("/proc/sys/kernel/hostname")
+        .ok()
+        .or_else(|| std::env::var("HOSTNAME").ok())
+        .or_else(|| std::env::var("COMPUTERNAME").ok())
+        .map(|h| h.split_whitespace().collect::<Vec<_>>().join("_"))
+        .filter(|h| !h.is_empty())
 }
 
 /// Whether process `pid` exists: from `/proc/PID` where `/proc` is mounted
@@ -269,17 +304,17 @@ impl OutDirLock {
                 Some(Some(false)) => take_over(base, &path, &text)?,
                 Some(None) => {
                     return Err(anyhow!(
-                        "output directory {} is locked by process {} ({}): remove the lock file if no cprrm run is writing there",
+                        "output directory {} is locked by {} ({}): remove the lock file if no cprrm run is writing there",
                         base.display(),
-                        holder.map_or(0, |h| h.pid),
+                        holder.map_or_else(String::new, |h| h.describe()),
                         path.display()
                     ))
                 }
                 Some(Some(true)) => {
                     return Err(anyhow!(
-                        "output directory {} is in use by another cprrm run (process {}, lock file {}): wait for it to finish or choose another output directory",
+                        "output directory {} is in use by another cprrm run ({}, lock file {}): wait for it to finish or choose another output directory",
                         base.display(),
-                        holder.map_or(0, |h| h.pid),
+                        holder.map_or_else(String::new, |h| h.describe()),
                         path.display()
                     ))
                 }
@@ -630,6 +665,22 @@ mod tests {
         // PID 1 as recorded (no start time): live, refused.
         fs::write(dir.join(LOCK_FILE), "1\n").unwrap();
         assert!(OutDirLock::acquire(&dir).is_err());
+        // A dead PID on another host: that host's process table decides,
+        // so the lock is refused, naming the host.
+        fs::write(dir.join(LOCK_FILE), format!("{DEAD_PID} 5 another-node\n")).unwrap();
+        let err = format!("{:#}", OutDirLock::acquire(&dir).unwrap_err());
+        assert!(
+            err.contains("on host another-node") && err.contains("remove"),
+            "{err}"
+        );
+        // The same dead PID on this host: stale.
+        let here = Holder {
+            pid: DEAD_PID,
+            start: Some(5),
+            host: host_name(),
+        };
+        fs::write(dir.join(LOCK_FILE), here.line()).unwrap();
+        drop(OutDirLock::acquire(&dir).unwrap());
         // Garbage, fresh: refused with a hint after a moment; old: stale.
         fs::write(dir.join(LOCK_FILE), "not a pid").unwrap();
         let err = format!("{:#}", OutDirLock::acquire(&dir).unwrap_err());
