@@ -15,7 +15,7 @@
 //! samples break a line instead of being drawn.
 
 use std::path::{Path, PathBuf};
-use std::sync::Once;
+use std::sync::{Arc, Once, OnceLock};
 
 use anyhow::{anyhow, bail, Context, Result};
 use cprrm::sim::{Sample, Trace};
@@ -28,7 +28,7 @@ use plotters::style::text_anchor::{HPos, Pos, VPos};
 use plotters::style::{register_font, FontStyle};
 use rayon::prelude::*;
 
-use crate::output::{atomic_write, atomic_write_with, ensure_dir};
+use crate::output::{atomic_write, ensure_dir};
 
 /// Largest number of points drawn per line series; longer series are
 /// decimated to the minimum and maximum of each bucket.
@@ -80,8 +80,11 @@ const RUN_COLORS: [RGBColor; 8] = [
 
 /// Shading of intervals of negative tension.
 const NEGATIVE_COLOR: RGBColor = RGBColor(214, 39, 40);
-/// Grey of reference lines drawn once for several runs.
-const REFERENCE_COLOR: RGBColor = RGBColor(40, 40, 40);
+/// Near-black of every reference line, dashed and drawn on top of the real
+/// signals, so that it contrasts with every winch and run colour.
+const REFERENCE_COLOR: RGBColor = RGBColor(20, 20, 20);
+/// Colour of a single run's real path in the robot sketch (no cable's).
+const SINGLE_PATH_COLOR: RGBColor = RGBColor(0, 150, 150);
 /// Opacity of shaded bands.
 const BAND_ALPHA: f64 = 0.18;
 /// Grey of heatmap cells without a value.
@@ -96,8 +99,10 @@ pub struct Run<'a> {
     pub trace: &'a Trace,
 }
 
-/// A written figure: its SVG and PNG files.
-#[derive(Debug, Clone, PartialEq, Eq)]
+/// A written figure: its SVG and PNG files, and the PNG's bytes as written
+/// (so that a report embeds the picture of this run, never a file another
+/// run may have replaced since).
+#[derive(Clone, PartialEq, Eq)]
 pub struct Figure {
     /// Figure number (the paper's numbering for figures 3-16; `None` for
     /// sweep plots and maps).
@@ -110,9 +115,29 @@ pub struct Figure {
     pub svg: PathBuf,
     /// Path of the PNG file.
     pub png: PathBuf,
+    /// The PNG image written to [`Figure::png`].
+    png_data: Arc<[u8]>,
+}
+
+impl std::fmt::Debug for Figure {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Figure")
+            .field("number", &self.number)
+            .field("stem", &self.stem)
+            .field("title", &self.title)
+            .field("svg", &self.svg)
+            .field("png", &self.png)
+            .field("png_bytes", &self.png_data.len())
+            .finish()
+    }
 }
 
 impl Figure {
+    /// The PNG image as it was written to [`Figure::png`] (from memory).
+    pub fn png_bytes(&self) -> &[u8] {
+        &self.png_data
+    }
+
     /// Caption: `Figure 3. Title`, or the bare title without a number.
     pub fn caption(&self) -> String {
         match self.number {
@@ -130,20 +155,49 @@ pub struct RobotSketch {
     pub box_m: [f64; 3],
     /// Hanging points (guide pulleys) [m].
     pub anchors: Vec<[f64; 3]>,
+    /// The cables, in order (cable `i` is index `i - 1`): each drawn from
+    /// its anchor to the carrier, and on to its ring end for a ring route.
+    pub cables: Vec<SketchCable>,
     /// Rated motor voltage [V] (paper: 12), drawn as `+-` rules in figure 4.
     pub rated_voltage_v: f64,
+    /// Whether the cables are elastic (unilateral): the tension figure then
+    /// shades the slack intervals (`T <= 0`) of each cable; for rigid
+    /// cables, the intervals of negative tension.
+    pub elastic: bool,
+}
+
+/// One cable of a [`RobotSketch`]: its route.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SketchCable {
+    /// Frame anchor (guide pulley) where the cable leaves the frame [m].
+    pub anchor_m: [f64; 3],
+    /// For a ring route (cable 1 of the paper's CPRRM): the second anchor
+    /// where the cable ends after the ring on the carrier [m].
+    pub ring_end_m: Option<[f64; 3]>,
+    /// Attachment on the carrier, as an offset from the carrier point [m].
+    pub attachment_m: [f64; 3],
 }
 
 impl RobotSketch {
-    /// The sketch of `model`'s robot: its box, its hanging points and the
-    /// rated voltage.
+    /// The sketch of `model`'s robot: its box, hanging points, cable routes,
+    /// rated voltage and cable model.
     pub fn of(model: &cprrm::sim::Model) -> Self {
         let g = &model.dynamics.kin.geometry;
         let ext = g.extent();
         Self {
             box_m: [ext.x, ext.y, ext.z],
             anchors: g.hanging_points().iter().map(|a| [a.x, a.y, a.z]).collect(),
+            cables: g
+                .routes()
+                .iter()
+                .map(|r| SketchCable {
+                    anchor_m: [r.anchor_m.x, r.anchor_m.y, r.anchor_m.z],
+                    ring_end_m: r.ring_end_m.map(|e| [e.x, e.y, e.z]),
+                    attachment_m: [r.attachment_m.x, r.attachment_m.y, r.attachment_m.z],
+                })
+                .collect(),
             rated_voltage_v: model.rated_voltage_v,
+            elastic: matches!(model.cable, cprrm::dynamics::CableModel::Elastic(_)),
         }
     }
 }
@@ -198,7 +252,26 @@ struct Panel {
     lines: Vec<Line>,
     bands: Vec<Band>,
     rules: Vec<Rule>,
+    /// Vertical marks (e.g. the paper's design point of a sweep).
+    marks: Vec<DesignMark>,
 }
+
+/// A mark at the design point of a sweep: the base scenario's value of the
+/// swept key(s), drawn as a dashed vertical line in a line plot and as a
+/// ringed cross in a heatmap, and named in the legend.
+#[derive(Debug, Clone, PartialEq)]
+pub struct DesignMark {
+    /// Legend label, e.g. `paper design point (controller.kp = 75.5)`.
+    pub label: String,
+    /// x of the mark (the first axis's value).
+    pub x: f64,
+    /// y of the mark in a heatmap (the second axis's value); unused in a
+    /// line plot.
+    pub y: Option<f64>,
+}
+
+/// Colour of a [`DesignMark`].
+const MARK_COLOR: RGBColor = RGBColor(214, 39, 40);
 
 /// Panels stacked vertically, sharing the x axis.
 #[derive(Debug, Clone)]
@@ -213,10 +286,14 @@ struct PanelChart {
 struct RobotChart {
     box_m: [f64; 3],
     anchors: Vec<[f64; 3]>,
+    cables: Vec<SketchCable>,
     reference: Vec<[f64; 3]>,
     real: Vec<(String, RGBColor, Vec<[f64; 3]>)>,
     start: [f64; 3],
+    /// The reached end (the first run's last position).
     end: [f64; 3],
+    /// The target: the reference's last position.
+    target: [f64; 3],
 }
 
 /// A colour map over a grid.
@@ -230,6 +307,7 @@ struct HeatChart {
     colorbar_label: String,
     overlay: Vec<(String, Vec<(f64, f64)>)>,
     scale: HeatmapScale,
+    mark: Option<DesignMark>,
 }
 
 #[derive(Debug, Clone)]
@@ -353,6 +431,23 @@ pub fn line_plot(
     y_label: &str,
     series: &[(String, Vec<(f64, f64)>)],
 ) -> Result<Figure> {
+    line_plot_with_mark(dir, stem, title, x_label, y_label, series, None)
+}
+
+/// [`line_plot`] with an optional [`DesignMark`] (a dashed vertical line at
+/// `mark.x`, within the x range shown).
+///
+/// # Errors
+/// If there is no finite point to draw, or a file cannot be written.
+pub fn line_plot_with_mark(
+    dir: &Path,
+    stem: &str,
+    title: &str,
+    x_label: &str,
+    y_label: &str,
+    series: &[(String, Vec<(f64, f64)>)],
+    mark: Option<&DesignMark>,
+) -> Result<Figure> {
     let mut lines = Vec::with_capacity(series.len());
     let (mut x_lo, mut x_hi) = (f64::INFINITY, f64::NEG_INFINITY);
     for (k, (label, points)) in series.iter().enumerate() {
@@ -373,12 +468,22 @@ pub fn line_plot(
     if !x_lo.is_finite() {
         bail!("line plot {stem}: no finite point to draw");
     }
+    let marks: Vec<DesignMark> = mark
+        .filter(|m| m.x.is_finite())
+        .cloned()
+        .into_iter()
+        .collect();
+    for m in &marks {
+        x_lo = x_lo.min(m.x);
+        x_hi = x_hi.max(m.x);
+    }
     let chart = PanelChart {
         x_label: x_label.to_string(),
         x_range: padded_range(x_lo, x_hi, 0.03),
         panels: vec![Panel {
             y_label: y_label.to_string(),
             lines,
+            marks,
             ..Panel::default()
         }],
     };
@@ -418,6 +523,42 @@ pub fn heatmap(
     overlay: &[(String, Vec<(f64, f64)>)],
     scale: HeatmapScale,
 ) -> Result<Figure> {
+    heatmap_with_mark(
+        dir,
+        stem,
+        title,
+        x_label,
+        y_label,
+        xs,
+        ys,
+        values,
+        colorbar_label,
+        overlay,
+        scale,
+        None,
+    )
+}
+
+/// [`heatmap`] with an optional [`DesignMark`] at `(mark.x, mark.y)` (drawn
+/// if both are finite and inside the grid).
+///
+/// # Errors
+/// As [`heatmap`].
+#[allow(clippy::too_many_arguments)]
+pub fn heatmap_with_mark(
+    dir: &Path,
+    stem: &str,
+    title: &str,
+    x_label: &str,
+    y_label: &str,
+    xs: &[f64],
+    ys: &[f64],
+    values: &[Vec<f64>],
+    colorbar_label: &str,
+    overlay: &[(String, Vec<(f64, f64)>)],
+    scale: HeatmapScale,
+    mark: Option<&DesignMark>,
+) -> Result<Figure> {
     check_axis(stem, "xs", xs)?;
     check_axis(stem, "ys", ys)?;
     if values.len() != ys.len() {
@@ -447,11 +588,114 @@ pub fn heatmap(
             colorbar_label: colorbar_label.to_string(),
             overlay: overlay.to_vec(),
             scale,
+            mark: mark
+                .filter(|m| m.x.is_finite() && m.y.is_some_and(f64::is_finite))
+                .cloned(),
         }),
     };
     ensure_dir(dir)?;
     register_fonts();
     write_job(dir, &job)
+}
+
+/// The unit of a scenario key from its suffix, as the TOML keys carry
+/// them (`v_max_m_per_s` gives `m/s`, `rated_voltage_v` gives `V`,
+/// `drum_inertia_kg_m2` gives `kg m²`, `viscous_friction_nm_s_per_rad`
+/// gives `N m s/rad`); `None` for a key without one (`controller.kp`).
+pub fn key_unit(key: &str) -> Option<String> {
+    let last = key.rsplit('.').next().unwrap_or(key);
+    let last = last.split('[').next().unwrap_or(last);
+    // The PID gains carry no suffix; their units are the scenario's.
+    if key.starts_with("controller.") {
+        match last {
+            "kp" => return Some("V/rad".into()),
+            "ki" => return Some("V/(rad s)".into()),
+            "kd" => return Some("V s/rad".into()),
+            _ => {}
+        }
+    }
+    let unit = |t: &str| -> Option<&'static str> {
+        Some(match t {
+            "m" => "m",
+            "s" => "s",
+            "v" => "V",
+            "n" => "N",
+            "a" => "A",
+            "kg" => "kg",
+            "rad" => "rad",
+            "ohm" => "Ω",
+            "nm" => "N m",
+            "mib" => "MiB",
+            "m2" => "m²",
+            "s2" => "s²",
+            "s3" => "s³",
+            "per" => "/",
+            _ => return None,
+        })
+    };
+    let tokens: Vec<&str> = last.split('_').collect();
+    // The longest run of unit tokens at the end, leaving a name in front.
+    let mut start = tokens.len();
+    while start > 1 && unit(tokens[start - 1]).is_some() {
+        start -= 1;
+    }
+    let tail = &tokens[start..];
+    if tail.is_empty() || tail[tail.len() - 1] == "per" {
+        return None;
+    }
+    // `kp_task_per_s2`: a unit of `1/s²`.
+    let mut out = String::from(if tail[0] == "per" { "1" } else { "" });
+    for t in tail {
+        let u = unit(t)?;
+        if u == "/" {
+            out.push('/');
+        } else {
+            if !out.is_empty() && !out.ends_with('/') {
+                out.push(' ');
+            }
+            out.push_str(u);
+        }
+    }
+    Some(out)
+}
+
+/// An axis label for a scenario key: `key [unit]` (see [`key_unit`]), or
+/// the key alone when it names no unit.
+pub fn key_axis_label(key: &str) -> String {
+    match key_unit(key) {
+        Some(u) => format!("{key} [{u}]"),
+        None => key.to_string(),
+    }
+}
+
+/// The number at a dotted scenario key (`controller.kp`,
+/// `winch[2].r0_m`, tables numbered from 1) in a serialized scenario; a key
+/// over an array without an index (`winch.r0_m`) gives the value all items
+/// share. `None` when the key is absent, not a number, or differs between
+/// items.
+pub fn key_value(scenario: &serde_json::Value, key: &str) -> Option<f64> {
+    fn walk(v: &serde_json::Value, parts: &[&str]) -> Option<f64> {
+        let Some((head, rest)) = parts.split_first() else {
+            return v.as_f64();
+        };
+        let (name, index) = match head.split_once('[') {
+            Some((n, i)) => (n, Some(i.strip_suffix(']')?.trim().parse::<usize>().ok()?)),
+            None => (*head, None),
+        };
+        let child = v.get(name)?;
+        match (child, index) {
+            (serde_json::Value::Array(items), Some(i)) => walk(items.get(i.checked_sub(1)?)?, rest),
+            (serde_json::Value::Array(items), None) => {
+                let mut vals = items.iter().map(|it| walk(it, rest));
+                let first = vals.next()??;
+                vals.all(|x| x == Some(first)).then_some(first)
+            }
+            (_, Some(_)) => None,
+            (c, None) => walk(c, rest),
+        }
+    }
+    let parts: Vec<&str> = key.split('.').collect();
+    walk(scenario, &parts).filter(|x| x.is_finite())
 }
 
 fn check_axis(stem: &str, name: &str, v: &[f64]) -> Result<()> {
@@ -759,7 +1003,7 @@ fn run_jobs(runs: &[Run], sketch: &RobotSketch) -> Result<Vec<Job>> {
                 number: Some(17),
                 stem: "fig17_tension".into(),
                 title: format!("Cable tensions {}", cables("T")),
-                chart: panels(tension_panels(runs)),
+                chart: panels(tension_panels(runs, sketch.elastic)),
             });
         }
         jobs.push(Job {
@@ -769,10 +1013,17 @@ fn run_jobs(runs: &[Run], sketch: &RobotSketch) -> Result<Vec<Job>> {
             chart: panels(quantity_panels(&q, runs)),
         });
     }
+    for job in &mut jobs {
+        if let Chart::Panels(c) = &mut job.chart {
+            for p in &mut c.panels {
+                references_on_top(&mut p.lines);
+            }
+        }
+    }
     jobs.push(Job {
         number: Some(19),
         stem: "fig19_robot".into(),
-        title: "The robot: workspace box, hanging points and carrier path".into(),
+        title: "The robot: workspace box, cables and carrier path".into(),
         chart: Chart::Robot(robot_chart(runs, sketch)),
     });
     Ok(jobs)
@@ -830,10 +1081,11 @@ fn run_color(k: usize) -> RGBColor {
     RUN_COLORS[k % RUN_COLORS.len()]
 }
 
-/// A darker shade of `c` for reference lines next to their real signal.
-fn darker(c: RGBColor) -> RGBColor {
-    let f = |v: u8| (f64::from(v) * 0.55).round() as u8;
-    RGBColor(f(c.0), f(c.1), f(c.2))
+/// Reorder `lines` so that the dashed references come after (are drawn on
+/// top of) every real line, keeping the order within each group: a real
+/// line drawn later would hide the reference of an earlier component.
+fn references_on_top(lines: &mut [Line]) {
+    lines.sort_by_key(|l| l.dashed);
 }
 
 fn speed_panel(runs: &[Run]) -> Panel {
@@ -856,14 +1108,9 @@ fn speed_panel(runs: &[Run]) -> Panel {
             runs.len(),
         ));
     }
-    let ref_color = if single {
-        darker(run_color(0))
-    } else {
-        REFERENCE_COLOR
-    };
     panel.lines.push(reference_line(
         "vc reference".into(),
-        ref_color,
+        REFERENCE_COLOR,
         trace_line(runs[0].trace, |s| s.vc_ref),
     ));
     panel
@@ -922,26 +1169,43 @@ fn voltage_panels(runs: &[Run], rated: f64) -> Vec<Panel> {
     }
 }
 
-fn tension_panels(runs: &[Run]) -> Vec<Panel> {
+/// The tension panels. Rigid cables: intervals of negative tension shaded
+/// red. Elastic cables: each cable's slack intervals (`T <= 0`, the cable
+/// cannot pull) shaded in its colour.
+fn tension_panels(runs: &[Run], elastic: bool) -> Vec<Panel> {
     let zero = || Rule {
         label: Some("T = 0".into()),
         y: 0.0,
         color: BLACK,
         dashed: false,
     };
+    let slack = |s: &Sample, w: usize| s.tension[w] <= 0.0;
     if runs.len() == 1 {
         let trace = runs[0].trace;
         let mut panel = Panel {
             y_label: "T [N]".into(),
             ..Panel::default()
         };
-        let negative = intervals(trace, |s| s.tension.iter().any(|&t| t < 0.0));
-        if !negative.is_empty() {
-            panel.bands.push(Band {
-                label: "T < 0 (a cable would push)".into(),
-                color: NEGATIVE_COLOR,
-                intervals: negative,
-            });
+        if elastic {
+            for w in 0..trace.n_cables() {
+                let iv = intervals(trace, |s| slack(s, w));
+                if !iv.is_empty() {
+                    panel.bands.push(Band {
+                        label: format!("cable {} slack (T{} = 0)", w + 1, w + 1),
+                        color: winch_color(w),
+                        intervals: iv,
+                    });
+                }
+            }
+        } else {
+            let negative = intervals(trace, |s| s.tension.iter().any(|&t| t < 0.0));
+            if !negative.is_empty() {
+                panel.bands.push(Band {
+                    label: "T < 0 (a cable would push)".into(),
+                    color: NEGATIVE_COLOR,
+                    intervals: negative,
+                });
+            }
         }
         for w in 0..trace.n_cables() {
             panel.lines.push(real_line(
@@ -959,15 +1223,25 @@ fn tension_panels(runs: &[Run]) -> Vec<Panel> {
                     y_label: format!("T{} [N]", w + 1),
                     ..Panel::default()
                 };
-                let negative: Vec<(f64, f64)> = runs
+                let bad: Vec<(f64, f64)> = runs
                     .iter()
-                    .flat_map(|r| intervals(r.trace, |s| s.tension[w] < 0.0))
+                    .flat_map(|r| {
+                        if elastic {
+                            intervals(r.trace, |s| slack(s, w))
+                        } else {
+                            intervals(r.trace, |s| s.tension[w] < 0.0)
+                        }
+                    })
                     .collect();
-                if !negative.is_empty() {
+                if !bad.is_empty() {
                     panel.bands.push(Band {
-                        label: format!("T{} < 0 in some run", w + 1),
+                        label: if elastic {
+                            format!("cable {} slack in some run", w + 1)
+                        } else {
+                            format!("T{} < 0 in some run", w + 1)
+                        },
                         color: NEGATIVE_COLOR,
-                        intervals: negative,
+                        intervals: bad,
                     });
                 }
                 for (k, run) in runs.iter().enumerate() {
@@ -1041,11 +1315,9 @@ fn quantity_panels(q: &Quantity, runs: &[Run]) -> Vec<Panel> {
             lines.push(run_line(label, color, real, k, runs.len()));
         }
         if let Some(reference) = q.reference {
-            let color = if single && !stacked {
-                darker(color_of(w))
-            } else {
-                REFERENCE_COLOR
-            };
+            // One contrasting colour for every reference, drawn dashed on
+            // top of its real line (see `references_on_top`).
+            let color = REFERENCE_COLOR;
             lines.push(reference_line(
                 format!("{} reference", names[w]),
                 color,
@@ -1081,6 +1353,7 @@ fn quantity_panels(q: &Quantity, runs: &[Run]) -> Vec<Panel> {
                 lines,
                 bands: smvar_band(w).into_iter().collect(),
                 rules: Vec::new(),
+                marks: Vec::new(),
             })
             .collect()
     }
@@ -1107,20 +1380,25 @@ fn robot_chart(runs: &[Run], sketch: &RobotSketch) -> RobotChart {
     let real_first = path(first, |s| s.p);
     let start = real_first.first().copied().unwrap_or([f64::NAN; 3]);
     let end = real_first.last().copied().unwrap_or([f64::NAN; 3]);
+    let reference = path(first, |s| s.p_ref);
+    let target = reference.last().copied().unwrap_or([f64::NAN; 3]);
     RobotChart {
         box_m: sketch.box_m,
         anchors: sketch.anchors.clone(),
-        reference: path(first, |s| s.p_ref),
+        cables: sketch.cables.clone(),
+        target,
+        reference,
         real: runs
             .iter()
             .enumerate()
             .map(|(k, r)| {
-                let label = if runs.len() == 1 {
-                    "real path".to_string()
+                // One run: a colour no cable has (cable 1 is blue).
+                let (label, color) = if runs.len() == 1 {
+                    ("real path".to_string(), SINGLE_PATH_COLOR)
                 } else {
-                    format!("real path ({})", r.label)
+                    (format!("real path ({})", r.label), run_color(k))
                 };
-                (label, run_color(k), path(r.trace, |s| s.p))
+                (label, color, path(r.trace, |s| s.p))
             })
             .collect(),
         start,
@@ -1362,33 +1640,22 @@ fn drawing_error<E: std::error::Error + Send + Sync>(e: DrawingAreaErrorKind<E>)
     anyhow!("drawing failed: {e}")
 }
 
-/// Render a job to `<stem>.svg` and `<stem>.png` in `dir`.
+/// Render a job to `<stem>.svg` and `<stem>.png` in `dir`; the figure keeps
+/// the PNG bytes it wrote.
 fn write_job(dir: &Path, job: &Job) -> Result<Figure> {
-    let size = job.size();
     let svg_path = dir.join(format!("{}.svg", job.stem));
     let png_path = dir.join(format!("{}.png", job.stem));
-    let mut svg = String::new();
-    {
-        let root = SVGBackend::with_string(&mut svg, size).into_drawing_area();
-        draw_job(&root, job, Strokes::Vector).map_err(drawing_error)?;
-        root.present().map_err(drawing_error)?;
-    }
+    let svg = render_svg(job)?;
     atomic_write(&svg_path, svg.as_bytes()).with_context(|| format!("figure {}", job.stem))?;
-    // The bitmap encoder picks the format from the file extension, so the
-    // temporary file ends in `.png`.
-    atomic_write_with(&png_path, ".png", |tmp| {
-        let root = BitMapBackend::new(tmp, size).into_drawing_area();
-        draw_job(&root, job, Strokes::Brush).map_err(drawing_error)?;
-        root.present().map_err(drawing_error)?;
-        Ok(())
-    })
-    .with_context(|| format!("figure {}", job.stem))?;
+    let png = render_png(job)?;
+    atomic_write(&png_path, &png).with_context(|| format!("figure {}", job.stem))?;
     Ok(Figure {
         number: job.number,
         stem: job.stem.clone(),
         title: job.title.clone(),
         svg: svg_path,
         png: png_path,
+        png_data: png.into(),
     })
 }
 
@@ -1409,7 +1676,7 @@ fn render_png(job: &Job) -> Result<Vec<u8>> {
     let (w, h) = job.size();
     let mut rgb = vec![0u8; w as usize * h as usize * 3];
     {
-        let root = BitMapBackend::with_buffer(&mut rgb, (w, h)).into_drawing_area();
+        let root = GlyphFix(BitMapBackend::with_buffer(&mut rgb, (w, h))).into_drawing_area();
         draw_job(&root, job, Strokes::Brush).map_err(drawing_error)?;
         root.present().map_err(drawing_error)?;
     }
@@ -1419,6 +1686,192 @@ fn render_png(job: &Job) -> Result<Vec<u8>> {
         .with_context(|| format!("figure {}: PNG encoding", job.stem))?;
     Ok(png)
 }
+
+/// The bitmap backend with text drawn by ab_glyph directly.
+///
+/// plotters 0.3.7 (`style/font/ab_glyph.rs`) places each glyph's coverage
+/// at the pen position and drops the glyph's left side bearing
+/// (`px_bounds().min.x`), so glyphs with a wide bearing sit too far left and
+/// leave a gap after them: "0.0182" reads "0.01 82", "Figure 12" reads
+/// "Figure 1 2". This wrapper draws each glyph at its pen position plus its
+/// bearing, at sub-pixel positions, with kerning, and otherwise keeps
+/// plotters' layout (the same anchor and vertical placement), so that text
+/// boxes and label areas are unchanged. Everything else goes to the inner
+/// backend.
+struct GlyphFix<B>(B);
+
+/// The bundled fonts, parsed once: regular and bold.
+fn glyph_fonts() -> &'static (ab_glyph::FontRef<'static>, ab_glyph::FontRef<'static>) {
+    static FONTS: OnceLock<(ab_glyph::FontRef<'static>, ab_glyph::FontRef<'static>)> =
+        OnceLock::new();
+    FONTS.get_or_init(|| {
+        // The bundled files are valid fonts (checked by `register_fonts`
+        // and the tests); a failure is a build error.
+        let regular = ab_glyph::FontRef::try_from_slice(FONT_REGULAR)
+            .expect("bundled DejaVu Sans font is invalid");
+        let bold = ab_glyph::FontRef::try_from_slice(FONT_BOLD)
+            .expect("bundled DejaVu Sans Bold font is invalid");
+        (regular, bold)
+    })
+}
+
+/// Coverage of the glyphs of `text` at `size` px: `(x, y, coverage)` with
+/// `x` from the start of the text box and `y` as plotters places it
+/// (the glyph's top at `size / 2 + bounds.min.y`).
+fn glyph_coverage(
+    font: &ab_glyph::FontRef<'static>,
+    size: f32,
+    text: &str,
+    mut put: impl FnMut(i32, i32, f32),
+) {
+    use ab_glyph::{Font as _, ScaleFont as _};
+    let font = font.as_scaled(size);
+    let mut pen = 0f32;
+    let mut prev = None;
+    for c in text.chars() {
+        let id = font.glyph_id(c);
+        if let Some(p) = prev {
+            pen += font.kern(p, id);
+        }
+        prev = Some(id);
+        let glyph = id.with_scale_and_position(size, ab_glyph::point(pen, 0.0));
+        if let Some(outline) = font.outline_glyph(glyph) {
+            let b = outline.px_bounds();
+            let (x0, y0) = (b.min.x as i32, (size / 2.0 + b.min.y) as i32);
+            outline.draw(|x, y, a| put(x0 + x as i32, y0 + y as i32, a));
+        }
+        pen += font.h_advance(id);
+    }
+}
+
+impl<B: DrawingBackend> DrawingBackend for GlyphFix<B> {
+    type ErrorType = B::ErrorType;
+
+    fn get_size(&self) -> (u32, u32) {
+        self.0.get_size()
+    }
+    fn ensure_prepared(&mut self) -> Result<(), BackendError<B::ErrorType>> {
+        self.0.ensure_prepared()
+    }
+    fn present(&mut self) -> Result<(), BackendError<B::ErrorType>> {
+        self.0.present()
+    }
+    fn draw_pixel(
+        &mut self,
+        point: plotters_backend::BackendCoord,
+        color: plotters_backend::BackendColor,
+    ) -> Result<(), BackendError<B::ErrorType>> {
+        self.0.draw_pixel(point, color)
+    }
+    fn draw_line<S: plotters_backend::BackendStyle>(
+        &mut self,
+        from: plotters_backend::BackendCoord,
+        to: plotters_backend::BackendCoord,
+        style: &S,
+    ) -> Result<(), BackendError<B::ErrorType>> {
+        self.0.draw_line(from, to, style)
+    }
+    fn draw_rect<S: plotters_backend::BackendStyle>(
+        &mut self,
+        upper_left: plotters_backend::BackendCoord,
+        bottom_right: plotters_backend::BackendCoord,
+        style: &S,
+        fill: bool,
+    ) -> Result<(), BackendError<B::ErrorType>> {
+        self.0.draw_rect(upper_left, bottom_right, style, fill)
+    }
+    fn draw_path<S: plotters_backend::BackendStyle, I: IntoIterator<Item = (i32, i32)>>(
+        &mut self,
+        path: I,
+        style: &S,
+    ) -> Result<(), BackendError<B::ErrorType>> {
+        self.0.draw_path(path, style)
+    }
+    fn draw_circle<S: plotters_backend::BackendStyle>(
+        &mut self,
+        center: plotters_backend::BackendCoord,
+        radius: u32,
+        style: &S,
+        fill: bool,
+    ) -> Result<(), BackendError<B::ErrorType>> {
+        self.0.draw_circle(center, radius, style, fill)
+    }
+    fn fill_polygon<S: plotters_backend::BackendStyle, I: IntoIterator<Item = (i32, i32)>>(
+        &mut self,
+        vert: I,
+        style: &S,
+    ) -> Result<(), BackendError<B::ErrorType>> {
+        self.0.fill_polygon(vert, style)
+    }
+    fn blit_bitmap(
+        &mut self,
+        pos: plotters_backend::BackendCoord,
+        size: (u32, u32),
+        src: &[u8],
+    ) -> Result<(), BackendError<B::ErrorType>> {
+        self.0.blit_bitmap(pos, size, src)
+    }
+    fn estimate_text_size<TStyle: plotters_backend::BackendTextStyle>(
+        &self,
+        text: &str,
+        style: &TStyle,
+    ) -> Result<(u32, u32), BackendError<B::ErrorType>> {
+        self.0.estimate_text_size(text, style)
+    }
+
+    /// As plotters' default `draw_text`, with the glyphs of [`glyph_coverage`].
+    fn draw_text<TStyle: plotters_backend::BackendTextStyle>(
+        &mut self,
+        text: &str,
+        style: &TStyle,
+        pos: plotters_backend::BackendCoord,
+    ) -> Result<(), BackendError<B::ErrorType>> {
+        use plotters_backend::text_anchor::{HPos, VPos};
+        let color = style.color();
+        if color.alpha == 0.0 {
+            return Ok(());
+        }
+        let ((min_x, min_y), (max_x, max_y)) = style
+            .layout_box(text)
+            .map_err(|e| plotters_backend::DrawingErrorKind::FontError(Box::new(e)))?;
+        let (width, height) = (max_x - min_x, max_y - min_y);
+        let dx = match style.anchor().h_pos {
+            HPos::Left => 0,
+            HPos::Right => -width,
+            HPos::Center => -width / 2,
+        };
+        let dy = match style.anchor().v_pos {
+            VPos::Top => 0,
+            VPos::Center => -height / 2,
+            VPos::Bottom => -height,
+        };
+        let fonts = glyph_fonts();
+        let font = match style.style() {
+            plotters_backend::FontStyle::Bold => &fonts.1,
+            _ => &fonts.0,
+        };
+        let trans = style.transform();
+        let (w, h) = self.0.get_size();
+        let mut result = Ok(());
+        glyph_coverage(font, style.size() as f32, text, |x, y, a| {
+            if result.is_err() {
+                return;
+            }
+            let (x, y) = trans.transform(x + dx - min_x, y + dy - min_y);
+            let (x, y) = (pos.0 + x, pos.1 + y);
+            if x >= 0 && x < w as i32 && y >= 0 && y < h as i32 {
+                let c = plotters_backend::BackendColor {
+                    alpha: color.alpha * f64::from(a.clamp(0.0, 1.0)),
+                    rgb: color.rgb,
+                };
+                result = self.0.draw_pixel((x, y), c);
+            }
+        });
+        result
+    }
+}
+
+type BackendError<E> = plotters_backend::DrawingErrorKind<E>;
 
 /// How wide lines are drawn.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -1474,6 +1927,10 @@ enum MarkerShape {
     Circle,
     Square,
     Triangle,
+    /// A hollow ring (the target), drawn around whatever lies there.
+    Ring,
+    /// A cross in a white ring (a design point on a heatmap).
+    Cross,
 }
 
 const LEGEND_FONT: u32 = 16;
@@ -1566,6 +2023,25 @@ fn draw_marker<DB: DrawingBackend>(
                 BLACK.stroke_width(1),
             ))?;
         }
+        MarkerShape::Cross => {
+            area.draw(&Circle::new((x, y), 11, WHITE.filled()))?;
+            area.draw(&Circle::new((x, y), 11, color.stroke_width(2)))?;
+            for d in -1..=1 {
+                area.draw(&PathElement::new(
+                    vec![(x - 7 + d, y - 7), (x + 7 + d, y + 7)],
+                    color.stroke_width(1),
+                ))?;
+                area.draw(&PathElement::new(
+                    vec![(x - 7 + d, y + 7), (x + 7 + d, y - 7)],
+                    color.stroke_width(1),
+                ))?;
+            }
+        }
+        MarkerShape::Ring => {
+            for r in 10..=12 {
+                area.draw(&Circle::new((x, y), r, color.stroke_width(1)))?;
+            }
+        }
         MarkerShape::Triangle => {
             let pts = vec![(x, y - 8), (x - 7, y + 6), (x + 7, y + 6)];
             area.draw(&Polygon::new(pts.clone(), color.filled()))?;
@@ -1601,6 +2077,15 @@ fn panel_legend(panel: &Panel) -> Vec<LegendEntry> {
                 markers: false,
             },
         })
+    }));
+    out.extend(panel.marks.iter().map(|m| LegendEntry {
+        label: m.label.clone(),
+        color: MARK_COLOR,
+        kind: LegendKind::Line {
+            dashed: true,
+            width: 2,
+            markers: false,
+        },
     }));
     out.extend(panel.bands.iter().map(|b| LegendEntry {
         label: b.label.clone(),
@@ -1692,6 +2177,10 @@ fn draw_panel<DB: DrawingBackend>(
         let width = if r.label.is_some() || r.dashed { 2 } else { 1 };
         let pen = Pen::new(r.color, width, r.dashed, strokes);
         stroke(&chart, &[(x0, r.y), (x1, r.y)], pen)?;
+    }
+    for m in &panel.marks {
+        let pen = Pen::new(MARK_COLOR, 2, true, strokes);
+        stroke(&chart, &[(m.x, y0), (m.x, y1)], pen)?;
     }
     let (pw, ph) = chart.plotting_area().dim_in_pixel();
     let (sx, sy) = (f64::from(pw) / (x1 - x0), f64::from(ph) / (y1 - y0));
@@ -1831,16 +2320,28 @@ fn robot_legend(c: &RobotChart) -> Vec<LegendEntry> {
                 markers: false,
             },
         },
-        LegendEntry {
-            label: "reference path".into(),
-            color: REFERENCE_COLOR,
-            kind: LegendKind::Line {
-                dashed: true,
-                width: 2,
-                markers: false,
-            },
-        },
     ];
+    out.extend(c.cables.iter().enumerate().map(|(i, cable)| LegendEntry {
+        label: match cable.ring_end_m {
+            Some(_) => format!("cable {} at the end: anchor → ring → end", i + 1),
+            None => format!("cable {} at the end", i + 1),
+        },
+        color: winch_color(i),
+        kind: LegendKind::Line {
+            dashed: false,
+            width: 2,
+            markers: false,
+        },
+    }));
+    out.extend([LegendEntry {
+        label: "reference path".into(),
+        color: REFERENCE_COLOR,
+        kind: LegendKind::Line {
+            dashed: true,
+            width: 2,
+            markers: false,
+        },
+    }]);
     out.extend(c.real.iter().map(|(label, color, _)| LegendEntry {
         label: label.clone(),
         color: *color,
@@ -1856,7 +2357,12 @@ fn robot_legend(c: &RobotChart) -> Vec<LegendEntry> {
         kind: LegendKind::Marker(MarkerShape::Circle),
     });
     out.push(LegendEntry {
-        label: "end".into(),
+        label: "target (reference end)".into(),
+        color: BLACK,
+        kind: LegendKind::Marker(MarkerShape::Ring),
+    });
+    out.push(LegendEntry {
+        label: "reached end".into(),
         color: NEGATIVE_COLOR,
         kind: LegendKind::Marker(MarkerShape::Square),
     });
@@ -1946,11 +2452,31 @@ fn draw_robot_view<DB: DrawingBackend>(
         [(lo[ix], lo[iy]), (hi[ix], hi[iy])],
         RGBColor(90, 90, 90).stroke_width(2),
     )))?;
-    // Cables from the start position to each hanging point.
-    if c.start.iter().all(|v| v.is_finite()) {
-        for a in &c.anchors {
-            let pen = Pen::new(RGBColor(150, 150, 150), 1, false, strokes);
-            stroke(&chart, &[pt(a), pt(&c.start)], pen)?;
+    let finite = |p: &[f64; 3]| p.iter().all(|v| v.is_finite());
+    let at = |p: &[f64; 3], off: &[f64; 3]| [p[0] + off[0], p[1] + off[1], p[2] + off[2]];
+    // The cables at the start (thin grey) and at the reached end (each in
+    // its winch's colour, numbered; a ring route runs anchor -> ring on the
+    // carrier -> its end anchor).
+    if finite(&c.start) {
+        let pen = Pen::new(RGBColor(150, 150, 150), 1, false, strokes);
+        if c.cables.is_empty() {
+            for a in &c.anchors {
+                stroke(&chart, &[pt(a), pt(&c.start)], pen)?;
+            }
+        }
+        for cable in &c.cables {
+            let b = at(&c.start, &cable.attachment_m);
+            let mut route = vec![pt(&cable.anchor_m), pt(&b)];
+            route.extend(cable.ring_end_m.as_ref().map(pt));
+            stroke(&chart, &route, pen)?;
+        }
+    }
+    if finite(&c.end) {
+        for (i, cable) in c.cables.iter().enumerate() {
+            let b = at(&c.end, &cable.attachment_m);
+            let mut route = vec![pt(&cable.anchor_m), pt(&b)];
+            route.extend(cable.ring_end_m.as_ref().map(pt));
+            stroke(&chart, &route, Pen::new(winch_color(i), 2, false, strokes))?;
         }
     }
     for (k, (_, color, path)) in c.real.iter().enumerate() {
@@ -1991,6 +2517,26 @@ fn draw_robot_view<DB: DrawingBackend>(
             MarkerShape::Square,
             NEGATIVE_COLOR,
         )?;
+    }
+    if c.target.iter().all(|v| v.is_finite()) {
+        draw_marker(&root, rel(to_px(pt(&c.target))), MarkerShape::Ring, BLACK)?;
+    }
+    // Each cable's number in a badge on its segment to the carrier, at a
+    // different fraction of the way for each cable, so that cables that
+    // coincide in a projection keep their numbers apart.
+    if finite(&c.end) {
+        let style = (FONT, 17, FontStyle::Bold)
+            .into_font()
+            .color(&BLACK)
+            .pos(Pos::new(HPos::Center, VPos::Center));
+        for (i, cable) in c.cables.iter().enumerate() {
+            let (a, q) = (pt(&cable.anchor_m), pt(&at(&c.end, &cable.attachment_m)));
+            let f = 0.22 + 0.16 * (i % 4) as f64;
+            let p = rel(to_px((a.0 + f * (q.0 - a.0), a.1 + f * (q.1 - a.1))));
+            root.draw(&Circle::new(p, 11, WHITE.filled()))?;
+            root.draw(&Circle::new(p, 11, winch_color(i).stroke_width(2)))?;
+            root.draw(&Text::new(format!("{}", i + 1), p, style.clone()))?;
+        }
     }
     Ok(())
 }
@@ -2091,6 +2637,13 @@ fn draw_heatmap<DB: DrawingBackend>(
             },
         })
         .collect();
+    if let Some(m) = &c.mark {
+        legend.push(LegendEntry {
+            label: m.label.clone(),
+            color: MARK_COLOR,
+            kind: LegendKind::Marker(MarkerShape::Cross),
+        });
+    }
     if any_missing {
         legend.push(LegendEntry {
             label: "no value (failed or missing)".into(),
@@ -2145,6 +2698,22 @@ fn draw_heatmap<DB: DrawingBackend>(
             // A white halo keeps the line visible on any colour.
             stroke(&chart, &seg, Pen::new(WHITE, 6, false, strokes))?;
             stroke(&chart, &seg, Pen::new(overlay_color(k), 2, false, strokes))?;
+        }
+    }
+
+    if let Some(m) = &c.mark {
+        let (mx, my) = (m.x, m.y.unwrap_or(f64::NAN));
+        if (x0..=x1).contains(&mx) && (y0..=y1).contains(&my) {
+            let plot = chart.plotting_area();
+            let p = plot.map_coordinate(&(mx, my));
+            let root = plot.strip_coord_spec();
+            let base = root.get_base_pixel();
+            draw_marker(
+                &root,
+                (p.0 - base.0, p.1 - base.1),
+                MarkerShape::Cross,
+                MARK_COLOR,
+            )?;
         }
     }
 
@@ -2313,13 +2882,25 @@ pub mod synthetic {
     }
 
     /// The robot of the synthetic trace: a 1.0 x 0.9 x 0.8 m box with the
-    /// four hanging points at its upper corners and a 12 V rating.
+    /// four hanging points at its upper corners, the paper's three cables
+    /// (cable 1 through the ring), rigid, and a 12 V rating.
     pub fn sketch() -> RobotSketch {
         let (d, s, v) = (1.0, 0.9, 0.8);
+        let cable = |a: [f64; 3], ring: Option<[f64; 3]>| super::SketchCable {
+            anchor_m: a,
+            ring_end_m: ring,
+            attachment_m: [0.0; 3],
+        };
         RobotSketch {
             box_m: [d, s, v],
             anchors: vec![[0.0, 0.0, 0.0], [0.0, s, 0.0], [d, 0.0, 0.0], [d, s, 0.0]],
+            cables: vec![
+                cable([0.0, 0.0, 0.0], Some([0.0, s, 0.0])),
+                cable([d, 0.0, 0.0], None),
+                cable([d, s, 0.0], None),
+            ],
             rated_voltage_v: 12.0,
+            elastic: false,
         }
     }
 }
@@ -2605,6 +3186,276 @@ mod tests {
         assert_png(&fig.png);
         let empty = vec![("a".to_string(), vec![(f64::NAN, 1.0)])];
         assert!(line_plot(&dir, "empty", "Empty", "x", "y", &empty).is_err());
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    /// Regression: in fig05, fig07, fig08 and fig10 the dashed references
+    /// were drawn before later components' real lines, and in a darker shade
+    /// of the same colour, so the real lines hid them.
+    #[test]
+    fn references_are_drawn_last_in_a_contrasting_colour() {
+        let trace = synthetic::trace(300);
+        let runs = [Run {
+            label: "synthetic",
+            trace: &trace,
+        }];
+        let jobs = run_jobs(&runs, &synthetic::sketch()).unwrap();
+        let mut checked = 0;
+        for job in &jobs {
+            let Chart::Panels(c) = &job.chart else {
+                continue;
+            };
+            for p in &c.panels {
+                let first_dashed = p.lines.iter().position(|l| l.dashed);
+                let last_solid = p.lines.iter().rposition(|l| !l.dashed);
+                if let (Some(d), Some(r)) = (first_dashed, last_solid) {
+                    assert!(r < d, "{}: a real line is drawn over a reference", job.stem);
+                    checked += 1;
+                }
+                for l in p.lines.iter().filter(|l| l.dashed) {
+                    assert_eq!(l.color, REFERENCE_COLOR, "{}", job.stem);
+                    assert!(
+                        p.lines
+                            .iter()
+                            .filter(|m| !m.dashed)
+                            .all(|m| m.color != l.color),
+                        "{}",
+                        job.stem
+                    );
+                }
+            }
+        }
+        // Figures 3, 5, 7, 8, 10 and 11 have references.
+        assert!(
+            checked >= 6,
+            "precondition: {checked} panels with references"
+        );
+    }
+
+    /// Ink columns of `text` drawn at x = 20 by a backend.
+    fn ink_columns(text: &str, fix: bool) -> Vec<u32> {
+        register_fonts();
+        let (w, h) = (300u32, 80u32);
+        let mut rgb = vec![255u8; (w * h * 3) as usize];
+        {
+            let style = (FONT, 40)
+                .into_font()
+                .color(&BLACK)
+                .pos(Pos::new(HPos::Left, VPos::Top));
+            let bitmap = BitMapBackend::with_buffer(&mut rgb, (w, h));
+            if fix {
+                let root = GlyphFix(bitmap).into_drawing_area();
+                root.draw_text(text, &style, (20, 10)).unwrap();
+                root.present().unwrap();
+            } else {
+                let root = bitmap.into_drawing_area();
+                root.draw_text(text, &style, (20, 10)).unwrap();
+                root.present().unwrap();
+            }
+        }
+        (0..w)
+            .filter(|&x| (0..h).any(|y| rgb[((y * w + x) * 3) as usize] < 128))
+            .collect()
+    }
+
+    /// Regression: PNG text read "Figure 1 2." and "0.01 82": plotters'
+    /// ab_glyph backend drops each glyph's left bearing.
+    #[test]
+    fn png_text_keeps_each_glyphs_left_bearing() {
+        use ab_glyph::{Font as _, ScaleFont as _};
+        let font = &glyph_fonts().0;
+        let scaled = font.as_scaled(40.0);
+        let one = scaled.glyph_id('1');
+        let lsb = scaled.h_side_bearing(one);
+        // Precondition: '1' has a wide left bearing (the gap before it).
+        assert!(lsb > 3.0, "{lsb}");
+        let ours = ink_columns("1", true);
+        // (within a pixel: anti-aliased edges)
+        let start = ours[0] as f32;
+        assert!(
+            (start - (20.0 + lsb)).abs() <= 1.0,
+            "ink at {start}, bearing {lsb}"
+        );
+        // "11": the two strokes are one advance apart, as the font says.
+        let two = ink_columns("11", true);
+        let second = two
+            .windows(2)
+            .find(|p| p[1] > p[0] + 1)
+            .map(|p| p[1])
+            .unwrap();
+        let advance = scaled.h_advance(one);
+        assert!(((second - ours[0]) as f32 - advance).abs() <= 1.0);
+        // plotters' own drawing starts the ink at the pen (the bug fixed).
+        let plain = ink_columns("1", false)[0] as f32;
+        assert!(
+            plain <= 21.0 && start - plain > 2.0,
+            "plotters {plain}, ours {start}"
+        );
+        // "0.0182": every gap between glyphs is narrower than a digit.
+        let cols = ink_columns("0.0182", true);
+        let gaps: Vec<u32> = cols
+            .windows(2)
+            .map(|p| p[1] - p[0] - 1)
+            .filter(|&g| g > 0)
+            .collect();
+        assert_eq!(gaps.len(), 5, "six glyphs apart: {gaps:?}");
+        assert!(gaps.iter().all(|&g| (g as f32) < 0.4 * advance), "{gaps:?}");
+    }
+
+    /// Regression: the robot view drew four anonymous hanging points and
+    /// cables for a 3-cable robot, and no target.
+    #[test]
+    fn robot_view_names_each_cable_the_ring_route_and_the_target() {
+        let trace = synthetic::trace(300);
+        let runs = [Run {
+            label: "synthetic",
+            trace: &trace,
+        }];
+        let chart = robot_chart(&runs, &synthetic::sketch());
+        assert_eq!(chart.cables.len(), 3);
+        let labels: Vec<String> = robot_legend(&chart).into_iter().map(|e| e.label).collect();
+        assert!(
+            labels
+                .iter()
+                .any(|l| l.starts_with("cable 1") && l.contains("ring")),
+            "{labels:?}"
+        );
+        assert!(
+            labels.iter().any(|l| l == "cable 3 at the end"),
+            "{labels:?}"
+        );
+        assert!(!labels.iter().any(|l| l.starts_with("cable 4")));
+        assert!(labels.iter().any(|l| l.starts_with("target")));
+        let last_ref = trace.samples.last().unwrap().p_ref;
+        assert_eq!(chart.target, last_ref);
+        assert_ne!(chart.target, chart.end, "precondition: the carrier lags");
+        let svg = render_svg(&run_jobs(&runs, &synthetic::sketch()).unwrap()[16]).unwrap();
+        for n in [
+            "cable 1 at the end",
+            "target (reference end)",
+            "reached end",
+        ] {
+            assert!(svg.contains(n), "{n}");
+        }
+    }
+
+    /// Regression: with elastic cables the slack intervals (T = 0) were not
+    /// shaded in the tension figure.
+    #[test]
+    fn elastic_slack_intervals_are_shaded() {
+        let mut trace = synthetic::trace(631);
+        for s in &mut trace.samples {
+            s.tension[2] = s.tension[2].max(0.0);
+        }
+        let runs = [Run {
+            label: "elastic",
+            trace: &trace,
+        }];
+        let rigid = tension_panels(&runs, false);
+        assert!(
+            rigid[0].bands.is_empty(),
+            "precondition: no negative tension"
+        );
+        let elastic = tension_panels(&runs, true);
+        let band = elastic[0]
+            .bands
+            .iter()
+            .find(|b| b.label.starts_with("cable 3 slack"));
+        let band = band.expect("cable 3's slack is shaded");
+        assert_eq!(band.intervals.len(), 1);
+        let (a, b) = band.intervals[0];
+        assert!(a < 3.1 && b > 3.1, "{a} {b}");
+        assert_eq!(band.color, winch_color(2));
+    }
+
+    #[test]
+    fn key_units_come_from_the_suffix() {
+        let u = |k: &str| key_unit(k);
+        assert_eq!(u("trajectory.v_max_m_per_s").as_deref(), Some("m/s"));
+        assert_eq!(u("motor.rated_voltage_v").as_deref(), Some("V"));
+        assert_eq!(u("winch[2].r0_m").as_deref(), Some("m"));
+        assert_eq!(u("trajectory.ramp_s").as_deref(), Some("s"));
+        assert_eq!(u("cable.ea_n").as_deref(), Some("N"));
+        assert_eq!(u("workspace.s_m").as_deref(), Some("m"));
+        assert_eq!(u("carrier.gravity_m_per_s2").as_deref(), Some("m/s²"));
+        assert_eq!(u("gear.drum_inertia_kg_m2").as_deref(), Some("kg m²"));
+        assert_eq!(
+            u("motor.viscous_friction_nm_s_per_rad").as_deref(),
+            Some("N m s/rad")
+        );
+        assert_eq!(
+            u("motor.torque_constant_nm_per_a").as_deref(),
+            Some("N m/A")
+        );
+        assert_eq!(u("motor.resistance_ohm").as_deref(), Some("Ω"));
+        assert_eq!(u("controller.kp").as_deref(), Some("V/rad"));
+        assert_eq!(u("controller.kd").as_deref(), Some("V s/rad"));
+        assert_eq!(u("controller.kp_task_per_s2").as_deref(), Some("1/s²"));
+        assert_eq!(u("winch.kind"), None);
+        assert_eq!(u("simulation.rtol"), None);
+        assert_eq!(key_axis_label("winch.layers"), "winch.layers");
+        assert_eq!(key_axis_label("motor.u_max_v"), "motor.u_max_v [V]");
+    }
+
+    #[test]
+    fn key_values_are_read_from_a_serialized_scenario() {
+        let v = serde_json::json!({
+            "controller": {"kp": 75.5, "kind": "pid"},
+            "winch": [{"r0_m": 0.0164}, {"r0_m": 0.0164}, {"r0_m": 0.02}],
+            "motor": {"u_max_v": 12}
+        });
+        assert_eq!(key_value(&v, "controller.kp"), Some(75.5));
+        assert_eq!(key_value(&v, "motor.u_max_v"), Some(12.0));
+        assert_eq!(key_value(&v, "winch[3].r0_m"), Some(0.02));
+        assert_eq!(key_value(&v, "winch[1].r0_m"), Some(0.0164));
+        assert_eq!(key_value(&v, "winch.r0_m"), None, "items differ");
+        assert_eq!(key_value(&v, "winch[0].r0_m"), None);
+        assert_eq!(key_value(&v, "winch[9].r0_m"), None);
+        assert_eq!(key_value(&v, "controller.kind"), None);
+        assert_eq!(key_value(&v, "controller.nope"), None);
+    }
+
+    #[test]
+    fn design_marks_are_drawn_and_named() {
+        let dir = scratch_dir("marks");
+        let series = vec![("a".to_string(), vec![(50.0, 2.0), (60.0, 1.0), (70.0, 1.5)])];
+        let mark = DesignMark {
+            label: "paper design point (controller.kp = 75.5)".into(),
+            x: 75.5,
+            y: Some(0.9),
+        };
+        let fig = line_plot_with_mark(
+            &dir,
+            "sweep",
+            "Sweep",
+            &key_axis_label("controller.kp"),
+            "e [mm]",
+            &series,
+            Some(&mark),
+        )
+        .unwrap();
+        let svg = std::fs::read_to_string(&fig.svg).unwrap();
+        assert!(svg.contains("paper design point (controller.kp = 75.5)"));
+        let xs = [50.0, 60.0, 70.0, 80.0];
+        let ys = [0.5, 0.9, 1.3];
+        let values = vec![vec![1.0; 4]; 3];
+        let fig = heatmap_with_mark(
+            &dir,
+            "map",
+            "Map",
+            "kp",
+            "kd [-]",
+            &xs,
+            &ys,
+            &values,
+            "e",
+            &[],
+            HeatmapScale::Sequential,
+            Some(&mark),
+        )
+        .unwrap();
+        let svg = std::fs::read_to_string(&fig.svg).unwrap();
+        assert!(svg.contains("paper design point"));
         std::fs::remove_dir_all(&dir).unwrap();
     }
 }
