@@ -35,10 +35,20 @@ Start your own design from the default scenario:
     cprrm simulate --scenario mine.toml --out mine/";
 
 #[derive(Parser, Debug)]
-#[command(name = "cprrm", version, about = "Simulate and design CPRRM cable robots", long_about = ABOUT)]
+#[command(
+    name = "cprrm",
+    version,
+    about = "Simulate and design CPRRM cable robots",
+    long_about = ABOUT,
+    args_conflicts_with_subcommands = true
+)]
 struct Cli {
     #[command(subcommand)]
     command: Option<Command>,
+    /// Without a command, `cprrm` simulates: `cprrm --scenario mine.toml`
+    /// is `cprrm simulate --scenario mine.toml`.
+    #[command(flatten)]
+    simulate: SimulateArgs,
 }
 
 #[derive(Subcommand, Debug)]
@@ -89,12 +99,12 @@ pub struct ScenarioArgs {
     /// Model formulation: `exact` (exact wound length, M = R T), `paper-vw`
     /// (the paper's w = theta R with the virtual-work map) or `paper` (the
     /// literal eq. 30, 41, 42) [default: the scenario's, `exact`].
-    #[arg(long, value_name = "NAME")]
+    #[arg(long, value_name = "NAME", value_parser = ["exact", "paper-vw", "paper"])]
     formulation: Option<String>,
     /// Cable model: `rigid` (bilateral; tensions may come out negative) or
     /// `elastic` (unilateral, EA from the scenario) [default: the scenario's,
     /// `rigid`].
-    #[arg(long, value_name = "MODEL")]
+    #[arg(long, value_name = "MODEL", value_parser = ["rigid", "elastic"])]
     cable: Option<String>,
     /// Override any scenario key, e.g. `--set controller.kp=60` or
     /// `--set winch[2].r0_m=0.015` (winches numbered 1-3). Repeatable.
@@ -227,12 +237,7 @@ fn main() -> ExitCode {
     }));
     let cli = Cli::parse();
     let result = match cli.command {
-        None => simulate(&SimulateArgs {
-            scenario: ScenarioArgs::default(),
-            out: PathBuf::from("out"),
-            no_figures: false,
-            quiet: false,
-        }),
+        None => simulate(&cli.simulate),
         Some(Command::Simulate(a)) => simulate(&a),
         Some(Command::Winch(a)) => winch_table(&a),
         Some(Command::Scenario(a)) => {
@@ -292,7 +297,7 @@ fn run_with_bar(model: &sim::Model, label: &str) -> RunOutput {
         }
     });
     // The recorder last, so that it keeps the samples without a copy.
-    let mut observer = (progress, sim::TraceRecorder::default());
+    let mut observer = (progress, sim::TraceRecorder::for_model(model));
     let mut out = sim::run_observed(model, None, &mut observer);
     out.trace = std::mem::take(&mut observer.1.trace);
     bar.finish_and_clear();

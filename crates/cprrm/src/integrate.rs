@@ -83,6 +83,17 @@ pub trait HybridSystem {
         Ok(())
     }
 
+    /// Called after each accepted step with the state `y` at its end `t`
+    /// (after an event shortened the step, at the event), before the outputs
+    /// inside the step are emitted and before the event is handled. The last
+    /// call of [`HybridSystem::rhs`] was at this `(t, y)`, so a system may
+    /// read what it computed there instead of evaluating again (the system
+    /// reductions between output samples use it). `next_output` is the next
+    /// output time not yet emitted (`None` after the last), so the step
+    /// holds an output time exactly when `next_output <= t`. Default:
+    /// nothing.
+    fn on_step(&mut self, _t: f64, _y: &[f64], _next_output: Option<f64>) {}
+
     /// Next time strictly after t at which the rhs is non-smooth in t (e.g.
     /// corners of a speed profile). Steps must land exactly on it and restart
     /// there. Values `<= t` or non-finite are ignored.
@@ -188,6 +199,31 @@ pub enum IntegrateError<E> {
         /// Proposed step \[s\].
         h: f64,
     },
+    /// Dormand-Prince: the step size is held down by stability, not by
+    /// accuracy (Hairer's test: `h |lambda| > 3.25` at 15 checks in a row):
+    /// the problem is stiff for an explicit method.
+    #[error("the equations are stiff at t = {t:.6} s: the explicit method is held to steps of about {h:.3e} s by stability, not accuracy")]
+    Stiff {
+        /// Time \[s\] reached.
+        t: f64,
+        /// The last accepted step \[s\].
+        h: f64,
+    },
+    /// RK4: a step failed (a stage left the system's domain or came out
+    /// non-finite) where a step 64 times shorter from the same state did
+    /// not: the fixed step is too long for the dynamics, the failure is
+    /// numerical.
+    #[error("the fixed step {h:.3e} s is too long at t = {t:.6} s: the step fails ({cause}) where a step of {h_short:.3e} s does not")]
+    StepTooLong {
+        /// Time \[s\] of the step start.
+        t: f64,
+        /// The fixed step \[s\].
+        h: f64,
+        /// The shorter step that got through \[s\].
+        h_short: f64,
+        /// What the long step met.
+        cause: String,
+    },
     /// More than `max_steps` attempted steps.
     #[error("more than {max_steps} steps before t = {t:.6} s")]
     TooManySteps {
@@ -236,19 +272,41 @@ pub fn integrate<S: HybridSystem>(
     y0: &[f64],
     t_end: f64,
     dt_out: f64,
-    mut observer: impl FnMut(&mut S, f64, &[f64]) -> Result<EventAction, S::Error>,
+    observer: impl FnMut(&mut S, f64, &[f64]) -> Result<EventAction, S::Error>,
 ) -> IntegrateResult<S::Error> {
+    let mut stats = Stats::default();
+    let (y, t) = integrate_with_stats(system, method, t0, y0, t_end, dt_out, &mut stats, observer)?;
+    Ok((y, t, stats))
+}
+
+/// [`integrate`] with the counters kept in `stats`, so that they are known
+/// also when the run fails: the steps accepted and rejected up to the error.
+/// Returns the final state and time.
+///
+/// # Errors
+/// As [`integrate`].
+#[allow(clippy::too_many_arguments)]
+pub fn integrate_with_stats<S: HybridSystem>(
+    system: &mut S,
+    method: &Method,
+    t0: f64,
+    y0: &[f64],
+    t_end: f64,
+    dt_out: f64,
+    stats: &mut Stats,
+    mut observer: impl FnMut(&mut S, f64, &[f64]) -> Result<EventAction, S::Error>,
+) -> Result<(Vec<f64>, f64), IntegrateError<S::Error>> {
     validate_common(system, t0, y0, t_end, dt_out)?;
     match method {
         Method::Rk4 { h } => {
             if !(h.is_finite() && *h > 0.0) {
                 return Err(invalid(format!("Rk4.h must be > 0 and finite, got {h}")));
             }
-            run_rk4(system, *h, t0, y0, t_end, dt_out, &mut observer)
+            run_rk4(system, *h, t0, y0, t_end, dt_out, stats, &mut observer)
         }
         Method::DormandPrince(o) => {
             validate_dp(o)?;
-            run_dopri(system, o, t0, y0, t_end, dt_out, &mut observer)
+            run_dopri(system, o, t0, y0, t_end, dt_out, stats, &mut observer)
         }
     }
 }
@@ -596,6 +654,7 @@ fn hermite(t0: f64, h: f64, [y0, f0, y1, f1]: [&[f64]; 4], t: f64, out: &mut [f6
     }
 }
 
+#[allow(clippy::too_many_arguments)]
 fn run_rk4<S: HybridSystem>(
     sys: &mut S,
     h: f64,
@@ -603,11 +662,11 @@ fn run_rk4<S: HybridSystem>(
     y0: &[f64],
     t_end: f64,
     dt_out: f64,
+    stats: &mut Stats,
     observer: &mut impl FnMut(&mut S, f64, &[f64]) -> Result<EventAction, S::Error>,
-) -> IntegrateResult<S::Error> {
+) -> Result<(Vec<f64>, f64), IntegrateError<S::Error>> {
     let n = y0.len();
     let ne = sys.n_events();
-    let mut stats = Stats::default();
     let mut y = y0.to_vec();
     let mut f0 = vec![0.0; n];
     let mut f1 = vec![0.0; n];
@@ -626,9 +685,9 @@ fn run_rk4<S: HybridSystem>(
     let mut t = t0;
 
     if observer(sys, t, &y).map_err(IntegrateError::System)? == EventAction::Stop || t_end == t0 {
-        return Ok((y, t, stats));
+        return Ok((y, t));
     }
-    eval_rhs(sys, t, &y, &mut f0, &mut stats)?;
+    eval_rhs(sys, t, &y, &mut f0, stats)?;
     if ne > 0 {
         sys.events(t, &y, &mut g0);
     }
@@ -642,9 +701,12 @@ fn run_rk4<S: HybridSystem>(
         } else {
             (h, t + h)
         };
-        rk4_step(sys, t, hs, t1, &y, &f0, &mut w, &mut stats)?;
+        let step = rk4_step(sys, t, hs, t1, &y, &f0, &mut w, stats)
+            .and_then(|()| eval_rhs(sys, t1, &w.y_new, &mut f1, stats));
+        if let Err(e) = step {
+            return Err(diagnose_rk4(sys, t, hs, &y, &f0, &mut w, e));
+        }
         let mut t_new = t1;
-        eval_rhs(sys, t_new, &w.y_new, &mut f1, &mut stats)?;
 
         let mut event = None;
         if ne > 0 {
@@ -658,13 +720,14 @@ fn run_rk4<S: HybridSystem>(
                     // Re-take the step so the state at the event is the
                     // integrator's own solution.
                     stats.rejected += 1;
-                    rk4_step(sys, t, te - t, te, &y, &f0, &mut w, &mut stats)?;
+                    rk4_step(sys, t, te - t, te, &y, &f0, &mut w, stats)?;
                     t_new = te;
-                    eval_rhs(sys, t_new, &w.y_new, &mut f1, &mut stats)?;
+                    eval_rhs(sys, t_new, &w.y_new, &mut f1, stats)?;
                 }
             }
         }
         stats.accepted += 1;
+        sys.on_step(t_new, &w.y_new, grid.peek());
         t = t_new;
         std::mem::swap(&mut y, &mut w.y_new);
         std::mem::swap(&mut f0, &mut f1);
@@ -679,7 +742,7 @@ fn run_rk4<S: HybridSystem>(
             |_, out| out.copy_from_slice(&y),
             observer,
         )? {
-            return Ok((yout, to, stats));
+            return Ok((yout, to));
         }
 
         if let Some((k, _)) = event {
@@ -687,28 +750,57 @@ fn run_rk4<S: HybridSystem>(
             let action = sys.on_event(k, t, &mut y).map_err(IntegrateError::System)?;
             check_finite(t, &y)?;
             stats.restarts += 1;
-            eval_rhs(sys, t, &y, &mut f0, &mut stats)?;
+            eval_rhs(sys, t, &y, &mut f0, stats)?;
             let g_pre = g0[k];
             sys.events(t, &y, &mut g0);
             mask_event(g_pre, &mut g0[k]);
             bp = next_bp(sys, t, t_end);
             if action == EventAction::Stop || t >= t_end {
-                return Ok((y, t, stats));
+                return Ok((y, t));
             }
             continue;
         }
         std::mem::swap(&mut g0, &mut g1);
         if t >= t_end {
-            return Ok((y, t, stats));
+            return Ok((y, t));
         }
         if bp == Some(t) {
             sys.on_breakpoint(t, &mut y)
                 .map_err(IntegrateError::System)?;
             check_finite(t, &y)?;
             stats.restarts += 1;
-            eval_rhs(sys, t, &y, &mut f0, &mut stats)?;
+            eval_rhs(sys, t, &y, &mut f0, stats)?;
             bp = next_bp(sys, t, t_end);
         }
+    }
+}
+
+/// A failed RK4 step of `h` from `(t, y)`: one step of `h / 64` from the
+/// same state getting through is taken as evidence that the failure is numerical (the
+/// fixed step too long for the dynamics), and reported as
+/// [`IntegrateError::StepTooLong`]; otherwise the original error stands.
+fn diagnose_rk4<S: HybridSystem>(
+    sys: &mut S,
+    t: f64,
+    h: f64,
+    y: &[f64],
+    f0: &[f64],
+    w: &mut Rk4Work,
+    e: IntegrateError<S::Error>,
+) -> IntegrateError<S::Error> {
+    let h_short = h / 64.0;
+    let mut scratch = Stats::default();
+    let mut f1 = vec![0.0; y.len()];
+    let short = rk4_step(sys, t, h_short, t + h_short, y, f0, w, &mut scratch)
+        .and_then(|()| eval_rhs(sys, t + h_short, &w.y_new, &mut f1, &mut scratch));
+    match short {
+        Ok(()) if h_short > 0.0 => IntegrateError::StepTooLong {
+            t,
+            h,
+            h_short,
+            cause: e.to_string(),
+        },
+        _ => e,
     }
 }
 
@@ -906,6 +998,7 @@ fn initial_step<S: HybridSystem>(
     Ok((100.0 * h).min(h1).min(o.h_max))
 }
 
+#[allow(clippy::too_many_arguments)]
 fn run_dopri<S: HybridSystem>(
     sys: &mut S,
     o: &DpOptions,
@@ -913,15 +1006,18 @@ fn run_dopri<S: HybridSystem>(
     y0: &[f64],
     t_end: f64,
     dt_out: f64,
+    stats: &mut Stats,
     observer: &mut impl FnMut(&mut S, f64, &[f64]) -> Result<EventAction, S::Error>,
-) -> IntegrateResult<S::Error> {
+) -> Result<(Vec<f64>, f64), IntegrateError<S::Error>> {
     const SAFETY: f64 = 0.9;
     const FAC_MIN: f64 = 0.2;
     const FAC_MAX: f64 = 5.0;
+    // Hairer's stiffness test (dopri5.f): checked every NSTIFF accepted
+    // steps, and at every step once it has fired.
+    const NSTIFF: u64 = 1000;
 
     let n = y0.len();
     let ne = sys.n_events();
-    let mut stats = Stats::default();
     let mut y = y0.to_vec();
     let mut k1 = vec![0.0; n];
     let mut yout = vec![0.0; n];
@@ -933,14 +1029,14 @@ fn run_dopri<S: HybridSystem>(
     let mut t = t0;
 
     if observer(sys, t, &y).map_err(IntegrateError::System)? == EventAction::Stop || t_end == t0 {
-        return Ok((y, t, stats));
+        return Ok((y, t));
     }
-    eval_rhs(sys, t, &y, &mut k1, &mut stats)?;
+    eval_rhs(sys, t, &y, &mut k1, stats)?;
     let mut h = match o.h_init {
         Some(h) => h.min(o.h_max),
         None => {
             let [k2, ..] = &mut w.k;
-            initial_step(sys, t, &y, &k1, o, &mut w.ytmp, k2, &mut stats)?
+            initial_step(sys, t, &y, &k1, o, &mut w.ytmp, k2, stats)?
         }
     };
     if ne > 0 {
@@ -948,6 +1044,10 @@ fn run_dopri<S: HybridSystem>(
     }
     let mut bp = next_bp(sys, t, t_end);
     let mut last_rejected = false;
+    // Consecutive stiff (`iasti`) and non-stiff (`nonsti`) checks.
+    let (mut iasti, mut nonsti) = (0u32, 0u32);
+    // The last stage failure, reported if the step size collapses on it.
+    let mut stage_error: Option<IntegrateError<S::Error>> = None;
 
     loop {
         if (stats.accepted + stats.rejected) as usize >= o.max_steps {
@@ -962,7 +1062,23 @@ fn run_dopri<S: HybridSystem>(
         } else {
             (h, t + h, false)
         };
-        let err = w.step(sys, t, hs, t1, &y, &k1, o.rtol, o.atol, &mut stats)?;
+        let err = match w.step(sys, t, hs, t1, &y, &k1, o.rtol, o.atol, stats) {
+            Ok(err) => err,
+            Err(e) => {
+                // A stage left the system's domain or came out non-finite:
+                // not yet the solution's doing, so shorten the step. If that
+                // does not help, the accepted state itself is at the edge,
+                // and the error stands.
+                stats.rejected += 1;
+                last_rejected = true;
+                h = hs * FAC_MIN;
+                if h < o.h_min.max(1e-14 * t.abs()) {
+                    return Err(e);
+                }
+                stage_error = Some(e);
+                continue;
+            }
+        };
         let fac = if err == 0.0 {
             FAC_MAX
         } else {
@@ -974,10 +1090,11 @@ fn run_dopri<S: HybridSystem>(
             last_rejected = true;
             h = hs * fac;
             if h < o.h_min {
-                return Err(IntegrateError::StepTooSmall { t, h });
+                return Err(stage_error.take().unwrap_or(IntegrateError::StepTooSmall { t, h }));
             }
             continue;
         }
+        stage_error = None;
 
         // Accepted.
         let mut h_next = hs * if last_rejected { fac.min(1.0) } else { fac };
@@ -986,6 +1103,26 @@ fn run_dopri<S: HybridSystem>(
             h_next = h_next.max(h);
         }
         last_rejected = false;
+        if stats.accepted % NSTIFF == 0 || iasti > 0 {
+            // `h |lambda|` from the last two stages, both at `t1`.
+            let (mut num, mut den) = (0.0, 0.0);
+            for i in 0..n {
+                num += (w.k[5][i] - w.k[4][i]).powi(2);
+                den += (w.y_new[i] - w.ytmp[i]).powi(2);
+            }
+            if den > 0.0 && hs * (num / den).sqrt() > 3.25 {
+                nonsti = 0;
+                iasti += 1;
+                if iasti == 15 {
+                    return Err(IntegrateError::Stiff { t, h: hs });
+                }
+            } else {
+                nonsti += 1;
+                if nonsti == 6 {
+                    iasti = 0;
+                }
+            }
+        }
         let mut t_new = t1;
         w.prepare_dense(t, hs, &y, &k1);
 
@@ -1002,13 +1139,14 @@ fn run_dopri<S: HybridSystem>(
                     // shorter than an accepted step, so it is accepted as is.
                     stats.rejected += 1;
                     let he = te - t;
-                    w.step(sys, t, he, te, &y, &k1, o.rtol, o.atol, &mut stats)?;
+                    w.step(sys, t, he, te, &y, &k1, o.rtol, o.atol, stats)?;
                     w.prepare_dense(t, he, &y, &k1);
                     t_new = te;
                 }
             }
         }
         stats.accepted += 1;
+        sys.on_step(t_new, &w.y_new, grid.peek());
         let t_prev = t;
         t = t_new;
         {
@@ -1029,7 +1167,7 @@ fn run_dopri<S: HybridSystem>(
             )?;
             debug_assert!(t > t_prev);
             if let Some(to) = stopped {
-                return Ok((yout, to, stats));
+                return Ok((yout, to));
             }
         }
         std::mem::swap(&mut y, &mut w.y_new);
@@ -1040,13 +1178,13 @@ fn run_dopri<S: HybridSystem>(
             let action = sys.on_event(k, t, &mut y).map_err(IntegrateError::System)?;
             check_finite(t, &y)?;
             stats.restarts += 1;
-            eval_rhs(sys, t, &y, &mut k1, &mut stats)?;
+            eval_rhs(sys, t, &y, &mut k1, stats)?;
             let g_pre = g0[k];
             sys.events(t, &y, &mut g0);
             mask_event(g_pre, &mut g0[k]);
             bp = next_bp(sys, t, t_end);
             if action == EventAction::Stop || t >= t_end {
-                return Ok((y, t, stats));
+                return Ok((y, t));
             }
             continue;
         }
@@ -1054,14 +1192,14 @@ fn run_dopri<S: HybridSystem>(
         std::mem::swap(&mut k1, &mut w.k[5]);
         std::mem::swap(&mut g0, &mut g1);
         if t >= t_end {
-            return Ok((y, t, stats));
+            return Ok((y, t));
         }
         if land && bp == Some(t) {
             sys.on_breakpoint(t, &mut y)
                 .map_err(IntegrateError::System)?;
             check_finite(t, &y)?;
             stats.restarts += 1;
-            eval_rhs(sys, t, &y, &mut k1, &mut stats)?;
+            eval_rhs(sys, t, &y, &mut k1, stats)?;
             bp = next_bp(sys, t, t_end);
         }
     }

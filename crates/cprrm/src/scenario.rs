@@ -768,6 +768,12 @@ pub enum MethodKind {
     Rk4,
 }
 
+/// Largest number of fixed steps an `rk4` run may take
+/// (`simulation.duration_s / simulation.rk4_step_s`): 10^7, the
+/// Dormand-Prince step limit; at about 10 us a step for the paper's robot,
+/// a couple of minutes. A smaller `rk4_step_s` is refused up front.
+pub const MAX_RK4_STEPS: f64 = 1e7;
+
 /// `[simulation]`: integration and output.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -778,15 +784,21 @@ pub struct SimulationSection {
     pub output_interval_s: f64,
     /// `"dopri5"` (default) or `"rk4"`.
     pub method: MethodKind,
-    /// RK4 step \[s\], > 0 (default 1e-4); used only by `rk4`.
+    /// RK4 step \[s\], > 0 (default 1e-4); used only by `rk4`, and at most
+    /// [`MAX_RK4_STEPS`] steps over `duration_s`.
     pub rk4_step_s: f64,
     /// Dormand-Prince relative tolerance [-], > 0 (default 1e-5: carrier
     /// positions agree with an rtol 1e-11 run to 2e-9 m, voltages to 3e-5 V).
     pub rtol: f64,
     /// Dormand-Prince absolute tolerance [state units], > 0 (default 1e-7).
     pub atol: f64,
-    /// Dormand-Prince largest step \[s\], > 0 (default 0.01).
+    /// Dormand-Prince largest step \[s\], >= the integrator's smallest step
+    /// (1e-12 s) (default 0.01).
     pub max_step_s: f64,
+    /// Tracking limit \[m\], > 0 (default 0.01, see
+    /// [`crate::sim::DEFAULT_TRACKING_LIMIT_M`]): where `|p_ref - p|`
+    /// exceeds it, the summary reports the tracking lost, from when.
+    pub tracking_limit_m: f64,
     /// Largest trace a run may record \[MiB\], >= 1 (default 2048); see
     /// [`Scenario::estimated_trace_bytes`].
     pub max_trace_mib: u64,
@@ -802,6 +814,7 @@ impl Default for SimulationSection {
             rtol: 1e-5,
             atol: 1e-7,
             max_step_s: DpOptions::default().h_max,
+            tracking_limit_m: crate::sim::DEFAULT_TRACKING_LIMIT_M,
             max_trace_mib: 2048,
         }
     }
@@ -887,6 +900,17 @@ impl Scenario {
     pub fn set(&mut self, key: &str, value: &str) -> Result<(), ScenarioError> {
         let path = KeyPath::parse(key)?;
         let trimmed = value.trim();
+        if trimmed.contains(['\n', '\r']) {
+            // TOML would read the first line and take the rest as further
+            // keys or a comment: refuse instead of dropping it.
+            return Err(invalid(
+                key,
+                format!(
+                    "cannot be set to a value of several lines, got `{}`",
+                    trimmed.escape_debug()
+                ),
+            ));
+        }
         let quoted = trimmed.starts_with('"') || trimmed.starts_with('\'');
         let parsed = parse_value(trimmed);
         match self.with_value(&path, key, parsed.clone(), trimmed) {
@@ -1082,6 +1106,73 @@ fn parse_value(text: &str) -> toml::Value {
 }
 
 fn parse(text: &str, source_name: &str) -> Result<Scenario, ScenarioError> {
+    let sc = parse_typed(text, source_name)?;
+    // The typed reading keeps the first elements of an array that is too
+    // long for its key (`start_m = [0.1, 0.1, -0.3, 99.0]`); compare every
+    // array with what was kept, so that none is silently truncated.
+    if let (Ok(raw), Ok(toml::Value::Table(kept))) = (
+        toml::from_str::<toml::Table>(text),
+        toml::Value::try_from(&sc),
+    ) {
+        if let Some(message) = array_length_mismatch(&raw, &kept, "") {
+            return Err(ScenarioError::Parse {
+                source_name: source_name.to_string(),
+                message,
+            });
+        }
+    }
+    Ok(sc)
+}
+
+/// The first array of `raw` whose length differs from the same key's in
+/// `kept` (the scenario as read), as `key: has 4 values, but takes 3`.
+fn array_length_mismatch(raw: &toml::Table, kept: &toml::Table, prefix: &str) -> Option<String> {
+    for (k, v) in raw {
+        let key = if prefix.is_empty() {
+            k.clone()
+        } else {
+            format!("{prefix}.{k}")
+        };
+        match (v, kept.get(k)) {
+            (toml::Value::Table(r), Some(toml::Value::Table(t))) => {
+                if let Some(m) = array_length_mismatch(r, t, &key) {
+                    return Some(m);
+                }
+            }
+            (toml::Value::Array(r), Some(toml::Value::Array(t))) => {
+                if r.len() != t.len() {
+                    return Some(format!(
+                        "{key}: has {} values, but takes {}",
+                        r.len(),
+                        t.len()
+                    ));
+                }
+                for (i, (a, b)) in r.iter().zip(t).enumerate() {
+                    let item = format!("{key}[{}]", i + 1);
+                    match (a, b) {
+                        (toml::Value::Table(a), toml::Value::Table(b)) => {
+                            if let Some(m) = array_length_mismatch(a, b, &item) {
+                                return Some(m);
+                            }
+                        }
+                        (toml::Value::Array(a), toml::Value::Array(b)) if a.len() != b.len() => {
+                            return Some(format!(
+                                "{item}: has {} values, but takes {}",
+                                a.len(),
+                                b.len()
+                            ));
+                        }
+                        _ => {}
+                    }
+                }
+            }
+            _ => {}
+        }
+    }
+    None
+}
+
+fn parse_typed(text: &str, source_name: &str) -> Result<Scenario, ScenarioError> {
     toml::from_str::<Scenario>(text).map_err(|e| {
         let mut message = String::new();
         let what = one_line(e.message());
@@ -1238,6 +1329,66 @@ fn non_negative(key: &str, v: f64) -> Result<f64, ScenarioError> {
         Ok(v)
     } else {
         Err(invalid(key, format!("must be >= 0, got {}", num(v))))
+    }
+}
+
+/// `v` rounded to 5 significant digits.
+fn sig5(v: f64) -> String {
+    if v == 0.0 || !v.is_finite() {
+        return num(v);
+    }
+    let decimals = (4 - v.abs().log10().floor() as i32).max(0) as usize;
+    format!("{v:.decimals$}")
+}
+
+/// A drum's error with its lengths in mm and angles in rad, rounded to 5
+/// significant digits.
+fn winch_text(e: &WinchError) -> String {
+    match e {
+        WinchError::LengthOutOfRange {
+            what,
+            value,
+            min,
+            max,
+        } => format!(
+            "{what} = {} mm is outside the drum's range [{}, {}] mm",
+            sig5(value * 1e3),
+            sig5(min * 1e3),
+            sig5(max * 1e3)
+        ),
+        WinchError::BelowAttachment { theta } => format!(
+            "winch angle {} rad is below the attachment point (theta >= 0): the cable is fully unwound",
+            sig5(*theta)
+        ),
+        WinchError::OverCapacity {
+            theta,
+            theta_max,
+            layers,
+        } => format!(
+            "winch angle {} rad exceeds the drum capacity ({} rad, {layers} layers)",
+            sig5(*theta),
+            sig5(*theta_max)
+        ),
+        other => other.to_string(),
+    }
+}
+
+/// `v` within the plausible range `[lo, hi]` of its key: values far
+/// outside any real robot (`gear.efficiency = 1e-300`, `carrier.mass_kg =
+/// 1e300`) would only overflow the equations to inf or NaN.
+fn plausible(key: &str, v: f64, lo: f64, hi: f64) -> Result<f64, ScenarioError> {
+    if (lo..=hi).contains(&v) {
+        Ok(v)
+    } else {
+        Err(invalid(
+            key,
+            format!(
+                "must lie in the plausible range [{}, {}], got {}",
+                num(lo),
+                num(hi),
+                num(v)
+            ),
+        ))
     }
 }
 
@@ -1697,6 +1848,58 @@ impl Scenario {
         (samples * std::mem::size_of::<Sample>() as f64) as u64
     }
 
+    /// A reach error of the path, rounded, with the initial wound length
+    /// that would fit the whole path (sampled at the reach points) when
+    /// one does: shifting a drum's initial wound length by `d` shifts the
+    /// taken-up length `w + lw` it needs at every point by about `d`.
+    fn reach_text(
+        &self,
+        e: &KinematicsError,
+        kin: &Kinematics,
+        trajectory: &dyn Trajectory,
+    ) -> String {
+        let KinematicsError::Winch { winch, source } = e else {
+            return e.to_string();
+        };
+        let text = format!("winch {winch}: {}", winch_text(source));
+        let WinchError::LengthOutOfRange { min, max, .. } = source else {
+            return text;
+        };
+        let i = winch - 1;
+        let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+        for k in 0..=REACH_SAMPLES {
+            let p = trajectory.point_at_fraction(k as f64 / REACH_SAMPLES as f64);
+            let need = kin.lengths[i] - kin.geometry.rho(&p)[i];
+            lo = lo.min(need);
+            hi = hi.max(need);
+        }
+        let key = if self.cable.is_empty() {
+            format!("winch[{winch}].initial_wound_m")
+        } else {
+            format!("cable[{winch}].initial_wound_m")
+        };
+        let wound = self.initial_wound(i);
+        let (d_lo, d_hi) = (min - lo, max - hi);
+        if !(d_lo.is_finite() && d_hi.is_finite()) {
+            return text;
+        }
+        if d_lo > d_hi {
+            return format!(
+                "{text}; no {key} fits the whole path: it needs {} mm more cable than the drum's range",
+                sig5((d_lo - d_hi) * 1e3)
+            );
+        }
+        // The smallest change, kept 1 mm (or a quarter of the slack)
+        // inside the range.
+        let margin = (0.25 * (d_hi - d_lo)).min(1e-3);
+        let d = 0.0f64.max(d_lo + margin).min(d_hi - margin);
+        format!(
+            "{text}; {key} = {} m (now {}) would fit the whole path",
+            sig5(wound + d),
+            sig5(wound)
+        )
+    }
+
     /// Number of cables: the `[[cable]]` tables, or 3 for the CPRRM.
     pub fn n_cables(&self) -> usize {
         if self.cable.is_empty() {
@@ -1989,6 +2192,46 @@ impl Scenario {
             ));
         }
         non_negative(&over("gear", "drum_inertia_kg_m2"), g.drum_inertia_kg_m2)?;
+        for (sec, k, v, (lo, hi)) in [
+            ("motor", "resistance_ohm", motor.resistance_ohm, (1e-6, 1e6)),
+            (
+                "motor",
+                "torque_constant_nm_per_a",
+                motor.torque_constant_nm_per_a,
+                (1e-6, 1e3),
+            ),
+            (
+                "motor",
+                "back_emf_v_s_per_rad",
+                motor.back_emf_v_s_per_rad,
+                (1e-6, 1e3),
+            ),
+            (
+                "motor",
+                "rotor_inertia_kg_m2",
+                motor.rotor_inertia_kg_m2,
+                (1e-12, 1e3),
+            ),
+            (
+                "motor",
+                "viscous_friction_nm_s_per_rad",
+                motor.viscous_friction_nm_s_per_rad,
+                (0.0, 1e6),
+            ),
+            ("motor", "rated_voltage_v", motor.rated_voltage_v, (1e-3, 1e6)),
+            ("motor", "rated_current_a", motor.rated_current_a, (1e-6, 1e6)),
+            (
+                "motor",
+                "rated_speed_rad_per_s",
+                motor.rated_speed_rad_per_s,
+                (1e-3, 1e7),
+            ),
+            ("gear", "ratio", g.ratio, (1e-3, 1e5)),
+            ("gear", "efficiency", g.efficiency, (0.01, 1.0)),
+            ("gear", "drum_inertia_kg_m2", g.drum_inertia_kg_m2, (0.0, 1e6)),
+        ] {
+            plausible(&over(sec, k), v, lo, hi)?;
+        }
         let drive = Drive {
             motor,
             gear: Gear {
@@ -2141,10 +2384,17 @@ impl Scenario {
 
         // [carrier]
         let carrier = Carrier {
-            mass_kg: positive("carrier.mass_kg", self.carrier.mass_kg)?,
-            gravity_m_per_s2: non_negative(
+            mass_kg: plausible(
+                "carrier.mass_kg",
+                positive("carrier.mass_kg", self.carrier.mass_kg)?,
+                1e-6,
+                1e6,
+            )?,
+            gravity_m_per_s2: plausible(
                 "carrier.gravity_m_per_s2",
-                self.carrier.gravity_m_per_s2,
+                non_negative("carrier.gravity_m_per_s2", self.carrier.gravity_m_per_s2)?,
+                0.0,
+                1e3,
             )?,
         };
 
@@ -2192,7 +2442,12 @@ impl Scenario {
         };
         let el = &md.elastic;
         let elastic = ElasticCable {
-            ea_n: positive("model.elastic.ea_n", el.ea_n)?,
+            ea_n: plausible(
+                "model.elastic.ea_n",
+                positive("model.elastic.ea_n", el.ea_n)?,
+                1e-3,
+                1e12,
+            )?,
             damping_time_s: non_negative("model.elastic.damping_time_s", el.damping_time_s)?,
         };
         if formulation == Formulation::Paper && !geometry.is_cprrm() {
@@ -2242,9 +2497,35 @@ impl Scenario {
             ));
         }
         let rk4_step = positive("simulation.rk4_step_s", sim.rk4_step_s)?;
+        let rk4_steps = duration / rk4_step;
+        if sim.method == MethodKind::Rk4 && rk4_steps > MAX_RK4_STEPS {
+            return Err(invalid(
+                "simulation.rk4_step_s",
+                format!(
+                    "= {} s over simulation.duration_s = {} s means {:.3e} rk4 steps, more than the limit of {:e}: raise rk4_step_s to at least {} s (or use method = \"dopri5\")",
+                    num(rk4_step),
+                    num(duration),
+                    rk4_steps,
+                    MAX_RK4_STEPS,
+                    num(duration / MAX_RK4_STEPS)
+                ),
+            ));
+        }
         let rtol = positive("simulation.rtol", sim.rtol)?;
         let atol = positive("simulation.atol", sim.atol)?;
         let max_step = positive("simulation.max_step_s", sim.max_step_s)?;
+        let h_min = DpOptions::default().h_min;
+        if max_step < h_min {
+            return Err(invalid(
+                "simulation.max_step_s",
+                format!(
+                    "must be >= the integrator's smallest step {} s, got {}",
+                    num(h_min),
+                    num(max_step)
+                ),
+            ));
+        }
+        let tracking_limit = positive("simulation.tracking_limit_m", sim.tracking_limit_m)?;
         if sim.max_trace_mib == 0 {
             return Err(invalid("simulation.max_trace_mib", "must be >= 1, got 0"));
         }
@@ -2283,7 +2564,7 @@ impl Scenario {
                         } else {
                             format!("cable[{winch}].initial_wound_m")
                         },
-                        format!("is invalid: {source}"),
+                        format!("is invalid: {}", winch_text(&source)),
                     ),
                     other => invalid(
                         "trajectory.start_m",
@@ -2295,6 +2576,7 @@ impl Scenario {
             let p = trajectory.point_at_fraction(f);
             if let Err(e) = kin.ik(&p) {
                 let at = nums(p.as_slice());
+                let e = self.reach_text(&e, &kin, trajectory.as_ref());
                 return Err(if k == REACH_SAMPLES && is_line {
                     invalid(
                         "trajectory.end_m",
@@ -2327,6 +2609,7 @@ impl Scenario {
             dt_out_s: interval,
             method,
             rated_voltage_v: rated,
+            tracking_limit_m: tracking_limit,
         })
     }
 }

@@ -18,11 +18,13 @@
 //! used on each side. What a run records goes through [`Observer`]s: the
 //! trace, the summary's reductions, progress and the power balance.
 
+use crate::actuator::Drive;
 use crate::control::{ControlContext, ControlOutput, Controller, ReferencePoint, SampledData};
 use crate::dynamics::{CableModel, Dynamics, DynamicsError, ElasticCable, Formulation};
 use crate::geometry::{CableJacobian, CableVector, DOF_3T};
 use crate::integrate::{
-    integrate, output_times, Direction, EventAction, HybridSystem, IntegrateError, Method, Stats,
+    integrate_with_stats, output_times, Direction, EventAction, HybridSystem, IntegrateError,
+    Method, Stats,
 };
 use crate::kinematics::{KinematicsError, WinchStates};
 use crate::trajectory::{Reference, Trajectory};
@@ -237,6 +239,143 @@ pub enum SimError {
     /// Invalid run options.
     #[error("{0}")]
     Invalid(String),
+    /// A numerical failure (a blow-up to non-finite values, a stiff
+    /// problem, a step too long): not a physical event. The message names
+    /// the keys that likely cause it.
+    #[error("{0}")]
+    Numerical(String),
+}
+
+/// The name of state `index` of `plant` for `n` cables, 1-based per cable
+/// (`thetadot2`, `pz`), with its unit.
+fn state_name(plant: Plant, n: usize, index: usize) -> String {
+    let xyz = ["x", "y", "z"];
+    let (angles, carrier) = match plant {
+        Plant::WinchAngles => (Some(0), None),
+        Plant::Carrier => (None, Some(0)),
+        Plant::Elastic(_) => (Some(0), Some(2 * n)),
+    };
+    if let Some(a) = angles {
+        if (a..a + n).contains(&index) {
+            return format!("theta{} [rad]", index - a + 1);
+        }
+        if (a + n..a + 2 * n).contains(&index) {
+            return format!("thetadot{} [rad/s]", index - a - n + 1);
+        }
+    }
+    if let Some(c) = carrier {
+        if (c..c + 3).contains(&index) {
+            return format!("carrier position {} [m]", xyz[index - c]);
+        }
+        if (c + 3..c + 6).contains(&index) {
+            return format!("carrier velocity v{} [m/s]", xyz[index - c - 3]);
+        }
+    }
+    format!("controller state {}", index + 1 - plant.dim(n))
+}
+
+/// The model's fastest time constant and the keys that set it: where a
+/// numerical failure most likely comes from.
+fn stiffness_hint(model: &Model) -> String {
+    let mut fastest: Option<(f64, String)> = None;
+    let mut consider = |tau: f64, what: String| {
+        if tau.is_finite() && fastest.as_ref().is_none_or(|(t, _)| tau < *t) {
+            fastest = Some((tau, what));
+        }
+    };
+    for (i, d) in model.dynamics.drives.iter().enumerate() {
+        let c = d.coefficients();
+        let m = &d.motor;
+        let friction = d.gear.ratio * m.resistance_ohm * m.viscous_friction_nm_s_per_rad
+            / m.torque_constant_nm_per_a;
+        let keys = if friction > d.gear.ratio * m.back_emf_v_s_per_rad {
+            format!(
+                "motor.viscous_friction_nm_s_per_rad = {:e} N m s/rad against the inertias motor.rotor_inertia_kg_m2 = {:e} kg m^2 and gear.drum_inertia_kg_m2",
+                m.viscous_friction_nm_s_per_rad, m.rotor_inertia_kg_m2
+            )
+        } else {
+            format!(
+                "motor.back_emf_v_s_per_rad, motor.torque_constant_nm_per_a and motor.resistance_ohm against the inertias motor.rotor_inertia_kg_m2 = {:e} kg m^2 and gear.drum_inertia_kg_m2, with gear.ratio and gear.efficiency",
+                m.rotor_inertia_kg_m2
+            )
+        };
+        consider(
+            c.g_v / c.l_v,
+            format!("the drive of cable {} (G_v / L_v), set by {keys}", i + 1),
+        );
+    }
+    if let Plant::Elastic(e) = model.plant() {
+        let l = model
+            .dynamics
+            .kin
+            .lengths
+            .iter()
+            .copied()
+            .fold(f64::INFINITY, f64::min);
+        let m = model.dynamics.carrier.mass_kg;
+        consider(
+            (m * l / e.ea_n).sqrt(),
+            format!(
+                "the elastic cable (sqrt(m L / EA)), set by model.elastic.ea_n = {:e} N and carrier.mass_kg = {:e} kg",
+                e.ea_n, m
+            ),
+        );
+    }
+    match fastest {
+        Some((tau, what)) => format!(
+            "the model's fastest time constant is {tau:.3e} s, {what} (the paper's drive: 5.5e-3 s); check those keys, or use simulation.method = \"rk4\" with a simulation.rk4_step_s well below it"
+        ),
+        None => "check the motor, gear and carrier keys for implausible values".to_string(),
+    }
+}
+
+/// An integrator error as a run error: a numerical failure names the
+/// state and the keys that likely cause it.
+fn integrate_error(model: &Model, plant: Plant, e: IntegrateError<DynamicsError>) -> SimError {
+    match e {
+        IntegrateError::System(d) => SimError::Dynamics(d),
+        IntegrateError::NonFinite { t, index } => SimError::Numerical(format!(
+            "the state {} became non-finite at t = {t:.6} s: a numerical blow-up, not a physical event; {}",
+            state_name(plant, model.n_cables(), index),
+            stiffness_hint(model)
+        )),
+        e @ (IntegrateError::Stiff { .. }
+        | IntegrateError::StepTooLong { .. }
+        | IntegrateError::StepTooSmall { .. }
+        | IntegrateError::TooManySteps { .. }) => SimError::Numerical(format!(
+            "{e}: a numerical failure, not a physical event; {}",
+            stiffness_hint(model)
+        )),
+        other => SimError::Integrate(other.to_string()),
+    }
+}
+
+/// The first trace column of `s` holding a non-finite value, by its
+/// `trace.csv` name.
+fn non_finite_column(s: &Sample) -> Option<String> {
+    let bad = |v: &[f64]| v.iter().any(|x| !x.is_finite());
+    if !s.t.is_finite() {
+        return Some("t".into());
+    }
+    for (name, v) in [
+        ("x", &s.p[..]),
+        ("x_ref", &s.p_ref[..]),
+        ("vx", &s.v[..]),
+        ("vx_ref", &s.v_ref[..]),
+    ] {
+        if bad(v) {
+            return Some(format!("the carrier column {name} (or its y, z)"));
+        }
+    }
+    if !(s.vc.is_finite() && s.vc_ref.is_finite()) {
+        return Some("vc".into());
+    }
+    for (stem, _, field) in CABLE_FIELDS {
+        if let Some(i) = field(s).iter().position(|x| !x.is_finite()) {
+            return Some(stem.replace("{}", &(i + 1).to_string()));
+        }
+    }
+    None
 }
 
 impl From<IntegrateError<DynamicsError>> for SimError {
@@ -392,7 +531,17 @@ pub struct Model {
     pub method: Method,
     /// Rated motor voltage \[V\] (for the summary's margin).
     pub rated_voltage_v: f64,
+    /// Tracking limit \[m\]: the run's tracking is lost (a verdict reason)
+    /// where `|p_ref - p|` exceeds it (`simulation.tracking_limit_m`,
+    /// default [`DEFAULT_TRACKING_LIMIT_M`]).
+    pub tracking_limit_m: f64,
 }
+
+/// Default tracking limit \[m\] (`simulation.tracking_limit_m`): 10 mm,
+/// about six times the paper case's largest error (1.76 mm), so that a
+/// run tracking as well as the case study is `ok` and one that drifts by
+/// centimetres (a motor on its clamp) is not.
+pub const DEFAULT_TRACKING_LIMIT_M: f64 = 0.01;
 
 impl Model {
     /// Number of cables `n`.
@@ -420,6 +569,7 @@ impl std::fmt::Debug for Model {
             .field("dt_out_s", &self.dt_out_s)
             .field("method", &self.method)
             .field("rated_voltage_v", &self.rated_voltage_v)
+            .field("tracking_limit_m", &self.tracking_limit_m)
             .finish_non_exhaustive()
     }
 }
@@ -581,12 +731,22 @@ pub struct Summary {
     /// Whether the run ended before the motion did (`simulation.duration_s`
     /// shorter than the trajectory): the carrier was stopped mid-path.
     pub stopped_mid_path: bool,
-    /// Largest `|p_ref - p|` (Euclidean) \[m\].
+    /// Largest `|p_ref - p|` (Euclidean) \[m\]. Like every extreme of the
+    /// summary, taken at the output samples and at the end of each
+    /// accepted integration step that holds no output sample, so that a
+    /// coarse output interval hides nothing the integrator resolved.
     pub max_position_error_m: f64,
     /// Largest `|p_ref - p|` per axis \[m\].
     pub max_position_error_xyz_m: [f64; 3],
-    /// Largest `|theta_ref - theta|` per winch \[rad\].
+    /// Largest `|theta_ref - theta|` per winch \[rad\] (at the output
+    /// samples).
     pub max_theta_error_rad: Vec<f64>,
+    /// The tracking limit \[m\] (`simulation.tracking_limit_m`).
+    pub tracking_limit_m: f64,
+    /// Whether `|p_ref - p|` exceeded the tracking limit.
+    pub tracking_lost: bool,
+    /// When `|p_ref - p|` first exceeded the tracking limit \[s\].
+    pub tracking_lost_at_s: Option<f64>,
     /// Largest `|u|` per motor \[V\].
     pub max_abs_voltage_v: Vec<f64>,
     /// Rated voltage \[V\].
@@ -599,6 +759,10 @@ pub struct Summary {
     pub time_saturated_s: Vec<f64>,
     /// The intervals of clamping, by motor and time.
     pub saturation_intervals: Vec<SaturationInterval>,
+    /// Largest `|i|` per motor \[A\].
+    pub max_abs_current_a: Vec<f64>,
+    /// Peak current rating per motor \[A\] (`motor.rated_current_a`).
+    pub rated_current_a: Vec<f64>,
     /// Smallest tension per cable \[N\].
     pub min_tension_n: Vec<f64>,
     /// Intervals of negative tension (rigid) or slack cable (elastic).
@@ -623,9 +787,17 @@ pub struct Summary {
     /// Largest cable-length bookkeeping residual `|rho + w + lw - L|` over
     /// the samples \[m\] (rigid cables; for elastic cables, the largest stretch).
     pub max_constraint_residual_m: f64,
-    /// Integrator work counters (for a run stopped by an error, only
-    /// `rhs_evals` and `events`).
+    /// Integrator work counters, up to where the run ended or stopped.
     pub stats: Stats,
+}
+
+/// Ratings as written in a scenario: `5` when all motors share it, else
+/// `5, 5, 2.5`.
+fn ratings(v: &[f64]) -> String {
+    match v.split_first() {
+        Some((first, rest)) if rest.iter().all(|x| x == first) => format!("{first}"),
+        _ => list(v, |x| format!("{x}")),
+    }
 }
 
 /// `a, b, c` of the values formatted by `f`.
@@ -656,6 +828,26 @@ impl Summary {
             reasons.push(format!(
                 "the voltage exceeds the {} V rating by {:.3} V",
                 self.rated_voltage_v, -self.voltage_margin_v
+            ));
+        }
+        for (k, (i, rated)) in self
+            .max_abs_current_a
+            .iter()
+            .zip(&self.rated_current_a)
+            .enumerate()
+        {
+            if i > rated {
+                reasons.push(format!(
+                    "motor {}: peak current {i:.3} A exceeds its {rated} A rating (motor.rated_current_a)",
+                    k + 1
+                ));
+            }
+        }
+        if let Some(t) = self.tracking_lost_at_s {
+            reasons.push(format!(
+                "tracking lost: |p_ref - p| exceeds the {:.4} mm limit (simulation.tracking_limit_m) from t = {t:.4} s, max {:.4} mm",
+                self.tracking_limit_m * 1e3,
+                self.max_position_error_m * 1e3
             ));
         }
         let what = if self.cable == "elastic" {
@@ -743,6 +935,13 @@ impl std::fmt::Display for Summary {
             mm(self.max_position_error_m),
             list(&self.max_theta_error_rad, |v| format!("{v:.3e}"))
         )?;
+        if let Some(t) = self.tracking_lost_at_s {
+            writeln!(
+                f,
+                "  WARNING: tracking lost: |p_ref - p| exceeds the {:.4} mm limit (simulation.tracking_limit_m) from t = {t:.4} s",
+                mm(self.tracking_limit_m)
+            )?;
+        }
         let umax = self.max_abs_voltage_v.iter().copied().fold(0.0, f64::max);
         let clamped: f64 = self.time_saturated_s.iter().sum();
         let verdict = if clamped > 0.0 {
@@ -792,6 +991,18 @@ impl std::fmt::Display for Summary {
                 )?;
             }
         }
+        let imax_over = self
+            .max_abs_current_a
+            .iter()
+            .zip(&self.rated_current_a)
+            .any(|(i, r)| i > r);
+        writeln!(
+            f,
+            "current: max |i| = {} A against the {} A rating ({})",
+            list(&self.max_abs_current_a, |v| format!("{v:.3}")),
+            ratings(&self.rated_current_a),
+            if imax_over { "EXCEEDED" } else { "within" }
+        )?;
         writeln!(
             f,
             "tensions: min T = {} N",
@@ -1316,9 +1527,12 @@ struct ClosedLoop<'m> {
     /// Per winch: the junction crossed last, how often in a row, and the
     /// time of the first of those crossings \[s\] (chattering detection).
     crossings: Vec<(usize, usize, f64)>,
-    /// The system's own count of rhs evaluations and events, kept also when
-    /// the integrator stops on an error.
-    work: Stats,
+    /// The summary's reductions: fed at the output samples by the run's
+    /// observer and at the ends of accepted steps without a sample by
+    /// [`HybridSystem::on_step`].
+    reducer: Reducer,
+    /// Whether the plant is elastic (slack is `T <= 0`, not `T < 0`).
+    elastic: bool,
 }
 
 impl ClosedLoop<'_> {
@@ -1612,7 +1826,6 @@ impl HybridSystem for ClosedLoop<'_> {
     }
 
     fn rhs(&mut self, t: f64, y: &[f64], dydt: &mut [f64]) -> Result<(), DynamicsError> {
-        self.work.rhs_evals += 1;
         self.evaluate(t, y, None, false)?;
         let n = self.n;
         let ev = &self.ev;
@@ -1637,6 +1850,19 @@ impl HybridSystem for ClosedLoop<'_> {
             dydt[zoff..zoff + self.nz].copy_from_slice(&ev.ctrl.dz[..self.nz]);
         }
         Ok(())
+    }
+
+    fn on_step(&mut self, t: f64, _y: &[f64], next_output: Option<f64>) {
+        // A step that holds an output time is resolved by its samples; one
+        // that holds none (a step longer than the output interval, or a
+        // coarse interval) adds its end point, which the last rhs call
+        // evaluated: the states of `self.ev` read here (tensions, voltages,
+        // rates, carrier and reference position) are not touched by the
+        // event functions evaluated since.
+        if next_output.is_none_or(|to| to > t) {
+            let drives = &self.model.dynamics.drives;
+            self.reducer.fold(t, &self.ev, self.elastic, drives, false);
+        }
     }
 
     fn n_events(&self) -> usize {
@@ -1671,7 +1897,6 @@ impl HybridSystem for ClosedLoop<'_> {
     }
 
     fn on_event(&mut self, k: usize, t: f64, y: &mut [f64]) -> Result<EventAction, DynamicsError> {
-        self.work.events += 1;
         let i = k / 2;
         let model = self.model;
         let kin = &model.dynamics.kin;
@@ -1780,9 +2005,15 @@ impl HybridSystem for ClosedLoop<'_> {
     }
 }
 
-/// Running reductions over the samples (the summary without a trace).
+/// Running reductions over the samples and the ends of accepted steps
+/// between them (the summary without a trace). Points come in time order.
+#[derive(Debug, Clone)]
 struct Reducer {
     max_pos_err: f64,
+    /// `|p_ref - p|` above which tracking is lost \[m\].
+    tracking_limit: f64,
+    tracking_lost_at: Option<f64>,
+    max_i: Vec<f64>,
     max_pos_err_xyz: [f64; 3],
     max_theta_err: Vec<f64>,
     max_u: Vec<f64>,
@@ -1804,9 +2035,12 @@ struct Reducer {
 }
 
 impl Reducer {
-    fn new(n: usize) -> Self {
+    fn new(n: usize, tracking_limit: f64) -> Self {
         Self {
             max_pos_err: 0.0,
+            tracking_limit,
+            tracking_lost_at: None,
+            max_i: vec![0.0; n],
             max_pos_err_xyz: [0.0; 3],
             max_theta_err: vec![0.0; n],
             max_u: vec![0.0; n],
@@ -1827,17 +2061,27 @@ impl Reducer {
         }
     }
 
-    /// Fold in the sample at `t`.
-    fn push(&mut self, t: f64, ev: &Eval, elastic: bool) {
+    /// Fold in the closed loop `ev` at `t`: an output sample
+    /// (`with_theta`), or the end of an accepted step, whose winch angles
+    /// `ev.theta` may have been overwritten since by the event functions.
+    fn fold(&mut self, t: f64, ev: &Eval, elastic: bool, drives: &[Drive], with_theta: bool) {
         let dp = ev.r.p - ev.p;
-        self.max_pos_err = self.max_pos_err.max(dp.norm());
+        let err = dp.norm();
+        self.max_pos_err = self.max_pos_err.max(err);
+        if self.tracking_lost_at.is_none() && err > self.tracking_limit {
+            self.tracking_lost_at = Some(t);
+        }
         for i in 0..3 {
             self.max_pos_err_xyz[i] = self.max_pos_err_xyz[i].max(dp[i].abs());
         }
         for i in 0..ev.tension.len() {
-            self.max_theta_err[i] =
-                self.max_theta_err[i].max((ev.theta_ref[i] - ev.theta[i]).abs());
+            if with_theta {
+                self.max_theta_err[i] =
+                    self.max_theta_err[i].max((ev.theta_ref[i] - ev.theta[i]).abs());
+            }
             self.max_u[i] = self.max_u[i].max(ev.ctrl.u[i].abs());
+            let current = drives[i].current(ev.ctrl.u[i], ev.thetadot[i]);
+            self.max_i[i] = self.max_i[i].max(current.abs());
             self.min_t[i] = self.min_t[i].min(ev.tension[i]);
             let bad = if elastic {
                 ev.tension[i] <= 0.0
@@ -2113,6 +2357,13 @@ pub trait Observer {
     fn keep_going(&self) -> bool {
         true
     }
+
+    /// Why the observer could not go on (a trace recorder out of memory):
+    /// asked when [`Observer::keep_going`] said no, it turns the end of the
+    /// run into a failure with this message. The default: none.
+    fn failure(&self) -> Option<String> {
+        None
+    }
 }
 
 impl Observer for () {}
@@ -2139,6 +2390,9 @@ impl<A: Observer, B: Observer> Observer for (A, B) {
     fn keep_going(&self) -> bool {
         self.0.keep_going() && self.1.keep_going()
     }
+    fn failure(&self) -> Option<String> {
+        self.0.failure().or_else(|| self.1.failure())
+    }
 }
 
 impl<O: Observer + ?Sized> Observer for &mut O {
@@ -2157,13 +2411,47 @@ impl<O: Observer + ?Sized> Observer for &mut O {
     fn keep_going(&self) -> bool {
         (**self).keep_going()
     }
+    fn failure(&self) -> Option<String> {
+        (**self).failure()
+    }
 }
 
-/// Records the [`Trace`].
+/// Records the [`Trace`]. Its memory grows by fallible reservations: a
+/// trace that does not fit in memory ends the run as failed (see
+/// [`Observer::failure`]) instead of aborting the process.
 #[derive(Debug, Default)]
 pub struct TraceRecorder {
     /// The samples so far.
     pub trace: Trace,
+    /// Samples that could not be allocated (`Some(len)` once it failed).
+    failed_at: Option<usize>,
+}
+
+impl TraceRecorder {
+    /// A recorder with room for the trace of `model` reserved up front
+    /// (capped at 2^24 samples); if that cannot be allocated, the run fails
+    /// at its first sample with the size named.
+    pub fn for_model(model: &Model) -> Self {
+        let mut rec = Self::default();
+        if let Some(n) = trace_capacity(model) {
+            if rec.trace.samples.try_reserve_exact(n).is_err() {
+                rec.failed_at = Some(n);
+            }
+        }
+        rec
+    }
+
+    fn push(&mut self, sample: Sample) {
+        if self.failed_at.is_some() {
+            return;
+        }
+        let v = &mut self.trace.samples;
+        if v.len() == v.capacity() && v.try_reserve(v.len().max(1024)).is_err() {
+            self.failed_at = Some(v.len() * 2);
+            return;
+        }
+        v.push(sample);
+    }
 }
 
 impl Observer for TraceRecorder {
@@ -2171,10 +2459,22 @@ impl Observer for TraceRecorder {
         true
     }
     fn sample(&mut self, sample: &Sample, _power: Option<&PowerBalance>) {
-        self.trace.samples.push(sample.clone());
+        self.push(sample.clone());
     }
     fn sample_owned(&mut self, sample: Sample, _power: Option<&PowerBalance>) {
-        self.trace.samples.push(sample);
+        self.push(sample);
+    }
+    fn keep_going(&self) -> bool {
+        self.failed_at.is_none()
+    }
+    fn failure(&self) -> Option<String> {
+        self.failed_at.map(|n| {
+            format!(
+                "the trace does not fit in memory: {n} samples of {} bytes ({:.0} MiB) could not be allocated; raise simulation.output_interval_s or lower simulation.duration_s",
+                std::mem::size_of::<Sample>(),
+                (n as f64 * std::mem::size_of::<Sample>() as f64) / (1u64 << 20) as f64
+            )
+        })
     }
 }
 
@@ -2283,16 +2583,14 @@ fn new_system(model: &Model) -> Result<ClosedLoop<'_>, SimError> {
         switches: Vec::new(),
         layer_changes: Vec::new(),
         crossings: vec![(usize::MAX, 0, 0.0); n],
-        work: Stats::default(),
+        reducer: Reducer::new(n, model.tracking_limit_m),
+        elastic: matches!(plant, Plant::Elastic(_)),
     })
 }
 
 /// Simulate `model` and record its trace.
 pub fn run(model: &Model) -> RunOutput {
-    let mut rec = TraceRecorder::default();
-    if let Some(n) = trace_capacity(model) {
-        rec.trace.samples.reserve(n);
-    }
+    let mut rec = TraceRecorder::for_model(model);
     let mut out = run_observed(model, None, &mut rec);
     out.trace = rec.trace;
     out
@@ -2317,7 +2615,6 @@ pub fn run_observed(
     observer: &mut dyn Observer,
 ) -> RunOutput {
     let n = model.n_cables();
-    let mut reducer = Reducer::new(n);
     let plant = model.plant();
     let elastic = matches!(plant, Plant::Elastic(_));
     let want_samples = observer.wants_samples();
@@ -2329,12 +2626,14 @@ pub fn run_observed(
     };
     let table: &[RefPoint] = reference.map_or(&[], |s| &s.points);
     let mut cursor = 0;
-    let (result, regions0, (switches, layer_changes), t_reached) = match started {
+    let mut stats = Stats::default();
+    let (result, regions0, (switches, layer_changes), t_reached, reducer) = match started {
         Err(e) => (
-            Err((e, Stats::default())),
+            Err(e),
             Vec::new(),
             (Vec::new(), Vec::new()),
             0.0,
+            Reducer::new(n, model.tracking_limit_m),
         ),
         Ok(mut sys) => {
             let regions0: Vec<(Region, f64)> = (0..n)
@@ -2345,19 +2644,22 @@ pub fn run_observed(
                 .collect();
             let y0 = initial_state(model, plant, sys.nz);
             let mut t_last = 0.0;
+            let mut bad_output: Option<(f64, String)> = None;
+            let mut failure: Option<String> = None;
             let first = if sys.sampled.is_some() {
                 sys.control_sample(0.0, &y0)
             } else {
                 Ok(())
             };
             let res = first.map_err(IntegrateError::System).and_then(|()| {
-                integrate(
+                integrate_with_stats(
                     &mut sys,
                     &model.method,
                     0.0,
                     &y0,
                     model.t_end_s,
                     model.dt_out_s,
+                    &mut stats,
                     |sys, t, y| {
                         // Output times only increase; the table holds them in order.
                         while cursor < table.len() && table[cursor].t < t {
@@ -2367,16 +2669,25 @@ pub fn run_observed(
                         if !elastic {
                             sys.ev.residual = bookkeeping_residual(sys);
                         }
-                        reducer.push(t, &sys.ev, elastic);
-                        reducer.push_gaps(t, &sys.reference.gap, &sys.ev.theta_ref);
+                        let drives = &sys.model.dynamics.drives;
+                        sys.reducer.fold(t, &sys.ev, elastic, drives, true);
+                        sys.reducer
+                            .push_gaps(t, &sys.reference.gap, &sys.ev.theta_ref);
                         if want_samples {
                             let s = sample_of(sys, t)?;
+                            if let Some(column) = non_finite_column(&s) {
+                                // Stop before recording it: no output holds
+                                // a non-finite value.
+                                bad_output = Some((t, column));
+                                return Ok(EventAction::Stop);
+                            }
                             let power = (!elastic).then(|| power_balance(sys.model, &s, &sys.ev));
                             observer.sample_owned(s, power.as_ref());
                         }
                         t_last = t;
                         observer.progress(t);
                         if !observer.keep_going() {
+                            failure = observer.failure();
                             return Ok(EventAction::Stop);
                         }
                         Ok(EventAction::Continue)
@@ -2385,16 +2696,29 @@ pub fn run_observed(
             });
             let switches = std::mem::take(&mut sys.switches);
             let layer_changes = std::mem::take(&mut sys.layer_changes);
-            let res = res.map_err(|e| (SimError::from(e), sys.work));
-            (res, regions0, (switches, layer_changes), t_last)
+            let res = res.map_err(|e| integrate_error(model, plant, e));
+            let res = match (res, bad_output, failure) {
+                (Ok(_), Some((t, column)), _) => Err(SimError::Numerical(format!(
+                    "{column} is not finite at t = {t:.6} s: a numerical blow-up, not a physical event (the trace stops before it); {}",
+                    stiffness_hint(model)
+                ))),
+                (Ok(_), None, Some(msg)) => Err(SimError::Invalid(msg)),
+                (res, _, _) => res,
+            };
+            let reducer = std::mem::replace(&mut sys.reducer, Reducer::new(0, 0.0));
+            (
+                res.map(|(_, t)| t),
+                regions0,
+                (switches, layer_changes),
+                t_last,
+                reducer,
+            )
         }
     };
     let reducer = reducer.finish();
-    let (stats, error, t_reached) = match result {
-        Ok((_, t, stats)) => (stats, None, t),
-        // On an error only the system's own counters (rhs evaluations,
-        // events) are known; step counts stay 0.
-        Err((e, work)) => (work, Some(e), t_reached),
+    let (error, t_reached) = match result {
+        Ok(t) => (None, t),
+        Err(e) => (Some(e), t_reached),
     };
     let singularity = match &error {
         Some(SimError::Dynamics(DynamicsError::SingularTorqueMap { t, cond })) => {
@@ -2440,11 +2764,21 @@ pub fn run_observed(
         max_position_error_m: reducer.max_pos_err,
         max_position_error_xyz_m: reducer.max_pos_err_xyz,
         max_theta_error_rad: reducer.max_theta_err,
+        tracking_limit_m: model.tracking_limit_m,
+        tracking_lost: reducer.tracking_lost_at.is_some(),
+        tracking_lost_at_s: reducer.tracking_lost_at,
         max_abs_voltage_v: reducer.max_u,
         rated_voltage_v: model.rated_voltage_v,
         voltage_margin_v: model.rated_voltage_v - max_u_all,
         time_saturated_s: reducer.time_saturated,
         saturation_intervals: reducer.saturation,
+        max_abs_current_a: reducer.max_i,
+        rated_current_a: model
+            .dynamics
+            .drives
+            .iter()
+            .map(|d| d.motor.rated_current_a)
+            .collect(),
         min_tension_n: reducer.min_t,
         tension_intervals: reducer.intervals,
         time_negative_or_slack_s: reducer.bad_time,
@@ -2535,6 +2869,7 @@ pub(crate) mod tests {
             dt_out_s: 1e-3,
             method,
             rated_voltage_v: 12.0,
+            tracking_limit_m: DEFAULT_TRACKING_LIMIT_M,
         }
     }
 
