@@ -200,9 +200,10 @@ pub enum IntegrateError<E> {
         h: f64,
     },
     /// Dormand-Prince: the step size is held down by stability, not by
-    /// accuracy (Hairer's test: `h |lambda| > 3.25` at 15 checks in a row):
-    /// the problem is stiff for an explicit method.
-    #[error("the equations are stiff at t = {t:.6} s: the explicit method is held to steps of about {h:.3e} s by stability, not accuracy")]
+    /// accuracy (Hairer's test: `h |lambda| > 3.25` at 15 checks in a row),
+    /// so far that `max_steps` steps of that size would not reach `t_end`:
+    /// the problem is too stiff for an explicit method.
+    #[error("the equations are stiff at t = {t:.6} s: the explicit method is held to steps of about {h:.3e} s by stability, not accuracy, too short to reach the end within the step limit")]
     Stiff {
         /// Time \[s\] reached.
         t: f64,
@@ -1113,7 +1114,11 @@ fn run_dopri<S: HybridSystem>(
             if den > 0.0 && hs * (num / den).sqrt() > 3.25 {
                 nonsti = 0;
                 iasti += 1;
-                if iasti == 15 {
+                // Stiff: an error only if steps of this size would not
+                // reach t_end within max_steps (Hairer stops at once; here
+                // a stiff run that can finish does).
+                let needed = (t_end - t) / hs + (stats.accepted + stats.rejected) as f64;
+                if iasti >= 15 && needed > o.max_steps as f64 {
                     return Err(IntegrateError::Stiff { t, h: hs });
                 }
             } else {
