@@ -1091,7 +1091,9 @@ fn run_dopri<S: HybridSystem>(
             last_rejected = true;
             h = hs * fac;
             if h < o.h_min {
-                return Err(stage_error.take().unwrap_or(IntegrateError::StepTooSmall { t, h }));
+                return Err(stage_error
+                    .take()
+                    .unwrap_or(IntegrateError::StepTooSmall { t, h }));
             }
             continue;
         }

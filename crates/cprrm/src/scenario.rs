@@ -832,7 +832,9 @@ impl Scenario {
     /// If the embedded file does not parse (a build defect, caught by the
     /// tests).
     pub fn paper() -> Self {
-        parse(PAPER_TOML, "scenarios/paper.toml").expect("the embedded scenarios/paper.toml parses")
+        // The embedded files skip the array-length check (a test runs it).
+        parse_typed(PAPER_TOML, "scenarios/paper.toml")
+            .expect("the embedded scenarios/paper.toml parses")
     }
 
     /// A preset by name (see [`PRESETS`]) with its commented TOML text; an
@@ -851,7 +853,7 @@ impl Scenario {
                 ),
             )
         })?;
-        let sc = parse(text, &format!("preset {name}"))?;
+        let sc = parse_typed(text, &format!("preset {name}"))?;
         Ok((sc, text))
     }
 
@@ -2218,8 +2220,18 @@ impl Scenario {
                 motor.viscous_friction_nm_s_per_rad,
                 (0.0, 1e6),
             ),
-            ("motor", "rated_voltage_v", motor.rated_voltage_v, (1e-3, 1e6)),
-            ("motor", "rated_current_a", motor.rated_current_a, (1e-6, 1e6)),
+            (
+                "motor",
+                "rated_voltage_v",
+                motor.rated_voltage_v,
+                (1e-3, 1e6),
+            ),
+            (
+                "motor",
+                "rated_current_a",
+                motor.rated_current_a,
+                (1e-6, 1e6),
+            ),
             (
                 "motor",
                 "rated_speed_rad_per_s",
@@ -2228,7 +2240,12 @@ impl Scenario {
             ),
             ("gear", "ratio", g.ratio, (1e-3, 1e5)),
             ("gear", "efficiency", g.efficiency, (0.01, 1.0)),
-            ("gear", "drum_inertia_kg_m2", g.drum_inertia_kg_m2, (0.0, 1e6)),
+            (
+                "gear",
+                "drum_inertia_kg_m2",
+                g.drum_inertia_kg_m2,
+                (0.0, 1e6),
+            ),
         ] {
             plausible(&over(sec, k), v, lo, hi)?;
         }

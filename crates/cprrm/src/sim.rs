@@ -323,7 +323,7 @@ fn stiffness_hint(model: &Model) -> String {
     }
     match fastest {
         Some((tau, what)) => format!(
-            "the model's fastest time constant is {tau:.3e} s, {what} (the paper's drive: 5.5e-3 s); check those keys, or use simulation.method = \"rk4\" with a simulation.rk4_step_s well below it"
+            "the model's fastest time constant is {tau:.3e} s, {what} (the paper's drive: 5.5e-3 s): check those keys"
         ),
         None => "check the motor, gear and carrier keys for implausible values".to_string(),
     }
@@ -350,9 +350,47 @@ fn integrate_error(model: &Model, plant: Plant, e: IntegrateError<DynamicsError>
     }
 }
 
+/// Whether every number of `s` is finite: a sum is finite only if its terms
+/// are (a sum that overflows says no, and the caller then looks closer).
+#[inline]
+fn sample_is_finite(s: &Sample) -> bool {
+    let n = s.tension.len();
+    let f: [&[f64]; 14] = [
+        &s.theta,
+        &s.theta_ref,
+        &s.omega,
+        &s.omega_ref,
+        &s.u,
+        &s.i,
+        &s.m,
+        &s.m_ref,
+        &s.tension,
+        &s.r,
+        &s.dr_dt,
+        &s.lw,
+        &s.dlw_dt,
+        &s.gamma,
+    ];
+    if f.iter().any(|v| v.len() != n) {
+        return false;
+    }
+    let mut acc = s.t + s.vc + s.vc_ref;
+    for k in 0..3 {
+        acc += s.p[k] + s.p_ref[k] + s.v[k] + s.v_ref[k];
+    }
+    for i in 0..n {
+        acc += f[0][i] + f[1][i] + f[2][i] + f[3][i] + f[4][i] + f[5][i] + f[6][i];
+        acc += f[7][i] + f[8][i] + f[9][i] + f[10][i] + f[11][i] + f[12][i] + f[13][i];
+    }
+    acc.is_finite()
+}
+
 /// The first trace column of `s` holding a non-finite value, by its
 /// `trace.csv` name.
 fn non_finite_column(s: &Sample) -> Option<String> {
+    if sample_is_finite(s) {
+        return None;
+    }
     let bad = |v: &[f64]| v.iter().any(|x| !x.is_finite());
     if !s.t.is_finite() {
         return Some("t".into());
@@ -2441,16 +2479,20 @@ impl TraceRecorder {
         rec
     }
 
-    fn push(&mut self, sample: Sample) {
+    /// Room for more samples; `false` (and the failure noted) when the
+    /// memory cannot be had.
+    #[cold]
+    fn grow(&mut self) -> bool {
         if self.failed_at.is_some() {
-            return;
+            return false;
         }
         let v = &mut self.trace.samples;
-        if v.len() == v.capacity() && v.try_reserve(v.len().max(1024)).is_err() {
-            self.failed_at = Some(v.len() * 2);
-            return;
+        let more = v.len().max(1024);
+        if v.try_reserve(more).is_err() {
+            self.failed_at = Some(v.len() + more);
+            return false;
         }
-        v.push(sample);
+        true
     }
 }
 
@@ -2459,10 +2501,17 @@ impl Observer for TraceRecorder {
         true
     }
     fn sample(&mut self, sample: &Sample, _power: Option<&PowerBalance>) {
-        self.push(sample.clone());
+        let v = &self.trace.samples;
+        if v.len() < v.capacity() || self.grow() {
+            self.trace.samples.push(sample.clone());
+        }
     }
     fn sample_owned(&mut self, sample: Sample, _power: Option<&PowerBalance>) {
-        self.push(sample);
+        // A failed recorder has len == capacity, so `grow` says no again.
+        let v = &self.trace.samples;
+        if v.len() < v.capacity() || self.grow() {
+            self.trace.samples.push(sample);
+        }
     }
     fn keep_going(&self) -> bool {
         self.failed_at.is_none()

@@ -296,7 +296,8 @@ fn extreme_but_plausible_physics_never_writes_a_non_finite_value() {
         sc.set(key, value).unwrap();
         sc.set("simulation.duration_s", "1").unwrap();
         let Ok(model) = sc.build() else { continue };
-        let out = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| cprrm::sim::run(&model)));
+        let out =
+            std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| cprrm::sim::run(&model)));
         let Ok(out) = out else {
             panics += 1;
             continue;
@@ -325,8 +326,13 @@ fn a_too_long_array_in_a_file_is_refused() {
         e.contains("trajectory.start_m: has 4 values, but takes 3"),
         "{e}"
     );
-    // The file as it is reads.
+    // The file as it is reads, and so do the embedded presets (which skip
+    // the check when loaded).
     Scenario::from_toml_str(&Scenario::paper().to_toml_string()).unwrap();
+    for name in ["paper", "camera4"] {
+        let (_, text) = Scenario::preset(name).unwrap();
+        Scenario::from_toml_str(text).unwrap();
+    }
 }
 
 #[test]
