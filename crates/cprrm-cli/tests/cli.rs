@@ -313,16 +313,7 @@ fn bad_overrides_name_the_option_and_the_allowed_values() {
         refuse(&["--set", "controller.kp"]),
         "--set expects KEY=VALUE, got `controller.kp`"
     );
-    assert_eq!(
-        refuse(&["--formulation", "bogus"]),
-        "--formulation: model.formulation cannot be set to `bogus`: unknown variant `bogus`, \
-         expected one of `exact`, `paper-vw`, `paper`"
-    );
-    assert_eq!(
-        refuse(&["--cable", "bogus"]),
-        "--cable: model.cable cannot be set to `bogus`: unknown variant `bogus`, \
-         expected `rigid` or `elastic`"
-    );
+
     // A valid override that the validator refuses still names the key.
     assert_eq!(
         refuse(&["--set", "controller.kp=0"]),
@@ -885,4 +876,139 @@ fn a_closed_pipe_ends_quietly_and_a_full_device_is_one_line() {
         assert_eq!(err.lines().count(), 1, "{err}");
     }
     let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// Issue 13: a bad `--formulation` or `--cable` is a usage error (exit 2,
+/// as the README says), listing the allowed values.
+#[test]
+fn a_bad_formulation_or_cable_is_a_usage_error() {
+    let dir = Scratch::new("usage-formulation");
+    let out_dir = dir.path("out");
+    for (opt, allowed) in [
+        ("--formulation", "[possible values: exact, paper-vw, paper]"),
+        ("--cable", "[possible values: rigid, elastic]"),
+    ] {
+        let out = run(cprrm()
+            .arg("simulate")
+            .args([opt, "bogus"])
+            .arg("--out")
+            .arg(&out_dir));
+        let err = stderr_of(&out);
+        assert_eq!(out.status.code(), Some(2), "{opt}: {err}");
+        assert!(
+            err.contains("invalid value 'bogus'") && err.contains(allowed),
+            "{err}"
+        );
+        assert!(!out_dir.exists());
+    }
+}
+
+/// Issue 13: `cprrm --scenario FILE` without a command simulates, as
+/// `cprrm simulate --scenario FILE` does.
+#[test]
+fn top_level_options_simulate() {
+    let dir = Scratch::new("top-level");
+    let (_, text) = Scenario::preset("paper").unwrap();
+    let file = dir.write(
+        "mine.toml",
+        &text.replace("duration_s = 6.3 ", "duration_s = 0.2 "),
+    );
+    let top = dir.path("top");
+    let sub = dir.path("sub");
+    success(&run(cprrm()
+        .arg("--scenario")
+        .arg(&file)
+        .args(["--no-figures", "--quiet", "--out"])
+        .arg(&top)));
+    success(&run(cprrm()
+        .arg("simulate")
+        .arg("--scenario")
+        .arg(&file)
+        .args(["--no-figures", "--quiet", "--out"])
+        .arg(&sub)));
+    let trace = read(top.join("trace.csv"));
+    assert!(
+        trace.lines().count() > 150,
+        "{} lines",
+        trace.lines().count()
+    );
+    assert_eq!(trace, read(sub.join("trace.csv")));
+    // A command after top-level options is refused as usage.
+    let out = run(cprrm().arg("--quiet").arg("check"));
+    assert_eq!(out.status.code(), Some(2), "{}", stderr_of(&out));
+}
+
+/// Issue 13: the drum-reach error rounds its numbers (mm, 5 significant
+/// digits) and suggests an initial wound length that fits the path.
+#[test]
+fn the_drum_reach_error_is_rounded_and_suggests_a_wound_length() {
+    let dir = Scratch::new("reach");
+    let out = run(cprrm()
+        .arg("simulate")
+        .args(["--set", "winch[1].initial_wound_m=0.05", "--out"])
+        .arg(dir.path("out")));
+    let msg = one_line_error(&out);
+    assert!(
+        msg.contains("winch 1: w + lw = 110.94 mm is outside the drum's range [118.87, 1700.5] mm"),
+        "{msg}"
+    );
+    let fit = msg
+        .split("winch[1].initial_wound_m = ")
+        .nth(1)
+        .and_then(|r| r.split(' ').next())
+        .unwrap_or_else(|| panic!("a suggestion: {msg}"));
+    // The suggestion runs.
+    success(&run(cprrm()
+        .arg("simulate")
+        .args(["--set", &format!("winch[1].initial_wound_m={fit}")])
+        .args(["--no-figures", "--quiet", "--out"])
+        .arg(dir.path("fit"))));
+}
+
+/// Issue 13: a trace too large for memory exits 1 with a message instead of
+/// aborting on the allocation (here under an address-space limit of 2 GB).
+#[cfg(target_os = "linux")]
+#[test]
+fn a_trace_too_large_for_memory_is_a_clean_error() {
+    let dir = Scratch::new("huge-trace");
+    let bin = assert_cmd::cargo::cargo_bin("cprrm");
+    let script = format!(
+        "ulimit -v 2000000; exec '{}' simulate --no-figures --quiet --out '{}' \
+         --set simulation.duration_s=2e4 --set simulation.output_interval_s=1e-4 \
+         --set simulation.max_trace_mib=100000000",
+        bin.display(),
+        dir.path("out").display()
+    );
+    let out = std::process::Command::new("sh")
+        .arg("-c")
+        .arg(&script)
+        .output()
+        .unwrap();
+    let msg = one_line_error(&out);
+    assert!(msg.contains("the trace does not fit in memory"), "{msg}");
+}
+
+/// Issue 13: a numerical blow-up never reaches trace.csv as `nan` or `inf`,
+/// and the error names a key, not a state index.
+#[test]
+fn a_numerical_failure_writes_only_finite_numbers() {
+    let dir = Scratch::new("blow-up");
+    let out_dir = dir.path("out");
+    let out = run(cprrm()
+        .arg("simulate")
+        .args(["--set", "simulation.method=rk4"])
+        .args(["--set", "simulation.rk4_step_s=0.05"])
+        .args(["--set", "motor.viscous_friction_nm_s_per_rad=1"])
+        .args(["--no-figures", "--quiet", "--out"])
+        .arg(&out_dir));
+    let msg = one_line_error(&out);
+    assert!(msg.contains("not a physical event"), "{msg}");
+    assert!(!msg.contains("state index"), "{msg}");
+    let trace = read(out_dir.join("trace.csv")).to_lowercase();
+    assert!(!trace.contains("nan") && !trace.contains("inf"));
+    let summary = read(out_dir.join("summary.json")).to_lowercase();
+    assert!(
+        !summary.contains("nan") && !summary.contains("inf"),
+        "{summary}"
+    );
 }
