@@ -353,6 +353,8 @@ fn integrate_error(model: &Model, plant: Plant, e: IntegrateError<DynamicsError>
 /// Whether every number of `s` is finite: a sum is finite only if its terms
 /// are (a sum that overflows says no, and the caller then looks closer).
 #[inline]
+// All 14 fields at one cable index per pass: a range loop reads clearest.
+#[allow(clippy::needless_range_loop)]
 fn sample_is_finite(s: &Sample) -> bool {
     let n = s.tension.len();
     let f: [&[f64]; 14] = [
@@ -777,7 +779,8 @@ pub struct Summary {
     /// Largest `|p_ref - p|` per axis \[m\].
     pub max_position_error_xyz_m: [f64; 3],
     /// Largest `|theta_ref - theta|` per winch \[rad\] (at the output
-    /// samples).
+    /// samples, and at the step ends too where the angles are states and
+    /// the control continuous).
     pub max_theta_error_rad: Vec<f64>,
     /// The tracking limit \[m\] (`simulation.tracking_limit_m`).
     pub tracking_limit_m: f64,
@@ -1898,8 +1901,13 @@ impl HybridSystem for ClosedLoop<'_> {
         // rates, carrier and reference position) are not touched by the
         // event functions evaluated since.
         if next_output.is_none_or(|to| to > t) {
+            // The angles are those of the step end where they are states
+            // (the carrier plant's event functions solve them anew), and
+            // the reference angles are solved at every rhs call in
+            // continuous time only.
+            let theta = self.plant.angles_are_states() && self.sampled.is_none();
             let drives = &self.model.dynamics.drives;
-            self.reducer.fold(t, &self.ev, self.elastic, drives, false);
+            self.reducer.fold(t, &self.ev, self.elastic, drives, theta);
         }
     }
 
@@ -2102,6 +2110,8 @@ impl Reducer {
     /// Fold in the closed loop `ev` at `t`: an output sample
     /// (`with_theta`), or the end of an accepted step, whose winch angles
     /// `ev.theta` may have been overwritten since by the event functions.
+    // Several arrays indexed by cable: range loops read clearest.
+    #[allow(clippy::needless_range_loop)]
     fn fold(&mut self, t: f64, ev: &Eval, elastic: bool, drives: &[Drive], with_theta: bool) {
         let dp = ev.r.p - ev.p;
         let err = dp.norm();
