@@ -1738,4 +1738,125 @@ mod tests {
         assert_eq!(st.rhs_evals, osc.calls);
         assert_eq!(st.rhs_evals, 6 * (st.accepted + st.rejected) + 1);
     }
+
+    /// `y' = -lambda (y - cos t)`: stiff for large `lambda`.
+    struct Stiff {
+        lambda: f64,
+    }
+
+    impl HybridSystem for Stiff {
+        type Error = Never;
+        fn dim(&self) -> usize {
+            1
+        }
+        fn rhs(&mut self, t: f64, y: &[f64], d: &mut [f64]) -> R<()> {
+            d[0] = -self.lambda * (y[0] - t.cos());
+            Ok(())
+        }
+    }
+
+    #[test]
+    fn a_stiff_problem_too_long_for_the_step_limit_is_reported_as_stiff() {
+        let m = Method::DormandPrince(DpOptions {
+            rtol: 1e-6,
+            atol: 1e-9,
+            h_max: 1.0,
+            max_steps: 100_000,
+            ..DpOptions::default()
+        });
+        let mut stats = Stats::default();
+        let mut s = Stiff { lambda: 1e7 };
+        let e = integrate_with_stats(
+            &mut s,
+            &m,
+            0.0,
+            &[1.0],
+            100.0,
+            100.0,
+            &mut stats,
+            |_, _, _| Ok(EventAction::Continue),
+        )
+        .unwrap_err();
+        match e {
+            IntegrateError::Stiff { h, .. } => assert!(h * 1e7 > 2.0 && h * 1e7 < 4.0, "{h}"),
+            e => panic!("expected stiffness, got {e}"),
+        }
+        // The counters are kept up to the error.
+        assert!(stats.accepted >= 15 && stats.accepted < 2000, "{stats:?}");
+        // Mildly stiff, it runs through (Hairer would stop it).
+        let mut s = Stiff { lambda: 1e3 };
+        let (y, t, _) = integrate(&mut s, &m, 0.0, &[1.0], 10.0, 10.0, |_, _, _| {
+            Ok(EventAction::Continue)
+        })
+        .unwrap();
+        assert_eq!(t, 10.0);
+        assert!((y[0] - 10f64.cos()).abs() < 1e-3, "{}", y[0]);
+    }
+
+    /// `y' = 1` whose rhs refuses `y > 1` (a domain like a drum's range).
+    struct Domain;
+
+    #[derive(Debug, thiserror::Error)]
+    #[error("y = {0} out of the domain")]
+    struct Out(f64);
+
+    impl HybridSystem for Domain {
+        type Error = Out;
+        fn dim(&self) -> usize {
+            1
+        }
+        fn rhs(&mut self, _t: f64, y: &[f64], d: &mut [f64]) -> Result<(), Out> {
+            if y[0] > 1.0 {
+                return Err(Out(y[0]));
+            }
+            d[0] = 1.0;
+            Ok(())
+        }
+    }
+
+    #[test]
+    fn a_stage_out_of_the_domain_shortens_the_step_until_the_solution_is_there() {
+        let m = dp(1e-8, 1e-10, 0.3);
+        let mut stats = Stats::default();
+        let e = integrate_with_stats(
+            &mut Domain,
+            &m,
+            0.0,
+            &[0.0],
+            5.0,
+            5.0,
+            &mut stats,
+            |_, _, _| Ok(EventAction::Continue),
+        )
+        .unwrap_err();
+        // The error stands once the accepted state is at the edge, y = t = 1.
+        let IntegrateError::System(Out(y)) = e else {
+            panic!("expected the domain error, got {e}")
+        };
+        assert!(y > 1.0 && y < 1.0 + 1e-9, "{y}");
+        assert!(stats.accepted > 3 && stats.rejected > 3, "{stats:?}");
+    }
+
+    #[test]
+    fn a_fixed_step_too_long_for_the_dynamics_is_named() {
+        let mut stats = Stats::default();
+        let e = integrate_with_stats(
+            &mut Stiff { lambda: 1e6 },
+            &rk4(0.1),
+            0.0,
+            &[1.0],
+            10.0,
+            10.0,
+            &mut stats,
+            |_, _, _| Ok(EventAction::Continue),
+        )
+        .unwrap_err();
+        assert!(
+            matches!(
+                e,
+                IntegrateError::StepTooLong { .. } | IntegrateError::NonFinite { .. }
+            ),
+            "{e}"
+        );
+    }
 }
