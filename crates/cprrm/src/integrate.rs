@@ -83,6 +83,17 @@ pub trait HybridSystem {
         Ok(())
     }
 
+    /// Called after each accepted step with the state `y` at its end `t`
+    /// (after an event shortened the step, at the event), before the outputs
+    /// inside the step are emitted and before the event is handled. The last
+    /// call of [`HybridSystem::rhs`] was at this `(t, y)`, so a system may
+    /// read what it computed there instead of evaluating again (the system
+    /// reductions between output samples use it). `next_output` is the next
+    /// output time not yet emitted (`None` after the last), so the step
+    /// holds an output time exactly when `next_output <= t`. Default:
+    /// nothing.
+    fn on_step(&mut self, _t: f64, _y: &[f64], _next_output: Option<f64>) {}
+
     /// Next time strictly after t at which the rhs is non-smooth in t (e.g.
     /// corners of a speed profile). Steps must land exactly on it and restart
     /// there. Values `<= t` or non-finite are ignored.
@@ -188,6 +199,32 @@ pub enum IntegrateError<E> {
         /// Proposed step \[s\].
         h: f64,
     },
+    /// Dormand-Prince: the step size is held down by stability, not by
+    /// accuracy (Hairer's test: `h |lambda| > 3.25` at 15 checks in a row),
+    /// so far that `max_steps` steps of that size would not reach `t_end`:
+    /// the problem is too stiff for an explicit method.
+    #[error("the equations are stiff at t = {t:.6} s: the explicit method is held to steps of about {h:.3e} s by stability, not accuracy, too short to reach the end within the step limit")]
+    Stiff {
+        /// Time \[s\] reached.
+        t: f64,
+        /// The last accepted step \[s\].
+        h: f64,
+    },
+    /// RK4: a step failed (a stage left the system's domain or came out
+    /// non-finite) where a step 64 times shorter from the same state did
+    /// not: the fixed step is too long for the dynamics, the failure is
+    /// numerical.
+    #[error("the fixed step {h:.3e} s is too long at t = {t:.6} s: the step fails ({cause}) where a step of {h_short:.3e} s does not")]
+    StepTooLong {
+        /// Time \[s\] of the step start.
+        t: f64,
+        /// The fixed step \[s\].
+        h: f64,
+        /// The shorter step that got through \[s\].
+        h_short: f64,
+        /// What the long step met.
+        cause: String,
+    },
     /// More than `max_steps` attempted steps.
     #[error("more than {max_steps} steps before t = {t:.6} s")]
     TooManySteps {
@@ -236,19 +273,41 @@ pub fn integrate<S: HybridSystem>(
     y0: &[f64],
     t_end: f64,
     dt_out: f64,
-    mut observer: impl FnMut(&mut S, f64, &[f64]) -> Result<EventAction, S::Error>,
+    observer: impl FnMut(&mut S, f64, &[f64]) -> Result<EventAction, S::Error>,
 ) -> IntegrateResult<S::Error> {
+    let mut stats = Stats::default();
+    let (y, t) = integrate_with_stats(system, method, t0, y0, t_end, dt_out, &mut stats, observer)?;
+    Ok((y, t, stats))
+}
+
+/// [`integrate`] with the counters kept in `stats`, so that they are known
+/// also when the run fails: the steps accepted and rejected up to the error.
+/// Returns the final state and time.
+///
+/// # Errors
+/// As [`integrate`].
+#[allow(clippy::too_many_arguments)]
+pub fn integrate_with_stats<S: HybridSystem>(
+    system: &mut S,
+    method: &Method,
+    t0: f64,
+    y0: &[f64],
+    t_end: f64,
+    dt_out: f64,
+    stats: &mut Stats,
+    mut observer: impl FnMut(&mut S, f64, &[f64]) -> Result<EventAction, S::Error>,
+) -> Result<(Vec<f64>, f64), IntegrateError<S::Error>> {
     validate_common(system, t0, y0, t_end, dt_out)?;
     match method {
         Method::Rk4 { h } => {
             if !(h.is_finite() && *h > 0.0) {
                 return Err(invalid(format!("Rk4.h must be > 0 and finite, got {h}")));
             }
-            run_rk4(system, *h, t0, y0, t_end, dt_out, &mut observer)
+            run_rk4(system, *h, t0, y0, t_end, dt_out, stats, &mut observer)
         }
         Method::DormandPrince(o) => {
             validate_dp(o)?;
-            run_dopri(system, o, t0, y0, t_end, dt_out, &mut observer)
+            run_dopri(system, o, t0, y0, t_end, dt_out, stats, &mut observer)
         }
     }
 }
@@ -596,6 +655,7 @@ fn hermite(t0: f64, h: f64, [y0, f0, y1, f1]: [&[f64]; 4], t: f64, out: &mut [f6
     }
 }
 
+#[allow(clippy::too_many_arguments)]
 fn run_rk4<S: HybridSystem>(
     sys: &mut S,
     h: f64,
@@ -603,11 +663,11 @@ fn run_rk4<S: HybridSystem>(
     y0: &[f64],
     t_end: f64,
     dt_out: f64,
+    stats: &mut Stats,
     observer: &mut impl FnMut(&mut S, f64, &[f64]) -> Result<EventAction, S::Error>,
-) -> IntegrateResult<S::Error> {
+) -> Result<(Vec<f64>, f64), IntegrateError<S::Error>> {
     let n = y0.len();
     let ne = sys.n_events();
-    let mut stats = Stats::default();
     let mut y = y0.to_vec();
     let mut f0 = vec![0.0; n];
     let mut f1 = vec![0.0; n];
@@ -626,9 +686,9 @@ fn run_rk4<S: HybridSystem>(
     let mut t = t0;
 
     if observer(sys, t, &y).map_err(IntegrateError::System)? == EventAction::Stop || t_end == t0 {
-        return Ok((y, t, stats));
+        return Ok((y, t));
     }
-    eval_rhs(sys, t, &y, &mut f0, &mut stats)?;
+    eval_rhs(sys, t, &y, &mut f0, stats)?;
     if ne > 0 {
         sys.events(t, &y, &mut g0);
     }
@@ -642,9 +702,12 @@ fn run_rk4<S: HybridSystem>(
         } else {
             (h, t + h)
         };
-        rk4_step(sys, t, hs, t1, &y, &f0, &mut w, &mut stats)?;
+        let step = rk4_step(sys, t, hs, t1, &y, &f0, &mut w, stats)
+            .and_then(|()| eval_rhs(sys, t1, &w.y_new, &mut f1, stats));
+        if let Err(e) = step {
+            return Err(diagnose_rk4(sys, t, hs, &y, &f0, &mut w, e));
+        }
         let mut t_new = t1;
-        eval_rhs(sys, t_new, &w.y_new, &mut f1, &mut stats)?;
 
         let mut event = None;
         if ne > 0 {
@@ -658,13 +721,14 @@ fn run_rk4<S: HybridSystem>(
                     // Re-take the step so the state at the event is the
                     // integrator's own solution.
                     stats.rejected += 1;
-                    rk4_step(sys, t, te - t, te, &y, &f0, &mut w, &mut stats)?;
+                    rk4_step(sys, t, te - t, te, &y, &f0, &mut w, stats)?;
                     t_new = te;
-                    eval_rhs(sys, t_new, &w.y_new, &mut f1, &mut stats)?;
+                    eval_rhs(sys, t_new, &w.y_new, &mut f1, stats)?;
                 }
             }
         }
         stats.accepted += 1;
+        sys.on_step(t_new, &w.y_new, grid.peek());
         t = t_new;
         std::mem::swap(&mut y, &mut w.y_new);
         std::mem::swap(&mut f0, &mut f1);
@@ -679,7 +743,7 @@ fn run_rk4<S: HybridSystem>(
             |_, out| out.copy_from_slice(&y),
             observer,
         )? {
-            return Ok((yout, to, stats));
+            return Ok((yout, to));
         }
 
         if let Some((k, _)) = event {
@@ -687,28 +751,57 @@ fn run_rk4<S: HybridSystem>(
             let action = sys.on_event(k, t, &mut y).map_err(IntegrateError::System)?;
             check_finite(t, &y)?;
             stats.restarts += 1;
-            eval_rhs(sys, t, &y, &mut f0, &mut stats)?;
+            eval_rhs(sys, t, &y, &mut f0, stats)?;
             let g_pre = g0[k];
             sys.events(t, &y, &mut g0);
             mask_event(g_pre, &mut g0[k]);
             bp = next_bp(sys, t, t_end);
             if action == EventAction::Stop || t >= t_end {
-                return Ok((y, t, stats));
+                return Ok((y, t));
             }
             continue;
         }
         std::mem::swap(&mut g0, &mut g1);
         if t >= t_end {
-            return Ok((y, t, stats));
+            return Ok((y, t));
         }
         if bp == Some(t) {
             sys.on_breakpoint(t, &mut y)
                 .map_err(IntegrateError::System)?;
             check_finite(t, &y)?;
             stats.restarts += 1;
-            eval_rhs(sys, t, &y, &mut f0, &mut stats)?;
+            eval_rhs(sys, t, &y, &mut f0, stats)?;
             bp = next_bp(sys, t, t_end);
         }
+    }
+}
+
+/// A failed RK4 step of `h` from `(t, y)`: one step of `h / 64` from the
+/// same state getting through is taken as evidence that the failure is numerical (the
+/// fixed step too long for the dynamics), and reported as
+/// [`IntegrateError::StepTooLong`]; otherwise the original error stands.
+fn diagnose_rk4<S: HybridSystem>(
+    sys: &mut S,
+    t: f64,
+    h: f64,
+    y: &[f64],
+    f0: &[f64],
+    w: &mut Rk4Work,
+    e: IntegrateError<S::Error>,
+) -> IntegrateError<S::Error> {
+    let h_short = h / 64.0;
+    let mut scratch = Stats::default();
+    let mut f1 = vec![0.0; y.len()];
+    let short = rk4_step(sys, t, h_short, t + h_short, y, f0, w, &mut scratch)
+        .and_then(|()| eval_rhs(sys, t + h_short, &w.y_new, &mut f1, &mut scratch));
+    match short {
+        Ok(()) if h_short > 0.0 => IntegrateError::StepTooLong {
+            t,
+            h,
+            h_short,
+            cause: e.to_string(),
+        },
+        _ => e,
     }
 }
 
@@ -906,6 +999,7 @@ fn initial_step<S: HybridSystem>(
     Ok((100.0 * h).min(h1).min(o.h_max))
 }
 
+#[allow(clippy::too_many_arguments)]
 fn run_dopri<S: HybridSystem>(
     sys: &mut S,
     o: &DpOptions,
@@ -913,15 +1007,18 @@ fn run_dopri<S: HybridSystem>(
     y0: &[f64],
     t_end: f64,
     dt_out: f64,
+    stats: &mut Stats,
     observer: &mut impl FnMut(&mut S, f64, &[f64]) -> Result<EventAction, S::Error>,
-) -> IntegrateResult<S::Error> {
+) -> Result<(Vec<f64>, f64), IntegrateError<S::Error>> {
     const SAFETY: f64 = 0.9;
     const FAC_MIN: f64 = 0.2;
     const FAC_MAX: f64 = 5.0;
+    // Hairer's stiffness test (dopri5.f): checked every NSTIFF accepted
+    // steps, and at every step once it has fired.
+    const NSTIFF: u64 = 1000;
 
     let n = y0.len();
     let ne = sys.n_events();
-    let mut stats = Stats::default();
     let mut y = y0.to_vec();
     let mut k1 = vec![0.0; n];
     let mut yout = vec![0.0; n];
@@ -933,14 +1030,14 @@ fn run_dopri<S: HybridSystem>(
     let mut t = t0;
 
     if observer(sys, t, &y).map_err(IntegrateError::System)? == EventAction::Stop || t_end == t0 {
-        return Ok((y, t, stats));
+        return Ok((y, t));
     }
-    eval_rhs(sys, t, &y, &mut k1, &mut stats)?;
+    eval_rhs(sys, t, &y, &mut k1, stats)?;
     let mut h = match o.h_init {
         Some(h) => h.min(o.h_max),
         None => {
             let [k2, ..] = &mut w.k;
-            initial_step(sys, t, &y, &k1, o, &mut w.ytmp, k2, &mut stats)?
+            initial_step(sys, t, &y, &k1, o, &mut w.ytmp, k2, stats)?
         }
     };
     if ne > 0 {
@@ -948,6 +1045,10 @@ fn run_dopri<S: HybridSystem>(
     }
     let mut bp = next_bp(sys, t, t_end);
     let mut last_rejected = false;
+    // Consecutive stiff (`iasti`) and non-stiff (`nonsti`) checks.
+    let (mut iasti, mut nonsti) = (0u32, 0u32);
+    // The last stage failure, reported if the step size collapses on it.
+    let mut stage_error: Option<IntegrateError<S::Error>> = None;
 
     loop {
         if (stats.accepted + stats.rejected) as usize >= o.max_steps {
@@ -962,7 +1063,23 @@ fn run_dopri<S: HybridSystem>(
         } else {
             (h, t + h, false)
         };
-        let err = w.step(sys, t, hs, t1, &y, &k1, o.rtol, o.atol, &mut stats)?;
+        let err = match w.step(sys, t, hs, t1, &y, &k1, o.rtol, o.atol, stats) {
+            Ok(err) => err,
+            Err(e) => {
+                // A stage left the system's domain or came out non-finite:
+                // not yet the solution's doing, so shorten the step. If that
+                // does not help, the accepted state itself is at the edge,
+                // and the error stands.
+                stats.rejected += 1;
+                last_rejected = true;
+                h = hs * FAC_MIN;
+                if h < o.h_min.max(1e-14 * t.abs()) {
+                    return Err(e);
+                }
+                stage_error = Some(e);
+                continue;
+            }
+        };
         let fac = if err == 0.0 {
             FAC_MAX
         } else {
@@ -974,10 +1091,13 @@ fn run_dopri<S: HybridSystem>(
             last_rejected = true;
             h = hs * fac;
             if h < o.h_min {
-                return Err(IntegrateError::StepTooSmall { t, h });
+                return Err(stage_error
+                    .take()
+                    .unwrap_or(IntegrateError::StepTooSmall { t, h }));
             }
             continue;
         }
+        stage_error = None;
 
         // Accepted.
         let mut h_next = hs * if last_rejected { fac.min(1.0) } else { fac };
@@ -986,6 +1106,30 @@ fn run_dopri<S: HybridSystem>(
             h_next = h_next.max(h);
         }
         last_rejected = false;
+        if stats.accepted % NSTIFF == 0 || iasti > 0 {
+            // `h |lambda|` from the last two stages, both at `t1`.
+            let (mut num, mut den) = (0.0, 0.0);
+            for i in 0..n {
+                num += (w.k[5][i] - w.k[4][i]).powi(2);
+                den += (w.y_new[i] - w.ytmp[i]).powi(2);
+            }
+            if den > 0.0 && hs * (num / den).sqrt() > 3.25 {
+                nonsti = 0;
+                iasti += 1;
+                // Stiff: an error only if steps of this size would not
+                // reach t_end within max_steps (Hairer stops at once; here
+                // a stiff run that can finish does).
+                let needed = (t_end - t) / hs + (stats.accepted + stats.rejected) as f64;
+                if iasti >= 15 && needed > o.max_steps as f64 {
+                    return Err(IntegrateError::Stiff { t, h: hs });
+                }
+            } else {
+                nonsti += 1;
+                if nonsti == 6 {
+                    iasti = 0;
+                }
+            }
+        }
         let mut t_new = t1;
         w.prepare_dense(t, hs, &y, &k1);
 
@@ -1002,13 +1146,14 @@ fn run_dopri<S: HybridSystem>(
                     // shorter than an accepted step, so it is accepted as is.
                     stats.rejected += 1;
                     let he = te - t;
-                    w.step(sys, t, he, te, &y, &k1, o.rtol, o.atol, &mut stats)?;
+                    w.step(sys, t, he, te, &y, &k1, o.rtol, o.atol, stats)?;
                     w.prepare_dense(t, he, &y, &k1);
                     t_new = te;
                 }
             }
         }
         stats.accepted += 1;
+        sys.on_step(t_new, &w.y_new, grid.peek());
         let t_prev = t;
         t = t_new;
         {
@@ -1029,7 +1174,7 @@ fn run_dopri<S: HybridSystem>(
             )?;
             debug_assert!(t > t_prev);
             if let Some(to) = stopped {
-                return Ok((yout, to, stats));
+                return Ok((yout, to));
             }
         }
         std::mem::swap(&mut y, &mut w.y_new);
@@ -1040,13 +1185,13 @@ fn run_dopri<S: HybridSystem>(
             let action = sys.on_event(k, t, &mut y).map_err(IntegrateError::System)?;
             check_finite(t, &y)?;
             stats.restarts += 1;
-            eval_rhs(sys, t, &y, &mut k1, &mut stats)?;
+            eval_rhs(sys, t, &y, &mut k1, stats)?;
             let g_pre = g0[k];
             sys.events(t, &y, &mut g0);
             mask_event(g_pre, &mut g0[k]);
             bp = next_bp(sys, t, t_end);
             if action == EventAction::Stop || t >= t_end {
-                return Ok((y, t, stats));
+                return Ok((y, t));
             }
             continue;
         }
@@ -1054,14 +1199,14 @@ fn run_dopri<S: HybridSystem>(
         std::mem::swap(&mut k1, &mut w.k[5]);
         std::mem::swap(&mut g0, &mut g1);
         if t >= t_end {
-            return Ok((y, t, stats));
+            return Ok((y, t));
         }
         if land && bp == Some(t) {
             sys.on_breakpoint(t, &mut y)
                 .map_err(IntegrateError::System)?;
             check_finite(t, &y)?;
             stats.restarts += 1;
-            eval_rhs(sys, t, &y, &mut k1, &mut stats)?;
+            eval_rhs(sys, t, &y, &mut k1, stats)?;
             bp = next_bp(sys, t, t_end);
         }
     }
@@ -1592,5 +1737,126 @@ mod tests {
         assert!(st.rejected > 0);
         assert_eq!(st.rhs_evals, osc.calls);
         assert_eq!(st.rhs_evals, 6 * (st.accepted + st.rejected) + 1);
+    }
+
+    /// `y' = -lambda (y - cos t)`: stiff for large `lambda`.
+    struct Stiff {
+        lambda: f64,
+    }
+
+    impl HybridSystem for Stiff {
+        type Error = Never;
+        fn dim(&self) -> usize {
+            1
+        }
+        fn rhs(&mut self, t: f64, y: &[f64], d: &mut [f64]) -> R<()> {
+            d[0] = -self.lambda * (y[0] - t.cos());
+            Ok(())
+        }
+    }
+
+    #[test]
+    fn a_stiff_problem_too_long_for_the_step_limit_is_reported_as_stiff() {
+        let m = Method::DormandPrince(DpOptions {
+            rtol: 1e-6,
+            atol: 1e-9,
+            h_max: 1.0,
+            max_steps: 100_000,
+            ..DpOptions::default()
+        });
+        let mut stats = Stats::default();
+        let mut s = Stiff { lambda: 1e7 };
+        let e = integrate_with_stats(
+            &mut s,
+            &m,
+            0.0,
+            &[1.0],
+            100.0,
+            100.0,
+            &mut stats,
+            |_, _, _| Ok(EventAction::Continue),
+        )
+        .unwrap_err();
+        match e {
+            IntegrateError::Stiff { h, .. } => assert!(h * 1e7 > 2.0 && h * 1e7 < 4.0, "{h}"),
+            e => panic!("expected stiffness, got {e}"),
+        }
+        // The counters are kept up to the error.
+        assert!(stats.accepted >= 15 && stats.accepted < 2000, "{stats:?}");
+        // Mildly stiff, it runs through (Hairer would stop it).
+        let mut s = Stiff { lambda: 1e3 };
+        let (y, t, _) = integrate(&mut s, &m, 0.0, &[1.0], 10.0, 10.0, |_, _, _| {
+            Ok(EventAction::Continue)
+        })
+        .unwrap();
+        assert_eq!(t, 10.0);
+        assert!((y[0] - 10f64.cos()).abs() < 1e-3, "{}", y[0]);
+    }
+
+    /// `y' = 1` whose rhs refuses `y > 1` (a domain like a drum's range).
+    struct Domain;
+
+    #[derive(Debug, thiserror::Error)]
+    #[error("y = {0} out of the domain")]
+    struct Out(f64);
+
+    impl HybridSystem for Domain {
+        type Error = Out;
+        fn dim(&self) -> usize {
+            1
+        }
+        fn rhs(&mut self, _t: f64, y: &[f64], d: &mut [f64]) -> Result<(), Out> {
+            if y[0] > 1.0 {
+                return Err(Out(y[0]));
+            }
+            d[0] = 1.0;
+            Ok(())
+        }
+    }
+
+    #[test]
+    fn a_stage_out_of_the_domain_shortens_the_step_until_the_solution_is_there() {
+        let m = dp(1e-8, 1e-10, 0.3);
+        let mut stats = Stats::default();
+        let e = integrate_with_stats(
+            &mut Domain,
+            &m,
+            0.0,
+            &[0.0],
+            5.0,
+            5.0,
+            &mut stats,
+            |_, _, _| Ok(EventAction::Continue),
+        )
+        .unwrap_err();
+        // The error stands once the accepted state is at the edge, y = t = 1.
+        let IntegrateError::System(Out(y)) = e else {
+            panic!("expected the domain error, got {e}")
+        };
+        assert!(y > 1.0 && y < 1.0 + 1e-9, "{y}");
+        assert!(stats.accepted > 3 && stats.rejected > 3, "{stats:?}");
+    }
+
+    #[test]
+    fn a_fixed_step_too_long_for_the_dynamics_is_named() {
+        let mut stats = Stats::default();
+        let e = integrate_with_stats(
+            &mut Stiff { lambda: 1e6 },
+            &rk4(0.1),
+            0.0,
+            &[1.0],
+            10.0,
+            10.0,
+            &mut stats,
+            |_, _, _| Ok(EventAction::Continue),
+        )
+        .unwrap_err();
+        assert!(
+            matches!(
+                e,
+                IntegrateError::StepTooLong { .. } | IntegrateError::NonFinite { .. }
+            ),
+            "{e}"
+        );
     }
 }
