@@ -289,11 +289,17 @@ impl Column {
 /// Records the trace as columns (struct of arrays) while the run goes, in
 /// [`Trace::columns`]' order, without keeping the samples: for front ends
 /// that hand columns on (numpy arrays), with no conversion after the run.
-/// [`ColumnRecorder::into_columns`] gives them, named and with units.
+/// [`ColumnRecorder::into_columns`] gives them, named and with units. Like
+/// the [`TraceRecorder`], it grows by fallible reservations: columns that
+/// do not fit in memory end the run as failed ([`Observer::failure`]).
 #[derive(Debug, Default)]
 pub struct ColumnRecorder {
     /// Samples to reserve room for.
     capacity: usize,
+    /// Samples every column has room for.
+    room: usize,
+    /// Samples that could not be allocated (`Some(len)` once it failed).
+    failed_at: Option<usize>,
     /// Cables of the recorded robot (set by the first sample).
     n: usize,
     /// The numeric columns, in order.
@@ -326,15 +332,49 @@ impl ColumnRecorder {
         self.len() == 0
     }
 
-    /// Append one sample.
+    /// Room for `more` samples in every column; `false` (and the failure
+    /// noted) when the memory cannot be had.
+    #[cold]
+    fn grow(&mut self, more: usize) -> bool {
+        if self.failed_at.is_some() {
+            return false;
+        }
+        let len = self.len();
+        let ok = self
+            .numbers
+            .iter_mut()
+            .all(|c| c.try_reserve_exact(more).is_ok())
+            && self
+                .regions
+                .iter_mut()
+                .all(|c| c.try_reserve_exact(more).is_ok());
+        if !ok {
+            self.failed_at = Some(len + more);
+            return false;
+        }
+        self.room = self
+            .numbers
+            .iter()
+            .map(Vec::capacity)
+            .chain(self.regions.iter().map(Vec::capacity))
+            .min()
+            .unwrap_or(0);
+        true
+    }
+
+    /// Append one sample (nothing once the memory ran out: see
+    /// [`Observer::failure`]).
     pub fn push(&mut self, s: &Sample) {
         if self.numbers.is_empty() {
             self.n = s.tension.len();
-            let cap = self.capacity.max(1);
-            self.numbers = (0..15 + 14 * self.n)
-                .map(|_| Vec::with_capacity(cap))
-                .collect();
-            self.regions = (0..self.n).map(|_| Vec::with_capacity(cap)).collect();
+            self.numbers = vec![Vec::new(); 15 + 14 * self.n];
+            self.regions = vec![Vec::new(); self.n];
+            if !self.grow(self.capacity.max(1)) {
+                return;
+            }
+        }
+        if self.len() == self.room && !self.grow(self.len().max(1024)) {
+            return;
         }
         debug_assert_eq!(s.tension.len(), self.n, "one robot per recorder");
         let mut cols = self.numbers.iter_mut();
@@ -384,6 +424,18 @@ impl Observer for ColumnRecorder {
     }
     fn sample(&mut self, sample: &Sample, _power: Option<&PowerBalance>) {
         self.push(sample);
+    }
+    fn keep_going(&self) -> bool {
+        self.failed_at.is_none()
+    }
+    fn failure(&self) -> Option<String> {
+        self.failed_at.map(|n| {
+            let bytes = (15 + 15 * self.n) * std::mem::size_of::<f64>();
+            format!(
+                "the trace does not fit in memory: {n} samples of {bytes} bytes ({:.0} MiB) could not be allocated; raise simulation.output_interval_s or lower simulation.duration_s",
+                n as f64 * bytes as f64 / (1u64 << 20) as f64
+            )
+        })
     }
 }
 

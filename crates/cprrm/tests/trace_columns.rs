@@ -77,3 +77,13 @@ fn from_columns_names_the_bad_column() {
     let e = Trace::from_columns(&region).unwrap_err();
     assert!(e.contains("`region3` row 0"), "{e}");
 }
+
+#[test]
+fn a_recorder_reserved_too_small_grows_and_loses_nothing() {
+    let model = paper("1.5");
+    let out = run(&model);
+    let mut rec = ColumnRecorder::with_capacity(1);
+    let again = run_observed(&model, None, &mut rec);
+    assert!(again.error.is_none());
+    assert_eq!(rec.into_columns(), out.trace.columns());
+}
