@@ -12,6 +12,7 @@
 //! | [`geometry`] | workspace box, hanging points, cable routing, `A = d rho/dp`, static tensions |
 //! | [`winch`] | the [`winch::Winch`] trait; two-cylinder, standard multi-layer and single-layer drums |
 //! | [`kinematics`] | IK, FK, `J_M` (eq. 32), `E` (eq. 31), the `exact` and `paper` accountings |
+//! | [`platform`] | 6-DOF platforms (3R3T): pose, rigid body, `rho`, `A` (n x 6), `rhoddot`, FK by Levenberg-Marquardt |
 //! | [`actuator`] | DC motor + gear: the `G_v`, `L_v`, `S_v` of eq. (42) |
 //! | [`dynamics`] | torque maps (eq. 41, virtual work), tensions, rigid and elastic forward dynamics |
 //! | [`tension`] | tension distribution for `n` cables and `k` DOF: unique, closed forms (Pott 2009, 2014), QP/LP optimum |
@@ -57,6 +58,7 @@ pub mod dynamics;
 pub mod geometry;
 pub mod integrate;
 pub mod kinematics;
+pub mod platform;
 pub mod scenario;
 pub mod sim;
 pub mod sweep;
