@@ -584,6 +584,44 @@ pub fn fk(kin: &Kinematics, theta: &[f64], guess: &Pose) -> Result<(Pose, f64), 
     Ok((pose, residual))
 }
 
+/// A 6-DOF cable robot ready for the statics and the kinematics: frame,
+/// routes and drums (with the calibrated lengths), the rigid body, one drive
+/// per cable, the tension limits and the reference path's end poses. Built
+/// from a scenario by `Scenario::platform_robot`.
+#[derive(Debug, Clone)]
+pub struct PlatformRobot {
+    /// Frame, routes, winches, accounting and the cable lengths `L_i`,
+    /// calibrated at [`PlatformRobot::pose0`].
+    pub kin: Kinematics,
+    /// The rigid body.
+    pub platform: Platform,
+    /// Gravity `g` \[m/s^2\].
+    pub gravity_m_per_s2: f64,
+    /// One drive (motor + gear) per cable.
+    pub drives: Vec<crate::actuator::Drive>,
+    /// Per-cable tension limits \[N\].
+    pub limits: crate::tension::TensionLimits,
+    /// Initial pose (the reference path's start).
+    pub pose0: Pose,
+    /// The reference path's end pose (a straight line at constant
+    /// orientation).
+    pub pose_end: Pose,
+    /// Initial winch angles \[rad\], one per cable.
+    pub theta0: CableVector,
+}
+
+impl PlatformRobot {
+    /// Number of cables `n`.
+    pub fn n_cables(&self) -> usize {
+        self.kin.n()
+    }
+
+    /// The gravity wrench `[f; m]` \[N, N m\] at `pose`.
+    pub fn gravity_wrench(&self, pose: &Pose) -> Twist {
+        self.platform.gravity_wrench(pose, self.gravity_m_per_s2)
+    }
+}
+
 /// The angle between two orientations \[rad\], in `[0, pi]`.
 pub fn angle_between(a: &UnitQuaternion<f64>, b: &UnitQuaternion<f64>) -> f64 {
     a.angle_to(b)

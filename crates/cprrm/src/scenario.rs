@@ -56,7 +56,18 @@ pub const CAMERA4_TOML: &str = include_str!("../../../scenarios/camera4.toml");
 
 /// The presets, by name, with their commented TOML: `paper` (the default,
 /// the case study) and `camera4`.
-pub const PRESETS: [(&str, &str); 2] = [("paper", PAPER_TOML), ("camera4", CAMERA4_TOML)];
+pub const PRESETS: [(&str, &str); 3] = [
+    ("paper", PAPER_TOML),
+    ("camera4", CAMERA4_TOML),
+    ("ipanema1", IPANEMA1_TOML),
+];
+
+/// The `ipanema1` preset: WireX's IPAnema 1 design, an 8-cable 6-DOF
+/// (`3R3T`) platform robot (the file `scenarios/ipanema1.toml`).
+pub const IPANEMA1_TOML: &str = include_str!("../../../scenarios/ipanema1.toml");
+
+mod platform;
+pub use platform::PlatformSection;
 
 /// Initial wound lengths `s_i(0)` \[m\] of the case study's calibration
 /// (`model.md` section 5); the default of `winch[i].initial_wound_m`.
@@ -144,6 +155,10 @@ pub struct Scenario {
     /// `[carrier]`: the point mass (default: 0.319 kg, g = 9.81 m/s^2).
     #[serde(default)]
     pub carrier: CarrierSection,
+    /// `[platform]`: the rigid body of a `3R3T` robot (required for it,
+    /// refused for `3T`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub platform: Option<PlatformSection>,
     /// `[[winch]]`: the drums (required). Without `[[cable]]` tables exactly
     /// three (the CPRRM); with `n` cables either one table, shared by all,
     /// or `n`; table `i` (1-based) is winch `i` and drives cable `i`.
@@ -255,6 +270,14 @@ pub struct WorkspaceSection {
     pub s_m: f64,
     /// Box height `v` along -z \[m\], > 0 (paper: 0.50).
     pub v_m: f64,
+    /// `3R3T` only: the lower corner of the box \[m\] (world frame), instead
+    /// of `d_m`, `s_m`, `v_m`; given together with `upper_m`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub lower_m: Option<[f64; 3]>,
+    /// `3R3T` only: the upper corner of the box \[m\]; the platform's
+    /// reference point stays strictly below `upper_m[2]`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub upper_m: Option<[f64; 3]>,
 }
 
 impl Default for WorkspaceSection {
@@ -266,6 +289,8 @@ impl Default for WorkspaceSection {
             d_m: d,
             s_m: s,
             v_m: v,
+            lower_m: None,
+            upper_m: None,
         }
     }
 }
@@ -1818,11 +1843,14 @@ impl Scenario {
         positive("workspace.s_m", ws.s_m)?;
         positive("workspace.v_m", ws.v_m)?;
         if self.robot.pattern == PatternKind::R3T3 {
+            // The platform's own checks first: they name the key at fault.
+            self.platform_robot()?;
             return Err(invalid(
                 "robot.pattern",
-                "= \"3R3T\" (a 6-DOF platform) is not simulated yet; use \"3T\" (a point mass)",
+                "= \"3R3T\" (a 6-DOF platform) is not simulated yet; `cprrm pose` and `cprrm workspace` analyse it; use \"3T\" (a point mass) to simulate",
             ));
         }
+        self.check_point_mass_keys()?;
         if self.cable.is_empty() {
             return Geometry::cprrm(ws.d_m, ws.s_m, ws.v_m)
                 .map_err(|e| invalid("workspace", e.to_string()));
@@ -1836,6 +1864,14 @@ impl Scenario {
                 ),
             ));
         }
+        let routes = self.routes()?;
+        let lower = Vector3::new(0.0, 0.0, -ws.v_m);
+        let upper = Vector3::new(ws.d_m, ws.s_m, 0.0);
+        Geometry::general(routes, lower, upper, DOF_3T).map_err(|e| invalid("cable", e.to_string()))
+    }
+
+    /// The `[[cable]]` routes, checked: an anchor each, finite points.
+    fn routes(&self) -> Result<Vec<Route>, ScenarioError> {
         let mut routes = Vec::with_capacity(self.cable.len());
         for (i, c) in self.cable.iter().enumerate() {
             let key = |k: &str| format!("cable[{}].{k}", i + 1);
@@ -1857,9 +1893,7 @@ impl Scenario {
                 attachment_m: Vector3::from(b),
             });
         }
-        let lower = Vector3::new(0.0, 0.0, -ws.v_m);
-        let upper = Vector3::new(ws.d_m, ws.s_m, 0.0);
-        Geometry::general(routes, lower, upper, DOF_3T).map_err(|e| invalid("cable", e.to_string()))
+        Ok(routes)
     }
 
     /// Tension limits `(lo, hi)` \[N\] per cable, checked: finite,
