@@ -15,6 +15,7 @@
 //! | [`platform`] | 6-DOF platforms (3R3T): pose, rigid body, `rho`, `A` (n x 6), `rhoddot`, FK by Levenberg-Marquardt |
 //! | [`actuator`] | DC motor + gear: the `G_v`, `L_v`, `S_v` of eq. (42) |
 //! | [`dynamics`] | torque maps (eq. 41, virtual work), tensions, rigid and elastic forward dynamics |
+//! | [`statics`] | the statics of one pose (3T or 3R3T): lengths, structure matrix, tensions, winch angles |
 //! | [`tension`] | tension distribution for `n` cables and `k` DOF: unique, closed forms (Pott 2009, 2014), QP/LP optimum |
 //! | [`trajectory`] | paths (line, waypoints, helix, spline, pose file) and time scalings (trapezoid, S-curve, quintic, timed) |
 //! | [`control`] | the [`control::Controller`] trait and the paper's [`control::Pid`] |
@@ -61,6 +62,7 @@ pub mod kinematics;
 pub mod platform;
 pub mod scenario;
 pub mod sim;
+pub mod statics;
 pub mod sweep;
 pub mod tension;
 pub mod trajectory;
