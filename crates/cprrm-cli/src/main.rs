@@ -64,6 +64,9 @@ enum Command {
     /// Map the wrench-feasible workspace (tensions within limits, by the
     /// chosen distribution method) with its volume, and check the path.
     Workspace(commands::workspace::WorkspaceArgs),
+    /// The statics of one pose (3T or 3R3T): free lengths, structure
+    /// matrix, tensions and winch angles, as a table or JSON.
+    Pose(commands::pose::PoseArgs),
 }
 
 /// Options of `cprrm scenario`.
@@ -255,6 +258,7 @@ fn main() -> ExitCode {
         Some(Command::Check(a)) => check(&a),
         Some(Command::Sweep(a)) => commands::sweep::run(&a),
         Some(Command::Workspace(a)) => commands::workspace::run(&a),
+        Some(Command::Pose(a)) => commands::pose::run(&a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -259,7 +259,8 @@ pub fn angles_from_rotation(r: &Matrix3<f64>) -> [f64; 3] {
     let b = r[(0, 2)].atan2(r[(0, 0)].hypot(r[(0, 1)]));
     let a = (-r[(1, 2)]).atan2(r[(2, 2)]);
     let c = (-r[(0, 1)]).atan2(r[(0, 0)]);
-    [a, b, c]
+    // `+ 0.0` turns a negative zero into zero, for the printed output.
+    [a + 0.0, b + 0.0, c + 0.0]
 }
 
 /// The rigid body of a 6-DOF platform.

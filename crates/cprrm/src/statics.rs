@@ -94,7 +94,10 @@ pub struct PoseStatics {
     pub ik_error: Option<String>,
 }
 
-fn wrench_of<const K: usize>(w: Option<&[f64]>, default: SVector<f64, K>) -> Result<SVector<f64, K>, StaticsError> {
+fn wrench_of<const K: usize>(
+    w: Option<&[f64]>,
+    default: SVector<f64, K>,
+) -> Result<SVector<f64, K>, StaticsError> {
     let Some(w) = w else { return Ok(default) };
     if w.len() != K {
         return Err(StaticsError::WrenchLength { k: K, got: w.len() });
@@ -120,7 +123,11 @@ fn finish<const K: usize>(
         .map(|i| (0..K).map(|c| -a[(i, c)]).collect())
         .collect();
     let s = a.clone().svd(false, false).singular_values;
-    let cond = if s.max() > 0.0 { s.min() / s.max() } else { 0.0 };
+    let cond = if s.max() > 0.0 {
+        s.min() / s.max()
+    } else {
+        0.0
+    };
     Ok((d, rows, cond))
 }
 
@@ -222,7 +229,11 @@ mod tests {
     use crate::tension::Objective;
 
     fn ipanema1() -> PlatformRobot {
-        Scenario::preset("ipanema1").unwrap().0.platform_robot().unwrap()
+        Scenario::preset("ipanema1")
+            .unwrap()
+            .0
+            .platform_robot()
+            .unwrap()
     }
 
     #[test]
@@ -230,8 +241,8 @@ mod tests {
         let robot = ipanema1();
         let pose = Pose::at(Vector3::new(0.0, 0.0, 1.0));
         let limits = TensionLimits::uniform(8, 1.0, 10.0).unwrap();
-        let s = platform_statics(&robot, &pose, Some(&[0.0; 6]), &limits, &Method::ClosedForm)
-            .unwrap();
+        let s =
+            platform_statics(&robot, &pose, Some(&[0.0; 6]), &limits, &Method::ClosedForm).unwrap();
         assert!(s.feasible);
         for t in &s.tensions_n {
             assert!((t - 5.5).abs() < 1e-12, "{t}");
@@ -259,7 +270,10 @@ mod tests {
         let at = platform::structure_matrix(g, &pose);
         for m in &methods {
             let s = platform_statics(&robot, &pose, Some(&w), &limits, m).unwrap();
-            assert!(s.feasible, "{m}: the pose must be feasible, else the test is moot");
+            assert!(
+                s.feasible,
+                "{m}: the pose must be feasible, else the test is moot"
+            );
             // AT^T T + w = 0, recomputed here.
             let t = nalgebra::DVector::from_vec(s.tensions_n.clone());
             let r = at.transpose() * t + Twist::from_column_slice(&w);
@@ -288,7 +302,9 @@ mod tests {
         assert_eq!(s.k, 3);
         assert_eq!(s.structure_matrix[0].len(), 3);
         // Gravity balanced: sum_i T_i u_i = m g e_z.
-        let fz: f64 = (0..4).map(|i| s.tensions_n[i] * s.structure_matrix[i][2]).sum();
+        let fz: f64 = (0..4)
+            .map(|i| s.tensions_n[i] * s.structure_matrix[i][2])
+            .sum();
         assert!((fz - 0.5 * 9.81).abs() < 1e-10, "{fz}");
         assert!(s.winch_angles_rad.is_some());
     }
@@ -301,8 +317,14 @@ mod tests {
         let e = platform_statics(&robot, &pose, Some(&[0.0; 3]), &limits, &Method::ClosedForm)
             .unwrap_err();
         assert!(e.to_string().contains("6 components"), "{e}");
-        let e = platform_statics(&robot, &pose, Some(&[0., 0., f64::NAN, 0., 0., 0.]), &limits, &Method::ClosedForm)
-            .unwrap_err();
+        let e = platform_statics(
+            &robot,
+            &pose,
+            Some(&[0., 0., f64::NAN, 0., 0., 0.]),
+            &limits,
+            &Method::ClosedForm,
+        )
+        .unwrap_err();
         assert!(e.to_string().contains("component 3"), "{e}");
     }
 }

@@ -1,5 +1,6 @@
 //! The subcommands of `cprrm` that live in the library, so that they can be
 //! tested and reused; `main.rs` only dispatches to them.
 
+pub mod pose;
 pub mod sweep;
 pub mod workspace;

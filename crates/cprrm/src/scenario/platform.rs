@@ -312,15 +312,19 @@ mod tests {
             e.starts_with("platform.inertia_kg_m2 inertia must be positive definite"),
             "{e}"
         );
-        sc.set("platform.inertia_kg_m2", "[[1.0, 0.0, 0.0], [0.0, nan, 0.0], [0.0, 0.0, 1.0]]")
-            .unwrap();
+        sc.set(
+            "platform.inertia_kg_m2",
+            "[[1.0, 0.0, 0.0], [0.0, nan, 0.0], [0.0, 0.0, 1.0]]",
+        )
+        .unwrap();
         assert!(err(&sc).starts_with("platform.inertia_kg_m2[2]"));
     }
 
     #[test]
     fn nan_angles_name_the_key() {
         let mut sc = ipanema1();
-        sc.set("platform.orientation_rad", "[0.0, nan, 0.0]").unwrap();
+        sc.set("platform.orientation_rad", "[0.0, nan, 0.0]")
+            .unwrap();
         let e = err(&sc);
         assert!(e.starts_with("platform.orientation_rad"), "{e}");
     }
