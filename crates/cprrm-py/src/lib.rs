@@ -788,50 +788,35 @@ fn pose<'py>(
     let sc = &scenario.inner;
     let model = sc.build().map_err(value_error)?;
     let n = model.n_cables();
-    let kin = &model.dynamics.kin;
     let p = Vector3::from(position);
-    if !position.iter().all(|v| v.is_finite()) || !kin.geometry.contains(&p) {
+    if !position.iter().all(|v| v.is_finite()) || !model.dynamics.kin.geometry.contains(&p) {
         return Err(PyValueError::new_err(format!(
             "position {position:?} m is not inside the workspace box"
         )));
     }
     let (limits, method) = feasibility(sc, n, method)?;
     let limits = tension_limits(&limits)?;
-    let (rho, a) = kin.geometry.rho_jacobian(&p);
-    let c = &model.dynamics.carrier;
-    let w = Vector3::new(0.0, 0.0, c.mass_kg * c.gravity_m_per_s2);
-    let dist = tension::distribute(&a, &w, &limits, &method).map_err(value_error)?;
-    let rows: Vec<Vec<f64>> = (0..n)
-        .map(|i| (0..3).map(|k| -a[(i, k)]).collect())
-        .collect();
+    // The same numbers as `cprrm pose`.
+    let s = cprrm::statics::point_statics(&model, &p, None, &limits, &method)
+        .map_err(value_error)?;
     let d = PyDict::new(py);
     d.set_item("position_m", PyArray1::from_slice(py, &position))?;
-    d.set_item("lengths_m", PyArray1::from_slice(py, rho.as_slice()))?;
+    d.set_item("lengths_m", PyArray1::from_slice(py, &s.lengths_m))?;
     d.set_item(
         "structure_matrix",
-        PyArray2::from_vec2(py, &rows).map_err(|e| PyRuntimeError::new_err(e.to_string()))?,
+        PyArray2::from_vec2(py, &s.structure_matrix)
+            .map_err(|e| PyRuntimeError::new_err(e.to_string()))?,
     )?;
-    d.set_item(
-        "tensions_n",
-        PyArray1::from_slice(py, dist.tensions.as_slice()),
-    )?;
-    d.set_item("feasible", dist.feasible)?;
-    d.set_item("margin_n", dist.margin_n)?;
-    d.set_item("residual", dist.residual)?;
-    d.set_item("method", dist.method.as_str())?;
-    match kin.ik(&p) {
-        Ok(theta) => {
-            d.set_item(
-                "winch_angles_rad",
-                PyArray1::from_slice(py, theta.as_slice()),
-            )?;
-            d.set_item("ik_error", py.None())?;
-        }
-        Err(e) => {
-            d.set_item("winch_angles_rad", py.None())?;
-            d.set_item("ik_error", e.to_string())?;
-        }
+    d.set_item("tensions_n", PyArray1::from_slice(py, &s.tensions_n))?;
+    d.set_item("feasible", s.feasible)?;
+    d.set_item("margin_n", s.margin_n)?;
+    d.set_item("residual", s.residual)?;
+    d.set_item("method", s.method)?;
+    match &s.winch_angles_rad {
+        Some(theta) => d.set_item("winch_angles_rad", PyArray1::from_slice(py, theta))?,
+        None => d.set_item("winch_angles_rad", py.None())?,
     }
+    d.set_item("ik_error", s.ik_error.clone())?;
     Ok(d)
 }
 
