@@ -726,18 +726,48 @@ pub fn volume(
     feas: &FeasibilitySpec,
     n_per_axis: usize,
 ) -> Result<WorkspaceVolume, WorkspaceError> {
+    let geometry = &model.dynamics.kin.geometry;
+    volume_of(
+        geometry.lower(),
+        geometry.extent(),
+        n_per_axis,
+        feas.method.as_str(),
+        |p| is_feasible(model, p, feas),
+    )
+}
+
+/// The volume \[m^3\] of the part of the box `[lower, lower + extent]`
+/// where `feasible` holds, by the grid and the bisection of [`volume`]
+/// (which is this function with [`is_feasible`]); `method` names the test
+/// in the result. The 6-DOF workspace uses it with a platform's test
+/// ([`crate::platform_workspace`]).
+///
+/// Errors: the grid's ([`GridSpec::validate`]) and those of `feasible`.
+pub fn volume_of<F>(
+    lower: Vector3<f64>,
+    extent: Vector3<f64>,
+    n_per_axis: usize,
+    method: &'static str,
+    feasible: F,
+) -> Result<WorkspaceVolume, WorkspaceError>
+where
+    F: Fn(&Vector3<f64>) -> Result<bool, WorkspaceError> + Sync,
+{
     let spec = GridSpec::uniform(n_per_axis);
     let count = spec.validate()?;
     let n = n_per_axis;
-    let geometry = &model.dynamics.kin.geometry;
-    let (xs, ys, zs) = grid_axes(geometry, &spec);
-    let ext = geometry.extent();
+    let ext = extent;
+    let (xs, ys, zs) = (
+        cell_centres(lower.x, ext.x, n),
+        cell_centres(lower.y, ext.y, n),
+        cell_centres(lower.z, ext.z, n),
+    );
     let (dx, dy, dz) = (ext.x / n as f64, ext.y / n as f64, ext.z / n as f64);
     let flags = (0..count)
         .into_par_iter()
         .map(|idx| {
             let (ix, iy, iz) = (idx % n, (idx / n) % n, idx / (n * n));
-            is_feasible(model, &Vector3::new(xs[ix], ys[iy], zs[iz]), feas)
+            feasible(&Vector3::new(xs[ix], ys[iy], zs[iz]))
         })
         .collect::<Result<Vec<bool>, _>>()?;
     let h = [dx, dy, dz];
@@ -771,7 +801,7 @@ pub fn volume(
                 let bisect = |i: usize, mut a: f64, mut b: f64, fa: bool| {
                     for _ in 0..VOLUME_BISECTION_STEPS {
                         let mid = 0.5 * (a + b);
-                        if is_feasible(model, &point(i, mid), feas)? == fa {
+                        if feasible(&point(i, mid))? == fa {
                             a = mid;
                         } else {
                             b = mid;
@@ -788,7 +818,7 @@ pub fn volume(
                     (n, n - 1, c[n - 1] + 0.5 * d * (1.0 - FACE_PROBE)),
                 ] {
                     let f = flag(i);
-                    if is_feasible(model, &point(i, face), feas).unwrap_or(f) != f {
+                    if feasible(&point(i, face)).unwrap_or(f) != f {
                         gaps[g] = Some(bisect(i, c[i], face, f)?);
                     }
                 }
@@ -863,7 +893,7 @@ pub fn volume(
         cells: count,
         feasible_cells: flags.iter().filter(|&&f| f).count(),
         switches,
-        method: feas.method.as_str(),
+        method,
     })
 }
 
