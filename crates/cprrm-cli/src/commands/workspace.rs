@@ -161,6 +161,13 @@ pub struct WorkspaceArgs {
     /// Do not print the summary [default: off].
     #[arg(long, short)]
     pub quiet: bool,
+    /// 3R3T only: the fixed orientation `A,B,C` [rad] of the volume, R =
+    /// Rx(A) Ry(B) Rz(C) [default: the scenario's platform.orientation_rad].
+    #[arg(long, value_name = "A,B,C", allow_hyphen_values = true)]
+    pub orientation: Option<String>,
+    /// 3R3T only: test the zero wrench instead of gravity [default: off].
+    #[arg(long)]
+    pub no_gravity: bool,
 }
 
 /// Run `cprrm workspace`.
@@ -187,6 +194,12 @@ pub fn run(args: &WorkspaceArgs) -> Result<()> {
         );
     }
     let (scenario, scenario_text) = load_scenario(args)?;
+    if scenario.robot.pattern == cprrm::scenario::PatternKind::R3T3 {
+        return super::platform_workspace::run(args, &scenario);
+    }
+    if args.orientation.is_some() || args.no_gravity {
+        bail!("--orientation and --no-gravity need a 6-DOF scenario (robot.pattern = \"3R3T\")");
+    }
     let model = scenario.build()?;
     let feas = feasibility(args, &scenario)?;
 
@@ -316,7 +329,7 @@ fn parse_resolution(s: &str) -> Result<GridSpec> {
 }
 
 /// Parse `--tension-limits LO,HI` [N].
-fn parse_tension_limits(s: &str) -> Result<(f64, f64)> {
+pub(crate) fn parse_tension_limits(s: &str) -> Result<(f64, f64)> {
     let bad = |why: &str| {
         anyhow!("--tension-limits expects LO,HI [N] with 0 <= LO <= HI, got `{s}`: {why}")
     };

@@ -1,0 +1,158 @@
+//! `cprrm workspace` for a 6-DOF (`3R3T`) scenario: the wrench-feasible
+//! volume at a fixed orientation, the orientation ranges at the path's
+//! start and the path check, from [`cprrm::platform_workspace`].
+
+use std::fmt::Write as _;
+
+use anyhow::{anyhow, bail, Context, Result};
+use cprrm::platform::{self, Pose};
+use cprrm::platform_workspace::{self as pw, PlatformFeasibility};
+use cprrm::scenario::Scenario;
+use cprrm::tension::{Method, TensionLimits};
+use serde_json::json;
+
+use super::workspace::{parse_tension_limits, WorkspaceArgs};
+use crate::output::{atomic_write, ensure_dir};
+
+/// Samples along the reference line for the path check.
+const PATH_SAMPLES: usize = 101;
+
+/// Scan step and limit \[rad\] of the orientation ranges.
+const ANGLE_STEP_RAD: f64 = 0.02;
+const ANGLE_MAX_RAD: f64 = std::f64::consts::FRAC_PI_2;
+
+/// Run `cprrm workspace` on a `3R3T` scenario.
+///
+/// # Errors
+/// A bad option, a scenario that does not build, a failed analysis or an
+/// unwritable output.
+pub fn run(args: &WorkspaceArgs, sc: &Scenario) -> Result<()> {
+    if args.dynamic {
+        bail!("--dynamic is not available for 3R3T scenarios yet (no 6-DOF inverse dynamics)");
+    }
+    let robot = sc.platform_robot()?;
+    let n = robot.n_cables();
+    let limits = match &args.tension_limits {
+        Some(t) => {
+            let (lo, hi) = parse_tension_limits(t)?;
+            TensionLimits::uniform(n, lo, hi).map_err(|e| anyhow!("--tension-limits: {e}"))?
+        }
+        None => robot.limits.clone(),
+    };
+    let method = match &args.method {
+        Some(name) => Method::parse(name).map_err(|e| anyhow!("--method: {e}"))?,
+        None if n == 6 => Method::Unique,
+        None => Method::parse("optimal")?,
+    };
+    if method == Method::Unique && n != 6 {
+        bail!("--method unique needs 6 cables for a 3R3T platform, the scenario has {n}");
+    }
+    let feas = PlatformFeasibility {
+        gravity: !args.no_gravity,
+        ..PlatformFeasibility::zero_wrench(method, limits.clone())
+    };
+    let angles = match &args.orientation {
+        Some(o) => {
+            let v: Vec<f64> = o
+                .split(',')
+                .map(|x| x.trim().parse::<f64>())
+                .collect::<std::result::Result<_, _>>()
+                .map_err(|_| anyhow!("--orientation expects A,B,C [rad], got `{o}`"))?;
+            if v.len() != 3 || v.iter().any(|x| !x.is_finite()) {
+                bail!("--orientation expects three finite angles A,B,C [rad], got `{o}`");
+            }
+            [v[0], v[1], v[2]]
+        }
+        None => robot.pose0.angles_rad(),
+    };
+    let q = platform::rotation_from_angles(angles);
+    let started = std::time::Instant::now();
+    let vol = pw::volume(&robot, &q, &feas, args.volume_resolution)
+        .context("wrench-feasible volume")?;
+    let volume_s = started.elapsed().as_secs_f64();
+    let start = robot.pose0.position_m;
+    let ranges = pw::orientation_ranges(&robot, &start, angles, &feas, ANGLE_STEP_RAD, ANGLE_MAX_RAD)
+        .context("orientation ranges")?;
+    let mut path = Vec::with_capacity(PATH_SAMPLES);
+    for k in 0..PATH_SAMPLES {
+        let f = k as f64 / (PATH_SAMPLES - 1) as f64;
+        let p = start.lerp(&robot.pose_end.position_m, f);
+        path.push((f, pw::is_feasible(&robot, &Pose::new(p, q), &feas)?));
+    }
+    let infeasible = path.iter().filter(|(_, ok)| !ok).count();
+
+    let wrench = if feas.gravity { "gravity" } else { "zero" };
+    let mut text = String::new();
+    let _ = writeln!(
+        text,
+        "{}: 3R3T, {n} cables; {wrench} wrench, method {}, tension limits {} .. {} N",
+        sc.name,
+        vol.method,
+        limits.lo().min(),
+        limits.hi().max()
+    );
+    let _ = writeln!(
+        text,
+        "wrench-feasible volume at orientation ({}, {}, {}) rad: {:.6} m^3 = {:.2} % of the {:.3} m^3 box ({}^3 cells, {} feasible centres, {} boundary crossings bisected; {:.1} s)",
+        angles[0], angles[1], angles[2],
+        vol.volume_m3,
+        100.0 * vol.fraction,
+        vol.box_volume_m3,
+        vol.n_per_axis,
+        vol.feasible_cells,
+        vol.switches,
+        volume_s
+    );
+    let _ = writeln!(text, "orientation ranges at the path start ({}, {}, {}) m, one angle at a time:", start.x, start.y, start.z);
+    for r in &ranges {
+        if r.feasible_at_base {
+            let _ = writeln!(
+                text,
+                "  {}: {:.6} .. {:.6} rad ({:.3} .. {:.3} deg){}",
+                r.angle,
+                r.lo_rad,
+                r.hi_rad,
+                r.lo_rad.to_degrees(),
+                r.hi_rad.to_degrees(),
+                if r.open_lo || r.open_hi { " (scan limit reached)" } else { "" }
+            );
+        } else {
+            let _ = writeln!(text, "  {}: the base orientation is infeasible", r.angle);
+        }
+    }
+    let _ = writeln!(
+        text,
+        "path: {} of {PATH_SAMPLES} samples along the line infeasible",
+        infeasible
+    );
+    let summary = json!({
+        "scenario": sc.name,
+        "pattern": "3R3T",
+        "wrench": wrench,
+        "method": vol.method,
+        "tension_limits_n": (0..n).map(|i| [limits.lo()[i], limits.hi()[i]]).collect::<Vec<_>>(),
+        "orientation_rad": angles,
+        "volume": {
+            "volume_m3": vol.volume_m3,
+            "estimates_m3": vol.estimates_m3,
+            "box_volume_m3": vol.box_volume_m3,
+            "fraction": vol.fraction,
+            "n_per_axis": vol.n_per_axis,
+            "feasible_cells": vol.feasible_cells,
+            "switches": vol.switches,
+            "seconds": volume_s,
+        },
+        "orientation_ranges": ranges,
+        "path": {
+            "samples": PATH_SAMPLES,
+            "infeasible_samples": infeasible,
+        },
+    });
+    ensure_dir(&args.out)?;
+    let json_text = serde_json::to_string_pretty(&summary)? + "\n";
+    atomic_write(&args.out.join("workspace.json"), json_text.as_bytes())?;
+    if !args.quiet {
+        crate::output::emit(&format!("{text}wrote {}\n", args.out.display()))?;
+    }
+    Ok(())
+}
