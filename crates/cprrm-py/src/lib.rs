@@ -797,8 +797,8 @@ fn pose<'py>(
     let (limits, method) = feasibility(sc, n, method)?;
     let limits = tension_limits(&limits)?;
     // The same numbers as `cprrm pose`.
-    let s = cprrm::statics::point_statics(&model, &p, None, &limits, &method)
-        .map_err(value_error)?;
+    let s =
+        cprrm::statics::point_statics(&model, &p, None, &limits, &method).map_err(value_error)?;
     let d = PyDict::new(py);
     d.set_item("position_m", PyArray1::from_slice(py, &position))?;
     d.set_item("lengths_m", PyArray1::from_slice(py, &s.lengths_m))?;

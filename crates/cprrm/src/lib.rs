@@ -23,6 +23,7 @@
 //! | [`sim`] | the run loop, its [`sim::Trace`] and [`sim::Summary`] |
 //! | [`scenario`] | the TOML schema, its validation and the embedded paper case study |
 //! | [`check`] | a reference against the tension limits and the motor ratings, from the inverse dynamics |
+//! | [`platform_dynamics`] | Newton-Euler of a 6-DOF platform: free body, rigid cables in carrier coordinates (n >= 6) |
 //! | [`platform_workspace`] | the 6-DOF wrench-feasible workspace: volume at a fixed orientation, angle ranges at a position |
 //! | [`workspace`] | static and dynamic feasibility maps of the box and the path |
 //! | [`sweep`] | parameter sweeps over scenario keys, in parallel |
@@ -61,6 +62,7 @@ pub mod geometry;
 pub mod integrate;
 pub mod kinematics;
 pub mod platform;
+pub mod platform_dynamics;
 pub mod platform_workspace;
 pub mod scenario;
 pub mod sim;

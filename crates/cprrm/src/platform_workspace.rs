@@ -108,9 +108,13 @@ pub fn volume(
     n_per_axis: usize,
 ) -> Result<WorkspaceVolume, WorkspaceError> {
     let g = &robot.kin.geometry;
-    workspace::volume_of(g.lower(), g.extent(), n_per_axis, feas.method.as_str(), |p| {
-        is_feasible(robot, &Pose::new(*p, *orientation), feas)
-    })
+    workspace::volume_of(
+        g.lower(),
+        g.extent(),
+        n_per_axis,
+        feas.method.as_str(),
+        |p| is_feasible(robot, &Pose::new(*p, *orientation), feas),
+    )
 }
 
 /// The feasible range of one angle at a position, the others held.
@@ -219,7 +223,11 @@ mod tests {
     use crate::scenario::Scenario;
 
     fn ipanema1() -> PlatformRobot {
-        Scenario::preset("ipanema1").unwrap().0.platform_robot().unwrap()
+        Scenario::preset("ipanema1")
+            .unwrap()
+            .0
+            .platform_robot()
+            .unwrap()
     }
 
     fn zero(method: Method) -> PlatformFeasibility {
@@ -243,28 +251,50 @@ mod tests {
         let r = ipanema1();
         let f = zero(Method::Optimal(Default::default()));
         for k in 0..=20 {
-            let p = r.pose0.position_m.lerp(&r.pose_end.position_m, k as f64 / 20.0);
-            assert!(is_feasible(&r, &Pose::new(p, r.pose0.orientation), &f).unwrap(), "{p}");
+            let p = r
+                .pose0
+                .position_m
+                .lerp(&r.pose_end.position_m, k as f64 / 20.0);
+            assert!(
+                is_feasible(&r, &Pose::new(p, r.pose0.orientation), &f).unwrap(),
+                "{p}"
+            );
         }
     }
 
     #[test]
     fn volume_is_symmetric_and_bounded_by_the_box() {
         let r = ipanema1();
-        let v = volume(&r, &UnitQuaternion::identity(), &zero(Method::ClosedForm), 8).unwrap();
+        let v = volume(
+            &r,
+            &UnitQuaternion::identity(),
+            &zero(Method::ClosedForm),
+            8,
+        )
+        .unwrap();
         assert!(v.volume_m3 > 0.0 && v.volume_m3 < v.box_volume_m3);
         // The exact test can only find more than the conservative closed form.
-        let o = volume(&r, &UnitQuaternion::identity(), &zero(Method::Optimal(Default::default())), 8)
-            .unwrap();
-        assert!(o.volume_m3 >= v.volume_m3 - 1e-9, "{} < {}", o.volume_m3, v.volume_m3);
+        let o = volume(
+            &r,
+            &UnitQuaternion::identity(),
+            &zero(Method::Optimal(Default::default())),
+            8,
+        )
+        .unwrap();
+        assert!(
+            o.volume_m3 >= v.volume_m3 - 1e-9,
+            "{} < {}",
+            o.volume_m3,
+            v.volume_m3
+        );
     }
 
     #[test]
     fn orientation_ranges_at_the_centre_are_symmetric() {
         let r = ipanema1();
         let f = zero(Method::ClosedForm);
-        let ranges = orientation_ranges(&r, &Vector3::new(0.0, 0.0, 1.0), [0.0; 3], &f, 0.05, 1.5)
-            .unwrap();
+        let ranges =
+            orientation_ranges(&r, &Vector3::new(0.0, 0.0, 1.0), [0.0; 3], &f, 0.05, 1.5).unwrap();
         for g in &ranges {
             assert!(g.feasible_at_base);
             assert!(g.hi_rad > 0.0 && g.lo_rad < 0.0, "{g:?}");

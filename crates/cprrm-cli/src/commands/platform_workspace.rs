@@ -67,12 +67,13 @@ pub fn run(args: &WorkspaceArgs, sc: &Scenario) -> Result<()> {
     };
     let q = platform::rotation_from_angles(angles);
     let started = std::time::Instant::now();
-    let vol = pw::volume(&robot, &q, &feas, args.volume_resolution)
-        .context("wrench-feasible volume")?;
+    let vol =
+        pw::volume(&robot, &q, &feas, args.volume_resolution).context("wrench-feasible volume")?;
     let volume_s = started.elapsed().as_secs_f64();
     let start = robot.pose0.position_m;
-    let ranges = pw::orientation_ranges(&robot, &start, angles, &feas, ANGLE_STEP_RAD, ANGLE_MAX_RAD)
-        .context("orientation ranges")?;
+    let ranges =
+        pw::orientation_ranges(&robot, &start, angles, &feas, ANGLE_STEP_RAD, ANGLE_MAX_RAD)
+            .context("orientation ranges")?;
     let mut path = Vec::with_capacity(PATH_SAMPLES);
     for k in 0..PATH_SAMPLES {
         let f = k as f64 / (PATH_SAMPLES - 1) as f64;
@@ -103,7 +104,11 @@ pub fn run(args: &WorkspaceArgs, sc: &Scenario) -> Result<()> {
         vol.switches,
         volume_s
     );
-    let _ = writeln!(text, "orientation ranges at the path start ({}, {}, {}) m, one angle at a time:", start.x, start.y, start.z);
+    let _ = writeln!(
+        text,
+        "orientation ranges at the path start ({}, {}, {}) m, one angle at a time:",
+        start.x, start.y, start.z
+    );
     for r in &ranges {
         if r.feasible_at_base {
             let _ = writeln!(
@@ -114,7 +119,11 @@ pub fn run(args: &WorkspaceArgs, sc: &Scenario) -> Result<()> {
                 r.hi_rad,
                 r.lo_rad.to_degrees(),
                 r.hi_rad.to_degrees(),
-                if r.open_lo || r.open_hi { " (scan limit reached)" } else { "" }
+                if r.open_lo || r.open_hi {
+                    " (scan limit reached)"
+                } else {
+                    ""
+                }
             );
         } else {
             let _ = writeln!(text, "  {}: the base orientation is infeasible", r.angle);
