@@ -72,7 +72,7 @@ enum Command {
 /// Options of `cprrm scenario`.
 #[derive(Args, Debug, Clone, Default)]
 struct PresetArgs {
-    /// The preset to print: `paper` (default) or `camera4`.
+    /// The preset to print: `paper` (default), `camera4` or `ipanema1`.
     #[arg(long, value_name = "NAME")]
     preset: Option<String>,
 }
