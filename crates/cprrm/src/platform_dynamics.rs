@@ -27,13 +27,16 @@
 //!     = -A^T D^-1 S^-1 (u - L_v thetadot + G D^-1 (Adot xdot + B' thetadot^2)) - c + w_g.
 //! ```
 //!
-//! What is not here yet: the elastic 6-DOF plant and the closed loop
-//! (controller, trace) for `3R3T`; `cprrm simulate` refuses such scenarios.
+//! Elastic cables ([`PlatformDynamics::elastic`]) integrate the winch
+//! states with the platform's. What is not here yet: the closed loop
+//! (controller, reference, trace) for `3R3T`; `cprrm simulate` refuses such
+//! scenarios.
 
 use crate::actuator::DriveCoefficients;
+use crate::dynamics::ElasticCable;
 use crate::geometry::CableVector;
 use crate::platform::{self, PlatformError, PlatformRobot, Pose, Twist};
-use nalgebra::{Matrix3, Quaternion, SMatrix, UnitQuaternion, Vector3};
+use nalgebra::{DVector, Matrix3, Quaternion, SMatrix, UnitQuaternion, Vector3};
 
 /// The `6 x 6` mass matrix.
 pub type MassMatrix = SMatrix<f64, 6, 6>;
@@ -246,35 +249,114 @@ pub fn rk4_step<F>(
 where
     F: FnMut(&Pose, &Twist) -> Result<Twist, PlatformError>,
 {
-    let deriv = |q: &Quaternion<f64>, x: &Twist| {
-        let w = Quaternion::new(0.0, x[3], x[4], x[5]);
-        w * q * 0.5
-    };
+    let none = DVector::zeros(0);
+    let (p, x, _) = rk4_step_with(pose, xdot, &none, h, |p, x, _| {
+        Ok((f(p, x)?, DVector::zeros(0)))
+    })?;
+    Ok((p, x))
+}
+
+/// [`rk4_step`] with further states `z` (e.g. the winch angles and rates
+/// of the elastic plant): `f(pose, xdot, z)` returns `(xddot, zdot)`.
+pub fn rk4_step_with<F>(
+    pose: &Pose,
+    xdot: &Twist,
+    z: &DVector<f64>,
+    h: f64,
+    mut f: F,
+) -> Result<(Pose, Twist, DVector<f64>), PlatformError>
+where
+    F: FnMut(&Pose, &Twist, &DVector<f64>) -> Result<(Twist, DVector<f64>), PlatformError>,
+{
+    let qdot = |q: &Quaternion<f64>, x: &Twist| Quaternion::new(0.0, x[3], x[4], x[5]) * q * 0.5;
+    let lin = |x: &Twist| Vector3::new(x[0], x[1], x[2]);
     let q0 = *pose.orientation.quaternion();
     let r0 = pose.position_m;
     let mk = |r: Vector3<f64>, q: Quaternion<f64>| Pose::new(r, UnitQuaternion::from_quaternion(q));
-    let k1x = f(pose, xdot)?;
-    let k1r = Vector3::new(xdot[0], xdot[1], xdot[2]);
-    let k1q = deriv(&q0, xdot);
-    let x2 = xdot + k1x * (0.5 * h);
-    let p2 = mk(r0 + k1r * (0.5 * h), q0 + k1q * (0.5 * h));
-    let k2x = f(&p2, &x2)?;
-    let k2r = Vector3::new(x2[0], x2[1], x2[2]);
-    let k2q = deriv(&(q0 + k1q * (0.5 * h)), &x2);
-    let x3 = xdot + k2x * (0.5 * h);
-    let p3 = mk(r0 + k2r * (0.5 * h), q0 + k2q * (0.5 * h));
-    let k3x = f(&p3, &x3)?;
-    let k3r = Vector3::new(x3[0], x3[1], x3[2]);
-    let k3q = deriv(&(q0 + k2q * (0.5 * h)), &x3);
-    let x4 = xdot + k3x * h;
-    let p4 = mk(r0 + k3r * h, q0 + k3q * h);
-    let k4x = f(&p4, &x4)?;
-    let k4r = Vector3::new(x4[0], x4[1], x4[2]);
-    let k4q = deriv(&(q0 + k3q * h), &x4);
+    // Stage k: state (r, q, x, z), derivatives (dr, dq, dx, dz).
+    let (k1x, k1z) = f(pose, xdot, z)?;
+    let (k1r, k1q) = (lin(xdot), qdot(&q0, xdot));
+    let (x2, q2, z2) = (
+        xdot + k1x * (0.5 * h),
+        q0 + k1q * (0.5 * h),
+        z + &k1z * (0.5 * h),
+    );
+    let (k2x, k2z) = f(&mk(r0 + k1r * (0.5 * h), q2), &x2, &z2)?;
+    let (k2r, k2q) = (lin(&x2), qdot(&q2, &x2));
+    let (x3, q3, z3) = (
+        xdot + k2x * (0.5 * h),
+        q0 + k2q * (0.5 * h),
+        z + &k2z * (0.5 * h),
+    );
+    let (k3x, k3z) = f(&mk(r0 + k2r * (0.5 * h), q3), &x3, &z3)?;
+    let (k3r, k3q) = (lin(&x3), qdot(&q3, &x3));
+    let (x4, q4, z4) = (xdot + k3x * h, q0 + k3q * h, z + &k3z * h);
+    let (k4x, k4z) = f(&mk(r0 + k3r * h, q4), &x4, &z4)?;
+    let (k4r, k4q) = (lin(&x4), qdot(&q4, &x4));
     let r = r0 + (k1r + k2r * 2.0 + k3r * 2.0 + k4r) * (h / 6.0);
     let q = q0 + (k1q + k2q * 2.0 + k3q * 2.0 + k4q) * (h / 6.0);
     let x = xdot + (k1x + k2x * 2.0 + k3x * 2.0 + k4x) * (h / 6.0);
-    Ok((mk(r, q), x))
+    let zn = z + (k1z + k2z * 2.0 + k3z * 2.0 + k4z) * (h / 6.0);
+    Ok((mk(r, q), x, zn))
+}
+
+/// The elastic-cable dynamics at one instant.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ElasticPlatformEval {
+    /// Platform acceleration `[vdot; omegadot]`.
+    pub xddot: Twist,
+    /// Winch accelerations \[rad/s^2\].
+    pub thetaddot: CableVector,
+    /// Cable tensions \[N\], `>= 0`.
+    pub tension: CableVector,
+}
+
+impl PlatformDynamics {
+    /// Elastic cables, any `n` (`model.md` sections 4 and 9): the stretch
+    /// `s_i = rho_i + w_i + lw_i - L0_i` over the unstretched lengths
+    /// `unstretched` \[m\], `T_i = max(0, k_i s_i + beta k_i sdot_i)` with
+    /// `k_i = EA/L0_i` and `sdot_i = (A xdot)_i + B_i thetadot_i`; the
+    /// platform `M xddot + c = -A^T T + w_g` and the drives
+    /// `G thetaddot = u - L_v thetadot - S B T`.
+    ///
+    /// Errors: a winch angle out of its drum's range.
+    #[allow(clippy::too_many_arguments)]
+    pub fn elastic(
+        &self,
+        cable: &ElasticCable,
+        unstretched: &[f64],
+        pose: &Pose,
+        xdot: &Twist,
+        theta: &[f64],
+        thetadot: &[f64],
+        u: &[f64],
+    ) -> Result<ElasticPlatformEval, PlatformError> {
+        let kin = &self.robot.kin;
+        let n = kin.n();
+        let acc = kin.accounting;
+        let st = kin.eval_all(theta)?;
+        let (rho, a) = platform::rho_jacobian(&kin.geometry, pose);
+        let axd = &a * xdot;
+        let mut tension = CableVector::zeros(n);
+        let mut thetaddot = CableVector::zeros(n);
+        for i in 0..n {
+            let l0 = unstretched[i];
+            let k = cable.ea_n / l0;
+            let b = st[i].b(acc);
+            let stretch = rho[i] + st[i].taken_up(acc) - l0;
+            let rate = axd[i] + b * thetadot[i];
+            tension[i] = (k * stretch + cable.damping_time_s * k * rate).max(0.0);
+            let co = &self.coeffs[i];
+            thetaddot[i] = (u[i] - co.l_v * thetadot[i] - co.s_v * b * tension[i]) / co.g_v;
+        }
+        let w = self.robot.gravity_wrench(pose) - a.transpose() * &tension;
+        let xddot = self.free_acceleration(pose, xdot, &w);
+        Ok(ElasticPlatformEval {
+            xddot,
+            thetaddot,
+            tension,
+        })
+    }
 }
 
 #[cfg(test)]
@@ -419,5 +501,76 @@ mod tests {
         );
         let w = Vector3::new(x6[3], x6[4], x6[5]);
         assert!(w.norm() < 1e-12, "no rotation: {w}");
+    }
+
+    #[test]
+    fn elastic_converges_to_rigid_as_ea_grows() {
+        let d = ipanema1();
+        let kin = &d.robot.kin;
+        let acc = kin.accounting;
+        let pose0 = d.robot.pose0;
+        // Hold voltages for a gravity distribution in 50..500 N, then a 5 %
+        // step: both plants start at rest in equilibrium.
+        let limits = crate::tension::TensionLimits::uniform(8, 50.0, 500.0).unwrap();
+        let s = crate::statics::platform_statics(
+            &d.robot,
+            &pose0,
+            None,
+            &limits,
+            &crate::tension::Method::ClosedForm,
+        )
+        .unwrap();
+        assert!(s.feasible);
+        let th0 = d.robot.theta0.clone();
+        let st = kin.eval_all(th0.as_slice()).unwrap();
+        let hold: Vec<f64> = (0..8)
+            .map(|i| d.coeffs[i].s_v * st[i].b(acc) * s.tensions_n[i])
+            .collect();
+        let u: Vec<f64> = hold.iter().map(|v| 1.05 * v).collect();
+        let h = 1e-4;
+        let steps = 1000;
+        let (mut pr, mut xr) = (pose0, Twist::zeros());
+        for _ in 0..steps {
+            (pr, xr) = rk4_step(&pr, &xr, h, |p, xd| Ok(d.rigid(p, xd, &u)?.xddot)).unwrap();
+        }
+        let moved = (pr.position_m - pose0.position_m).norm();
+        assert!(moved > 1e-3, "moot unless the platform moves: {moved}");
+        let mut errs = Vec::new();
+        for ea in [1e5, 1e6, 1e7] {
+            let cable = ElasticCable {
+                ea_n: ea,
+                damping_time_s: 1e-3,
+            };
+            let rho0 = platform::rho(&kin.geometry, &pose0);
+            // L0 with the hold tension's stretch: T = EA (l - L0)/L0.
+            let l0: Vec<f64> = (0..8)
+                .map(|i| (rho0[i] + st[i].taken_up(acc)) / (1.0 + s.tensions_n[i] / ea))
+                .collect();
+            let (mut pe, mut xe) = (pose0, Twist::zeros());
+            let mut z = DVector::zeros(16);
+            z.rows_mut(0, 8).copy_from(&th0);
+            for _ in 0..steps {
+                (pe, xe, z) = rk4_step_with(&pe, &xe, &z, h, |p, xd, z| {
+                    let (th, thd) = (z.rows(0, 8), z.rows(8, 8));
+                    let e = d.elastic(&cable, &l0, p, xd, th.as_slice(), thd.as_slice(), &u)?;
+                    let mut zd = DVector::zeros(16);
+                    zd.rows_mut(0, 8).copy_from(&thd);
+                    zd.rows_mut(8, 8).copy_from(&e.thetaddot);
+                    Ok((e.xddot, zd))
+                })
+                .unwrap();
+            }
+            let err =
+                (pe.position_m - pr.position_m).norm() + pe.orientation.angle_to(&pr.orientation);
+            errs.push(err);
+        }
+        // Each tenfold EA cuts the difference (about tenfold).
+        assert!(
+            errs[1] < 0.3 * errs[0] && errs[2] < 0.3 * errs[1],
+            "{errs:?}"
+        );
+        eprintln!(
+            "elastic - rigid after 0.1 s ({moved:.4e} m moved), EA = 1e5, 1e6, 1e7 N: {errs:?}"
+        );
     }
 }
