@@ -6,6 +6,9 @@
 //!   5 %), RK4 with h = 0.1 ms (1000 steps, 4000 evaluations); simulated
 //!   seconds per wall second = 0.1 s / the time. No controller and no trace:
 //!   the 3R3T closed loop is not implemented yet;
+//! - `platform/ipanema1_elastic_0.1s`: the same with elastic cables
+//!   (EA = 1e6 N, beta = 1e-3 s, the unstretched lengths stretched by the
+//!   hold tensions), the winch states integrated with the platform's;
 //! - `pose/ipanema1_closed_form`, `pose/ipanema1_optimal`: one `cprrm pose`
 //!   computation ([`statics::platform_statics`]: lengths, structure matrix,
 //!   tension distribution, winch angles) at a general pose, without the
@@ -15,12 +18,14 @@
 
 use std::hint::black_box;
 
+use cprrm::dynamics::ElasticCable;
 use cprrm::platform::{self, Pose, Twist};
-use cprrm::platform_dynamics::{rk4_step, PlatformDynamics};
+use cprrm::platform_dynamics::{rk4_step, rk4_step_with, PlatformDynamics};
 use cprrm::scenario::Scenario;
 use cprrm::statics;
 use cprrm::tension::{Method, Objective, TensionLimits};
 use criterion::{criterion_group, criterion_main, Criterion};
+use nalgebra::DVector;
 use nalgebra::Vector3;
 
 fn robot() -> cprrm::platform::PlatformRobot {
@@ -56,6 +61,33 @@ fn rigid(c: &mut Criterion) {
             for _ in 0..1000 {
                 (pose, x) = rk4_step(&pose, &x, h, |p, xd| Ok(d.rigid(p, xd, &u)?.xddot))
                     .expect("inside the drums' range");
+            }
+            black_box(pose)
+        })
+    });
+    let cable = ElasticCable {
+        ea_n: 1e6,
+        damping_time_s: 1e-3,
+    };
+    let rho0 = platform::rho(&d.robot.kin.geometry, &pose0);
+    let l0: Vec<f64> = (0..8)
+        .map(|i| (rho0[i] + st[i].taken_up(acc)) / (1.0 + s.tensions_n[i] / cable.ea_n))
+        .collect();
+    let mut z0 = DVector::zeros(16);
+    z0.rows_mut(0, 8).copy_from(&d.robot.theta0);
+    c.bench_function("platform/ipanema1_elastic_0.1s", |b| {
+        b.iter(|| {
+            let (mut pose, mut x, mut z) = (pose0, Twist::zeros(), z0.clone());
+            for _ in 0..1000 {
+                (pose, x, z) = rk4_step_with(&pose, &x, &z, h, |p, xd, z| {
+                    let (th, thd) = (z.rows(0, 8), z.rows(8, 8));
+                    let e = d.elastic(&cable, &l0, p, xd, th.as_slice(), thd.as_slice(), &u)?;
+                    let mut zd = DVector::zeros(16);
+                    zd.rows_mut(0, 8).copy_from(&thd);
+                    zd.rows_mut(8, 8).copy_from(&e.thetaddot);
+                    Ok((e.xddot, zd))
+                })
+                .expect("inside the drums' range");
             }
             black_box(pose)
         })
