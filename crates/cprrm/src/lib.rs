@@ -24,6 +24,7 @@
 //! | [`scenario`] | the TOML schema, its validation and the embedded paper case study |
 //! | [`check`] | a reference against the tension limits and the motor ratings, from the inverse dynamics |
 //! | [`platform_dynamics`] | Newton-Euler of a 6-DOF platform: free body, rigid cables in carrier coordinates (n >= 6) |
+//! | [`platform_sim`] | the 6-DOF closed loop: PID on the winch angles, rigid or elastic plant, trace with orientation columns |
 //! | [`platform_workspace`] | the 6-DOF wrench-feasible workspace: volume at a fixed orientation, angle ranges at a position |
 //! | [`workspace`] | static and dynamic feasibility maps of the box and the path |
 //! | [`sweep`] | parameter sweeps over scenario keys, in parallel |
@@ -63,6 +64,7 @@ pub mod integrate;
 pub mod kinematics;
 pub mod platform;
 pub mod platform_dynamics;
+pub mod platform_sim;
 pub mod platform_workspace;
 pub mod scenario;
 pub mod sim;

@@ -253,6 +253,115 @@ impl Scenario {
     }
 }
 
+impl Scenario {
+    /// The closed loop of a `3R3T` scenario ([`crate::platform_sim`]): the
+    /// robot, the PID settings (`[controller]` kind `pid` only, continuous
+    /// time), the RK4 step `simulation.rk4_step_s`, the output interval and
+    /// duration, the cable model, and the straight line `trajectory.start_m`
+    /// -> `end_m` with the trapezoid of `v_max_m_per_s` and `ramp_s`.
+    pub fn platform_simulation(
+        &self,
+    ) -> Result<
+        (
+            PlatformRobot,
+            crate::platform_sim::PlatformSimSettings,
+            std::sync::Arc<dyn crate::trajectory::Trajectory>,
+        ),
+        ScenarioError,
+    > {
+        let robot = self.platform_robot()?;
+        let n = robot.n_cables();
+        let c = &self.controller;
+        if c.kind != super::ControllerKind::Pid {
+            return Err(invalid(
+                "controller.kind",
+                format!(
+                    "= \"{}\" is not available for 3R3T platforms yet; use \"pid\"",
+                    c.kind.as_str()
+                ),
+            ));
+        }
+        if c.period_s.is_some() {
+            return Err(invalid(
+                "controller.period_s",
+                "(sampled data) is not available for 3R3T platforms yet; remove it for the continuous PID",
+            ));
+        }
+        let gains = |key: &str, g: &super::Gain| -> Result<Vec<f64>, ScenarioError> {
+            let v = g.values();
+            let v = match v.len() {
+                1 => vec![v[0]; n],
+                k if k == n => v,
+                k => {
+                    return Err(invalid(
+                        key,
+                        format!("has {k} values; it needs 1 or one per cable ({n})"),
+                    ))
+                }
+            };
+            for (i, x) in v.iter().enumerate() {
+                if !(x.is_finite() && *x >= 0.0) {
+                    return Err(invalid(
+                        format!("{key}[{}]", i + 1),
+                        format!("must be finite and >= 0, got {x}"),
+                    ));
+                }
+            }
+            Ok(v)
+        };
+        let rated = robot
+            .drives
+            .iter()
+            .map(|d| d.motor.rated_voltage_v)
+            .fold(f64::INFINITY, f64::min);
+        let u_max_v = match c.u_max_v {
+            Some(u) => positive("controller.u_max_v", u)?,
+            None => rated,
+        };
+        let sim = &self.simulation;
+        let t_end_s = positive("simulation.duration_s", sim.duration_s)?;
+        let dt_out_s = positive("simulation.output_interval_s", sim.output_interval_s)?;
+        let h_s = positive("simulation.rk4_step_s", sim.rk4_step_s)?;
+        let elastic = match self.model.cable {
+            super::CableKind::Rigid => None,
+            super::CableKind::Elastic => Some(crate::dynamics::ElasticCable {
+                ea_n: positive("model.elastic.ea_n", self.model.elastic.ea_n)?,
+                damping_time_s: super::non_negative(
+                    "model.elastic.damping_time_s",
+                    self.model.elastic.damping_time_s,
+                )?,
+            }),
+        };
+        let tr = &self.trajectory;
+        if tr.path.is_some_and(|p| p != super::PathKind::Line)
+            || tr.timing.is_some_and(|t| t != super::TimingKind::Trapezoid)
+        {
+            return Err(invalid(
+                "trajectory.path",
+                "3R3T platforms follow a straight line with the trapezoid only, for now",
+            ));
+        }
+        let line = super::StraightLine::new(
+            robot.pose0.position_m,
+            robot.pose_end.position_m,
+            positive("trajectory.v_max_m_per_s", tr.v_max_m_per_s)?,
+            positive("trajectory.ramp_s", tr.ramp_s)?,
+        )
+        .map_err(super::trajectory_error)?;
+        let settings = crate::platform_sim::PlatformSimSettings {
+            kp: gains("controller.kp", &c.kp)?,
+            ki: gains("controller.ki", &c.ki)?,
+            kd: gains("controller.kd", &c.kd)?,
+            u_max_v,
+            h_s,
+            dt_out_s,
+            t_end_s,
+            elastic,
+        };
+        Ok((robot, settings, std::sync::Arc::new(line)))
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
