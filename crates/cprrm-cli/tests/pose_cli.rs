@@ -147,3 +147,38 @@ fn bad_options_are_one_line_errors_naming_the_option() {
     ]);
     assert!(e.contains("--orientation needs a 6-DOF scenario"), "{e}");
 }
+
+#[test]
+fn simulate_ipanema1_writes_orientation_columns() {
+    let dir = std::env::temp_dir().join(format!("cprrm-ipanema1-sim-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let out = cprrm()
+        .args([
+            "simulate",
+            "--preset",
+            "ipanema1",
+            "--set",
+            "simulation.duration_s=0.5",
+            "-q",
+            "--out",
+        ])
+        .arg(&dir)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let trace = std::fs::read_to_string(dir.join("trace.csv")).unwrap();
+    let header = trace.lines().next().unwrap();
+    assert!(
+        header.starts_with("t,x,y,z,a,b,c,x_ref,y_ref,z_ref,a_ref,b_ref,c_ref,theta1"),
+        "{header}"
+    );
+    assert_eq!(trace.lines().count(), 502);
+    let summary: Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
+    assert!(summary["max_position_error_m"].as_f64().unwrap() < 0.01);
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -1847,7 +1847,7 @@ impl Scenario {
             self.platform_robot()?;
             return Err(invalid(
                 "robot.pattern",
-                "= \"3R3T\" (a 6-DOF platform) is not simulated yet; `cprrm pose` and `cprrm workspace` analyse it; use \"3T\" (a point mass) to simulate",
+                "= \"3R3T\" (a 6-DOF platform) runs through `cprrm simulate` (the platform loop, Scenario::platform_simulation) but not through this 3T model; use \"3T\" (a point mass) here",
             ));
         }
         self.check_point_mass_keys()?;
