@@ -85,6 +85,10 @@ pub fn csv_header(n: usize) -> String {
     h
 }
 
+/// One evaluation of the loop: `xddot`, `zdot`, the voltages, the tensions
+/// and the winch angles.
+type Stage = (Twist, DVector<f64>, Vec<f64>, CableVector, CableVector);
+
 struct Loop<'a> {
     d: &'a PlatformDynamics,
     path: &'a dyn Trajectory,
@@ -178,14 +182,7 @@ pub fn run(
         min_tension_n: f64::INFINITY,
         max_abs_voltage_v: 0.0,
     };
-    let deriv = |t: f64,
-                 p: &Pose,
-                 xd: &Twist,
-                 z: &DVector<f64>|
-     -> Result<
-        (Twist, DVector<f64>, Vec<f64>, CableVector, CableVector),
-        PlatformError,
-    > {
+    let deriv = |t: f64, p: &Pose, xd: &Twist, z: &DVector<f64>| -> Result<Stage, PlatformError> {
         match elastic {
             None => {
                 let theta = platform::ik(kin, p)?;
