@@ -49,19 +49,19 @@ pub struct PoseArgs {
     /// `ipanema1` (a 6-DOF, 8-cable robot).
     #[arg(long, value_name = "NAME")]
     pub preset: Option<String>,
-    /// Position `X,Y,Z` [m] of the platform's reference point.
+    /// Position `X,Y,Z` of the platform's reference point, in m.
     #[arg(long, value_name = "X,Y,Z", allow_hyphen_values = true)]
     pub position: String,
-    /// Orientation `A,B,C` [rad], R = Rx(A) Ry(B) Rz(C) (3R3T only)
+    /// Orientation `A,B,C` in rad, R = Rx(A) Ry(B) Rz(C) (3R3T only)
     /// [default: 0,0,0].
     #[arg(long, value_name = "A,B,C", allow_hyphen_values = true)]
     pub orientation: Option<String>,
-    /// The total external wrench on the platform: `FX,FY,FZ,MX,MY,MZ` [N, N m]
-    /// about the reference point for 3R3T, `FX,FY,FZ` [N] for 3T [default:
+    /// The total external wrench on the platform: `FX,FY,FZ,MX,MY,MZ` (N, N m)
+    /// about the reference point for 3R3T, `FX,FY,FZ` (N) for 3T [default:
     /// the gravity wrench of the platform's mass].
     #[arg(long, value_name = "FX,FY,FZ[,MX,MY,MZ]", allow_hyphen_values = true)]
     pub wrench: Option<String>,
-    /// Tension limits `LO,HI` [N] of every cable [default: the scenario's].
+    /// Tension limits `LO,HI` of every cable, in N [default: the scenario's].
     #[arg(long, value_name = "LO,HI")]
     pub tension_limits: Option<String>,
     /// `unique`, `closed-form`, `improved-closed-form` or `optimal`

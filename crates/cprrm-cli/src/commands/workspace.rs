@@ -161,7 +161,7 @@ pub struct WorkspaceArgs {
     /// Do not print the summary [default: off].
     #[arg(long, short)]
     pub quiet: bool,
-    /// 3R3T only: the fixed orientation `A,B,C` [rad] of the volume, R =
+    /// 3R3T only: the fixed orientation `A,B,C` (rad) of the volume, R =
     /// Rx(A) Ry(B) Rz(C) [default: the scenario's platform.orientation_rad].
     #[arg(long, value_name = "A,B,C", allow_hyphen_values = true)]
     pub orientation: Option<String>,
