@@ -306,7 +306,7 @@ fn run_with_bar(model: &sim::Model, label: &str) -> RunOutput {
 fn simulate(args: &SimulateArgs) -> Result<()> {
     let (sc, text) = args.scenario.load()?;
     if sc.robot.pattern == cprrm::scenario::PatternKind::R3T3 {
-        return commands::platform_simulate::run(&sc, &args.out, args.quiet);
+        return commands::platform_simulate::run(&sc, &args.out, args.quiet, !args.no_figures);
     }
     let model = sc.build()?;
     ensure_dir(&args.out)?;

@@ -245,7 +245,7 @@ fn bad_robots_are_refused_naming_the_key() {
     let e = Scenario::preset("camera5").unwrap_err().to_string();
     assert_eq!(
         e,
-        "--preset `camera5` is not a preset; the presets are paper, camera4"
+        "--preset `camera5` is not a preset; the presets are paper, camera4, ipanema1"
     );
 }
 
