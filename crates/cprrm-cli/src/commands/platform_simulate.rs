@@ -26,13 +26,13 @@ fn write_figures(dir: &Path, robot: &PlatformRobot, r: &PlatformRun) -> Result<u
     }
     let names = ["a", "b", "c"];
     let mut orient: Series = Vec::new();
-    for k in 0..3 {
+    for (k, name) in names.iter().enumerate() {
         orient.push((
-            names[k].to_string(),
+            name.to_string(),
             r.samples.iter().map(|s| (s.t, s.angles_rad[k])).collect(),
         ));
         orient.push((
-            format!("{}_ref", names[k]),
+            format!("{name}_ref"),
             r.samples
                 .iter()
                 .map(|s| (s.t, s.angles_ref_rad[k]))
@@ -48,9 +48,9 @@ fn write_figures(dir: &Path, robot: &PlatformRobot, r: &PlatformRun) -> Result<u
         &orient,
     )?;
     let mut err: Series = Vec::new();
-    for k in 0..3 {
+    for (k, name) in names.iter().enumerate() {
         err.push((
-            format!("{} - {}_ref", names[k], names[k]),
+            format!("{name} - {name}_ref"),
             r.samples
                 .iter()
                 .map(|s| (s.t, s.angles_rad[k] - s.angles_ref_rad[k]))
