@@ -74,12 +74,15 @@ enum Command {
     /// Map the wrench-feasible workspace (tensions within limits, by the
     /// chosen distribution method) with its volume, and check the path.
     Workspace(commands::workspace::WorkspaceArgs),
+    /// The statics of one pose (3T or 3R3T): free lengths, structure
+    /// matrix, tensions and winch angles, as a table or JSON.
+    Pose(commands::pose::PoseArgs),
 }
 
 /// Options of `cprrm scenario`.
 #[derive(Args, Debug, Clone, Default)]
 struct PresetArgs {
-    /// The preset to print: `paper` (default) or `camera4`.
+    /// The preset to print: `paper` (default), `camera4` or `ipanema1`.
     #[arg(long, value_name = "NAME")]
     preset: Option<String>,
 }
@@ -260,6 +263,7 @@ fn main() -> ExitCode {
         Some(Command::Check(a)) => check(&a),
         Some(Command::Sweep(a)) => commands::sweep::run(&a),
         Some(Command::Workspace(a)) => commands::workspace::run(&a),
+        Some(Command::Pose(a)) => commands::pose::run(&a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
@@ -306,6 +310,9 @@ fn run_with_bar(model: &sim::Model, label: &str) -> RunOutput {
 
 fn simulate(args: &SimulateArgs) -> Result<()> {
     let (sc, text) = args.scenario.load()?;
+    if sc.robot.pattern == cprrm::scenario::PatternKind::R3T3 {
+        return commands::platform_simulate::run(&sc, &args.out, args.quiet, !args.no_figures);
+    }
     let model = sc.build()?;
     // Held until the outputs are written: a second run into the same
     // directory refuses, so that no file set mixes two runs. Taking it also

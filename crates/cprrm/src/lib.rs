@@ -12,8 +12,10 @@
 //! | [`geometry`] | workspace box, hanging points, cable routing, `A = d rho/dp`, static tensions |
 //! | [`winch`] | the [`winch::Winch`] trait; two-cylinder, standard multi-layer and single-layer drums |
 //! | [`kinematics`] | IK, FK, `J_M` (eq. 32), `E` (eq. 31), the `exact` and `paper` accountings |
+//! | [`platform`] | 6-DOF platforms (3R3T): pose, rigid body, `rho`, `A` (n x 6), `rhoddot`, FK by Levenberg-Marquardt |
 //! | [`actuator`] | DC motor + gear: the `G_v`, `L_v`, `S_v` of eq. (42) |
 //! | [`dynamics`] | torque maps (eq. 41, virtual work), tensions, rigid and elastic forward dynamics |
+//! | [`statics`] | the statics of one pose (3T or 3R3T): lengths, structure matrix, tensions, winch angles |
 //! | [`tension`] | tension distribution for `n` cables and `k` DOF: unique, closed forms (Pott 2009, 2014), QP/LP optimum |
 //! | [`trajectory`] | paths (line, waypoints, helix, spline, pose file) and time scalings (trapezoid, S-curve, quintic, timed) |
 //! | [`control`] | the [`control::Controller`] trait and the paper's [`control::Pid`] |
@@ -21,6 +23,9 @@
 //! | [`sim`] | the run loop, its [`sim::Trace`] and [`sim::Summary`] |
 //! | [`scenario`] | the TOML schema, its validation and the embedded paper case study |
 //! | [`check`] | a reference against the tension limits and the motor ratings, from the inverse dynamics |
+//! | [`platform_dynamics`] | Newton-Euler of a 6-DOF platform: free body, rigid cables in carrier coordinates (n >= 6) |
+//! | [`platform_sim`] | the 6-DOF closed loop: PID on the winch angles, rigid or elastic plant, trace with orientation columns |
+//! | [`platform_workspace`] | the 6-DOF wrench-feasible workspace: volume at a fixed orientation, angle ranges at a position |
 //! | [`workspace`] | static and dynamic feasibility maps of the box and the path |
 //! | [`sweep`] | parameter sweeps over scenario keys, in parallel |
 //!
@@ -57,8 +62,13 @@ pub mod dynamics;
 pub mod geometry;
 pub mod integrate;
 pub mod kinematics;
+pub mod platform;
+pub mod platform_dynamics;
+pub mod platform_sim;
+pub mod platform_workspace;
 pub mod scenario;
 pub mod sim;
+pub mod statics;
 pub mod sweep;
 pub mod tension;
 pub mod trajectory;
