@@ -11,6 +11,7 @@ use crate::dynamics::ElasticCable;
 use crate::geometry::CableVector;
 use crate::platform::{self, PlatformError, PlatformRobot, Pose, Twist};
 use crate::platform_dynamics::{rk4_step_with, PlatformDynamics};
+use crate::sim::Verdict;
 use crate::trajectory::Trajectory;
 use nalgebra::DVector;
 use serde::Serialize;
@@ -34,6 +35,9 @@ pub struct PlatformSimSettings {
     pub t_end_s: f64,
     /// Elastic cables, or `None` for rigid ones.
     pub elastic: Option<ElasticCable>,
+    /// Position error beyond which tracking counts as lost \[m\]
+    /// (`simulation.tracking_limit_m`).
+    pub tracking_limit_m: f64,
 }
 
 /// One trace sample.
@@ -72,6 +76,68 @@ pub struct PlatformRun {
     pub min_tension_n: f64,
     /// Largest `|u|` \[V\].
     pub max_abs_voltage_v: f64,
+    /// Time in which any cable had a negative tension (rigid: the model let
+    /// it push) or was slack (elastic) \[s\], at the RK4 steps.
+    pub time_negative_or_slack_s: f64,
+    /// Time in which any motor sat on the voltage clamp \[s\].
+    pub time_saturated_s: f64,
+    /// When the position error first passed the tracking limit \[s\].
+    pub tracking_lost_at_s: Option<f64>,
+    /// When the reference motion ends \[s\].
+    pub motion_end_s: f64,
+    /// Time reached \[s\].
+    pub t_reached_s: f64,
+    /// The overall verdict, as for 3T runs ([`crate::sim::Verdict`]).
+    pub verdict: Verdict,
+    /// Why the verdict is not `ok`.
+    pub verdict_reasons: Vec<String>,
+}
+
+impl PlatformRun {
+    /// The verdict and its reasons from the findings (see
+    /// [`crate::sim::Summary::judge`] for the 3T runs).
+    fn judge(&mut self, s: &PlatformSimSettings) {
+        let mut reasons = Vec::new();
+        if let Some(e) = &self.error {
+            reasons.push(format!("stopped {e}"));
+        } else if self.t_reached_s < self.motion_end_s {
+            reasons.push(format!(
+                "the run ends at t = {:.3} s, before the reference motion ends at {:.3} s",
+                self.t_reached_s, self.motion_end_s
+            ));
+        }
+        if self.time_saturated_s > 0.0 {
+            reasons.push(format!(
+                "a motor on the {} V voltage clamp for {:.3} s",
+                s.u_max_v, self.time_saturated_s
+            ));
+        }
+        if self.time_negative_or_slack_s > 0.0 {
+            let what = if s.elastic.is_some() {
+                "a slack cable"
+            } else {
+                "a negative tension (the rigid model lets the cable push)"
+            };
+            reasons.push(format!(
+                "{what} for {:.3} s (min T = {:.3} N)",
+                self.time_negative_or_slack_s, self.min_tension_n
+            ));
+        }
+        if let Some(t) = self.tracking_lost_at_s {
+            reasons.push(format!(
+                "tracking lost: the position error passes {} m at t = {t:.3} s (max {:.4} m)",
+                s.tracking_limit_m, self.max_position_error_m
+            ));
+        }
+        self.verdict = if self.error.is_some() {
+            Verdict::Failed
+        } else if reasons.is_empty() {
+            Verdict::Ok
+        } else {
+            Verdict::Warnings
+        };
+        self.verdict_reasons = reasons;
+    }
 }
 
 /// The `t,x,y,z,a,b,c,x_ref,...` header of the trace CSV for `n` cables.
@@ -181,6 +247,13 @@ pub fn run(
         max_orientation_error_rad: 0.0,
         min_tension_n: f64::INFINITY,
         max_abs_voltage_v: 0.0,
+        time_negative_or_slack_s: 0.0,
+        time_saturated_s: 0.0,
+        tracking_lost_at_s: None,
+        motion_end_s: path.duration(),
+        t_reached_s: 0.0,
+        verdict: Verdict::Ok,
+        verdict_reasons: Vec::new(),
     };
     let deriv = |t: f64, p: &Pose, xd: &Twist, z: &DVector<f64>| -> Result<Stage, PlatformError> {
         match elastic {
@@ -220,6 +293,10 @@ pub fn run(
                     out.min_tension_n = out.min_tension_n.min(tension.min());
                     out.max_abs_voltage_v =
                         u.iter().fold(out.max_abs_voltage_v, |m, v| m.max(v.abs()));
+                    out.t_reached_s = t;
+                    if ep > settings.tracking_limit_m && out.tracking_lost_at_s.is_none() {
+                        out.tracking_lost_at_s = Some(t);
+                    }
                     out.samples.push(PlatformSample {
                         t,
                         position_m: pose.position_m.into(),
@@ -233,7 +310,7 @@ pub fn run(
                 }
                 (Err(e), _) | (_, Err(e)) => {
                     out.error = Some(format!("at t = {t:.4} s: {e}"));
-                    return out;
+                    return finish(out, settings);
                 }
             }
         }
@@ -241,23 +318,53 @@ pub fn run(
             break;
         }
         let mut stage_t = [t, t + 0.5 * h, t + 0.5 * h, t + h].into_iter();
-        match rk4_step_with(&pose, &x, &z, h, |p, xd, z| {
+        // The step's first stage is the state at t: its tensions and
+        // voltages count for the whole step (every step, not only samples).
+        let mut first: Option<(f64, bool)> = None;
+        let stepped = rk4_step_with(&pose, &x, &z, h, |p, xd, z| {
             let ts = stage_t.next().unwrap_or(t + h);
-            deriv(ts, p, xd, z).map(|r| (r.0, r.1))
-        }) {
+            deriv(ts, p, xd, z).map(|r| {
+                if first.is_none() {
+                    let clamped = r.2.iter().any(|v| v.abs() >= settings.u_max_v);
+                    first = Some((r.3.min(), clamped));
+                }
+                (r.0, r.1)
+            })
+        });
+        if let Some((t_min, clamped)) = first {
+            out.min_tension_n = out.min_tension_n.min(t_min);
+            let bad = if elastic.is_some() {
+                t_min <= 0.0
+            } else {
+                t_min < 0.0
+            };
+            if bad {
+                out.time_negative_or_slack_s += h;
+            }
+            if clamped {
+                out.time_saturated_s += h;
+            }
+        }
+        match stepped {
             Ok((p, xn, zn)) => {
                 if !(p.position_m.iter().chain(xn.iter()).all(|v| v.is_finite())) {
                     out.error = Some(format!("non-finite state at t = {:.4} s", t + h));
-                    return out;
+                    return finish(out, settings);
                 }
                 (pose, x, z) = (p, xn, zn);
             }
             Err(e) => {
                 out.error = Some(format!("at t = {t:.4} s: {e}"));
-                return out;
+                return finish(out, settings);
             }
         }
     }
+    finish(out, settings)
+}
+
+/// The run with its verdict.
+fn finish(mut out: PlatformRun, settings: &PlatformSimSettings) -> PlatformRun {
+    out.judge(settings);
     out
 }
 
@@ -289,6 +396,25 @@ pub fn trace_csv(run: &PlatformRun, n: usize) -> String {
 mod tests {
     use super::*;
     use crate::scenario::Scenario;
+
+    #[test]
+    fn a_run_shorter_than_the_motion_and_a_bad_start_are_not_ok() {
+        let (mut sc, _) = Scenario::preset("ipanema1").unwrap();
+        sc.simulation.duration_s = 0.2;
+        let (robot, settings, line) = sc.platform_simulation().unwrap();
+        let r = run(&robot, line.as_ref(), &settings);
+        assert!(r.error.is_none());
+        assert!(r.motion_end_s > 0.2);
+        assert!(r
+            .verdict_reasons
+            .iter()
+            .any(|x| x.contains("before the reference motion ends")));
+        let mut tight = settings.clone();
+        tight.tracking_limit_m = 1e-6;
+        let r = run(&robot, line.as_ref(), &tight);
+        assert!(r.tracking_lost_at_s.is_some());
+        assert_ne!(r.verdict, Verdict::Ok);
+    }
 
     #[test]
     fn ipanema1_follows_its_line_rigid_and_elastic() {
@@ -328,6 +454,21 @@ mod tests {
             "{}",
             el.max_position_error_m
         );
+        // 25 kg on cables limited to no tension at all: the lower cables
+        // push, and the verdict says so.
+        assert_eq!(rigid.verdict, Verdict::Warnings);
+        assert!(rigid.min_tension_n < 0.0);
+        assert!(rigid.time_negative_or_slack_s > 1.9);
+        assert!(
+            rigid
+                .verdict_reasons
+                .iter()
+                .any(|r| r.contains("negative tension")),
+            "{:?}",
+            rigid.verdict_reasons
+        );
+        assert_eq!(el.verdict, Verdict::Warnings);
+        assert!(el.verdict_reasons.iter().any(|r| r.contains("slack")));
         let csv = trace_csv(&rigid, 8);
         assert!(csv.starts_with("t,x,y,z,a,b,c,x_ref,y_ref,z_ref,a_ref,b_ref,c_ref,theta1,"));
     }

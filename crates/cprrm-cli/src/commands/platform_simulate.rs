@@ -153,8 +153,14 @@ pub fn run(sc: &Scenario, out: &Path, quiet: bool, figures: bool) -> Result<()> 
         "max_orientation_error_rad": r.max_orientation_error_rad,
         "min_tension_n": r.min_tension_n,
         "max_abs_voltage_v": r.max_abs_voltage_v,
+        "time_negative_or_slack_s": r.time_negative_or_slack_s,
+        "time_saturated_s": r.time_saturated_s,
+        "tracking_lost_at_s": r.tracking_lost_at_s,
+        "motion_end_s": r.motion_end_s,
+        "completed": r.error.is_none(),
         "error": r.error,
-        "wall_s": wall,
+        "verdict": r.verdict,
+        "verdict_reasons": r.verdict_reasons,
     });
     atomic_write(
         &out.join("summary.json"),
@@ -170,6 +176,7 @@ pub fn run(sc: &Scenario, out: &Path, quiet: bool, figures: bool) -> Result<()> 
             "{}: 3R3T, {n} cables, {} plant; {t_reached:.3} s simulated in {wall:.2} s\n\
              max position error {:.4e} m, max orientation error {:.4e} rad\n\
              min tension {:.3} N, max |u| {:.3} V\n\
+             verdict: {}{}\n\
              {written} figures (report.html is not written for 3R3T yet)\nwrote {}\n",
             sc.name,
             if settings.elastic.is_some() {
@@ -181,6 +188,11 @@ pub fn run(sc: &Scenario, out: &Path, quiet: bool, figures: bool) -> Result<()> 
             r.max_orientation_error_rad,
             r.min_tension_n,
             r.max_abs_voltage_v,
+            r.verdict.as_str().to_uppercase(),
+            r.verdict_reasons
+                .iter()
+                .map(|x| format!("\n  - {x}"))
+                .collect::<String>(),
             out.display()
         ))?;
     }

@@ -357,6 +357,10 @@ impl Scenario {
             dt_out_s,
             t_end_s,
             elastic,
+            tracking_limit_m: positive(
+                "simulation.tracking_limit_m",
+                self.simulation.tracking_limit_m,
+            )?,
         };
         Ok((robot, settings, std::sync::Arc::new(line)))
     }
