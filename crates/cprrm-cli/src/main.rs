@@ -261,7 +261,8 @@ fn main() -> ExitCode {
         Err(e) => {
             let msg = format!("{e:#}").replace('\n', " ");
             eprintln!("error: {msg}");
-            ExitCode::FAILURE
+            // 2 for a usage error (a bad option), 1 for a runtime failure.
+            ExitCode::from(commands::sweep::exit_status(&e))
         }
     }
 }

@@ -74,21 +74,35 @@ const GRID: [&str; 4] = [
 fn grid_writes_six_rows_heatmaps_and_a_page_and_shards_merge_back() {
     let dir = scratch("grid");
     let stdout = sweep_ok(&dir, "all", &GRID);
-    assert!(stdout.starts_with("sweep: 6 runs, 0 failed, "), "{stdout}");
+    // 0.5 s of the 6.3 s motion: every run stops mid-path, with a warning.
+    assert!(
+        stdout.starts_with("sweep: 6 runs: 0 ok, 6 with warnings, 0 failed, "),
+        "{stdout}"
+    );
     assert!(stdout.contains("runs/s on "), "{stdout}");
-    assert!(stdout.contains("best by max |p_ref - p|: run "), "{stdout}");
+    assert!(stdout.contains("no run is ok: "), "{stdout}");
+    assert!(
+        stdout.contains("best of the runs with warnings (NOT ok) by max |p_ref - p|: run "),
+        "{stdout}"
+    );
 
     let csv = read(dir.join("all/sweep.csv"));
     let lines: Vec<&str> = csv.lines().collect();
-    assert_eq!(lines.len(), 7, "header and 6 rows:\n{csv}");
+    assert_eq!(lines.len(), 8, "identity, header and 6 rows:\n{csv}");
+    assert!(
+        lines[0].starts_with("# cprrm sweep version="),
+        "{}",
+        lines[0]
+    );
+    assert!(lines[0].ends_with(" runs=6"), "{}", lines[0]);
     assert_eq!(
-        lines[0],
-        "index,controller.kp,controller.kd,completed,t_reached_s,max_position_error_m,\
-         max_theta_error_rad,max_abs_voltage_v,min_tension_n,time_negative_or_slack_s,\
-         region_switches,rhs_evals,error"
+        lines[1],
+        "index,controller.kp,controller.kd,completed,verdict,t_reached_s,max_position_error_m,\
+         max_theta_error_rad,max_abs_voltage_v,time_saturated_s,min_tension_n,\
+         time_negative_or_slack_s,region_switches,rhs_evals,verdict_reasons,error"
     );
     // Row-major, the last axis fastest.
-    let points: Vec<String> = lines[1..]
+    let points: Vec<String> = lines[2..]
         .iter()
         .map(|l| l.split(',').take(4).collect::<Vec<_>>().join(","))
         .collect();
@@ -131,7 +145,7 @@ fn grid_writes_six_rows_heatmaps_and_a_page_and_shards_merge_back() {
     );
     let shard1 = dir.join("shards/sweep.shard-1-of-2.csv");
     let shard2 = dir.join("shards/sweep.shard-2-of-2.csv");
-    assert_eq!(read(&shard1).lines().count(), 4);
+    assert_eq!(read(&shard1).lines().count(), 5);
     let merged = dir.join("merged/all.csv");
     let renamed = dir.join("shards/first.csv");
     fs::copy(&shard1, &renamed).unwrap();
@@ -164,8 +178,14 @@ fn grid_writes_six_rows_heatmaps_and_a_page_and_shards_merge_back() {
         String::from_utf8_lossy(&out.stderr)
     );
     let stdout = String::from_utf8(out.stdout).unwrap();
-    assert!(stdout.contains("sweep: 6 runs, 0 failed\n"), "{stdout}");
-    assert!(stdout.contains("best by max |p_ref - p|: run "), "{stdout}");
+    assert!(
+        stdout.contains("sweep: 6 runs: 0 ok, 6 with warnings, 0 failed\n"),
+        "{stdout}"
+    );
+    assert!(
+        stdout.contains("best of the runs with warnings (NOT ok)"),
+        "{stdout}"
+    );
     let names = |d: PathBuf| {
         let mut v: Vec<String> = fs::read_dir(d)
             .unwrap()
@@ -180,7 +200,7 @@ fn grid_writes_six_rows_heatmaps_and_a_page_and_shards_merge_back() {
     );
     let page = read(dir.join("merged/sweep.html"));
     assert!(page.contains("sweep-test") && page.contains("data:image/png;base64,"));
-    // Rows that are not the whole product have no figures.
+    // Half a sweep is refused: the identity knows it has 6 runs.
     let err = one_line_error(&[
         "sweep",
         "merge",
@@ -191,7 +211,7 @@ fn grid_writes_six_rows_heatmaps_and_a_page_and_shards_merge_back() {
         dir.join("merged").to_str().unwrap(),
     ]);
     assert!(
-        err.contains("sweep merge --figures: 3 rows, but their values span a product of 4 runs"),
+        err.contains("3 of 6 runs missing (first: 3, 4, 5)"),
         "{err}"
     );
 
@@ -228,7 +248,10 @@ fn a_failing_value_is_a_row_not_an_abort() {
         "out",
         &["--vary", "controller.kp=-1,60", "--keep-traces"],
     );
-    assert!(stdout.contains("2 runs, 1 failed"), "{stdout}");
+    assert!(
+        stdout.contains("2 runs: 0 ok, 1 with warnings, 1 failed"),
+        "{stdout}"
+    );
     assert!(
         stdout.contains(
             "first failure: run 0 (controller.kp = -1): controller.kp must be > 0, got -1"
@@ -237,13 +260,17 @@ fn a_failing_value_is_a_row_not_an_abort() {
     );
     let csv = read(dir.join("out/sweep.csv"));
     let lines: Vec<&str> = csv.lines().collect();
-    assert_eq!(lines.len(), 3, "{csv}");
+    assert_eq!(lines.len(), 4, "{csv}");
     assert_eq!(
-        lines[1],
-        "0,-1,false,,,,,,,,,\"controller.kp must be > 0, got -1\""
+        lines[2],
+        "0,-1,false,failed,,,,,,,,,,\"controller.kp must be > 0, got -1\",\"controller.kp must be > 0, got -1\""
     );
-    assert!(lines[2].starts_with("1,60,true,0.5,"), "{}", lines[2]);
-    assert!(lines[2].ends_with(','), "no error: {}", lines[2]);
+    assert!(
+        lines[3].starts_with("1,60,true,warnings,0.5,"),
+        "{}",
+        lines[3]
+    );
+    assert!(lines[3].ends_with(','), "no error: {}", lines[3]);
     // The good run's trace is kept, with the columns of `cprrm simulate`.
     let trace = read(dir.join("out/traces/run-1.csv"));
     assert!(trace.starts_with("t,x,y,z,"), "{}", &trace[..40]);

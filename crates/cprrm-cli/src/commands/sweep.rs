@@ -6,6 +6,8 @@
 //! the printed summary.
 
 use std::fmt::Write as _;
+use std::fs::{File, OpenOptions};
+use std::io::{BufReader, BufWriter, Seek, SeekFrom, Write as _};
 use std::path::{Path, PathBuf};
 use std::sync::Mutex;
 use std::time::Instant;
@@ -13,13 +15,45 @@ use std::time::Instant;
 use anyhow::{anyhow, bail, Context, Result};
 use clap::{Args, Subcommand};
 use cprrm::scenario::Scenario;
-use cprrm::sweep::{self, Axis, Metrics, Plan, Row, Shard};
+use cprrm::sim::Verdict;
+use cprrm::sweep::{self, Axis, Metrics, Plan, Row, Shard, SweepIdentity, SweepReader};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use rayon::prelude::*;
 
 use crate::figures::{self, Figure, HeatmapScale};
-use crate::output::{atomic_write, ensure_dir, trace_csv};
+use crate::output::{atomic_write_with, ensure_dir, trace_csv};
 use crate::report::{self, Page, Section};
+
+/// Most worker threads of `--threads` (10 000 threads hung the machine).
+pub const MAX_THREADS: usize = 256;
+
+/// A usage error: a malformed or inconsistent option. `cprrm` exits with 2
+/// for it (1 for runtime failures), after printing its one line.
+#[derive(Debug)]
+pub struct UsageError(pub String);
+
+impl std::fmt::Display for UsageError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+
+impl std::error::Error for UsageError {}
+
+/// `Err(UsageError)` as an `anyhow` error.
+fn usage(msg: impl Into<String>) -> anyhow::Error {
+    anyhow::Error::new(UsageError(msg.into()))
+}
+
+/// The exit status of an error of `cprrm sweep`: 2 for a usage error, 1
+/// otherwise.
+pub fn exit_status(e: &anyhow::Error) -> u8 {
+    if e.chain().any(|c| c.is::<UsageError>()) {
+        2
+    } else {
+        1
+    }
+}
 
 /// Most series drawn in one line plot; with more combinations of the other
 /// axes, the line plots are skipped.
@@ -42,11 +76,24 @@ a value out of range (e.g. a negative gain) or a run that stops on an error
 (a singular torque map, leaving the box, a cable paid out past its wound
 length) is recorded in its row and does not stop the sweep.
 
-Output in --out: sweep.csv (one row per run: index, the axis values, then
-completed, t_reached_s, max_position_error_m, max_theta_error_rad,
-max_abs_voltage_v, min_tension_n, time_negative_or_slack_s, region_switches,
-rhs_evals, error), the figures in figures/ (metrics against the axes; heatmaps
+Output in --out: sweep.csv (its first line, `# cprrm sweep version=...
+scenario=... axes=... runs=...`, is the sweep's identity; pandas reads it with
+comment='#'; then one row per run: index, the axis values, then completed,
+verdict (ok, warnings or failed, as `cprrm simulate` judges the run),
+t_reached_s, max_position_error_m, max_theta_error_rad, max_abs_voltage_v,
+time_saturated_s (the longest a motor sat on the voltage clamp), min_tension_n,
+time_negative_or_slack_s, region_switches, rhs_evals, verdict_reasons (joined
+by '; '), error), the figures in figures/ (metrics against the axes; heatmaps
 for two axes) and sweep.html; with --keep-traces also traces/run-<index>.csv.
+The best run printed is the best of the runs whose verdict is ok; if no run
+is ok, the summary says so and names the best of the runs with warnings.
+
+Rows are streamed to sweep.csv.partial as runs finish; sweep.csv is written
+(sorted by run number, atomically) at the end. A killed sweep continues with
+the same command and --resume: the finished runs are read back and skipped;
+a partial file of another sweep (other scenario, --set, axes or version) is
+refused. Every row equals the same run of `cprrm simulate`, bit for bit,
+whatever --threads.
 
 Examples:
     cprrm sweep --vary controller.kp=40:120:9 --vary controller.kd=0.3:1.5:5
@@ -70,8 +117,11 @@ if it had any, for the keys' checks and the page):
 
     cprrm sweep merge shards/sweep.shard-*-of-16.csv --out all.csv --figures all
 
-merge checks that the headers agree, sorts by run number, and refuses
-duplicate or missing runs.";
+merge checks that every file is of the same sweep (the identity line: cprrm
+version, scenario hash, axes hash, number of runs), checks every cell of every
+row, sorts by run number, and refuses duplicate, missing or out-of-range runs,
+with one line naming the file and line. It reads a line at a time, so memory
+does not grow with the files.";
 
 /// `cprrm sweep`: the run options, or the `merge` subcommand.
 #[derive(Args, Debug)]
@@ -131,10 +181,17 @@ pub struct RunArgs {
     /// Traces are written as runs finish, not held in memory.
     #[arg(long)]
     pub keep_traces: bool,
-    /// Number of runs in parallel (worker threads), >= 1 [default: all
-    /// cores].
+    /// Number of runs in parallel (worker threads), 1 to 256; the rows do
+    /// not depend on it [default: all cores].
     #[arg(long, value_name = "N")]
     pub threads: Option<usize>,
+    /// Continue a killed sweep: read the rows of --out's sweep.csv.partial
+    /// (or sweep.shard-K-of-N.csv.partial), skip the runs it holds and run
+    /// the rest. Refused if the file is of another sweep (scenario, --set,
+    /// axes or cprrm version). Without a partial file, the sweep starts from
+    /// the beginning (or reads a finished sweep.csv back).
+    #[arg(long)]
+    pub resume: bool,
     /// Print neither the progress bar nor the summary (errors still go to
     /// stderr).
     #[arg(long, short)]
@@ -151,10 +208,8 @@ pub struct MergeArgs {
     /// The merged CSV file (written atomically; its directory is created).
     #[arg(long, value_name = "FILE")]
     pub out: PathBuf,
-    /// Number of runs of the whole sweep (the sweep prints it); with it, a
-    /// missing last shard is detected even when the files are not named
-    /// `*shard-K-of-N.csv` [default: runs 0 to the largest run number found
-    /// must all be present].
+    /// Number of runs of the whole sweep, checked against the files'
+    /// identity (which records it) [default: the identity's].
     #[arg(long, value_name = "N")]
     pub total: Option<usize>,
     /// Also draw the sweep's figures and sweep.html into DIR, as an unsharded
@@ -213,25 +268,105 @@ fn csv_name(shard: Option<Shard>) -> String {
     }
 }
 
+/// The partial file of a sweep CSV: `sweep.csv.partial`.
+fn partial_path(csv_path: &Path) -> PathBuf {
+    let mut name = csv_path.file_name().unwrap_or_default().to_os_string();
+    name.push(".partial");
+    csv_path.with_file_name(name)
+}
+
+/// The rows a resumed sweep already has: read from `name` (a partial file,
+/// or a finished CSV), checked against the sweep's identity and plan, and
+/// within `range`.
+fn read_finished(
+    name: &str,
+    file: &File,
+    identity: &SweepIdentity,
+    plan: &Plan,
+    range: &std::ops::Range<usize>,
+    torn_ok: bool,
+) -> Result<(Vec<Row>, u64, bool)> {
+    let mut reader = file
+        .try_clone()
+        .with_context(|| format!("cannot read {name}"))?;
+    reader
+        .seek(SeekFrom::Start(0))
+        .with_context(|| format!("cannot read {name}"))?;
+    let mut r = SweepReader::new(name, Box::new(BufReader::new(reader)), torn_ok)
+        .map_err(|e| anyhow!("--resume: {e}"))?;
+    let d = identity.differences(r.identity());
+    if !d.is_empty() {
+        bail!(
+            "--resume: {name} is of another sweep: {} differ{} (run it with its own --out, or delete the file)",
+            d.join("; "),
+            if d.len() == 1 { "s" } else { "" }
+        );
+    }
+    let header = sweep::csv_header(plan);
+    if r.header() != header.trim_end() {
+        bail!("--resume: {name}:2: the header is not this sweep's");
+    }
+    let mut seen = vec![false; range.len()];
+    let mut rows = Vec::new();
+    while let Some((row, _)) = r.next_row().map_err(|e| anyhow!("--resume: {e}"))? {
+        let ln = r.line_no();
+        if !range.contains(&row.index) {
+            bail!(
+                "--resume: {name}:{ln}: run {} is not one of this sweep's runs {} to {}",
+                row.index,
+                range.start,
+                range.end.saturating_sub(1)
+            );
+        }
+        if row.values != plan.point(row.index) {
+            bail!(
+                "--resume: {name}:{ln}: the values of run {} are not the plan's ({})",
+                row.index,
+                plan.point(row.index).join(", ")
+            );
+        }
+        let seen_at = &mut seen[row.index - range.start];
+        if *seen_at {
+            bail!("--resume: {name}:{ln}: run {} appears twice", row.index);
+        }
+        *seen_at = true;
+        rows.push(row);
+    }
+    Ok((rows, r.bytes_whole(), r.torn_tail()))
+}
+
 fn sweep_run(a: &RunArgs) -> Result<()> {
-    let base = load_base(a.scenario.as_deref(), &a.set)?;
+    let threads = match a.threads {
+        Some(n) if n == 0 || n > MAX_THREADS => {
+            return Err(usage(format!(
+                "--threads must be in 1..={MAX_THREADS}, got {n}"
+            )))
+        }
+        Some(n) => n,
+        None => std::thread::available_parallelism().map_or(1, |n| n.get().min(MAX_THREADS)),
+    };
     let axes = a
         .vary
         .iter()
         .map(|t| Axis::parse(t))
         .collect::<Result<Vec<_>, _>>()
-        .context("--vary")?;
-    let plan = Plan::new(&base, axes).context("--vary")?;
+        .map_err(|e| usage(format!("--vary: {e}")))?;
+    let base = load_base(a.scenario.as_deref(), &a.set)?;
+    let plan = Plan::new(&base, axes).map_err(|e| usage(format!("--vary: {e}")))?;
     let range = match a.shard {
         Some(s) => plan.shard(s),
         None => 0..plan.total,
     };
-    let indices: Vec<usize> = range.clone().collect();
-    let threads = match a.threads {
-        Some(0) => bail!("--threads must be >= 1, got 0"),
-        Some(n) => n,
-        None => std::thread::available_parallelism().map_or(1, |n| n.get()),
-    };
+    if range.len() > sweep::MAX_RUNS_PER_PROCESS {
+        let n = plan.total.div_ceil(sweep::MAX_RUNS_PER_PROCESS);
+        return Err(usage(format!(
+            "--vary: {} runs{}, more than the {} one process runs: split the sweep with --shard K/N, N >= {n}",
+            range.len(),
+            a.shard.map(|s| format!(" in shard {s}")).unwrap_or_default(),
+            sweep::MAX_RUNS_PER_PROCESS
+        )));
+    }
+    let identity = SweepIdentity::new(&base, &plan);
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
         .build()
@@ -242,6 +377,68 @@ fn sweep_run(a: &RunArgs) -> Result<()> {
     if a.keep_traces {
         ensure_dir(&traces_dir)?;
     }
+    let csv_path = a.out.join(csv_name(a.shard));
+    let part_path = partial_path(&csv_path);
+    let part_name = part_path.display().to_string();
+    let mut part = OpenOptions::new()
+        .read(true)
+        .write(true)
+        .create(true)
+        .truncate(false)
+        .open(&part_path)
+        .with_context(|| format!("cannot open {part_name}"))?;
+    match part.try_lock() {
+        Ok(()) => {}
+        Err(std::fs::TryLockError::WouldBlock) => bail!(
+            "another cprrm sweep is writing {part_name} (the file is locked): wait for it, or give another --out"
+        ),
+        Err(std::fs::TryLockError::Error(e)) => {
+            return Err(e).with_context(|| format!("cannot lock {part_name}"))
+        }
+    }
+    let part_len = part
+        .metadata()
+        .with_context(|| format!("cannot read {part_name}"))?
+        .len();
+    let mut finished: Vec<Row> = Vec::new();
+    let mut resumed_from: Option<String> = None;
+    if part_len > 0 && !a.resume {
+        bail!(
+            "{part_name} holds the rows of an unfinished sweep: continue it with --resume, or delete the file"
+        );
+    }
+    if a.resume && part_len > 0 {
+        let (rows, whole, torn) = read_finished(&part_name, &part, &identity, &plan, &range, true)?;
+        if torn {
+            // The last line was cut by the kill: drop it, its run runs again.
+            part.set_len(whole)
+                .with_context(|| format!("cannot cut {part_name}'s torn last line"))?;
+        }
+        finished = rows;
+        resumed_from = Some(part_name.clone());
+    } else {
+        if a.resume && csv_path.is_file() {
+            let name = csv_path.display().to_string();
+            let f = File::open(&csv_path).with_context(|| format!("cannot read {name}"))?;
+            finished = read_finished(&name, &f, &identity, &plan, &range, false)?.0;
+            resumed_from = Some(name);
+        }
+        let mut head = identity.line() + &sweep::csv_header(&plan);
+        for r in &finished {
+            head.push_str(&sweep::csv_row(r));
+        }
+        part.set_len(0)
+            .and_then(|()| part.write_all(head.as_bytes()))
+            .with_context(|| format!("cannot write {part_name}"))?;
+    }
+    part.seek(SeekFrom::End(0))
+        .with_context(|| format!("cannot write {part_name}"))?;
+    let mut done = vec![false; range.len()];
+    for r in &finished {
+        done[r.index - range.start] = true;
+    }
+    let indices: Vec<usize> = range.clone().filter(|i| !done[i - range.start]).collect();
+    drop(done);
 
     let bar = ProgressBar::with_draw_target(
         Some(indices.len() as u64),
@@ -265,29 +462,74 @@ fn sweep_run(a: &RunArgs) -> Result<()> {
         .progress_chars("=> "),
     );
     let write_error: Mutex<Option<anyhow::Error>> = Mutex::new(None);
+    let part = Mutex::new(part);
+    let fail = |e: anyhow::Error| {
+        let mut slot = write_error.lock().unwrap_or_else(|p| p.into_inner());
+        slot.get_or_insert(e);
+        false
+    };
     let start = Instant::now();
-    let rows = pool.install(|| {
+    let new_rows = pool.install(|| {
         sweep::run_sweep_streaming(&base, &plan, &indices, a.keep_traces, &|row, trace| {
             if let Some(t) = trace {
                 let path = traces_dir.join(format!("run-{}.csv", row.index));
-                if let Err(e) = atomic_write(&path, trace_csv(t).as_bytes()) {
-                    let mut slot = write_error.lock().unwrap_or_else(|p| p.into_inner());
-                    slot.get_or_insert(e);
+                if let Err(e) = crate::output::atomic_write(&path, trace_csv(t).as_bytes()) {
+                    return fail(e.context("--keep-traces"));
                 }
             }
+            // One write per row: a kill leaves whole rows (and at most one
+            // torn last line, which --resume drops).
+            let line = sweep::csv_row(row);
+            let mut f = part.lock().unwrap_or_else(|p| p.into_inner());
+            if let Err(e) = f.write_all(line.as_bytes()) {
+                return fail(anyhow::Error::new(e).context(format!("cannot write {part_name}")));
+            }
+            drop(f);
             bar.inc(1);
+            true
         })
     });
     bar.finish_and_clear();
     let wall_s = start.elapsed().as_secs_f64();
-
-    let csv_path = a.out.join(csv_name(a.shard));
-    atomic_write(&csv_path, sweep::csv(&plan, &rows).as_bytes())?;
     if let Some(e) = write_error.into_inner().unwrap_or_else(|p| p.into_inner()) {
-        return Err(e.context("--keep-traces"));
+        return Err(e.context(format!(
+            "the sweep stopped; its finished rows are in {part_name} (continue with --resume)"
+        )));
     }
+    let ran = new_rows.len();
+    let mut rows = finished;
+    rows.extend(new_rows);
+    rows.sort_unstable_by_key(|r| r.index);
 
-    let mut text = summary_text(&plan, a.shard, &range, &rows, Some((wall_s, threads)));
+    atomic_write_with(&csv_path, "", |tmp| {
+        let f = OpenOptions::new()
+            .write(true)
+            .truncate(true)
+            .open(tmp)
+            .with_context(|| format!("cannot open temporary file {}", tmp.display()))?;
+        let mut w = BufWriter::new(f);
+        w.write_all(identity.line().as_bytes())?;
+        w.write_all(sweep::csv_header(&plan).as_bytes())?;
+        for r in &rows {
+            w.write_all(sweep::csv_row(r).as_bytes())?;
+        }
+        w.flush()?;
+        Ok(())
+    })?;
+    // The whole CSV is in place: the partial file has served.
+    let part = part.into_inner().unwrap_or_else(|p| p.into_inner());
+    let _ = std::fs::remove_file(&part_path);
+    drop(part);
+
+    let mut text = summary_text(&plan, a.shard, &range, &rows, Some((wall_s, threads, ran)));
+    if let Some(from) = &resumed_from {
+        let _ = writeln!(
+            text,
+            "resumed: {} run{} read back from {from}, {ran} run now",
+            rows.len() - ran,
+            if rows.len() - ran == 1 { "" } else { "s" }
+        );
+    }
     let mut wrote = vec![csv_path.display().to_string()];
     if a.shard.is_none() {
         let fig_dir = a.out.join("figures");
@@ -329,16 +571,38 @@ fn point_label(plan: &Plan, row: &Row) -> String {
         .join(", ")
 }
 
-/// The printed summary: runs, failures, wall time, throughput, best run.
+/// The best run by max |p_ref - p| among `rows` with `verdict`.
+fn best_of(rows: &[Row], verdict: Verdict) -> Option<(&Row, &Metrics)> {
+    rows.iter()
+        .filter(|r| r.verdict() == verdict)
+        .filter_map(|r| r.metrics.as_ref().map(|m| (r, m)))
+        .filter(|(_, m)| m.max_position_error_m.is_finite())
+        .min_by(|a, b| {
+            a.1.max_position_error_m
+                .total_cmp(&b.1.max_position_error_m)
+                .then(a.0.index.cmp(&b.0.index))
+        })
+}
+
+/// The printed summary: runs, verdicts, wall time, throughput, best run.
+/// The best run is the best of the runs whose verdict is ok: a run that
+/// sat on the voltage clamp, lost tracking or failed is never "best"; if
+/// no run is ok, the summary says so, and names the best of the runs with
+/// warnings as such.
 fn summary_text(
     plan: &Plan,
     shard: Option<Shard>,
     range: &std::ops::Range<usize>,
     rows: &[Row],
-    timing: Option<(f64, usize)>,
+    timing: Option<(f64, usize, usize)>,
 ) -> String {
     let mut s = String::new();
-    let failed = rows.iter().filter(|r| !r.completed()).count();
+    let count = |v: Verdict| rows.iter().filter(|r| r.verdict() == v).count();
+    let (ok, warned, failed) = (
+        count(Verdict::Ok),
+        count(Verdict::Warnings),
+        count(Verdict::Failed),
+    );
     let scope = match shard {
         Some(sh) if range.is_empty() => {
             format!(" (shard {sh}: no runs; the plan has {})", plan.total)
@@ -352,9 +616,9 @@ fn summary_text(
         None => String::new(),
     };
     let timing = match timing {
-        Some((wall_s, threads)) => {
+        Some((wall_s, threads, ran)) => {
             let rate = if wall_s > 0.0 {
-                rows.len() as f64 / wall_s
+                ran as f64 / wall_s
             } else {
                 0.0
             };
@@ -367,38 +631,52 @@ fn summary_text(
     };
     let _ = writeln!(
         s,
-        "sweep: {} runs{scope}, {failed} failed{timing}",
+        "sweep: {} runs{scope}: {ok} ok, {warned} with warnings, {failed} failed{timing}",
         rows.len()
     );
     for a in &plan.axes {
         let _ = writeln!(s, "  {}: {}", a.key, values_list(a));
     }
-    let best = rows
-        .iter()
-        .filter(|r| r.completed())
-        .filter_map(|r| r.metrics.as_ref().map(|m| (r, m)))
-        .min_by(|a, b| {
-            a.1.max_position_error_m
-                .total_cmp(&b.1.max_position_error_m)
-        });
-    if let Some((r, m)) = best {
-        let _ = writeln!(
-            s,
-            "best by max |p_ref - p|: run {} ({}): {:.4} mm, max |u| {:.3} V, min T {:.4} N",
+    let line = |r: &Row, m: &Metrics| {
+        format!(
+            "run {} ({}): {:.4} mm, max |u| {:.3} V, clamped {:.3} s, min T {:.4} N",
             r.index,
             point_label(plan, r),
             m.max_position_error_m * 1e3,
             m.max_abs_voltage_v,
+            m.time_saturated_s,
             m.min_tension_n
+        )
+    };
+    if let Some((r, m)) = best_of(rows, Verdict::Ok) {
+        let _ = writeln!(
+            s,
+            "best by max |p_ref - p| (of the {ok} ok runs): {}",
+            line(r, m)
         );
+    } else if !rows.is_empty() {
+        let _ = writeln!(
+            s,
+            "no run is ok: every run saturated a motor, lost tracking, failed or has another warning (see verdict_reasons)"
+        );
+        if let Some((r, m)) = best_of(rows, Verdict::Warnings) {
+            let _ = writeln!(
+                s,
+                "best of the runs with warnings (NOT ok) by max |p_ref - p|: {}; warnings: {}",
+                line(r, m),
+                m.verdict_reasons.join("; ")
+            );
+        }
     }
-    if let Some(r) = rows.iter().find(|r| !r.completed()) {
+    if let Some(r) = rows.iter().find(|r| r.verdict() == Verdict::Failed) {
         let _ = writeln!(
             s,
             "first failure: run {} ({}): {}",
             r.index,
             point_label(plan, r),
-            r.error.as_deref().unwrap_or("did not complete")
+            r.error
+                .clone()
+                .unwrap_or_else(|| r.verdict_reasons().join("; "))
         );
     }
     s
@@ -477,7 +755,7 @@ struct MetricPlot {
     get: fn(&Metrics) -> f64,
 }
 
-const LINE_METRICS: [MetricPlot; 7] = [
+const LINE_METRICS: [MetricPlot; 8] = [
     MetricPlot {
         stem: "max_position_error",
         title: "Largest position error",
@@ -495,6 +773,12 @@ const LINE_METRICS: [MetricPlot; 7] = [
         title: "Largest motor voltage",
         label: "max |u| [V]",
         get: |m| m.max_abs_voltage_v,
+    },
+    MetricPlot {
+        stem: "time_saturated",
+        title: "Longest time on the voltage clamp",
+        label: "time saturated [s]",
+        get: |m| m.time_saturated_s,
     },
     MetricPlot {
         stem: "min_tension",
@@ -527,7 +811,7 @@ const LINE_METRICS: [MetricPlot; 7] = [
 const HEATMAPS: [(usize, HeatmapScale); 3] = [
     (0, HeatmapScale::Sequential),
     (2, HeatmapScale::Sequential),
-    (3, HeatmapScale::Diverging),
+    (4, HeatmapScale::Diverging),
 ];
 
 /// One figure to draw.
@@ -722,14 +1006,17 @@ fn write_html(
     columns.extend(
         [
             "completed",
+            "verdict",
             "t reached [s]",
             "max |p err| [mm]",
             "max |theta err| [rad]",
             "max |u| [V]",
+            "clamped [s]",
             "min T [N]",
             "negative/slack [s]",
             "region switches",
             "rhs evals",
+            "verdict reasons",
             "error",
         ]
         .iter()
@@ -741,23 +1028,34 @@ fn write_html(
         .map(|r| {
             let mut cells = vec![r.index.to_string()];
             cells.extend(r.values.iter().cloned());
+            cells.push(r.completed().to_string());
+            cells.push(r.verdict().to_string());
+            // Non-finite values (a blow-up; the verdict says so) as blanks.
+            let f = |x: f64, s: String| if x.is_finite() { s } else { String::new() };
             match &r.metrics {
                 Some(m) => cells.extend([
-                    r.completed().to_string(),
-                    format!("{:.4}", m.t_reached_s),
-                    format!("{:.4}", m.max_position_error_m * 1e3),
-                    format!("{:.3e}", m.max_theta_error_rad),
-                    format!("{:.3}", m.max_abs_voltage_v),
-                    format!("{:.4}", m.min_tension_n),
-                    format!("{:.3}", m.time_negative_or_slack_s),
+                    f(m.t_reached_s, format!("{:.4}", m.t_reached_s)),
+                    f(
+                        m.max_position_error_m,
+                        format!("{:.4}", m.max_position_error_m * 1e3),
+                    ),
+                    f(
+                        m.max_theta_error_rad,
+                        format!("{:.3e}", m.max_theta_error_rad),
+                    ),
+                    f(m.max_abs_voltage_v, format!("{:.3}", m.max_abs_voltage_v)),
+                    f(m.time_saturated_s, format!("{:.3}", m.time_saturated_s)),
+                    f(m.min_tension_n, format!("{:.4}", m.min_tension_n)),
+                    f(
+                        m.time_negative_or_slack_s,
+                        format!("{:.3}", m.time_negative_or_slack_s),
+                    ),
                     m.region_switches.to_string(),
                     m.rhs_evals.to_string(),
                 ]),
-                None => {
-                    cells.push("false".into());
-                    cells.extend(std::iter::repeat_n(String::new(), 8));
-                }
+                None => cells.extend(std::iter::repeat_n(String::new(), 9)),
             }
+            cells.push(r.verdict_reasons().join("; "));
             cells.push(r.error.clone().unwrap_or_default());
             cells
         })
@@ -856,35 +1154,76 @@ fn check_shard_names(files: &[PathBuf]) -> Result<()> {
 }
 
 fn merge(m: &MergeArgs) -> Result<()> {
-    let inputs = m
-        .files
-        .iter()
-        .map(|f| {
-            let text = std::fs::read_to_string(f)
-                .with_context(|| format!("cannot read {}", f.display()))?;
-            Ok((f.display().to_string(), text))
-        })
-        .collect::<Result<Vec<_>>>()?;
     check_shard_names(&m.files)?;
-    let merged = sweep::merge_csv(&inputs, m.total).map_err(|e| anyhow!("sweep merge: {e}"))?;
+    let mut inputs: Vec<(String, Box<dyn std::io::BufRead>)> = Vec::new();
+    for f in &m.files {
+        let name = f.display().to_string();
+        if f.is_dir() {
+            bail!("sweep merge: {name} is a directory, not a sweep CSV");
+        }
+        let file = File::open(f).with_context(|| format!("cannot read {name}"))?;
+        inputs.push((name, Box::new(BufReader::new(file))));
+    }
     if let Some(dir) = m.out.parent() {
         ensure_dir(dir)?;
     }
-    atomic_write(&m.out, merged.as_bytes())?;
-    let runs = merged.lines().count().saturating_sub(1);
+    let mut merged = None;
+    atomic_write_with(&m.out, "", |tmp| {
+        let f = OpenOptions::new()
+            .write(true)
+            .truncate(true)
+            .open(tmp)
+            .with_context(|| format!("cannot open temporary file {}", tmp.display()))?;
+        let mut w = BufWriter::new(f);
+        let info = sweep::merge_streams(inputs, &mut w, m.total)
+            .map_err(|e| anyhow!("sweep merge: {e}"))?;
+        w.flush()?;
+        merged = Some(info);
+        Ok(())
+    })
+    .map_err(|e| {
+        // The merge's own error is the one line worth showing.
+        match e
+            .chain()
+            .find(|c| c.to_string().starts_with("sweep merge: "))
+        {
+            Some(c) => anyhow!("{c}"),
+            None => e,
+        }
+    })?;
+    let merged = merged.expect("the merge ran");
     let mut text = format!(
-        "merged {} file{}: {runs} runs -> {}\n",
-        inputs.len(),
-        if inputs.len() == 1 { "" } else { "s" },
+        "merged {} file{}: {} runs -> {}\n",
+        m.files.len(),
+        if m.files.len() == 1 { "" } else { "s" },
+        merged.runs,
         m.out.display()
     );
     if let Some(dir) = &m.figures {
         let base = load_base(m.scenario.as_deref(), &m.set)?;
+        let hash = SweepIdentity::scenario_hash(&base);
+        if hash != merged.identity.scenario {
+            bail!(
+                "sweep merge --figures: the --scenario and --set given (hash {hash:016x}) are not the sweep's base scenario (hash {:016x}); give the sweep's own",
+                merged.identity.scenario
+            );
+        }
+        if merged.runs > sweep::MAX_RUNS_PER_PROCESS {
+            bail!(
+                "sweep merge --figures: {} runs, more than the {} drawn at once; merge without --figures",
+                merged.runs,
+                sweep::MAX_RUNS_PER_PROCESS
+            );
+        }
         let name = m.out.display().to_string();
-        let (keys, rows) =
-            sweep::parse_csv(&name, &merged).map_err(|e| anyhow!("sweep merge: {e}"))?;
-        let plan = Plan::from_rows(&base, &keys, &rows)
+        let merged_text =
+            std::fs::read_to_string(&m.out).with_context(|| format!("cannot read {name}"))?;
+        let parsed =
+            sweep::parse_csv(&name, &merged_text).map_err(|e| anyhow!("sweep merge: {e}"))?;
+        drop(merged_text);
+        let plan = Plan::from_rows(&base, &parsed.keys, &parsed.rows)
             .map_err(|e| anyhow!("sweep merge --figures: {e}"))?;
+        let rows = parsed.rows;
         let summary = summary_text(&plan, None, &(0..plan.total), &rows, None);
         let fig_dir = dir.join("figures");
         let (figs, notes) = sweep_figures(&fig_dir, &plan, &rows)?;
