@@ -318,7 +318,9 @@ fn a_killed_sweep_resumes_from_its_streamed_rows() {
     let b: Vec<&str> = b.iter().map(String::as_str).collect();
     let err = fails(&b, 1);
     assert!(
-        err.contains("holds the rows of an unfinished sweep: continue it with --resume"),
+        err.contains(
+            "holds the rows of an unfinished (or running) sweep: continue it with --resume"
+        ),
         "{err}"
     );
     // Another sweep's partial file is refused, naming what differs.
@@ -345,8 +347,7 @@ fn a_killed_sweep_resumes_from_its_streamed_rows() {
 
     let stdout = ok(&[&b[..], &["--resume"]]
         .concat()
-        .iter()
-        .map(|x| *x)
+        .into_iter()
         .filter(|x| *x != "-q")
         .collect::<Vec<_>>());
     assert!(
@@ -362,8 +363,7 @@ fn a_killed_sweep_resumes_from_its_streamed_rows() {
     // Resuming a finished sweep runs nothing and changes nothing.
     let stdout = ok(&[&b[..], &["--resume"]]
         .concat()
-        .iter()
-        .map(|x| *x)
+        .into_iter()
         .filter(|x| *x != "-q")
         .collect::<Vec<_>>());
     assert!(
@@ -623,5 +623,77 @@ fn vary_threads_and_plan_size_are_bounded_usage_errors() {
         ["-1.7976931348623157e308", "0", "1.7976931348623157e308"]
     );
     assert_eq!(column(&csv, "verdict"), ["failed", "failed", "failed"]);
+    fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn malformed_vary_specs_never_panic() {
+    //! The `--vary` class of the issue's adversarial inputs: every
+    //! combination of odd keys and odd specs ends in a sweep or a one-line
+    //! error with exit 1 or 2, never a panic.
+    let dir = scratch("fuzz");
+    let sc = dir.join("ok.toml");
+    let keys = [
+        "controller.kp",
+        "winch[1].r0_m",
+        "winch[0].r0_m",
+        "winch[99].r0_m",
+        "winch[-1].r0_m",
+        "winch[\u{0661}].r0_m",
+        "controller.kp[1]",
+        "a..b",
+        "",
+    ];
+    let specs = [
+        "1:2:3",
+        "1:2:0",
+        "1:2:-1",
+        "::",
+        "1:2:3:4",
+        "[1,2",
+        "\"a",
+        "nan:1:2",
+        "1,,2",
+        "",
+        "x",
+        "1:2:99999999999999999999999999",
+    ];
+    let (mut errors, mut sweeps) = (0, 0);
+    for k in keys {
+        for spec in specs {
+            let vary = format!("{k}={spec}");
+            let out = dir.join("out");
+            let o = run(&[
+                "sweep",
+                "-q",
+                "--threads",
+                "1",
+                "--scenario",
+                s(&sc),
+                "--out",
+                s(&out),
+                "--vary",
+                &vary,
+            ]);
+            let err = String::from_utf8_lossy(&o.stderr).into_owned();
+            let _ = fs::remove_dir_all(&out);
+            match o.status.code() {
+                Some(0) => sweeps += 1,
+                Some(1 | 2) => {
+                    assert_eq!(err.trim_end().lines().count(), 1, "{vary}: {err}");
+                    errors += 1;
+                }
+                c => panic!("--vary {vary}: exit {c:?}: {err}"),
+            }
+        }
+    }
+    assert!(
+        sweeps >= 1 && errors >= 90,
+        "{sweeps} sweeps, {errors} errors"
+    );
+    eprintln!(
+        "{} --vary specs: {sweeps} sweeps, {errors} one-line errors, 0 panics",
+        keys.len() * specs.len()
+    );
     fs::remove_dir_all(&dir).unwrap();
 }

@@ -594,11 +594,13 @@ fn simulate(
 /// with the GIL released, as `cprrm sweep` does.
 ///
 /// Returns a dict of columns, one entry per run: `index`, each varied key
-/// (the values given), then the metrics `completed`, `t_reached_s` [s],
-/// `max_position_error_m` [m], `max_theta_error_rad` [rad],
-/// `max_abs_voltage_v` [V], `min_tension_n` [N], `time_negative_or_slack_s`
-/// [s], `region_switches`, `rhs_evals` (numpy arrays; NaN for a run that did
-/// not start) and `error` (None or the message). A run that fails does not
+/// (the values given), then the metrics `completed`, `verdict` (`ok`,
+/// `warnings` or `failed`), `t_reached_s` [s], `max_position_error_m` [m],
+/// `max_theta_error_rad` [rad], `max_abs_voltage_v` [V], `time_saturated_s`
+/// [s] (the longest a motor sat on the voltage clamp), `min_tension_n` [N],
+/// `time_negative_or_slack_s` [s], `region_switches`, `rhs_evals` (numpy
+/// arrays; NaN for a run that did not start), `verdict_reasons` (a list of
+/// str per run) and `error` (None or the message). A run that fails does not
 /// stop the sweep; a misspelt key or a value of the wrong type raises
 /// ValueError before any run. A sweep runs to its end: Ctrl-C during it
 /// raises KeyboardInterrupt once it returns.
@@ -687,12 +689,23 @@ fn sweep<'py>(
                 name,
                 rows.iter().map(|r| r.error.clone()).collect::<Vec<_>>(),
             )?,
+            "verdict" => out.set_item(
+                name,
+                rows.iter()
+                    .map(|r| r.verdict().as_str())
+                    .collect::<Vec<_>>(),
+            )?,
+            "verdict_reasons" => out.set_item(
+                name,
+                rows.iter().map(|r| r.verdict_reasons()).collect::<Vec<_>>(),
+            )?,
             _ => {
                 let v = metric(&|m| match name {
                     "t_reached_s" => m.t_reached_s,
                     "max_position_error_m" => m.max_position_error_m,
                     "max_theta_error_rad" => m.max_theta_error_rad,
                     "max_abs_voltage_v" => m.max_abs_voltage_v,
+                    "time_saturated_s" => m.time_saturated_s,
                     "min_tension_n" => m.min_tension_n,
                     "time_negative_or_slack_s" => m.time_negative_or_slack_s,
                     "region_switches" => m.region_switches as f64,

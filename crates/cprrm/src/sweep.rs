@@ -1981,7 +1981,7 @@ mod tests {
         };
         let line = csv_row(&row);
         assert!(!line.contains("inf") && !line.contains("NaN"), "{line}");
-        let back = parse_csv("s.csv", &file(&p, &[row.clone()])).unwrap();
+        let back = parse_csv("s.csv", &file(&p, std::slice::from_ref(&row))).unwrap();
         let m = back.rows[0].metrics.as_ref().unwrap();
         assert!(m.max_abs_voltage_v.is_nan() && m.min_tension_n.is_nan());
         assert_eq!(back.rows[0].verdict(), Verdict::Failed);

@@ -176,7 +176,7 @@ pub struct RunArgs {
     /// runs].
     #[arg(long, value_name = "K/N", value_parser = parse_shard)]
     pub shard: Option<Shard>,
-    /// Also write each run's full trace as traces/run-<index>.csv (the
+    /// Also write each run's full trace as `traces/run-<index>.csv` (the
     /// columns of `cprrm simulate`'s trace.csv; about 3 MB per 6.3 s run).
     /// Traces are written as runs finish, not held in memory.
     #[arg(long)]
@@ -380,22 +380,26 @@ fn sweep_run(a: &RunArgs) -> Result<()> {
     let csv_path = a.out.join(csv_name(a.shard));
     let part_path = partial_path(&csv_path);
     let part_name = part_path.display().to_string();
-    let mut part = OpenOptions::new()
-        .read(true)
-        .write(true)
-        .create(true)
-        .truncate(false)
-        .open(&part_path)
-        .with_context(|| format!("cannot open {part_name}"))?;
-    match part.try_lock() {
-        Ok(()) => {}
-        Err(std::fs::TryLockError::WouldBlock) => bail!(
-            "another cprrm sweep is writing {part_name} (the file is locked): wait for it, or give another --out"
-        ),
-        Err(std::fs::TryLockError::Error(e)) => {
-            return Err(e).with_context(|| format!("cannot lock {part_name}"))
+    // A fresh sweep creates its partial file exclusively (`create_new` is
+    // atomic), so a second sweep into the same --out is refused rather
+    // than mixed in; an existing one is continued only with --resume.
+    // (`File::try_lock` would also guard two resumes, but needs Rust 1.89,
+    // above the MSRV.)
+    let open = |create_new: bool| {
+        let mut o = OpenOptions::new();
+        o.read(true).write(true);
+        if create_new {
+            o.create_new(true);
+        } else {
+            o.create(true).truncate(false);
         }
+        o.open(&part_path)
+    };
+    let mut part = match open(!a.resume) {
+        Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => open(false),
+        other => other,
     }
+    .with_context(|| format!("cannot open {part_name}"))?;
     let part_len = part
         .metadata()
         .with_context(|| format!("cannot read {part_name}"))?
@@ -404,7 +408,7 @@ fn sweep_run(a: &RunArgs) -> Result<()> {
     let mut resumed_from: Option<String> = None;
     if part_len > 0 && !a.resume {
         bail!(
-            "{part_name} holds the rows of an unfinished sweep: continue it with --resume, or delete the file"
+            "{part_name} holds the rows of an unfinished (or running) sweep: continue it with --resume, or delete the file"
         );
     }
     if a.resume && part_len > 0 {
