@@ -577,6 +577,10 @@ fn vary_threads_and_plan_size_are_bounded_usage_errors() {
             "the sweep has more than 100000000 runs",
         ),
         (&["--vary", "controler.kp=1,2"], "controler.kp is not a scenario key"),
+        (
+            &["--vary", "controller.kp=1", "--set", "controler.kd=1"],
+            "--set controler.kd=1: controler.kd is not a scenario key",
+        ),
     ];
     for (args, want) in cases {
         let t = Instant::now();

@@ -250,12 +250,13 @@ fn load_base(scenario: Option<&Path>, set: &[String]) -> Result<Scenario> {
         Some(path) => Scenario::from_file(path)?,
         None => Scenario::paper(),
     };
+    // A bad --set is a usage error (exit 2); an unreadable file is not.
     for kv in set {
         let (k, v) = kv
             .split_once('=')
-            .with_context(|| format!("--set expects KEY=VALUE, got `{kv}`"))?;
+            .ok_or_else(|| usage(format!("--set expects KEY=VALUE, got `{kv}`")))?;
         sc.set(k.trim(), v.trim())
-            .with_context(|| format!("--set {kv}"))?;
+            .map_err(|e| usage(format!("--set {kv}: {e}")))?;
     }
     Ok(sc)
 }
