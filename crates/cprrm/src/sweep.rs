@@ -1034,7 +1034,7 @@ impl SweepIdentity {
         })?;
         let (mut version, mut scenario, mut axes, mut runs) = (None, None, None, None);
         for item in rest.split_whitespace() {
-            let bad = || format!("malformed sweep identity item `{item}`");
+            let bad = || format!("malformed sweep identity item `{}`", shown(item));
             let (k, v) = item.split_once('=').ok_or_else(bad)?;
             let hex = |v: &str| {
                 (v.len() == 16)
@@ -1145,6 +1145,23 @@ fn split_csv_line(line: &str) -> Result<Vec<String>, &'static str> {
         }
         fields.push(field);
     }
+}
+
+/// A cell as shown in an error: control characters escaped (a message is
+/// one line), and at most 40 characters (a corrupted cell may be long).
+fn shown(cell: &str) -> String {
+    let mut out = String::new();
+    for c in cell.chars().take(40) {
+        if c.is_control() {
+            out.extend(c.escape_default());
+        } else {
+            out.push(c);
+        }
+    }
+    if cell.chars().count() > 40 {
+        out.push_str("...");
+    }
+    out
 }
 
 /// How one bounded line read ended.
@@ -1354,7 +1371,7 @@ impl<'a> SweepReader<'a> {
             .ok_or_else(|| {
                 self.err(&format!(
                     "`{}` is not a run number of this sweep (0 to {})",
-                    f[0],
+                    shown(&f[0]),
                     self.identity.runs - 1
                 ))
             })?;
@@ -1368,7 +1385,12 @@ impl<'a> SweepReader<'a> {
         let completed = match m[0].as_str() {
             "true" => true,
             "false" => false,
-            other => return Err(self.err(&format!("completed = `{other}` is not true or false"))),
+            other => {
+                return Err(self.err(&format!(
+                    "completed = `{}` is not true or false",
+                    shown(other)
+                )))
+            }
         };
         let verdict = match m[1].as_str() {
             "ok" => Verdict::Ok,
@@ -1376,7 +1398,8 @@ impl<'a> SweepReader<'a> {
             "failed" => Verdict::Failed,
             other => {
                 return Err(self.err(&format!(
-                    "verdict = `{other}` is not ok, warnings or failed"
+                    "verdict = `{}` is not ok, warnings or failed",
+                    shown(other)
                 )))
             }
         };
@@ -1404,8 +1427,9 @@ impl<'a> SweepReader<'a> {
                         .filter(|v| v.is_finite())
                         .ok_or_else(|| {
                             self.err(&format!(
-                                "{} = `{c}` is not a finite number",
-                                FLOAT_COLUMNS[k]
+                                "{} = `{}` is not a finite number",
+                                FLOAT_COLUMNS[k],
+                                shown(c)
                             ))
                         })?
                 };
@@ -1417,8 +1441,9 @@ impl<'a> SweepReader<'a> {
                 let c = &m[counts_at + k];
                 c.parse::<u64>().map_err(|_| {
                     self.err(&format!(
-                        "{} = `{c}` is not a count",
-                        METRIC_COLUMNS[counts_at + k]
+                        "{} = `{}` is not a count",
+                        METRIC_COLUMNS[counts_at + k],
+                        shown(c)
                     ))
                 })
             };
@@ -1542,7 +1567,9 @@ pub fn merge_streams<'a>(
             if r.header != first.header {
                 return Err(merr(format!(
                     "{name}:2: header differs from {}'s (not the same sweep?): `{}` vs `{}`",
-                    first.name, r.header, first.header
+                    first.name,
+                    shown(&r.header),
+                    shown(&first.header)
                 )));
             }
         }
@@ -2068,6 +2095,17 @@ mod tests {
         assert_eq!(
             e(cut),
             "s.csv:4: the last line has no line end (the file was cut short?)"
+        );
+        let ctrl = text.replace(row1, "1,60,true,ok,6.3,0.0\u{b}1,");
+        assert_eq!(
+            e(&ctrl),
+            "s.csv:4: max_position_error_m = `0.0\\u{b}1` is not a finite number"
+        );
+        let long_cell = text.replace(row1, &format!("1,60,true,ok,6.3,{},", "7x".repeat(500)));
+        assert!(
+            e(&long_cell).ends_with("7x7x...` is not a finite number"),
+            "{}",
+            e(&long_cell)
         );
         let long = format!("{text}{}\n", "9".repeat(MAX_LINE_BYTES + 1));
         assert!(
