@@ -419,6 +419,40 @@ fn merge_refuses_shards_of_another_sweep_and_every_corruption() {
         "{err}"
     );
 
+    // --figures checks that --scenario/--set give the sweep's own base.
+    let figs = dir.join("figs");
+    let err = fails(
+        &[
+            "sweep",
+            "merge",
+            s(&s1),
+            s(&s2),
+            "--out",
+            s(&merged),
+            "--figures",
+            s(&figs),
+            "--scenario",
+            s(&sc),
+            "--set",
+            "controller.ki=11",
+        ],
+        1,
+    );
+    assert!(err.contains("are not the sweep's base scenario"), "{err}");
+    ok(&[
+        "sweep",
+        "merge",
+        s(&s1),
+        s(&s2),
+        "--out",
+        s(&merged),
+        "--figures",
+        s(&figs),
+        "--scenario",
+        s(&sc),
+    ]);
+    assert!(figs.join("sweep.html").is_file());
+
     // Corruptions of shard 2, each refused with a line naming the file.
     let text = read(&s2);
     let lines: Vec<&str> = text.lines().collect();

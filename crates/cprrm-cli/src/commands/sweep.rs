@@ -77,8 +77,8 @@ a value out of range (e.g. a negative gain) or a run that stops on an error
 length) is recorded in its row and does not stop the sweep.
 
 Output in --out: sweep.csv (its first line, `# cprrm sweep version=...
-scenario=... axes=... runs=...`, is the sweep's identity; pandas reads it with
-comment='#'; then one row per run: index, the axis values, then completed,
+scenario=... axes=... runs=...`, is the sweep's identity; pandas reads the
+file with read_csv(path, skiprows=1)); then one row per run: index, the axis values, then completed,
 verdict (ok, warnings or failed, as `cprrm simulate` judges the run),
 t_reached_s, max_position_error_m, max_theta_error_rad, max_abs_voltage_v,
 time_saturated_s (the longest a motor sat on the voltage clamp), min_tension_n,
