@@ -199,6 +199,20 @@ impl Axis {
                 format!("value {} of {key} is empty (two commas in a row?)", i + 1),
             ));
         }
+        // A non-finite number would be run, and shown in the CSV: refused
+        // up front, as for range bounds.
+        if let Some((i, v)) = values.iter().enumerate().find(|(_, v)| {
+            v.parse::<f64>().is_ok_and(|x| !x.is_finite())
+                || matches!(
+                    v.to_ascii_lowercase().as_str(),
+                    "nan" | "+nan" | "-nan" | "inf" | "+inf" | "-inf"
+                )
+        }) {
+            return Err(axis_err(
+                text,
+                format!("value {} of {key} must be a finite number, got {v}", i + 1),
+            ));
+        }
         let numeric: Option<Vec<f64>> = values.iter().map(|v| v.parse::<f64>().ok()).collect();
         Ok(Axis {
             key: key.to_string(),
@@ -1808,6 +1822,15 @@ mod tests {
         );
         assert!(err("controller.kp=1,,2").contains("value 2 of controller.kp is empty"));
         assert!(err("=1,2").contains("the key before `=` is empty"));
+        // Non-finite list values never reach a run (nor the CSV).
+        for v in ["nan", "inf", "-inf", "1e999", "NaN"] {
+            assert!(
+                err(&format!("controller.kp=40,{v}")).ends_with(&format!(
+                    "value 2 of controller.kp must be a finite number, got {v}"
+                )),
+                "{v}"
+            );
+        }
     }
 
     #[test]
