@@ -827,6 +827,11 @@ pub struct SimulationSection {
     /// Largest trace a run may record \[MiB\], >= 1 (default 2048); see
     /// [`Scenario::estimated_trace_bytes`].
     pub max_trace_mib: u64,
+    /// Dormand-Prince step budget [-], >= 1 (default 1,000,000; the case
+    /// study takes about 1,250): a run that needs more stops with a
+    /// numerical failure naming this key, instead of running for hours (a
+    /// voltage clamp with very high gains chatters at every step).
+    pub max_steps: u64,
 }
 
 impl Default for SimulationSection {
@@ -841,9 +846,13 @@ impl Default for SimulationSection {
             max_step_s: DpOptions::default().h_max,
             tracking_limit_m: crate::sim::DEFAULT_TRACKING_LIMIT_M,
             max_trace_mib: 2048,
+            max_steps: DEFAULT_MAX_STEPS,
         }
     }
 }
+
+/// Default of `simulation.max_steps`.
+pub const DEFAULT_MAX_STEPS: u64 = 1_000_000;
 
 // ---------------------------------------------------------------------------
 // Parsing and serialization
@@ -2577,6 +2586,9 @@ impl Scenario {
             ));
         }
         let tracking_limit = positive("simulation.tracking_limit_m", sim.tracking_limit_m)?;
+        if sim.max_steps == 0 {
+            return Err(invalid("simulation.max_steps", "must be >= 1, got 0"));
+        }
         if sim.max_trace_mib == 0 {
             return Err(invalid("simulation.max_trace_mib", "must be >= 1, got 0"));
         }
@@ -2600,6 +2612,7 @@ impl Scenario {
                 rtol,
                 atol,
                 h_max: max_step,
+                max_steps: usize::try_from(sim.max_steps).unwrap_or(usize::MAX),
                 ..DpOptions::default()
             }),
         };
@@ -2780,6 +2793,7 @@ mod tests {
                 rtol: 1e-5,
                 atol: 1e-7,
                 h_max: 0.01,
+                max_steps: 1_000_000,
                 ..DpOptions::default()
             })
         );

@@ -536,7 +536,7 @@ fn stiffness_hint(model: &Model) -> String {
     }
     match fastest {
         Some((tau, what)) => format!(
-            "the model's fastest time constant is {tau:.3e} s, {what} (the paper's drive: 5.5e-3 s): check those keys"
+            "the model's fastest time constant is {tau:.3e} s, {what} (the paper's drive: 5.5e-3 s): check those keys, and the controller gains (controller.kp, controller.kd), whose very high values make the closed loop stiff too"
         ),
         None => "check the motor, gear and carrier keys for implausible values".to_string(),
     }
@@ -552,10 +552,13 @@ fn integrate_error(model: &Model, plant: Plant, e: IntegrateError<DynamicsError>
             state_name(plant, model.n_cables(), index),
             stiffness_hint(model)
         )),
+        e @ IntegrateError::TooManySteps { .. } => SimError::Numerical(format!(
+            "{e} (simulation.max_steps): a numerical failure, not a physical event; the step size collapsed, as when very high controller gains make the clamped voltage switch at every step; {}; raise simulation.max_steps only if the run needs that many steps",
+            stiffness_hint(model)
+        )),
         e @ (IntegrateError::Stiff { .. }
         | IntegrateError::StepTooLong { .. }
-        | IntegrateError::StepTooSmall { .. }
-        | IntegrateError::TooManySteps { .. }) => SimError::Numerical(format!(
+        | IntegrateError::StepTooSmall { .. }) => SimError::Numerical(format!(
             "{e}: a numerical failure, not a physical event; {}",
             stiffness_hint(model)
         )),

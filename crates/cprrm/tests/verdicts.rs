@@ -349,3 +349,36 @@ fn a_set_value_of_several_lines_is_refused() {
     assert!(sc.set("controller.kp", "60\n# a comment").is_err());
     assert!(sc.set("controller.kp", " 60 ").is_ok());
 }
+
+#[test]
+fn absurd_controller_gains_stop_on_a_step_budget_naming_the_keys() {
+    // The sweep fuzz's hang: kp near the f64 limit made the clamped voltage
+    // switch at every step, for hours. Now the step budget ends it.
+    let s = summary_of(&[
+        ("controller.kp", "5e307"),
+        ("simulation.max_steps", "20000"),
+    ]);
+    assert_eq!(s.verdict, Verdict::Failed);
+    let e = s.error.unwrap();
+    assert!(e.contains("more than 20000 steps"), "{e}");
+    assert!(e.contains("simulation.max_steps"), "{e}");
+    assert!(e.contains("controller.kp"), "{e}");
+    assert!(s.stats.accepted + s.stats.rejected >= 20000);
+}
+
+#[test]
+fn a_stiff_closed_loop_names_the_controller_gains() {
+    let s = summary_of(&[("controller.kp", "1e9")]);
+    assert_eq!(s.verdict, Verdict::Failed);
+    let e = s.error.unwrap();
+    assert!(e.contains("not a physical event"), "{e}");
+    assert!(e.contains("controller.kp"), "{e}");
+}
+
+#[test]
+fn a_zero_step_budget_is_refused() {
+    let mut sc = Scenario::paper();
+    sc.set("simulation.max_steps", "0").unwrap();
+    let e = sc.build().unwrap_err().to_string();
+    assert!(e.contains("simulation.max_steps"), "{e}");
+}
