@@ -25,6 +25,19 @@ pub use two_cylinder::TwoCylinderWinch;
 use serde::{Deserialize, Serialize};
 
 /// Errors of winch geometry.
+/// `v` for a message: 6 significant digits, or 3 in exponent form below
+/// 1e-4 (a round-off angle prints as `-1.400e-15`, not 17 digits).
+fn short(v: f64) -> String {
+    if v == 0.0 || !v.is_finite() {
+        format!("{v}")
+    } else if v.abs() < 1e-4 {
+        format!("{v:.3e}")
+    } else {
+        let decimals = (5 - v.abs().log10().floor() as i32).max(0) as usize;
+        format!("{v:.decimals$}")
+    }
+}
+
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[non_exhaustive]
 pub enum WinchError {
@@ -40,8 +53,10 @@ pub enum WinchError {
     },
     /// The guide point lies inside the fully wound drum.
     #[error(
-        "guide point at {guide_m} m from the drum axis lies inside the drum \
-         (outermost moment arm {r_max_m} m); it must be farther out"
+        "guide point at {} m from the drum axis lies inside the drum \
+         (outermost moment arm {} m); it must be farther out",
+        short(*guide_m),
+        short(*r_max_m)
     )]
     GuideInsideDrum {
         /// Distance of the guide point from the axis \[m\].
@@ -51,14 +66,19 @@ pub enum WinchError {
     },
     /// The angle is below the attachment point: the cable would be more than
     /// fully unwound.
-    #[error("winch angle {theta} rad is below the attachment point (theta >= 0): the cable is fully unwound")]
+    #[error(
+        "winch angle {} rad is below the attachment point (theta >= 0): the cable is fully unwound",
+        short(*theta)
+    )]
     BelowAttachment {
         /// The requested angle \[rad\].
         theta: f64,
     },
     /// The angle asks for more cable than the drum holds.
     #[error(
-        "winch angle {theta} rad exceeds the drum capacity ({theta_max} rad, {layers} layers)"
+        "winch angle {} rad exceeds the drum capacity ({} rad, {layers} layers)",
+        short(*theta),
+        short(*theta_max)
     )]
     OverCapacity {
         /// The requested angle \[rad\].
@@ -69,7 +89,12 @@ pub enum WinchError {
         layers: u32,
     },
     /// A wound or cable length is outside what the drum can represent.
-    #[error("{what} = {value} m is outside the drum's range [{min}, {max}] m")]
+    #[error(
+        "{what} = {} m is outside the drum's range [{}, {}] m",
+        short(*value),
+        short(*min),
+        short(*max)
+    )]
     LengthOutOfRange {
         /// Which length (`wound length`, `w + lw`).
         what: &'static str,
@@ -447,5 +472,31 @@ impl Guide {
     pub(crate) fn gamma(&self, r: f64) -> (f64, f64, f64) {
         let q = (self.dist * self.dist - r * r).sqrt();
         (self.offset + (r / self.dist).asin(), 1.0 / q, q)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn messages_round_their_numbers() {
+        let e = WinchError::BelowAttachment {
+            theta: -1.4000000000000014e-15,
+        };
+        assert_eq!(
+            e.to_string(),
+            "winch angle -1.400e-15 rad is below the attachment point (theta >= 0): the cable is fully unwound"
+        );
+        let e = WinchError::LengthOutOfRange {
+            what: "w + lw",
+            value: 0.11093956506384162,
+            min: 0.11887405099516042,
+            max: 1.7005121745741159,
+        };
+        assert_eq!(
+            e.to_string(),
+            "w + lw = 0.110940 m is outside the drum's range [0.118874, 1.70051] m"
+        );
     }
 }
