@@ -321,6 +321,12 @@ impl Scenario {
         let sim = &self.simulation;
         let t_end_s = positive("simulation.duration_s", sim.duration_s)?;
         let dt_out_s = positive("simulation.output_interval_s", sim.output_interval_s)?;
+        if sim.method != super::MethodKind::Rk4 {
+            return Err(invalid(
+                "simulation.method",
+                "must be \"rk4\" for 3R3T platforms, for now (a fixed step, simulation.rk4_step_s)",
+            ));
+        }
         let h_s = positive("simulation.rk4_step_s", sim.rk4_step_s)?;
         let elastic = match self.model.cable {
             super::CableKind::Rigid => None,
@@ -372,6 +378,15 @@ mod tests {
 
     fn ipanema1() -> Scenario {
         Scenario::preset("ipanema1").unwrap().0
+    }
+
+    #[test]
+    fn a_3r3t_run_with_an_adaptive_method_is_refused_not_run_as_rk4() {
+        let mut sc = ipanema1();
+        sc.set("simulation.method", "\"dopri5\"").unwrap();
+        let e = sc.platform_simulation().err().unwrap().to_string();
+        assert!(e.contains("simulation.method") && e.contains("rk4"), "{e}");
+        assert!(ipanema1().platform_simulation().is_ok());
     }
 
     fn err(sc: &Scenario) -> String {

@@ -24,7 +24,6 @@ pub use two_cylinder::TwoCylinderWinch;
 
 use serde::{Deserialize, Serialize};
 
-/// Errors of winch geometry.
 /// `v` for a message: 6 significant digits, or 3 in exponent form below
 /// 1e-4 (a round-off angle prints as `-1.400e-15`, not 17 digits).
 fn short(v: f64) -> String {
@@ -38,6 +37,7 @@ fn short(v: f64) -> String {
     }
 }
 
+/// Errors of winch geometry.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[non_exhaustive]
 pub enum WinchError {
