@@ -171,7 +171,16 @@ impl Kinematics {
     /// `w_i + lw_i = L_i - rho_i(p)` per winch.
     pub fn ik(&self, p: &Vector3<f64>) -> Result<CableVector, KinematicsError> {
         self.check_box(p)?;
-        let rho = self.geometry.rho(p);
+        self.angles_for_free_lengths(&self.geometry.rho(p))
+    }
+
+    /// The winch angles \[rad\] that leave the free lengths `rho` \[m\]:
+    /// per winch, `w_i + lw_i = L_i - rho_i` (any platform's IK after its
+    /// own `rho`).
+    pub fn angles_for_free_lengths(
+        &self,
+        rho: &CableVector,
+    ) -> Result<CableVector, KinematicsError> {
         let mut theta = CableVector::zeros(self.n());
         for i in 0..self.n() {
             theta[i] = self.winches[i]

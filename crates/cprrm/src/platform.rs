@@ -559,17 +559,7 @@ pub fn calibrate(
 /// Winch angles \[rad\] at `pose`: per winch, `w_i + lw_i = L_i - rho_i`.
 pub fn ik(kin: &Kinematics, pose: &Pose) -> Result<CableVector, PlatformError> {
     kin.check_box(&pose.position_m)?;
-    let rho = rho(&kin.geometry, pose);
-    let mut theta = CableVector::zeros(kin.n());
-    for i in 0..kin.n() {
-        theta[i] = kin.winches[i]
-            .theta_from_taken_up(kin.lengths[i] - rho[i], kin.accounting)
-            .map_err(|source| KinematicsError::Winch {
-                winch: i + 1,
-                source,
-            })?;
-    }
-    Ok(theta)
+    Ok(kin.angles_for_free_lengths(&rho(&kin.geometry, pose))?)
 }
 
 /// Forward kinematics from the winch angles \[rad\]: the free lengths
