@@ -311,9 +311,6 @@ fn run_with_bar(model: &sim::Model, label: &str) -> RunOutput {
 
 fn simulate(args: &SimulateArgs) -> Result<()> {
     let (sc, text) = args.scenario.load()?;
-    if sc.robot.pattern == cprrm::scenario::PatternKind::R3T3 {
-        return commands::platform_simulate::run(&sc, &args.out, args.quiet, !args.no_figures);
-    }
     let model = sc.build()?;
     // Held until the outputs are written: a second run into the same
     // directory refuses, so that no file set mixes two runs. Taking it also

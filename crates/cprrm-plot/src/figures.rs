@@ -2814,6 +2814,7 @@ pub mod synthetic {
                 let derr = 2e-3 * (-t).exp() * (7.0 * (7.0 * t).cos() - (7.0 * t).sin());
                 let mut s = Sample {
                     t,
+                    orientation: None,
                     p: [0.0; 3],
                     p_ref: [0.0; 3],
                     v: [0.0; 3],

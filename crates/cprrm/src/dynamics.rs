@@ -6,10 +6,10 @@
 //! `u = G_v thetaddot + L_v thetadot + S_v M_M` per winch.
 
 use crate::actuator::{Drive, DriveCoefficients};
-use crate::geometry::{CableJacobian, CableVector, DOF_3T};
+use crate::geometry::{CableJacobian, CableVector};
 use crate::kinematics::{Kinematics, KinematicsError};
 use crate::winch::{Accounting, WinchState};
-use nalgebra::{Matrix3, Vector3};
+use nalgebra::{Matrix3, SMatrix, SVector, Vector3};
 use serde::{Deserialize, Serialize};
 
 /// Errors of the dynamics.
@@ -237,11 +237,12 @@ pub struct RigidEval {
     pub cond: f64,
 }
 
-/// Result of the elastic-cable dynamics at one instant.
+/// Result of the elastic-cable dynamics at one instant, for a task space of
+/// dimension `K`.
 #[derive(Debug, Clone, PartialEq)]
-pub struct ElasticEval {
-    /// Carrier acceleration [m/s^2].
-    pub pddot: Vector3<f64>,
+pub struct ElasticEval<const K: usize> {
+    /// The cables' wrench on the body `-A^T T` \[N, N m\].
+    pub force: SVector<f64, K>,
     /// Winch accelerations [rad/s^2].
     pub thetaddot: CableVector,
     /// Load torques `M_M = B T` [N m].
@@ -253,11 +254,11 @@ pub struct ElasticEval {
 }
 
 /// Result of the rigid-cable dynamics in carrier coordinates at one instant
-/// (any `n >= 3`, `model.md` section 9).
+/// (any `n >= K`, `model.md` section 9), for a task space of dimension `K`.
 #[derive(Debug, Clone, PartialEq)]
-pub struct CarrierEval {
-    /// Carrier acceleration [m/s^2].
-    pub pddot: Vector3<f64>,
+pub struct CarrierEval<const K: usize> {
+    /// Acceleration `xddot` [m/s^2, rad/s^2].
+    pub pddot: SVector<f64, K>,
     /// Winch rates `thetadot = -D^-1 A xdot` [rad/s].
     pub thetadot: CableVector,
     /// Winch accelerations [rad/s^2].
@@ -473,27 +474,28 @@ impl Dynamics {
         Ok(k * (self.carrier.mass_kg * pddot + self.gravity_force()))
     }
 
-    /// Elastic-cable dynamics for any `n`: tensions
-    /// `T_i = max(0, k_i s_i + c_i sdot_i)` with stretch
+    /// Elastic-cable dynamics for any `n` and any task space of dimension
+    /// `K`: tensions `T_i = max(0, k_i s_i + c_i sdot_i)` with stretch
     /// `s = rho + w + lw - L0` over the unstretched lengths `L0` \[m\],
-    /// `k_i = EA/L0_i`, `c_i = beta k_i`; `m pddot = -A^T T - m g e_z`;
-    /// eq. (42) with `M_M = B T`.
+    /// `k_i = EA/L0_i`, `c_i = beta k_i`, `sdot = A xdot + B thetadot`;
+    /// eq. (42) with `M_M = B T`; and the cable wrench `f = -A^T T` on the
+    /// body (its acceleration is the task space's, [`crate::task::TaskSpace::acceleration`]).
+    /// `rho` and `A` are those of the current pose.
     #[allow(clippy::too_many_arguments)]
-    pub fn elastic(
+    pub fn elastic<const K: usize>(
         &self,
         cable: &ElasticCable,
         unstretched: &[f64],
-        p: &Vector3<f64>,
-        pdot: &Vector3<f64>,
+        rho: &CableVector,
+        a: &CableJacobian<K>,
+        xdot: &SVector<f64, K>,
         st: &[WinchState],
         thetadot: &[f64],
         u: &[f64],
-    ) -> ElasticEval {
+    ) -> ElasticEval<K> {
         let acc = self.kin.accounting;
-        let geo = &self.kin.geometry;
         let n = self.kin.n();
-        let (rho, a) = geo.rho_jacobian(p);
-        let ap = &a * pdot;
+        let ap = a * xdot;
         let mut tension = CableVector::zeros(n);
         let mut stretch = CableVector::zeros(n);
         let mut m_m = CableVector::zeros(n);
@@ -509,11 +511,8 @@ impl Dynamics {
             let c = &self.coeffs[i];
             thetaddot[i] = (u[i] - c.l_v * thetadot[i] - c.s_v * m_m[i]) / c.g_v;
         }
-        let m = self.carrier.mass_kg;
-        let pddot =
-            -(a.transpose() * &tension) / m - Vector3::new(0.0, 0.0, self.carrier.gravity_m_per_s2);
         ElasticEval {
-            pddot,
+            force: -(a.transpose() * &tension),
             thetaddot,
             m_m,
             tension,
@@ -521,33 +520,36 @@ impl Dynamics {
         }
     }
 
-    /// Rigid-cable dynamics in carrier coordinates, any `n >= 3`
-    /// (`model.md` section 9): the state is the carrier's `(p, pdot)`, the
-    /// winch states `st` are `IK(p)`, `thetadot = -D^-1 A pdot` with
-    /// `D = diag(B)`, and
+    /// Rigid-cable dynamics in carrier coordinates, any `n >= K`, for a
+    /// point mass (`K = 3`) or a rigid body (`K = 6`) (`model.md` section
+    /// 9): the state is the body's `(x, xdot)`, the winch states `st` are
+    /// `IK(x)`, `thetadot = -D^-1 A xdot` with `D = diag(B)`, and
     ///
-    /// `(m I + A^T D^-1 S^-1 G D^-1 A) pddot =
-    ///   -A^T D^-1 S^-1 (u - L_v thetadot + G D^-1 (Adot pdot + B' thetadot^2)) + w_g`.
+    /// `(M + A^T D^-1 S^-1 G D^-1 A) xddot =
+    ///   -A^T D^-1 S^-1 (u - L_v thetadot + G D^-1 (Adot xdot + B' thetadot^2)) + w_g - c`,
+    ///
+    /// with `mass_free = (M, w_g - c)` from the task space
+    /// ([`crate::task::TaskSpace::mass_and_free_wrench`]).
     ///
     /// The tensions then follow from the drives,
     /// `T_i = (u_i - G_v,i thetaddot_i - L_v,i thetadot_i) / (S_v,i B_i)`.
     /// Where `B` is continuous this is the physics of [`Dynamics::rigid`].
     #[allow(clippy::too_many_arguments)]
-    pub fn carrier_rigid(
+    pub fn carrier_rigid<const K: usize>(
         &self,
         t: f64,
-        a: &CableJacobian<DOF_3T>,
+        a: &CableJacobian<K>,
         adot_pdot: &[f64],
         st: &[WinchState],
-        pdot: &Vector3<f64>,
+        pdot: &SVector<f64, K>,
         u: &[f64],
-    ) -> Result<CarrierEval, DynamicsError> {
+        mass_free: (SMatrix<f64, K, K>, SVector<f64, K>),
+    ) -> Result<CarrierEval<K>, DynamicsError> {
         let acc = self.kin.accounting;
         let n = self.kin.n();
         let ap = a * pdot;
         let mut thetadot = CableVector::zeros(n);
-        let mut mat = Matrix3::identity() * self.carrier.mass_kg;
-        let mut rhs = -self.gravity_force();
+        let (mut mat, mut rhs) = mass_free;
         // Per cable: w_i = G/(S B^2) (the reflected inertia along e_i) and
         // f_i = (u - L thetadot + G/B c_i)/(S B), the drive's pull.
         let mut c_i = CableVector::zeros(n);
@@ -559,9 +561,9 @@ impl Dynamics {
             let co = &self.coeffs[i];
             let w = co.g_v / (co.s_v * b * b);
             let f = (u[i] - co.l_v * thetadot[i] + co.g_v / b * c_i[i]) / (co.s_v * b);
-            for r in 0..3 {
+            for r in 0..K {
                 rhs[r] -= a[(i, r)] * f;
-                for c in 0..3 {
+                for c in 0..K {
                     mat[(r, c)] += a[(i, r)] * w * a[(i, c)];
                 }
             }

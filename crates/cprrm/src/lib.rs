@@ -20,11 +20,10 @@
 //! | [`trajectory`] | paths (line, waypoints, helix, spline, pose file) and time scalings (trapezoid, S-curve, quintic, timed) |
 //! | [`control`] | the [`control::Controller`] trait and the paper's [`control::Pid`] |
 //! | [`integrate`] | RK4 and adaptive Dormand-Prince 5(4) with dense output and events |
-//! | [`sim`] | the run loop, its [`sim::Trace`] and [`sim::Summary`] |
+//! | [`task`] | the task space: point mass (3T) or rigid body (3R3T), the one place that knows the motion pattern |
+//! | [`sim`] | the one closed loop for every robot, its [`sim::Trace`] and [`sim::Summary`] |
 //! | [`scenario`] | the TOML schema, its validation and the embedded paper case study |
 //! | [`check`] | a reference against the tension limits and the motor ratings, from the inverse dynamics |
-//! | [`platform_dynamics`] | Newton-Euler of a 6-DOF platform: free body, rigid cables in carrier coordinates (n >= 6) |
-//! | [`platform_sim`] | the 6-DOF closed loop: PID on the winch angles, rigid or elastic plant, trace with orientation columns |
 //! | [`platform_workspace`] | the 6-DOF wrench-feasible workspace: volume at a fixed orientation, angle ranges at a position |
 //! | [`workspace`] | static and dynamic feasibility maps of the box and the path |
 //! | [`sweep`] | parameter sweeps over scenario keys, in parallel |
@@ -63,13 +62,12 @@ pub mod geometry;
 pub mod integrate;
 pub mod kinematics;
 pub mod platform;
-pub mod platform_dynamics;
-pub mod platform_sim;
 pub mod platform_workspace;
 pub mod scenario;
 pub mod sim;
 pub mod statics;
 pub mod sweep;
+pub mod task;
 pub mod tension;
 pub mod trajectory;
 pub mod winch;

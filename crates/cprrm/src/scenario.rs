@@ -34,7 +34,9 @@ use crate::geometry::{Geometry, Route, DOF_3T};
 use crate::integrate::{DpOptions, Method};
 use crate::kinematics::{Kinematics, KinematicsError};
 use crate::sim::RigidState;
-use crate::sim::{Model, Sample};
+use crate::platform::{self as pf, PlatformError, Pose};
+use crate::sim::{Model, PlatformBody, Sample, Start};
+use crate::task::{OrientationProfile, RigidBody};
 use crate::trajectory::{
     file, CubicSpline, Helix, Line, Path as TrajectoryPath, PathTrajectory, Polyline, Quintic,
     SCurve, SplineEnds, Stops, StraightLine, TimeScaling, Timed, TimedSpline, Trajectory,
@@ -832,6 +834,36 @@ pub struct SimulationSection {
     /// numerical failure naming this key, instead of running for hours (a
     /// voltage clamp with very high gains chatters at every step).
     pub max_steps: u64,
+    /// How the run starts: `"equilibrium"` (static equilibrium at the
+    /// reference's first pose: the tensions of the static wrench within the
+    /// limits, the drives at their holding voltages, a bumpless controller
+    /// start) or `"rest"` (the paper's: zero controller states). Default:
+    /// `equilibrium` for robots described with `[[cable]]` tables, `rest`
+    /// for the paper's CPRRM format. `model.md` section 13.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub start: Option<StartKind>,
+    /// Orientation tracking limit \[rad\], > 0 (default 0.01; 3R3T only):
+    /// where the angle of `R_ref R^T` exceeds it, tracking is lost.
+    pub tracking_limit_rad: f64,
+}
+
+/// `simulation.start`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum StartKind {
+    /// Zero controller states, the paper's start.
+    Rest,
+    /// Static equilibrium with a bumpless controller.
+    Equilibrium,
+}
+
+/// Degrees of freedom of the task space: 6 for a platform, else 3.
+fn geometry_dof(platform: bool) -> usize {
+    if platform {
+        6
+    } else {
+        3
+    }
 }
 
 impl Default for SimulationSection {
@@ -847,6 +879,8 @@ impl Default for SimulationSection {
             tracking_limit_m: crate::sim::DEFAULT_TRACKING_LIMIT_M,
             max_trace_mib: 2048,
             max_steps: DEFAULT_MAX_STEPS,
+            start: None,
+            tracking_limit_rad: 0.01,
         }
     }
 }
@@ -1531,6 +1565,19 @@ fn trajectory_point(
 ) -> Result<Vector3<f64>, ScenarioError> {
     finite_all(key, &p)?;
     let v = Vector3::from(p);
+    let (lo, hi) = (geometry.lower(), geometry.upper());
+    let point_mass_box = lo == Vector3::new(0.0, 0.0, -ws.v_m) && hi == Vector3::new(ws.d_m, ws.s_m, 0.0);
+    if !geometry.contains(&v) && !point_mass_box {
+        return Err(invalid(
+            key,
+            format!(
+                "= {} m is outside the workspace box {} .. {} m (workspace.lower_m .. upper_m)",
+                nums(&p),
+                nums(lo.as_slice()),
+                nums(hi.as_slice())
+            ),
+        ));
+    }
     if !geometry.contains(&v) {
         return Err(invalid(
             key,
@@ -1585,15 +1632,30 @@ fn build_trajectory(
     }
     let v_max = positive("trajectory.v_max_m_per_s", tr.v_max_m_per_s)?;
     let ramp = positive("trajectory.ramp_s", tr.ramp_s)?;
-    let (d, s, v) = (ws.d_m, ws.s_m, ws.v_m);
+    let (lo, hi) = (geometry.lower(), geometry.upper());
+    let point_mass_box =
+        lo == Vector3::new(0.0, 0.0, -ws.v_m) && hi == Vector3::new(ws.d_m, ws.s_m, 0.0);
+    // The box's extent `d x s x v` (a general box for a 3R3T platform).
+    let (d, s, v) = (hi.x - lo.x, hi.y - lo.y, hi.z - lo.z);
     let waypoints = || -> Result<Vec<Vector3<f64>>, ScenarioError> {
         let given = tr.waypoints_m.clone().unwrap_or_else(|| {
-            vec![
-                [0.3 * d, 0.3 * s, -0.6 * v],
-                [0.7 * d, 0.3 * s, -0.5 * v],
-                [0.7 * d, 0.7 * s, -0.4 * v],
-                [0.3 * d, 0.7 * s, -0.5 * v],
-            ]
+            if point_mass_box {
+                vec![
+                    [0.3 * d, 0.3 * s, -0.6 * v],
+                    [0.7 * d, 0.3 * s, -0.5 * v],
+                    [0.7 * d, 0.7 * s, -0.4 * v],
+                    [0.3 * d, 0.7 * s, -0.5 * v],
+                ]
+            } else {
+                // The same square at fractions of a general box.
+                let at = |f: [f64; 3]| [0, 1, 2].map(|c| lo[c] + f[c] * (hi[c] - lo[c]));
+                vec![
+                    at([0.3, 0.3, 0.4]),
+                    at([0.7, 0.3, 0.5]),
+                    at([0.7, 0.7, 0.6]),
+                    at([0.3, 0.7, 0.5]),
+                ]
+            }
         });
         if given.len() < 2 {
             return Err(invalid(
@@ -1652,7 +1714,11 @@ fn build_trajectory(
             Arc::new(poly)
         }
         PathKind::Circle | PathKind::Helix => {
-            let centre = tr.centre_m.unwrap_or([0.5 * d, 0.5 * s, -0.5 * v]);
+            let centre = tr.centre_m.unwrap_or(if point_mass_box {
+                [0.5 * d, 0.5 * s, -0.5 * v]
+            } else {
+                [0, 1, 2].map(|c| 0.5 * (lo[c] + hi[c]))
+            });
             finite_all("trajectory.centre_m", &centre)?;
             let normal = tr.normal.unwrap_or([0.0, 0.0, 1.0]);
             finite_all("trajectory.normal", &normal)?;
@@ -2057,12 +2123,7 @@ impl Scenario {
         positive("workspace.s_m", ws.s_m)?;
         positive("workspace.v_m", ws.v_m)?;
         if self.robot.pattern == PatternKind::R3T3 {
-            // The platform's own checks first: they name the key at fault.
-            self.platform_robot()?;
-            return Err(invalid(
-                "robot.pattern",
-                "= \"3R3T\" (a 6-DOF platform) runs through `cprrm simulate` (the platform loop, Scenario::platform_simulation) but not through this 3T model; use \"3T\" (a point mass) here",
-            ));
+            return Ok(self.platform_robot()?.kin.geometry);
         }
         self.check_point_mass_keys()?;
         if self.cable.is_empty() {
@@ -2386,6 +2447,7 @@ impl Scenario {
                 method,
                 limits,
                 u_max,
+                dof: geometry_dof(self.robot.pattern == PatternKind::R3T3),
             }),
         };
         let sampling = match c.period_s {
@@ -2436,14 +2498,26 @@ impl Scenario {
     /// the trace estimate ([`Scenario::estimated_trace_bytes`]) within
     /// `simulation.max_trace_mib`.
     pub fn build(&self) -> Result<Model, ScenarioError> {
-        // [workspace], [robot], [[cable]]
+        // [workspace], [robot], [[cable]]; [platform] for a 6-DOF robot
         let ws = &self.workspace;
-        let geometry = self.geometry()?;
+        let robot = match self.robot.pattern {
+            PatternKind::R3T3 => Some(self.platform_robot()?),
+            PatternKind::T3 => None,
+        };
+        let geometry = match &robot {
+            Some(r) => r.kin.geometry.clone(),
+            None => self.geometry()?,
+        };
         let n = geometry.n();
-        self.tension_limits()?;
+        let limits = self.tension_limits()?;
 
-        // [carrier]
-        let carrier = Carrier {
+        // [carrier] (a platform's mass and gravity are [platform]'s)
+        let carrier = match &robot {
+            Some(r) => Carrier {
+                mass_kg: r.platform.mass_kg(),
+                gravity_m_per_s2: r.gravity_m_per_s2,
+            },
+            None => Carrier {
             mass_kg: plausible(
                 "carrier.mass_kg",
                 positive("carrier.mass_kg", self.carrier.mass_kg)?,
@@ -2456,6 +2530,7 @@ impl Scenario {
                 0.0,
                 1e3,
             )?,
+            },
         };
 
         // [[winch]]
@@ -2619,26 +2694,82 @@ impl Scenario {
 
         // Calibration and reach.
         let wound0: Vec<f64> = (0..n).map(|i| self.initial_wound(i)).collect();
-        let (kin, theta0) =
-            Kinematics::calibrate(geometry, winches, formulation.accounting(), &start, &wound0)
-                .map_err(|e| match e {
-                    KinematicsError::Winch { winch, source } => invalid(
-                        if self.cable.is_empty() {
-                            format!("winch[{winch}].initial_wound_m")
-                        } else {
-                            format!("cable[{winch}].initial_wound_m")
-                        },
-                        format!("is invalid: {}", winch_text(&source)),
-                    ),
-                    other => invalid(
+        let platform = match &robot {
+            Some(r) => {
+                let sec = self.platform.as_ref().expect("checked by platform_robot");
+                let q0 = pf::rotation_from_angles(sec.orientation_rad);
+                let orientation = match sec.orientation_end_rad {
+                    None => OrientationProfile::Constant(q0),
+                    Some(end) => {
+                        finite_all("platform.orientation_end_rad", &end)?;
+                        OrientationProfile::slerp(q0, pf::rotation_from_angles(end))
+                    }
+                };
+                let limit = positive("simulation.tracking_limit_rad", sim.tracking_limit_rad)?;
+                Some(PlatformBody {
+                    body: RigidBody {
+                        platform: r.platform.clone(),
+                        gravity_m_per_s2: r.gravity_m_per_s2,
+                    },
+                    orientation,
+                    tracking_limit_rad: limit,
+                })
+            }
+            None => None,
+        };
+        let kin_error = |e: KinematicsError| match e {
+            KinematicsError::Winch { winch, source } => invalid(
+                if self.cable.is_empty() {
+                    format!("winch[{winch}].initial_wound_m")
+                } else {
+                    format!("cable[{winch}].initial_wound_m")
+                },
+                format!("is invalid: {}", winch_text(&source)),
+            ),
+            other => invalid(
+                "trajectory.start_m",
+                format!("cannot be the initial pose: {other}"),
+            ),
+        };
+        let (kin, theta0) = match &platform {
+            Some(pb) => {
+                let pose0 = Pose::new(start, pb.orientation.start());
+                pf::check_regular(&geometry, &pose0).map_err(|e| {
+                    invalid(
                         "trajectory.start_m",
-                        format!("cannot be the initial pose: {other}"),
-                    ),
+                        format!(
+                            "= {} m cannot be the initial pose: {e}",
+                            nums(start.as_slice())
+                        ),
+                    )
                 })?;
+                pf::calibrate(geometry, winches, formulation.accounting(), &pose0, &wound0)
+                    .map_err(|e| match e {
+                        PlatformError::Kinematics(k) => kin_error(k),
+                        other => invalid(
+                            "trajectory.start_m",
+                            format!("cannot be the initial pose: {other}"),
+                        ),
+                    })?
+            }
+            None => {
+                Kinematics::calibrate(geometry, winches, formulation.accounting(), &start, &wound0)
+                    .map_err(kin_error)?
+            }
+        };
         for k in 0..=REACH_SAMPLES {
             let f = k as f64 / REACH_SAMPLES as f64;
             let p = trajectory.point_at_fraction(f);
-            if let Err(e) = kin.ik(&p) {
+            let reach = match &platform {
+                Some(pb) => {
+                    let pose = Pose::new(p, pb.orientation.eval(f, 0.0, 0.0).q);
+                    kin.check_box(&p).and_then(|()| {
+                        kin.angles_for_free_lengths(&pf::rho(&kin.geometry, &pose))
+                    })
+                }
+                None => kin.ik(&p),
+            };
+            if let Err(e) = reach {
                 let at = nums(p.as_slice());
                 let e = self.reach_text(&e, &kin, trajectory.as_ref());
                 return Err(if k == REACH_SAMPLES && is_line {
@@ -2659,8 +2790,29 @@ impl Scenario {
             }
         }
 
+        let start_rule = match sim.start.unwrap_or(if self.cable.is_empty() {
+            StartKind::Rest
+        } else {
+            StartKind::Equilibrium
+        }) {
+            StartKind::Rest => Start::Rest,
+            StartKind::Equilibrium => Start::Equilibrium {
+                limits: crate::tension::TensionLimits::new(
+                    limits.iter().map(|l| l.0).collect::<Vec<_>>().into(),
+                    limits.iter().map(|l| l.1).collect::<Vec<_>>().into(),
+                )
+                .map_err(|e| invalid("tension", e.to_string()))?,
+                method: if n == geometry_dof(platform.is_some()) {
+                    crate::tension::Method::Unique
+                } else {
+                    self.controller.tension_method.method()
+                },
+            },
+        };
         let dynamics = Dynamics::new(kin, carrier, drives, formulation, literal);
         Ok(Model {
+            platform,
+            start: start_rule,
             dynamics,
             cable,
             rigid_state: md.rigid_state,
@@ -2826,12 +2978,15 @@ mod tests {
                 p: Vector3::new(0.1, 0.1, -0.3),
                 pdot: Vector3::zeros(),
                 pddot: Vector3::zeros(),
+                orientation: crate::task::OrientationReference::identity(),
                 theta: &[1e3; 3],
                 thetadot: &[0.0; 3],
                 thetaddot: &[0.0; 3],
                 states: &st,
             },
             dynamics: &model.dynamics,
+            platform: None,
+            elastic: None,
         };
         model
             .controller

@@ -19,7 +19,9 @@
 //! trace, the summary's reductions, progress and the power balance.
 
 use crate::actuator::Drive;
-use crate::control::{ControlContext, ControlOutput, Controller, ReferencePoint, SampledData};
+use crate::control::{
+    ControlContext, ControlOutput, Controller, ElasticContext, ReferencePoint, SampledData,
+};
 use crate::dynamics::{CableModel, Dynamics, DynamicsError, ElasticCable, Formulation};
 use crate::geometry::{CableJacobian, CableVector, DOF_3T};
 use crate::integrate::{
@@ -27,9 +29,11 @@ use crate::integrate::{
     Method, Stats,
 };
 use crate::kinematics::{KinematicsError, WinchStates};
+use crate::platform::{self, Pose};
+use crate::task::{OrientationProfile, OrientationReference, PointMass, RigidBody, TaskSpace};
 use crate::trajectory::{Reference, Trajectory};
 use crate::winch::{Accounting, Region, Winch, WinchError, WinchState};
-use nalgebra::Vector3;
+use nalgebra::{SMatrix, SVector, Vector3};
 use serde::Serialize;
 use smallvec::SmallVec;
 use std::sync::Arc;
@@ -91,7 +95,27 @@ pub struct Sample {
     pub gamma: CableValues,
     /// Winch regions.
     pub region: SmallVec<[Region; INLINE_CABLES]>,
+    /// The orientation of a 6-DOF platform (`3R3T`; `None` for a point
+    /// mass).
+    pub orientation: Option<OrientationSample>,
 }
+
+/// The orientation columns of a 6-DOF platform's sample (world frame).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct OrientationSample {
+    /// Angles `(a, b, c)` \[rad\], `R = Rx(a) Ry(b) Rz(c)`.
+    pub angles: [f64; 3],
+    /// Reference angles \[rad\].
+    pub angles_ref: [f64; 3],
+    /// Angular velocity `omega` [rad/s].
+    pub w: [f64; 3],
+    /// Reference angular velocity [rad/s].
+    pub w_ref: [f64; 3],
+}
+
+/// The orientation columns of a `3R3T` trace, after `vc_ref`: name stems
+/// (`a`, `a_ref`, `wx`, `wx_ref`, ...), units and fields.
+const ORIENTATION_COLUMNS: usize = 12;
 
 /// The recorded samples of a run, at the output interval.
 #[derive(Debug, Clone, Default, PartialEq)]
@@ -147,12 +171,33 @@ impl Trace {
         self.samples.first().map_or(0, |s| s.tension.len())
     }
 
+    /// Whether the trace is of a 6-DOF platform (it has orientation
+    /// columns).
+    pub fn is_platform(&self) -> bool {
+        self.samples
+            .first()
+            .is_some_and(|s| s.orientation.is_some())
+    }
+
+    /// [`Trace::column_names`] of this trace's robot.
+    pub fn names(&self) -> Vec<(String, &'static str)> {
+        Self::column_names_of(self.n_cables(), self.is_platform())
+    }
+
     /// Column names with units, in `trace.csv` order, for a robot of `n`
     /// cables: `t`, the carrier position, velocity and speed with their
     /// references, then per cable (numbered 1..n) the winch angles, rates,
     /// voltages, currents, torques, tensions, moment arms, free lengths,
     /// inclinations and regions.
     pub fn column_names(n: usize) -> Vec<(String, &'static str)> {
+        Self::column_names_of(n, false)
+    }
+
+    /// [`Trace::column_names`] for a point mass (`platform = false`) or a
+    /// 6-DOF platform, whose trace has the orientation columns
+    /// `a, b, c, a_ref, b_ref, c_ref` \[rad\] (`R = Rx(a) Ry(b) Rz(c)`) and
+    /// `wx, wy, wz, wx_ref, wy_ref, wz_ref` [rad/s] after `vc_ref`.
+    pub fn column_names_of(n: usize, platform: bool) -> Vec<(String, &'static str)> {
         let mut out: Vec<(String, &'static str)> = vec![("t".into(), "s")];
         for (stem, unit) in [("", "m"), ("_ref", "m")] {
             for a in ["x", "y", "z"] {
@@ -166,6 +211,18 @@ impl Trace {
         }
         out.push(("vc".into(), "m/s"));
         out.push(("vc_ref".into(), "m/s"));
+        if platform {
+            for (names, unit) in [
+                (["a", "b", "c"], "rad"),
+                (["a_ref", "b_ref", "c_ref"], "rad"),
+                (["wx", "wy", "wz"], "rad/s"),
+                (["wx_ref", "wy_ref", "wz_ref"], "rad/s"),
+            ] {
+                for a in names {
+                    out.push((a.into(), unit));
+                }
+            }
+        }
         for (stem, unit, _) in CABLE_FIELDS {
             for i in 1..=n {
                 out.push((stem.replace("{}", &i.to_string()), unit));
@@ -197,11 +254,19 @@ impl Trace {
     /// another length or kind, or a region that is not `con`/`smvar`.
     pub fn from_columns(columns: &[Column]) -> Result<Trace, String> {
         let len = columns.len();
-        if len < 15 || (len - 15) % 15 != 0 {
-            return Err(format!("{len} columns: a trace has 15 + 15 n (n cables)"));
+        let platform = columns.get(15).is_some_and(|c| c.name == "a");
+        let head = if platform {
+            15 + ORIENTATION_COLUMNS
+        } else {
+            15
+        };
+        if len < head || (len - head) % 15 != 0 {
+            return Err(format!(
+                "{len} columns: a trace has {head} + 15 n (n cables)"
+            ));
         }
-        let n = (len - 15) / 15;
-        let names = Self::column_names(n);
+        let n = (len - head) / 15;
+        let names = Self::column_names_of(n, platform);
         let m = columns.first().map_or(0, |c| c.len());
         let mut numbers: Vec<&[f64]> = Vec::with_capacity(len - n);
         let mut regions: Vec<&[&'static str]> = Vec::with_capacity(n);
@@ -241,8 +306,15 @@ impl Trace {
                         })
                 })
                 .collect::<Result<_, _>>()?;
-            let c = |j: usize| cable(15 + j * n, k);
+            let c = |j: usize| cable(head + j * n, k);
+            let orientation = platform.then(|| OrientationSample {
+                angles: xyz(15, k),
+                angles_ref: xyz(18, k),
+                w: xyz(21, k),
+                w_ref: xyz(24, k),
+            });
             samples.push(Sample {
+                orientation,
                 t: numbers[0][k],
                 p: xyz(1, k),
                 p_ref: xyz(4, k),
@@ -302,6 +374,8 @@ pub struct ColumnRecorder {
     failed_at: Option<usize>,
     /// Cables of the recorded robot (set by the first sample).
     n: usize,
+    /// Whether the robot is a 6-DOF platform (set by the first sample).
+    platform: bool,
     /// The numeric columns, in order.
     numbers: Vec<Vec<f64>>,
     /// The region columns, one per cable.
@@ -367,7 +441,13 @@ impl ColumnRecorder {
     pub fn push(&mut self, s: &Sample) {
         if self.numbers.is_empty() {
             self.n = s.tension.len();
-            self.numbers = vec![Vec::new(); 15 + 14 * self.n];
+            self.platform = s.orientation.is_some();
+            let head = if self.platform {
+                15 + ORIENTATION_COLUMNS
+            } else {
+                15
+            };
+            self.numbers = vec![Vec::new(); head + 14 * self.n];
             self.regions = vec![Vec::new(); self.n];
             if !self.grow(self.capacity.max(1)) {
                 return;
@@ -389,6 +469,17 @@ impl ColumnRecorder {
             put(xyz);
         }
         put(&[s.vc, s.vc_ref]);
+        if self.platform {
+            let o = s.orientation.unwrap_or(OrientationSample {
+                angles: [f64::NAN; 3],
+                angles_ref: [f64::NAN; 3],
+                w: [f64::NAN; 3],
+                w_ref: [f64::NAN; 3],
+            });
+            for xyz in [&o.angles, &o.angles_ref, &o.w, &o.w_ref] {
+                put(xyz);
+            }
+        }
         for (_, _, field) in CABLE_FIELDS {
             put(field(s));
         }
@@ -400,7 +491,7 @@ impl ColumnRecorder {
     /// The columns, named and with units as in `trace.csv` (every column,
     /// empty, for a robot of no cables if nothing was recorded).
     pub fn into_columns(self) -> Vec<Column> {
-        let names = Trace::column_names(self.n);
+        let names = Trace::column_names_of(self.n, self.platform);
         let numbers = if self.numbers.is_empty() {
             vec![Vec::new(); names.len()]
         } else {
@@ -430,7 +521,12 @@ impl Observer for ColumnRecorder {
     }
     fn failure(&self) -> Option<String> {
         self.failed_at.map(|n| {
-            let bytes = (15 + 15 * self.n) * std::mem::size_of::<f64>();
+            let head = if self.platform {
+                15 + ORIENTATION_COLUMNS
+            } else {
+                15
+            };
+            let bytes = (head + 15 * self.n) * std::mem::size_of::<f64>();
             format!(
                 "the trace does not fit in memory: {n} samples of {bytes} bytes ({:.0} MiB) could not be allocated; raise simulation.output_interval_s or lower simulation.duration_s",
                 n as f64 * bytes as f64 / (1u64 << 20) as f64
@@ -461,8 +557,9 @@ pub enum SimError {
 
 /// The name of state `index` of `plant` for `n` cables, 1-based per cable
 /// (`thetadot2`, `pz`), with its unit.
-fn state_name(plant: Plant, n: usize, index: usize) -> String {
+fn state_name(plant: Plant, n: usize, platform: bool, index: usize) -> String {
     let xyz = ["x", "y", "z"];
+    let body = if platform { 13 } else { 6 };
     let (angles, carrier) = match plant {
         Plant::WinchAngles => (Some(0), None),
         Plant::Carrier => (None, Some(0)),
@@ -480,11 +577,21 @@ fn state_name(plant: Plant, n: usize, index: usize) -> String {
         if (c..c + 3).contains(&index) {
             return format!("carrier position {} [m]", xyz[index - c]);
         }
-        if (c + 3..c + 6).contains(&index) {
+        if platform {
+            if (c + 3..c + 7).contains(&index) {
+                return format!("platform quaternion q{} [-]", ["w", "x", "y", "z"][index - c - 3]);
+            }
+            if (c + 7..c + 10).contains(&index) {
+                return format!("platform velocity v{} [m/s]", xyz[index - c - 7]);
+            }
+            if (c + 10..c + 13).contains(&index) {
+                return format!("platform angular velocity w{} [rad/s]", xyz[index - c - 10]);
+            }
+        } else if (c + 3..c + 6).contains(&index) {
             return format!("carrier velocity v{} [m/s]", xyz[index - c - 3]);
         }
     }
-    format!("controller state {}", index + 1 - plant.dim(n))
+    format!("controller state {}", index + 1 - plant.dim(n, body))
 }
 
 /// The model's fastest time constant and the keys that set it: where a
@@ -549,7 +656,7 @@ fn integrate_error(model: &Model, plant: Plant, e: IntegrateError<DynamicsError>
         IntegrateError::System(d) => SimError::Dynamics(d),
         IntegrateError::NonFinite { t, index } => SimError::Numerical(format!(
             "the state {} became non-finite at t = {t:.6} s: a numerical blow-up, not a physical event; {}",
-            state_name(plant, model.n_cables(), index),
+            state_name(plant, model.n_cables(), model.platform.is_some(), index),
             stiffness_hint(model)
         )),
         e @ IntegrateError::TooManySteps { .. } => SimError::Numerical(format!(
@@ -596,6 +703,11 @@ fn sample_is_finite(s: &Sample) -> bool {
     for k in 0..3 {
         acc += s.p[k] + s.p_ref[k] + s.v[k] + s.v_ref[k];
     }
+    if let Some(o) = &s.orientation {
+        for k in 0..3 {
+            acc += o.angles[k] + o.angles_ref[k] + o.w[k] + o.w_ref[k];
+        }
+    }
     for i in 0..n {
         acc += f[0][i] + f[1][i] + f[2][i] + f[3][i] + f[4][i] + f[5][i] + f[6][i];
         acc += f[7][i] + f[8][i] + f[9][i] + f[10][i] + f[11][i] + f[12][i] + f[13][i];
@@ -625,6 +737,18 @@ fn non_finite_column(s: &Sample) -> Option<String> {
     }
     if !(s.vc.is_finite() && s.vc_ref.is_finite()) {
         return Some("vc".into());
+    }
+    if let Some(o) = &s.orientation {
+        for (name, v) in [
+            ("a", &o.angles[..]),
+            ("a_ref", &o.angles_ref[..]),
+            ("wx", &o.w[..]),
+            ("wx_ref", &o.w_ref[..]),
+        ] {
+            if bad(v) {
+                return Some(format!("the platform column {name} (or its siblings)"));
+            }
+        }
     }
     for (stem, _, field) in CABLE_FIELDS {
         if let Some(i) = field(s).iter().position(|x| !x.is_finite()) {
@@ -719,12 +843,13 @@ impl Plant {
         }
     }
 
-    /// Number of plant states for `n` cables.
-    pub fn dim(&self, n: usize) -> usize {
+    /// Number of plant states for `n` cables and a body of `body` states
+    /// (6 for a point mass, 13 for a rigid body).
+    pub fn dim(&self, n: usize, body: usize) -> usize {
         match self {
             Plant::WinchAngles => 2 * n,
-            Plant::Carrier => 6,
-            Plant::Elastic(_) => 2 * n + 6,
+            Plant::Carrier => body,
+            Plant::Elastic(_) => 2 * n + body,
         }
     }
 
@@ -735,8 +860,18 @@ impl Plant {
 
     /// Check that this plant can simulate `dynamics`; the message names the
     /// keys to change.
-    pub fn check(&self, dynamics: &Dynamics) -> Result<(), SimError> {
+    pub fn check(&self, dynamics: &Dynamics, platform: bool) -> Result<(), SimError> {
         let n = dynamics.kin.n();
+        if platform && matches!(self, Plant::WinchAngles) {
+            return Err(SimError::Invalid(
+                "model.rigid_state = \"winch-angles\" is the 3-cable point mass's state; a 6-DOF platform (robot.pattern = \"3R3T\") runs in carrier coordinates: use \"carrier\" or \"auto\"".into(),
+            ));
+        }
+        if platform && n < 6 && !matches!(self, Plant::Elastic(_)) {
+            return Err(SimError::Invalid(format!(
+                "a 6-DOF platform with rigid cables needs at least 6 cables (a full-rank n x 6 A), this one has {n}: add [[cable]] tables or use model.cable = \"elastic\""
+            )));
+        }
         let literal = dynamics.formulation == Formulation::Paper;
         if literal && !dynamics.kin.geometry.is_cprrm() {
             return Err(SimError::Invalid(format!(
@@ -791,6 +926,25 @@ pub struct Model {
     /// where `|p_ref - p|` exceeds it (`simulation.tracking_limit_m`,
     /// default [`DEFAULT_TRACKING_LIMIT_M`]).
     pub tracking_limit_m: f64,
+    /// The rigid body and its reference orientation for a 6-DOF platform
+    /// (`3R3T`); `None` for a point mass (`3T`), whose mass is
+    /// `dynamics.carrier`'s. For a platform, `dynamics.carrier` holds the
+    /// platform's mass and gravity too.
+    pub platform: Option<PlatformBody>,
+    /// How the run starts (`simulation.start`).
+    pub start: Start,
+}
+
+/// The body of a 6-DOF platform in a [`Model`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct PlatformBody {
+    /// Mass, inertia and centre of mass, with gravity.
+    pub body: RigidBody,
+    /// The reference orientation along the path.
+    pub orientation: OrientationProfile,
+    /// Orientation tracking limit \[rad\] (`simulation.tracking_limit_rad`):
+    /// tracking is lost where the angle of `R_ref R^T` exceeds it.
+    pub tracking_limit_rad: f64,
 }
 
 /// Default tracking limit \[m\] (`simulation.tracking_limit_m`): 10 mm,
@@ -808,6 +962,35 @@ impl Model {
     /// The plant this model runs on.
     pub fn plant(&self) -> Plant {
         Plant::select(self.cable, self.rigid_state, self.n_cables())
+    }
+
+    /// Degrees of freedom of the task space: 3 (`3T`) or 6 (`3R3T`).
+    pub fn dof(&self) -> usize {
+        if self.platform.is_some() {
+            6
+        } else {
+            3
+        }
+    }
+
+    /// The reference orientation at `t` \[s\] (the identity at rest for a
+    /// point mass), on the path's own time scaling.
+    pub fn reference_orientation(&self, t: f64) -> OrientationReference {
+        match &self.platform {
+            None => OrientationReference::identity(),
+            Some(pb) => {
+                let (s, sdot, sddot) = self.trajectory.progress(t);
+                pb.orientation.eval(s, sdot, sddot)
+            }
+        }
+    }
+
+    /// The reference pose at `t` \[s\].
+    pub fn reference_pose(&self, t: f64) -> Pose {
+        Pose::new(
+            self.trajectory.eval(t).p,
+            self.reference_orientation(t).q,
+        )
     }
 }
 
@@ -994,6 +1177,16 @@ pub struct Summary {
     pub max_position_error_m: f64,
     /// Largest `|p_ref - p|` per axis \[m\].
     pub max_position_error_xyz_m: [f64; 3],
+    /// The motion pattern, `3T` (point mass) or `3R3T` (6-DOF platform).
+    pub pattern: &'static str,
+    /// Largest orientation error, the angle of `R_ref R^T` \[rad\]
+    /// (platforms only).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub max_orientation_error_rad: Option<f64>,
+    /// The orientation tracking limit \[rad\] (platforms only,
+    /// `simulation.tracking_limit_rad`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub tracking_limit_rad: Option<f64>,
     /// Largest `|theta_ref - theta|` per winch \[rad\] (at the output
     /// samples, and at the step ends too where the angles are states and
     /// the control continuous).
@@ -1063,6 +1256,29 @@ fn list(v: &[f64], f: impl Fn(f64) -> String) -> String {
 }
 
 impl Summary {
+    /// What exceeded its tracking limit, from when (`t` \[s\]), with the
+    /// largest errors: the position, the orientation (platforms), or both.
+    fn tracking_lost_text(&self, t: f64) -> String {
+        let mut what = Vec::new();
+        if self.max_position_error_m > self.tracking_limit_m {
+            what.push(format!(
+                "|p_ref - p| exceeds the {:.4} mm limit (simulation.tracking_limit_m), max {:.4} mm",
+                self.tracking_limit_m * 1e3,
+                self.max_position_error_m * 1e3
+            ));
+        }
+        if let (Some(e), Some(limit)) = (self.max_orientation_error_rad, self.tracking_limit_rad) {
+            if e > limit {
+                what.push(format!(
+                    "the orientation error (the angle of R_ref R^T) exceeds the {:.4} mrad limit (simulation.tracking_limit_rad), max {:.4} mrad",
+                    limit * 1e3,
+                    e * 1e3
+                ));
+            }
+        }
+        format!("{} from t = {t:.4} s", what.join(" and "))
+    }
+
     /// The verdict and its reasons, from the findings of this summary. Run
     /// by [`run_observed`]; call it again after changing a finding.
     pub fn judge(&mut self) {
@@ -1101,11 +1317,7 @@ impl Summary {
             }
         }
         if let Some(t) = self.tracking_lost_at_s {
-            reasons.push(format!(
-                "tracking lost: |p_ref - p| exceeds the {:.4} mm limit (simulation.tracking_limit_m) from t = {t:.4} s, max {:.4} mm",
-                self.tracking_limit_m * 1e3,
-                self.max_position_error_m * 1e3
-            ));
+            reasons.push(format!("tracking lost: {}", self.tracking_lost_text(t)));
         }
         let what = if self.cable == "elastic" {
             "slack"
@@ -1192,12 +1404,16 @@ impl std::fmt::Display for Summary {
             mm(self.max_position_error_m),
             list(&self.max_theta_error_rad, |v| format!("{v:.3e}"))
         )?;
-        if let Some(t) = self.tracking_lost_at_s {
+        if let (Some(e), Some(limit)) = (self.max_orientation_error_rad, self.tracking_limit_rad) {
             writeln!(
                 f,
-                "  WARNING: tracking lost: |p_ref - p| exceeds the {:.4} mm limit (simulation.tracking_limit_m) from t = {t:.4} s",
-                mm(self.tracking_limit_m)
+                "orientation: max angle of R_ref R^T = {:.4} mrad (limit {:.4} mrad, simulation.tracking_limit_rad)",
+                e * 1e3,
+                limit * 1e3
             )?;
+        }
+        if let Some(t) = self.tracking_lost_at_s {
+            writeln!(f, "  WARNING: tracking lost: {}", self.tracking_lost_text(t))?;
         }
         let umax = self.max_abs_voltage_v.iter().copied().fold(0.0, f64::max);
         let clamped: f64 = self.time_saturated_s.iter().sum();
@@ -1411,7 +1627,8 @@ impl ReferenceSamples {
         let times = std::iter::once(0.0).chain(output_times(0.0, model.t_end_s, model.dt_out_s));
         for t in times {
             let r = model.trajectory.eval(t);
-            if solver.solve(model, t, &r, None).is_err() {
+            let o = model.reference_orientation(t);
+            if solver.solve(model, t, &r, &o, None).is_err() {
                 break;
             }
             points.push(RefPoint {
@@ -1541,7 +1758,8 @@ impl ReferenceSolver {
     /// last solve).
     pub fn solve_at(&mut self, model: &Model, t: f64) -> Result<(), DynamicsError> {
         let r = model.trajectory.eval(t);
-        self.solve(model, t, &r, None)
+        let o = model.reference_orientation(t);
+        self.solve(model, t, &r, &o, None)
     }
 
     /// Reference winch states (with the angles) of the last solve.
@@ -1578,6 +1796,7 @@ impl ReferenceSolver {
         model: &Model,
         t: f64,
         r: &Reference,
+        o: &OrientationReference,
         shared: Option<&RefPoint>,
     ) -> Result<(), DynamicsError> {
         if self.t == t {
@@ -1598,7 +1817,23 @@ impl ReferenceSolver {
         kin.check_box(p_ref)?;
         let n = kin.n();
         let fixed;
-        let (rho, ap): (&[f64], &[f64]) = if n == 3 {
+        // A 6-DOF platform: `rho`, `A xdot` and `A xddot + Adot xdot` at
+        // the reference pose and twist.
+        let platform_terms = model.platform.is_some().then(|| {
+            let pose = Pose::new(*p_ref, o.q);
+            let (xdot, xddot) = RigidBody::reference_twist(pdot_ref, &r.pddot, o);
+            let (rho, a) = platform::rho_jacobian(&kin.geometry, &pose);
+            let ap = &a * xdot;
+            let apdd = if self.accelerations {
+                &a * xddot + platform::adot_xdot(&kin.geometry, &pose, &xdot)
+            } else {
+                CableVector::zeros(n)
+            };
+            (rho, ap, apdd)
+        });
+        let (rho, ap): (&[f64], &[f64]) = if let Some((rho, ap, _)) = &platform_terms {
+            (rho.as_slice(), ap.as_slice())
+        } else if n == 3 {
             // Fixed-size types for the 3-cable robots (the same numbers).
             let (rho, a) = kin.geometry.rho_jacobian3(p_ref);
             fixed = (rho, a * pdot_ref);
@@ -1655,7 +1890,12 @@ impl ReferenceSolver {
         if self.accelerations {
             let fixed;
             let general;
-            let (apdd, adot): (&[f64], &[f64]) = if n == 3 {
+            let zeros;
+            let (apdd, adot): (&[f64], &[f64]) = if let Some((_, _, apdd)) = &platform_terms {
+                // `A xddot + Adot xdot` in one, from the solve above.
+                zeros = CableVector::zeros(n);
+                (apdd.as_slice(), zeros.as_slice())
+            } else if n == 3 {
                 let (_, a, adot) = kin.geometry.rho_jacobian_curvature3(p_ref, pdot_ref);
                 fixed = (a * r.pddot, adot);
                 (fixed.0.as_slice(), fixed.1.as_slice())
@@ -1692,11 +1932,18 @@ pub const CHATTER_WINDOW_S: f64 = 0.01;
 /// in the closed loop and overwritten in place, so an evaluation allocates
 /// nothing for the 3-cable plant.
 #[derive(Debug, Clone)]
-struct Eval {
+struct Eval<const K: usize> {
     r: Reference,
-    p: Vector3<f64>,
-    pdot: Vector3<f64>,
-    pddot: Vector3<f64>,
+    /// The reference orientation (the identity for a point mass).
+    r_rot: OrientationReference,
+    /// The pose `x` (identity orientation for a point mass).
+    pose: Pose,
+    /// The twist `xdot` (`pdot` for a point mass).
+    xdot: SVector<f64, K>,
+    /// `xddot`.
+    xddot: SVector<f64, K>,
+    /// The angle of `R_ref R^T` \[rad\] (0 for a point mass).
+    orientation_error: f64,
     theta: Vec<f64>,
     thetadot: Vec<f64>,
     thetaddot: Vec<f64>,
@@ -1709,7 +1956,7 @@ struct Eval {
     residual: f64,
 }
 
-impl Eval {
+impl<const K: usize> Eval<K> {
     fn new(n: usize, nz: usize) -> Self {
         Self {
             r: Reference {
@@ -1717,9 +1964,11 @@ impl Eval {
                 pdot: Vector3::zeros(),
                 pddot: Vector3::zeros(),
             },
-            p: Vector3::zeros(),
-            pdot: Vector3::zeros(),
-            pddot: Vector3::zeros(),
+            r_rot: OrientationReference::identity(),
+            pose: Pose::at(Vector3::zeros()),
+            xdot: SVector::zeros(),
+            xddot: SVector::zeros(),
+            orientation_error: 0.0,
             theta: vec![0.0; n],
             thetadot: vec![0.0; n],
             thetaddot: vec![0.0; n],
@@ -1757,8 +2006,10 @@ struct Sampled {
 
 /// The closed loop as an ODE system: the plant, the reference solver and the
 /// controller joined. It knows the drums only through the [`Winch`] trait.
-struct ClosedLoop<'m> {
+struct ClosedLoop<'m, S: TaskSpace<K>, const K: usize> {
     model: &'m Model,
+    /// The body of the task space (point mass or rigid body).
+    body: S,
     plant: Plant,
     n: usize,
     /// Unstretched cable lengths for the elastic model \[m\].
@@ -1772,12 +2023,12 @@ struct ClosedLoop<'m> {
     st: WinchStates,
     reference: ReferenceSolver,
     nz: usize,
-    ev: Eval,
+    ev: Eval<K>,
     /// Sampled-data state (`None`: continuous time).
     sampled: Option<Sampled>,
-    /// Buffers of the carrier plant: `rho`, `A`, `Adot pdot`.
+    /// Buffers of the carrier plant: `rho`, `A`, `Adot xdot`.
     rho: CableVector,
-    a: CableJacobian<DOF_3T>,
+    a: CableJacobian<K>,
     adot: CableVector,
     switches: Vec<(usize, RegionSwitch)>,
     layer_changes: Vec<(usize, LayerChange)>,
@@ -1792,14 +2043,14 @@ struct ClosedLoop<'m> {
     elastic: bool,
 }
 
-impl ClosedLoop<'_> {
+impl<S: TaskSpace<K>, const K: usize> ClosedLoop<'_, S, K> {
     fn kin(&self) -> &crate::kinematics::Kinematics {
         &self.model.dynamics.kin
     }
 
     /// Offset of the controller states in the ODE state.
     fn zoff(&self) -> usize {
-        self.plant.dim(self.n)
+        self.plant.dim(self.n, S::NPOS + K)
     }
 
     /// Controller states in the ODE state: all of them in continuous time,
@@ -1818,8 +2069,17 @@ impl ClosedLoop<'_> {
         let model = self.model;
         // The plant's angles and rates, and the reference, at t.
         self.evaluate(t, y, None, true)?;
-        let r = model.trajectory.eval(t);
         let n = self.n;
+        let reference = ReferencePoint {
+            p: self.ev.r.p,
+            pdot: self.ev.r.pdot,
+            pddot: self.ev.r.pddot,
+            orientation: self.ev.r_rot,
+            theta: &self.ev.theta_ref,
+            thetadot: &self.ev.thetadot_ref,
+            thetaddot: &self.reference.thetaddot,
+            states: &self.reference.st,
+        };
         let sd = self.sampled.as_mut().expect("sampled-data state");
         let h = sd.spec.period_s;
         for i in 0..n {
@@ -1838,16 +2098,16 @@ impl ClosedLoop<'_> {
             t,
             theta: &sd.measured,
             thetadot: &sd.rates,
-            reference: ReferencePoint {
-                p: r.p,
-                pdot: r.pdot,
-                pddot: r.pddot,
-                theta: &self.ev.theta_ref,
-                thetadot: &self.ev.thetadot_ref,
-                thetaddot: &self.reference.thetaddot,
-                states: &self.reference.st,
-            },
+            reference,
             dynamics: &model.dynamics,
+            platform: model.platform.as_ref().map(|pb| &pb.body),
+            elastic: match &self.plant {
+                Plant::Elastic(cable) => Some(ElasticContext {
+                    cable,
+                    unstretched: &self.unstretched,
+                }),
+                _ => None,
+            },
         };
         model.controller.output(&ctx, &sd.z, &mut sd.out);
         for (z, dz) in sd.z.iter_mut().zip(&sd.out.dz) {
@@ -1931,11 +2191,17 @@ impl ClosedLoop<'_> {
             self.update_states(y)?;
             self.ev.theta.copy_from_slice(&y[..self.n]);
         } else {
-            let p = Vector3::new(y[0], y[1], y[2]);
-            let pdot = Vector3::new(y[3], y[4], y[5]);
-            self.kin().check_box(&p)?;
+            let (pose, xdot) = S::read(y);
+            self.kin().check_box(&pose.position_m)?;
             let geo = &self.model.dynamics.kin.geometry;
-            geo.rho_jacobian_curvature_into(&p, &pdot, &mut self.rho, &mut self.a, &mut self.adot);
+            S::rho_jacobian_curvature_into(
+                geo,
+                &pose,
+                &xdot,
+                &mut self.rho,
+                &mut self.a,
+                &mut self.adot,
+            );
             self.solve_states_from_lengths()?;
             for i in 0..self.n {
                 self.ev.theta[i] = self.st[i].theta;
@@ -1958,12 +2224,13 @@ impl ClosedLoop<'_> {
         let n = self.n;
         self.angles(y)?;
         let r = model.trajectory.eval(t);
+        let r_rot = model.reference_orientation(t);
         let acc = dynamics.kin.accounting;
-        // Winch rates: states, or from the carrier velocity.
+        // Winch rates: states, or from the body's twist.
         match self.plant {
             Plant::Carrier => {
-                let pdot = Vector3::new(y[3], y[4], y[5]);
-                let ap = &self.a * pdot;
+                let (_, xdot) = S::read(y);
+                let ap = &self.a * xdot;
                 for i in 0..n {
                     self.ev.thetadot[i] = -ap[i] / self.st[i].b(acc);
                 }
@@ -1971,7 +2238,7 @@ impl ClosedLoop<'_> {
             _ => self.ev.thetadot.copy_from_slice(&y[n..2 * n]),
         }
         if self.sampled.is_none() || with_reference {
-            self.reference.solve(model, t, &r, shared)?;
+            self.reference.solve(model, t, &r, &r_rot, shared)?;
             for i in 0..n {
                 self.ev.theta_ref[i] = self.reference.st[i].theta;
                 self.ev.thetadot_ref[i] = self.reference.thetadot[i];
@@ -1989,12 +2256,21 @@ impl ClosedLoop<'_> {
                         p: r.p,
                         pdot: r.pdot,
                         pddot: r.pddot,
+                        orientation: r_rot,
                         theta: &self.ev.theta_ref,
                         thetadot: &self.ev.thetadot_ref,
                         thetaddot: &self.reference.thetaddot,
                         states: &self.reference.st,
                     },
                     dynamics,
+                    platform: model.platform.as_ref().map(|pb| &pb.body),
+                    elastic: match &self.plant {
+                        Plant::Elastic(cable) => Some(ElasticContext {
+                            cable,
+                            unstretched: &self.unstretched,
+                        }),
+                        _ => None,
+                    },
                 };
                 model.controller.output(&ctx, z, &mut self.ev.ctrl);
             }
@@ -2020,9 +2296,11 @@ impl ClosedLoop<'_> {
                 self.pdot_guess = ev.pdot;
                 self.t_guess = t;
                 let out = &mut self.ev;
-                out.p = p;
-                out.pdot = ev.pdot;
-                out.pddot = ev.pddot;
+                // Only a point mass has this plant (`Plant::check`): K = 3.
+                let widen = |v: &Vector3<f64>| SVector::<f64, K>::from_fn(|i, _| v[i]);
+                out.pose = Pose::at(p);
+                out.xdot = widen(&ev.pdot);
+                out.xddot = widen(&ev.pddot);
                 out.thetaddot.copy_from_slice(ev.thetaddot.as_slice());
                 out.m_m.copy_from_slice(ev.m_m.as_slice());
                 out.tension.copy_from_slice(ev.tension.as_slice());
@@ -2032,14 +2310,21 @@ impl ClosedLoop<'_> {
                 out.residual = f64::NAN;
             }
             Plant::Carrier => {
-                let p = Vector3::new(y[0], y[1], y[2]);
-                let pdot = Vector3::new(y[3], y[4], y[5]);
-                let ev =
-                    dynamics.carrier_rigid(t, &self.a, self.adot.as_slice(), &self.st, &pdot, u)?;
+                let (pose, xdot) = S::read(y);
+                let mass_free = self.body.mass_and_free_wrench(&pose, &xdot);
+                let ev = dynamics.carrier_rigid(
+                    t,
+                    &self.a,
+                    self.adot.as_slice(),
+                    &self.st,
+                    &xdot,
+                    u,
+                    mass_free,
+                )?;
                 let out = &mut self.ev;
-                out.p = p;
-                out.pdot = pdot;
-                out.pddot = ev.pddot;
+                out.pose = pose;
+                out.xdot = xdot;
+                out.xddot = ev.pddot;
                 out.thetaddot.copy_from_slice(ev.thetaddot.as_slice());
                 out.m_m.copy_from_slice(ev.m_m.as_slice());
                 out.tension.copy_from_slice(ev.tension.as_slice());
@@ -2047,22 +2332,30 @@ impl ClosedLoop<'_> {
                 out.residual = f64::NAN;
             }
             Plant::Elastic(cable) => {
-                let p = Vector3::new(y[2 * n], y[2 * n + 1], y[2 * n + 2]);
-                let pdot = Vector3::new(y[2 * n + 3], y[2 * n + 4], y[2 * n + 5]);
-                dynamics.kin.check_box(&p)?;
+                let (pose, xdot) = S::read(&y[2 * n..]);
+                dynamics.kin.check_box(&pose.position_m)?;
+                let (rho, a) = S::rho_jacobian(&dynamics.kin.geometry, &pose);
                 let ev = dynamics.elastic(
                     &cable,
                     &self.unstretched,
-                    &p,
-                    &pdot,
+                    &rho,
+                    &a,
+                    &xdot,
                     &self.st,
                     &y[n..2 * n],
                     u,
                 );
+                let xddot = self
+                    .body
+                    .acceleration(&pose, &xdot, &ev.force)
+                    .ok_or(DynamicsError::Singular {
+                        what: "platform mass matrix",
+                        t,
+                    })?;
                 let out = &mut self.ev;
-                out.p = p;
-                out.pdot = pdot;
-                out.pddot = ev.pddot;
+                out.pose = pose;
+                out.xdot = xdot;
+                out.xddot = xddot;
                 out.thetaddot.copy_from_slice(ev.thetaddot.as_slice());
                 out.m_m.copy_from_slice(ev.m_m.as_slice());
                 out.tension.copy_from_slice(ev.tension.as_slice());
@@ -2071,15 +2364,19 @@ impl ClosedLoop<'_> {
             }
         }
         self.ev.r = r;
+        self.ev.r_rot = r_rot;
+        if model.platform.is_some() {
+            self.ev.orientation_error = self.ev.pose.orientation.angle_to(&r_rot.q);
+        }
         Ok(())
     }
 }
 
-impl HybridSystem for ClosedLoop<'_> {
+impl<S: TaskSpace<K>, const K: usize> HybridSystem for ClosedLoop<'_, S, K> {
     type Error = DynamicsError;
 
     fn dim(&self) -> usize {
-        self.plant.dim(self.n) + self.ode_controller_states()
+        self.plant.dim(self.n, S::NPOS + K) + self.ode_controller_states()
     }
 
     fn rhs(&mut self, t: f64, y: &[f64], dydt: &mut [f64]) -> Result<(), DynamicsError> {
@@ -2092,14 +2389,15 @@ impl HybridSystem for ClosedLoop<'_> {
                 dydt[n..2 * n].copy_from_slice(&ev.thetaddot);
             }
             Plant::Carrier => {
-                dydt[..3].copy_from_slice(&y[3..6]);
-                dydt[3..6].copy_from_slice(ev.pddot.as_slice());
+                S::pose_rate(y, &mut dydt[..S::NPOS]);
+                dydt[S::NPOS..S::NPOS + K].copy_from_slice(ev.xddot.as_slice());
             }
             Plant::Elastic(_) => {
                 dydt[..n].copy_from_slice(&y[n..2 * n]);
                 dydt[n..2 * n].copy_from_slice(&ev.thetaddot);
-                dydt[2 * n..2 * n + 3].copy_from_slice(&y[2 * n + 3..2 * n + 6]);
-                dydt[2 * n + 3..2 * n + 6].copy_from_slice(ev.pddot.as_slice());
+                let b = 2 * n;
+                S::pose_rate(&y[b..], &mut dydt[b..b + S::NPOS]);
+                dydt[b + S::NPOS..b + S::NPOS + K].copy_from_slice(ev.xddot.as_slice());
             }
         }
         if self.sampled.is_none() {
@@ -2272,6 +2570,11 @@ impl HybridSystem for ClosedLoop<'_> {
 #[derive(Debug, Clone)]
 struct Reducer {
     max_pos_err: f64,
+    /// Largest angle of `R_ref R^T` \[rad\] (platforms).
+    max_orient_err: f64,
+    /// The angle above which tracking is lost \[rad\] (infinite for a
+    /// point mass).
+    orient_limit: f64,
     /// `|p_ref - p|` above which tracking is lost \[m\].
     tracking_limit: f64,
     tracking_lost_at: Option<f64>,
@@ -2297,9 +2600,11 @@ struct Reducer {
 }
 
 impl Reducer {
-    fn new(n: usize, tracking_limit: f64) -> Self {
+    fn new(n: usize, tracking_limit: f64, orient_limit: f64) -> Self {
         Self {
             max_pos_err: 0.0,
+            max_orient_err: 0.0,
+            orient_limit,
             tracking_limit,
             tracking_lost_at: None,
             max_i: vec![0.0; n],
@@ -2328,11 +2633,21 @@ impl Reducer {
     /// `ev.theta` may have been overwritten since by the event functions.
     // Several arrays indexed by cable: range loops read clearest.
     #[allow(clippy::needless_range_loop)]
-    fn fold(&mut self, t: f64, ev: &Eval, elastic: bool, drives: &[Drive], with_theta: bool) {
-        let dp = ev.r.p - ev.p;
+    fn fold<const K: usize>(
+        &mut self,
+        t: f64,
+        ev: &Eval<K>,
+        elastic: bool,
+        drives: &[Drive],
+        with_theta: bool,
+    ) {
+        let dp = ev.r.p - ev.pose.position_m;
         let err = dp.norm();
         self.max_pos_err = self.max_pos_err.max(err);
-        if self.tracking_lost_at.is_none() && err > self.tracking_limit {
+        self.max_orient_err = self.max_orient_err.max(ev.orientation_error);
+        if self.tracking_lost_at.is_none()
+            && (err > self.tracking_limit || ev.orientation_error > self.orient_limit)
+        {
             self.tracking_lost_at = Some(t);
         }
         for i in 0..3 {
@@ -2460,24 +2775,27 @@ impl Reducer {
 
 /// `max_i |rho_i(p) + w_i + lw_i - L_i|` \[m\]: how well a rigid-cable
 /// sample keeps the cable-length bookkeeping.
-fn bookkeeping_residual(sys: &ClosedLoop) -> f64 {
+fn bookkeeping_residual<S: TaskSpace<K>, const K: usize>(sys: &ClosedLoop<S, K>) -> f64 {
     let kin = sys.kin();
     let residual = |rho: &[f64]| {
         (0..sys.n)
             .map(|i| (rho[i] + sys.st[i].taken_up(kin.accounting) - kin.lengths[i]).abs())
             .fold(0.0, f64::max)
     };
-    if sys.n == 3 {
-        return residual(kin.geometry.rho_jacobian3(&sys.ev.p).0.as_slice());
+    if sys.n == 3 && sys.model.platform.is_none() {
+        return residual(kin.geometry.rho_jacobian3(&sys.ev.pose.position_m).0.as_slice());
     }
-    let rho = kin.geometry.rho(&sys.ev.p);
+    let rho = S::rho_jacobian(&kin.geometry, &sys.ev.pose).0;
     (0..sys.n)
         .map(|i| (rho[i] + sys.st[i].taken_up(kin.accounting) - kin.lengths[i]).abs())
         .fold(0.0, f64::max)
 }
 
 /// The sample at `t`, after `sys.evaluate(t, y)`.
-fn sample_of(sys: &ClosedLoop, t: f64) -> Result<Sample, DynamicsError> {
+fn sample_of<S: TaskSpace<K>, const K: usize>(
+    sys: &ClosedLoop<S, K>,
+    t: f64,
+) -> Result<Sample, DynamicsError> {
     let dynamics = &sys.model.dynamics;
     let ev = &sys.ev;
     let r = &ev.r;
@@ -2503,17 +2821,25 @@ fn sample_of(sys: &ClosedLoop, t: f64) -> Result<Sample, DynamicsError> {
             buf[..v.len()].copy_from_slice(v);
             CableValues::from_buf_and_len(buf, v.len())
         } else {
-            vals(v)
+            CableValues::from_slice(v)
         }
     }
+    let v = S::linear(&ev.xdot);
+    let orientation = sys.model.platform.as_ref().map(|_| OrientationSample {
+        angles: ev.pose.angles_rad(),
+        angles_ref: Pose::new(r.p, ev.r_rot.q).angles_rad(),
+        w: [ev.xdot[3], ev.xdot[4], ev.xdot[5]],
+        w_ref: a3(&ev.r_rot.omega),
+    });
     Ok(Sample {
         t,
-        p: a3(&ev.p),
+        p: a3(&ev.pose.position_m),
         p_ref: a3(&r.p),
-        v: a3(&ev.pdot),
+        v: a3(&v),
         v_ref: a3(&r.pdot),
-        vc: ev.pdot.norm(),
+        vc: v.norm(),
         vc_ref: r.pdot.norm(),
+        orientation,
         theta: vals(&ev.theta),
         theta_ref: vals(&ev.theta_ref),
         i: per(n, |i| dynamics.drives[i].current(ev.ctrl.u[i], omega[i])),
@@ -2536,11 +2862,14 @@ fn sample_of(sys: &ClosedLoop, t: f64) -> Result<Sample, DynamicsError> {
 /// formulation's torque map for the 3-cable winch-angle plant; for any other
 /// robot `M_ref,i = B_i T_ref,i` with `T_ref` the least-norm solution of
 /// `-A^T T = m (pddot_ref + g e_z)`.
-fn reference_torques(sys: &ClosedLoop, t: f64) -> Result<CableValues, DynamicsError> {
+fn reference_torques<S: TaskSpace<K>, const K: usize>(
+    sys: &ClosedLoop<S, K>,
+    t: f64,
+) -> Result<CableValues, DynamicsError> {
     let dynamics = &sys.model.dynamics;
     let r = &sys.ev.r;
     let st = sys.reference.states();
-    if sys.n == 3 {
+    if sys.n == 3 && sys.model.platform.is_none() {
         let td = Vector3::new(
             sys.ev.thetadot_ref[0],
             sys.ev.thetadot_ref[1],
@@ -2549,10 +2878,13 @@ fn reference_torques(sys: &ClosedLoop, t: f64) -> Result<CableValues, DynamicsEr
         let m = dynamics.reference_torques(t, &r.p, &r.pdot, &r.pddot, st, &td)?;
         return Ok(CableValues::from_slice(m.as_slice()));
     }
-    let c = &dynamics.carrier;
-    let force = c.mass_kg * (r.pddot + Vector3::new(0.0, 0.0, c.gravity_m_per_s2));
-    let a = dynamics.kin.geometry.jacobian(&r.p);
-    let ata: nalgebra::Matrix3<f64> = a.transpose() * &a;
+    // The wrench the cables supply, `-A^T T = W = M xddot_ref + c - w_g`.
+    let pose = Pose::new(r.p, sys.ev.r_rot.q);
+    let (xdot, xddot) = S::reference_twist(&r.pdot, &r.pddot, &sys.ev.r_rot);
+    let (mm, free) = sys.body.mass_and_free_wrench(&pose, &xdot);
+    let force = mm * xddot - free;
+    let (_, a) = S::rho_jacobian(&dynamics.kin.geometry, &pose);
+    let ata: SMatrix<f64, K, K> = a.transpose() * &a;
     let y = ata
         .cholesky()
         .ok_or(DynamicsError::Singular {
@@ -2781,26 +3113,123 @@ impl<F: FnMut(f64)> Observer for Progress<F> {
     }
 }
 
-fn initial_state(model: &Model, plant: Plant, nz: usize) -> Vec<f64> {
+/// The initial pose of `model`: `p0` with the reference's first
+/// orientation.
+fn initial_pose(model: &Model) -> Pose {
+    Pose::new(model.p0, model.reference_orientation(0.0).q)
+}
+
+fn initial_state<S: TaskSpace<K>, const K: usize>(
+    model: &Model,
+    plant: Plant,
+    nz: usize,
+) -> Vec<f64> {
     let n = model.n_cables();
     let nz = if model.sampling.is_some() { 0 } else { nz };
-    let mut y = vec![0.0; plant.dim(n) + nz];
+    let mut y = vec![0.0; plant.dim(n, S::NPOS + K) + nz];
+    let pose = initial_pose(model);
     match plant {
         Plant::WinchAngles => y[..n].copy_from_slice(model.theta0.as_slice()),
-        Plant::Carrier => y[..3].copy_from_slice(model.p0.as_slice()),
+        Plant::Carrier => S::write_pose(&pose, &mut y),
         Plant::Elastic(_) => {
             y[..n].copy_from_slice(model.theta0.as_slice());
-            y[2 * n..2 * n + 3].copy_from_slice(model.p0.as_slice());
+            S::write_pose(&pose, &mut y[2 * n..]);
         }
     }
     y
 }
 
-fn new_system(model: &Model) -> Result<ClosedLoop<'_>, SimError> {
+/// How a run starts (`simulation.start`, `model.md` section 13).
+#[derive(Debug, Clone, PartialEq, Default)]
+pub enum Start {
+    /// The paper's start: winch angles from the calibration, the
+    /// controller's states zero, elastic cables pre-stretched by the
+    /// least-norm static tensions (those that are positive).
+    #[default]
+    Rest,
+    /// Static equilibrium at the reference's first pose: the tensions
+    /// `T0` of the static wrench by `method` within `limits` (refused if
+    /// infeasible), elastic cables pre-stretched to carry them, the drives
+    /// at their holding voltages `u_i = S_v,i B_i T0_i`, and the
+    /// controller's states set so that its first output is that voltage.
+    Equilibrium {
+        /// The tension limits of the cables \[N\].
+        limits: crate::tension::TensionLimits,
+        /// The tension distribution method.
+        method: crate::tension::Method,
+    },
+}
+
+impl Start {
+    /// `rest` or `equilibrium`.
+    pub fn as_str(&self) -> &'static str {
+        match self {
+            Start::Rest => "rest",
+            Start::Equilibrium { .. } => "equilibrium",
+        }
+    }
+}
+
+/// The static tensions \[N\] at the initial pose of `model`: the least-norm
+/// solution of `-A^T T = -w_g` (at rest: `c = 0`).
+fn least_norm_static<S: TaskSpace<K>, const K: usize>(
+    model: &Model,
+    body: &S,
+    pose: &Pose,
+) -> Result<CableVector, DynamicsError> {
+    let (_, a) = S::rho_jacobian(&model.dynamics.kin.geometry, pose);
+    let (_, free) = body.mass_and_free_wrench(pose, &SVector::zeros());
+    let ata: SMatrix<f64, K, K> = a.transpose() * &a;
+    let y = ata
+        .cholesky()
+        .ok_or(DynamicsError::Singular {
+            what: "cable Jacobian A at the start",
+            t: 0.0,
+        })?
+        .solve(&free);
+    Ok(&a * y)
+}
+
+/// The equilibrium tensions \[N\] at the initial pose, by `method` within
+/// `limits`; an error naming the pose and the limits if none is feasible.
+fn equilibrium_tensions<S: TaskSpace<K>, const K: usize>(
+    model: &Model,
+    body: &S,
+    pose: &Pose,
+    limits: &crate::tension::TensionLimits,
+    method: &crate::tension::Method,
+) -> Result<CableVector, SimError> {
+    let (_, a) = S::rho_jacobian(&model.dynamics.kin.geometry, pose);
+    let (_, free) = body.mass_and_free_wrench(pose, &SVector::zeros());
+    let d = crate::tension::distribute(&a, &(-free), limits, method).map_err(|e| {
+        SimError::Invalid(format!(
+            "simulation.start = \"equilibrium\": no tension distribution at the start pose: {e}"
+        ))
+    })?;
+    if !d.feasible {
+        let p = pose.position_m;
+        return Err(SimError::Invalid(format!(
+            "simulation.start = \"equilibrium\": no feasible tensions hold the body still at the start pose ({:.4}, {:.4}, {:.4}) m within the tension limits {:.4}..{:.4} N (method {}: margin {:.4} N); move trajectory.start_m, widen tension.min_n/max_n, or use simulation.start = \"rest\"",
+            p.x,
+            p.y,
+            p.z,
+            limits.lo().min(),
+            limits.hi().max(),
+            method.as_str(),
+            d.margin_n
+        )));
+    }
+    Ok(d.tensions)
+}
+
+fn new_system<S: TaskSpace<K>, const K: usize>(
+    model: &Model,
+    body: S,
+) -> Result<(ClosedLoop<'_, S, K>, Option<Vec<f64>>), SimError> {
     let n = model.n_cables();
     let nz = model.controller.n_states(n);
     let plant = model.plant();
-    plant.check(&model.dynamics)?;
+    plant.check(&model.dynamics, model.platform.is_some())?;
     let kin = &model.dynamics.kin;
     if model.theta0.len() != n {
         return Err(SimError::Invalid(format!(
@@ -2811,24 +3240,45 @@ fn new_system(model: &Model) -> Result<ClosedLoop<'_>, SimError> {
     let st0 = kin
         .eval_all(model.theta0.as_slice())
         .map_err(DynamicsError::from)?;
-    // Elastic cables start pre-stretched by the static tensions (those that
+    let pose0 = initial_pose(model);
+    // The tensions the run starts with, and (in equilibrium) the drives'
+    // holding voltages.
+    let (t0, hold) = match &model.start {
+        Start::Rest => {
+            let t0 = if model.platform.is_none() {
+                let ts = kin
+                    .geometry
+                    .static_tensions(
+                        &model.p0,
+                        model.dynamics.carrier.mass_kg,
+                        model.dynamics.carrier.gravity_m_per_s2,
+                    )
+                    .map_err(|e| DynamicsError::Kinematics(e.into()))?;
+                CableVector::from_column_slice(ts.t.as_slice())
+            } else {
+                least_norm_static(model, &body, &pose0)?
+            };
+            (t0, None)
+        }
+        Start::Equilibrium { limits, method } => {
+            let t0 = equilibrium_tensions(model, &body, &pose0, limits, method)?;
+            let acc = kin.accounting;
+            let c = model.dynamics.coefficients();
+            let hold: Vec<f64> = (0..n).map(|i| c[i].s_v * st0[i].b(acc) * t0[i]).collect();
+            (t0, Some(hold))
+        }
+    };
+    // Elastic cables start pre-stretched by the start tensions (those that
     // are positive): L0 = (rho + w + lw) / (1 + T+/EA).
     let mut unstretched: Vec<f64> = kin.lengths.iter().copied().collect();
     if let Plant::Elastic(c) = plant {
-        let ts = kin
-            .geometry
-            .static_tensions(
-                &model.p0,
-                model.dynamics.carrier.mass_kg,
-                model.dynamics.carrier.gravity_m_per_s2,
-            )
-            .map_err(|e| DynamicsError::Kinematics(e.into()))?;
         for (i, l0) in unstretched.iter_mut().enumerate() {
-            *l0 = kin.lengths[i] / (1.0 + ts.t[i].max(0.0) / c.ea_n);
+            *l0 = kin.lengths[i] / (1.0 + t0[i].max(0.0) / c.ea_n);
         }
     }
-    Ok(ClosedLoop {
+    let sys = ClosedLoop {
         model,
+        body,
         plant,
         n,
         unstretched,
@@ -2843,8 +3293,8 @@ fn new_system(model: &Model) -> Result<ClosedLoop<'_>, SimError> {
         sampled: model.sampling.map(|spec| Sampled {
             spec,
             k: 0,
-            held: vec![0.0; n],
-            pending: vec![0.0; n],
+            held: hold.clone().unwrap_or_else(|| vec![0.0; n]),
+            pending: hold.clone().unwrap_or_else(|| vec![0.0; n]),
             saturated: vec![false; n],
             z: vec![0.0; nz],
             last_measured: None,
@@ -2853,14 +3303,22 @@ fn new_system(model: &Model) -> Result<ClosedLoop<'_>, SimError> {
             out: ControlOutput::new(n, nz),
         }),
         rho: CableVector::zeros(n),
-        a: CableJacobian::<DOF_3T>::zeros(n),
+        a: CableJacobian::<K>::zeros(n),
         adot: CableVector::zeros(n),
         switches: Vec::new(),
         layer_changes: Vec::new(),
         crossings: vec![(usize::MAX, 0, 0.0); n],
-        reducer: Reducer::new(n, model.tracking_limit_m),
+        reducer: Reducer::new(
+            n,
+            model.tracking_limit_m,
+            model
+                .platform
+                .as_ref()
+                .map_or(f64::INFINITY, |pb| pb.tracking_limit_rad),
+        ),
         elastic: matches!(plant, Plant::Elastic(_)),
-    })
+    };
+    Ok((sys, hold))
 }
 
 /// Simulate `model` and record its trace.
@@ -2889,7 +3347,33 @@ pub fn run_observed(
     reference: Option<&ReferenceSamples>,
     observer: &mut dyn Observer,
 ) -> RunOutput {
+    // The one place that branches on the motion pattern.
+    match &model.platform {
+        None => run_in(
+            model,
+            PointMass {
+                mass_kg: model.dynamics.carrier.mass_kg,
+                gravity_m_per_s2: model.dynamics.carrier.gravity_m_per_s2,
+            },
+            reference,
+            observer,
+        ),
+        Some(pb) => run_in(model, pb.body.clone(), reference, observer),
+    }
+}
+
+/// [`run_observed`] in the task space `S` of dimension `K`.
+fn run_in<S: TaskSpace<K>, const K: usize>(
+    model: &Model,
+    body: S,
+    reference: Option<&ReferenceSamples>,
+    observer: &mut dyn Observer,
+) -> RunOutput {
     let n = model.n_cables();
+    let orient_limit = model
+        .platform
+        .as_ref()
+        .map_or(f64::INFINITY, |pb| pb.tracking_limit_rad);
     let plant = model.plant();
     let elastic = matches!(plant, Plant::Elastic(_));
     let want_samples = observer.wants_samples();
@@ -2897,7 +3381,7 @@ pub fn run_observed(
         Some(table) if !table.fits(model) => Err(SimError::Invalid(
             "the shared reference table was made for another robot, path or output grid".into(),
         )),
-        _ => new_system(model),
+        _ => new_system(model, body),
     };
     let table: &[RefPoint] = reference.map_or(&[], |s| &s.points);
     let mut cursor = 0;
@@ -2908,16 +3392,29 @@ pub fn run_observed(
             Vec::new(),
             (Vec::new(), Vec::new()),
             0.0,
-            Reducer::new(n, model.tracking_limit_m),
+            Reducer::new(n, model.tracking_limit_m, orient_limit),
         ),
-        Ok(mut sys) => {
+        Ok((mut sys, hold)) => {
             let regions0: Vec<(Region, f64)> = (0..n)
                 .map(|i| {
                     let st = sys.kin().winches[i].eval_on_arc(model.theta0[i], sys.arcs[i]);
                     (st.region, st.r)
                 })
                 .collect();
-            let y0 = initial_state(model, plant, sys.nz);
+            let mut y0 = initial_state::<S, K>(model, plant, sys.nz);
+            if let Some(hold) = &hold {
+                // A bumpless start: the controller's states give the
+                // holding voltages as its first output.
+                match &mut sys.sampled {
+                    Some(sd) => model.controller.bumpless_states(hold, &mut sd.z),
+                    None => {
+                        let zoff = sys.zoff();
+                        model
+                            .controller
+                            .bumpless_states(hold, &mut y0[zoff..zoff + sys.nz]);
+                    }
+                }
+            }
             let mut t_last = 0.0;
             let mut bad_output: Option<(f64, String)> = None;
             let mut failure: Option<String> = None;
@@ -2956,7 +3453,8 @@ pub fn run_observed(
                                 bad_output = Some((t, column));
                                 return Ok(EventAction::Stop);
                             }
-                            let power = (!elastic).then(|| power_balance(sys.model, &s, &sys.ev));
+                            let power = (!elastic)
+                                .then(|| power_balance(sys.model, &sys.body, &s, &sys.ev));
                             observer.sample_owned(s, power.as_ref());
                         }
                         t_last = t;
@@ -2980,7 +3478,7 @@ pub fn run_observed(
                 (Ok(_), None, Some(msg)) => Err(SimError::Invalid(msg)),
                 (res, _, _) => res,
             };
-            let reducer = std::mem::replace(&mut sys.reducer, Reducer::new(0, 0.0));
+            let reducer = std::mem::replace(&mut sys.reducer, Reducer::new(0, 0.0, 0.0));
             (
                 res.map(|(_, t)| t),
                 regions0,
@@ -3036,7 +3534,10 @@ pub fn run_observed(
         t_reached_s: t_reached,
         motion_end_s: model.trajectory.duration(),
         stopped_mid_path: t_reached < model.trajectory.duration(),
+        pattern: if model.platform.is_some() { "3R3T" } else { "3T" },
         max_position_error_m: reducer.max_pos_err,
+        max_orientation_error_rad: model.platform.as_ref().map(|_| reducer.max_orient_err),
+        tracking_limit_rad: model.platform.as_ref().map(|pb| pb.tracking_limit_rad),
         max_position_error_xyz_m: reducer.max_pos_err_xyz,
         max_theta_error_rad: reducer.max_theta_err,
         tracking_limit_m: model.tracking_limit_m,
@@ -3074,7 +3575,12 @@ pub fn run_observed(
     }
 }
 
-fn power_balance(model: &Model, s: &Sample, ev: &Eval) -> PowerBalance {
+fn power_balance<S: TaskSpace<K>, const K: usize>(
+    model: &Model,
+    body: &S,
+    s: &Sample,
+    ev: &Eval<K>,
+) -> PowerBalance {
     let d = &model.dynamics;
     let mut electrical = 0.0;
     let mut losses = 0.0;
@@ -3085,14 +3591,14 @@ fn power_balance(model: &Model, s: &Sample, ev: &Eval) -> PowerBalance {
         losses += pb.resistive + pb.friction + pb.gear_loss + pb.conversion;
         kinetic += pb.kinetic_rate;
     }
-    let m = d.carrier.mass_kg;
-    kinetic += m * ev.pdot.dot(&ev.pddot);
+    let (body_kinetic, potential) = body.energy_rates(&ev.pose, &ev.xdot, &ev.xddot);
+    kinetic += body_kinetic;
     PowerBalance {
         t: s.t,
         electrical,
         losses,
         kinetic_rate: kinetic,
-        potential_rate: m * d.carrier.gravity_m_per_s2 * ev.pdot.z,
+        potential_rate: potential,
     }
 }
 
@@ -3145,6 +3651,8 @@ pub(crate) mod tests {
             method,
             rated_voltage_v: 12.0,
             tracking_limit_m: DEFAULT_TRACKING_LIMIT_M,
+            platform: None,
+            start: Start::Rest,
         }
     }
 

@@ -26,6 +26,7 @@ pub use model_based::{ComputedTorque, PidFeedforward, TaskGains};
 pub use sampled::SampledData;
 
 use crate::dynamics::Dynamics;
+use crate::task::{OrientationReference, RigidBody};
 use crate::winch::WinchState;
 use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
@@ -87,6 +88,9 @@ pub struct ReferencePoint<'a> {
     pub pdot: Vector3<f64>,
     /// Carrier acceleration `pddot_ref` [m/s^2].
     pub pddot: Vector3<f64>,
+    /// The reference orientation with its angular velocity and
+    /// acceleration (world frame; the identity at rest for a point mass).
+    pub orientation: OrientationReference,
     /// `theta_ref = IK(p_ref)` \[rad\], one per cable.
     pub theta: &'a [f64],
     /// `thetadot_ref` [rad/s].
@@ -112,6 +116,23 @@ pub struct ControlContext<'a> {
     pub reference: ReferencePoint<'a>,
     /// The model: kinematics, carrier, drives.
     pub dynamics: &'a Dynamics,
+    /// The rigid body of a 6-DOF platform (`None` for a point mass, whose
+    /// mass is `dynamics.carrier`'s).
+    pub platform: Option<&'a RigidBody>,
+    /// Elastic cables: their stiffness and unstretched lengths, so that a
+    /// model-based controller can wind up the stretch its tensions cause
+    /// (`None` for rigid cables).
+    pub elastic: Option<ElasticContext<'a>>,
+}
+
+/// The elastic cables as a controller sees them.
+#[derive(Debug, Clone, Copy)]
+pub struct ElasticContext<'a> {
+    /// `EA` and the damping.
+    pub cable: &'a crate::dynamics::ElasticCable,
+    /// Unstretched lengths `L0_i` \[m\], one per cable (the calibrated
+    /// lengths `L_i` are `dynamics.kin.lengths`).
+    pub unstretched: &'a [f64],
 }
 
 /// A controller of the winch drives of an `n`-cable robot.
@@ -135,6 +156,13 @@ pub trait Controller: Send + Sync {
     fn uses_reference_acceleration(&self) -> bool {
         true
     }
+
+    /// Set the states `z` so that the first output, at zero error, is the
+    /// holding voltage `u_hold` \[V\] (a bumpless start in static
+    /// equilibrium, `simulation.start = "equilibrium"`). The default leaves
+    /// the states at zero: right for a controller whose feedforward holds
+    /// the load by itself.
+    fn bumpless_states(&self, _u_hold: &[f64], _z: &mut [f64]) {}
 }
 
 /// The gains of one PID loop.
@@ -309,6 +337,17 @@ impl Controller for Pid {
 
     fn name(&self) -> &'static str {
         "pid"
+    }
+
+    /// `z_i = u_hold,i / Ki_i`, so that `Ki z = u_hold` at zero error
+    /// (`model.md` section 13). With `Ki = 0` the state stays zero: such a
+    /// PID cannot hold a load without an error, and its run starts with
+    /// the load dropping by that error.
+    fn bumpless_states(&self, u_hold: &[f64], z: &mut [f64]) {
+        for (k, (z, u)) in z.iter_mut().zip(u_hold).enumerate() {
+            let ki = self.gains_of(k).ki;
+            *z = if ki > 0.0 { u / ki } else { 0.0 };
+        }
     }
 
     fn uses_reference_acceleration(&self) -> bool {

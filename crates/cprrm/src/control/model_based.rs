@@ -7,50 +7,87 @@
 //! (eq. 42) turn the winch motion and `M = B T` into voltages.
 
 use super::{ControlContext, ControlOutput, Controller, Pid};
-use crate::dynamics::Dynamics;
-use crate::geometry::CableVector;
+use crate::geometry::{CableJacobian, CableVector};
+use crate::platform::Pose;
+use crate::task::{PointMass, RigidBody, TaskSpace};
 use crate::tension::{distribute, Method, TensionLimits};
 use crate::winch::WinchState;
-use nalgebra::{Matrix3, Vector3};
+use nalgebra::{SMatrix, SVector};
 use serde::{Deserialize, Serialize};
 
-/// Tensions \[N\] for the wrench `w` \[N\] at `p` \[m\]: the distribution of
-/// `method` within `limits`; where it fails (a singular `A`), the
-/// least-norm solution. The tensions are used whether or not they are
-/// feasible: a rigid model lets a cable push, and the summary reports it.
-fn tensions(
-    dynamics: &Dynamics,
-    p: &Vector3<f64>,
-    w: &Vector3<f64>,
+/// Tensions \[N\] for the wrench `w` \[N, N m\] the cables must supply
+/// (`-A^T T = w`): the distribution of `method` within `limits`; where it
+/// fails (a singular `A`), the least-norm solution. The tensions are used
+/// whether or not they are feasible: a rigid model lets a cable push, and
+/// the summary reports it.
+fn tensions<const K: usize>(
+    a: &CableJacobian<K>,
+    w: &SVector<f64, K>,
     method: &Method,
     limits: &TensionLimits,
 ) -> CableVector {
-    let a = dynamics.kin.geometry.jacobian(p);
-    match distribute(&a, w, limits, method) {
+    match distribute(a, w, limits, method) {
         Ok(d) => d.tensions,
         Err(_) => {
-            let ata: Matrix3<f64> = a.transpose() * &a;
-            let y = ata.lu().solve(&-w).unwrap_or_else(Vector3::zeros);
+            let ata: SMatrix<f64, K, K> = a.transpose() * a;
+            let y = ata
+                .cholesky()
+                .map_or_else(SVector::zeros, |ch| ch.solve(&-w));
             a * y
         }
     }
 }
 
-/// The wrench \[N\] the cables must supply for the carrier acceleration
-/// `a` [m/s^2]: `m (a + g e_z)`.
-fn wrench(dynamics: &Dynamics, a: &Vector3<f64>) -> Vector3<f64> {
-    let c = &dynamics.carrier;
-    c.mass_kg * (a + Vector3::new(0.0, 0.0, c.gravity_m_per_s2))
+/// The wrench \[N, N m\] the cables must supply for the acceleration
+/// `xddot` at `pose` with twist `xdot`: `W = M xddot + c - w_g` (for a
+/// point mass `m (xddot + g e_z)`).
+fn wrench<S: TaskSpace<K>, const K: usize>(
+    body: &S,
+    pose: &Pose,
+    xdot: &SVector<f64, K>,
+    xddot: &SVector<f64, K>,
+) -> SVector<f64, K> {
+    let (mm, free) = body.mass_and_free_wrench(pose, xdot);
+    mm * xddot - free
 }
 
 /// The tension-distribution method of a model-based controller:
 /// `unique` for a square `A`, else `method`.
-fn method_for(n: usize, method: &Method) -> Method {
-    if n == 3 {
+fn method_for(n: usize, k: usize, method: &Method) -> Method {
+    if n == k {
         Method::Unique
     } else {
         method.clone()
     }
+}
+
+/// The point mass of a context (`dynamics.carrier`).
+fn point_mass(ctx: &ControlContext) -> PointMass {
+    let c = &ctx.dynamics.carrier;
+    PointMass {
+        mass_kg: c.mass_kg,
+        gravity_m_per_s2: c.gravity_m_per_s2,
+    }
+}
+
+/// The tensions of the reference wrench along the reference of `ctx`.
+fn reference_tensions<S: TaskSpace<K>, const K: usize>(
+    body: &S,
+    ctx: &ControlContext,
+    method: &Method,
+    limits: &TensionLimits,
+) -> CableVector {
+    let r = &ctx.reference;
+    let pose = S::reference_pose(&r.p, &r.orientation);
+    let (xdot, xddot) = S::reference_twist(&r.pdot, &r.pddot, &r.orientation);
+    let (_, a) = S::rho_jacobian(&ctx.dynamics.kin.geometry, &pose);
+    let n = r.theta.len();
+    tensions(
+        &a,
+        &wrench(body, &pose, &xdot, &xddot),
+        &method_for(n, K, method),
+        limits,
+    )
 }
 
 /// PID plus the inverse-dynamics feedforward of the reference:
@@ -70,26 +107,52 @@ pub struct PidFeedforward {
 impl PidFeedforward {
     /// The feedforward voltages \[V\] at the reference of `ctx`.
     pub fn feedforward(&self, ctx: &ControlContext) -> Vec<f64> {
+        self.feedforward_tensions(ctx).0
+    }
+
+    /// The feedforward voltages \[V\] and the reference tensions `T_ref`
+    /// \[N\] they hold.
+    fn feedforward_tensions(&self, ctx: &ControlContext) -> (Vec<f64>, CableVector) {
         let r = &ctx.reference;
         let d = ctx.dynamics;
         let n = r.theta.len();
-        let t_ref = tensions(
-            d,
-            &r.p,
-            &wrench(d, &r.pddot),
-            &method_for(n, &self.method),
-            &self.limits,
-        );
+        // The one branch on the motion pattern.
+        let t_ref = match ctx.platform {
+            None => reference_tensions(&point_mass(ctx), ctx, &self.method, &self.limits),
+            Some(body) => reference_tensions(body, ctx, &self.method, &self.limits),
+        };
         let acc = d.kin.accounting;
         let c = d.coefficients();
-        (0..n)
+        let u = (0..n)
             .map(|i| {
                 c[i].g_v * r.thetaddot[i]
                     + c[i].l_v * r.thetadot[i]
                     + c[i].s_v * r.states[i].b(acc) * t_ref[i]
             })
-            .collect()
+            .collect();
+        (u, t_ref)
     }
+}
+
+/// The winch-angle offsets \[rad\] that wind up the stretch of elastic
+/// cables at the tensions `t_ref` \[N\]: the reference angles of the rigid
+/// inverse kinematics take up `L_i - rho_i`; a cable of unstretched length
+/// `L0_i` carrying `T_i` needs `L0_i (1 + T_i/EA) - rho_i`, so each angle
+/// moves by `(L0_i (1 + T_i/EA) - L_i) / B_i`. Zero for rigid cables.
+fn stretch_offsets(ctx: &ControlContext, t_ref: &CableVector) -> Option<Vec<f64>> {
+    let el = ctx.elastic?;
+    let kin = &ctx.dynamics.kin;
+    let acc = kin.accounting;
+    let r = &ctx.reference;
+    Some(
+        (0..r.theta.len())
+            .map(|i| {
+                let l0 = el.unstretched[i];
+                let need = l0 * (1.0 + t_ref[i].max(0.0) / el.cable.ea_n);
+                (need - kin.lengths[i]) / r.states[i].b(acc)
+            })
+            .collect(),
+    )
 }
 
 impl Controller for PidFeedforward {
@@ -98,8 +161,14 @@ impl Controller for PidFeedforward {
     }
 
     fn output(&self, ctx: &ControlContext, z: &[f64], out: &mut ControlOutput) {
-        let (e, edot) = super::angle_errors(ctx);
-        let ff = self.feedforward(ctx);
+        let (mut e, edot) = super::angle_errors(ctx);
+        let (ff, t_ref) = self.feedforward_tensions(ctx);
+        if let Some(offsets) = stretch_offsets(ctx, &t_ref) {
+            // Elastic cables: the winch winds the stretch up too.
+            for (e, d) in e.iter_mut().zip(offsets) {
+                *e += d;
+            }
+        }
         self.pid.law(&e, &edot, z, Some(&ff), out);
     }
 
@@ -147,41 +216,55 @@ pub struct ComputedTorque {
     pub limits: TensionLimits,
     /// Voltage clamp \[V\].
     pub u_max: f64,
+    /// Degrees of freedom of the task space, 3 (`3T`) or 6 (`3R3T`): the
+    /// number of integral states. For a platform the same gains act on
+    /// the rotation: `e_R = log(R_ref R^T)` \[rad\], `Kp` [1/s^2] and `Kd`
+    /// [1/s] per axis.
+    pub dof: usize,
 }
 
-impl Controller for ComputedTorque {
-    fn n_states(&self, _n: usize) -> usize {
-        3
-    }
-
-    fn output(&self, ctx: &ControlContext, z: &[f64], out: &mut ControlOutput) {
+impl ComputedTorque {
+    /// The law in the task space `S`: see the type's docs.
+    fn law<S: TaskSpace<K>, const K: usize>(
+        &self,
+        body: &S,
+        ctx: &ControlContext,
+        z: &[f64],
+        out: &mut ControlOutput,
+    ) {
         let d = ctx.dynamics;
         let kin = &d.kin;
         let r = &ctx.reference;
         let n = ctx.theta.len();
         let acc = kin.accounting;
+        let pose_ref = S::reference_pose(&r.p, &r.orientation);
+        let (xdot_ref, xddot_ref) = S::reference_twist(&r.pdot, &r.pddot, &r.orientation);
         // Winch states at the measured angles (the reference's where the
         // measurement is out of the drum's range).
         let st: Vec<WinchState> = kin
             .eval_all(ctx.theta)
             .unwrap_or_else(|_| r.states.to_vec());
-        let x = kin.fk_states(&st, &r.p).unwrap_or(r.p);
-        let (_, a, _) = kin.geometry.rho_jacobian_curvature(&x, &Vector3::zeros());
+        let x = S::fk(kin, &st, &pose_ref).unwrap_or(pose_ref);
+        let (_, a) = S::rho_jacobian(&kin.geometry, &x);
         // xdot from A xdot = -D thetadot, by least squares.
         let dtd = CableVector::from_fn(n, |i, _| -st[i].b(acc) * ctx.thetadot[i]);
-        let ata: Matrix3<f64> = a.transpose() * &a;
-        let xdot = ata.lu().solve(&(a.transpose() * &dtd)).unwrap_or(r.pdot);
-        let (_, _, adot_xdot) = kin.geometry.rho_jacobian_curvature(&x, &xdot);
+        let ata: SMatrix<f64, K, K> = a.transpose() * &a;
+        let xdot = ata
+            .cholesky()
+            .map_or(xdot_ref, |ch| ch.solve(&(a.transpose() * &dtd)));
+        let mut rho = CableVector::zeros(n);
+        let mut a2 = CableJacobian::<K>::zeros(n);
+        let mut adot_xdot = CableVector::zeros(n);
+        S::rho_jacobian_curvature_into(&kin.geometry, &x, &xdot, &mut rho, &mut a2, &mut adot_xdot);
         let g = &self.gains;
-        let e_x = r.p - x;
-        let edot_x = r.pdot - xdot;
-        let zi = Vector3::new(z[0], z[1], z[2]);
-        let xddot = r.pddot + g.kp_per_s2 * e_x + g.kd_per_s * edot_x + g.ki_per_s3 * zi;
+        let e_x = S::pose_error(&pose_ref, &x);
+        let edot_x = xdot_ref - xdot;
+        let zi = SVector::<f64, K>::from_fn(|i, _| z[i]);
+        let xddot = xddot_ref + g.kp_per_s2 * e_x + g.kd_per_s * edot_x + g.ki_per_s3 * zi;
         let t = tensions(
-            d,
-            &x,
-            &wrench(d, &xddot),
-            &method_for(n, &self.method),
+            &a,
+            &wrench(body, &x, &xdot, &xddot),
+            &method_for(n, K, &self.method),
             &self.limits,
         );
         let axdd = &a * xddot;
@@ -197,8 +280,21 @@ impl Controller for ComputedTorque {
             out.saturated[i] = clamped;
             any_clamped |= clamped;
         }
-        for k in 0..3 {
+        for k in 0..K {
             out.dz[k] = if any_clamped { 0.0 } else { e_x[k] };
+        }
+    }
+}
+
+impl Controller for ComputedTorque {
+    fn n_states(&self, _n: usize) -> usize {
+        self.dof
+    }
+
+    fn output(&self, ctx: &ControlContext, z: &[f64], out: &mut ControlOutput) {
+        match ctx.platform {
+            None => self.law(&point_mass(ctx), ctx, z, out),
+            Some(body) => self.law::<RigidBody, 6>(body, ctx, z, out),
         }
     }
 

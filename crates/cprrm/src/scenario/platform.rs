@@ -29,6 +29,11 @@ pub struct PlatformSection {
     /// reference path (default `[0, 0, 0]`).
     #[serde(default)]
     pub orientation_rad: [f64; 3],
+    /// Orientation `(a, b, c)` \[rad\] at the end of the path: the
+    /// reference turns from `orientation_rad` to it by slerp about a fixed
+    /// axis, with the path's time scaling (omitted: constant orientation).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub orientation_end_rad: Option<[f64; 3]>,
 }
 
 fn default_gravity() -> f64 {
@@ -253,140 +258,12 @@ impl Scenario {
     }
 }
 
-impl Scenario {
-    /// The closed loop of a `3R3T` scenario ([`crate::platform_sim`]): the
-    /// robot, the PID settings (`[controller]` kind `pid` only, continuous
-    /// time), the RK4 step `simulation.rk4_step_s`, the output interval and
-    /// duration, the cable model, and the straight line `trajectory.start_m`
-    /// -> `end_m` with the trapezoid of `v_max_m_per_s` and `ramp_s`.
-    pub fn platform_simulation(
-        &self,
-    ) -> Result<
-        (
-            PlatformRobot,
-            crate::platform_sim::PlatformSimSettings,
-            std::sync::Arc<dyn crate::trajectory::Trajectory>,
-        ),
-        ScenarioError,
-    > {
-        let robot = self.platform_robot()?;
-        let n = robot.n_cables();
-        let c = &self.controller;
-        if c.kind != super::ControllerKind::Pid {
-            return Err(invalid(
-                "controller.kind",
-                format!(
-                    "= \"{}\" is not available for 3R3T platforms yet; use \"pid\"",
-                    c.kind.as_str()
-                ),
-            ));
-        }
-        if c.period_s.is_some() {
-            return Err(invalid(
-                "controller.period_s",
-                "(sampled data) is not available for 3R3T platforms yet; remove it for the continuous PID",
-            ));
-        }
-        let gains = |key: &str, g: &super::Gain| -> Result<Vec<f64>, ScenarioError> {
-            let v = g.values();
-            let v = match v.len() {
-                1 => vec![v[0]; n],
-                k if k == n => v,
-                k => {
-                    return Err(invalid(
-                        key,
-                        format!("has {k} values; it needs 1 or one per cable ({n})"),
-                    ))
-                }
-            };
-            for (i, x) in v.iter().enumerate() {
-                if !(x.is_finite() && *x >= 0.0) {
-                    return Err(invalid(
-                        format!("{key}[{}]", i + 1),
-                        format!("must be finite and >= 0, got {x}"),
-                    ));
-                }
-            }
-            Ok(v)
-        };
-        let rated = robot
-            .drives
-            .iter()
-            .map(|d| d.motor.rated_voltage_v)
-            .fold(f64::INFINITY, f64::min);
-        let u_max_v = match c.u_max_v {
-            Some(u) => positive("controller.u_max_v", u)?,
-            None => rated,
-        };
-        let sim = &self.simulation;
-        let t_end_s = positive("simulation.duration_s", sim.duration_s)?;
-        let dt_out_s = positive("simulation.output_interval_s", sim.output_interval_s)?;
-        if sim.method != super::MethodKind::Rk4 {
-            return Err(invalid(
-                "simulation.method",
-                "must be \"rk4\" for 3R3T platforms, for now (a fixed step, simulation.rk4_step_s)",
-            ));
-        }
-        let h_s = positive("simulation.rk4_step_s", sim.rk4_step_s)?;
-        let elastic = match self.model.cable {
-            super::CableKind::Rigid => None,
-            super::CableKind::Elastic => Some(crate::dynamics::ElasticCable {
-                ea_n: positive("model.elastic.ea_n", self.model.elastic.ea_n)?,
-                damping_time_s: super::non_negative(
-                    "model.elastic.damping_time_s",
-                    self.model.elastic.damping_time_s,
-                )?,
-            }),
-        };
-        let tr = &self.trajectory;
-        if tr.path.is_some_and(|p| p != super::PathKind::Line)
-            || tr.timing.is_some_and(|t| t != super::TimingKind::Trapezoid)
-        {
-            return Err(invalid(
-                "trajectory.path",
-                "3R3T platforms follow a straight line with the trapezoid only, for now",
-            ));
-        }
-        let line = super::StraightLine::new(
-            robot.pose0.position_m,
-            robot.pose_end.position_m,
-            positive("trajectory.v_max_m_per_s", tr.v_max_m_per_s)?,
-            positive("trajectory.ramp_s", tr.ramp_s)?,
-        )
-        .map_err(super::trajectory_error)?;
-        let settings = crate::platform_sim::PlatformSimSettings {
-            kp: gains("controller.kp", &c.kp)?,
-            ki: gains("controller.ki", &c.ki)?,
-            kd: gains("controller.kd", &c.kd)?,
-            u_max_v,
-            h_s,
-            dt_out_s,
-            t_end_s,
-            elastic,
-            tracking_limit_m: positive(
-                "simulation.tracking_limit_m",
-                self.simulation.tracking_limit_m,
-            )?,
-        };
-        Ok((robot, settings, std::sync::Arc::new(line)))
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
 
     fn ipanema1() -> Scenario {
         Scenario::preset("ipanema1").unwrap().0
-    }
-
-    #[test]
-    fn a_3r3t_run_with_an_adaptive_method_is_refused_not_run_as_rk4() {
-        let mut sc = ipanema1();
-        sc.set("simulation.method", "\"dopri5\"").unwrap();
-        let e = sc.platform_simulation().err().unwrap().to_string();
-        assert!(e.contains("simulation.method") && e.contains("rk4"), "{e}");
-        assert!(ipanema1().platform_simulation().is_ok());
     }
 
     fn err(sc: &Scenario) -> String {
@@ -416,9 +293,13 @@ mod tests {
     }
 
     #[test]
-    fn ipanema1_is_refused_by_the_simulator_with_a_message() {
-        let e = ipanema1().build().unwrap_err().to_string();
-        assert!(e.starts_with("robot.pattern"), "{e}");
+    fn ipanema1_builds_one_model_for_the_one_closed_loop() {
+        let model = ipanema1().build().unwrap();
+        assert_eq!(model.dof(), 6);
+        assert_eq!(model.n_cables(), 8);
+        let pb = model.platform.as_ref().unwrap();
+        assert_eq!(pb.body.platform.mass_kg(), 25.0);
+        assert_eq!(model.dynamics.carrier.mass_kg, 25.0);
     }
 
     #[test]
@@ -427,7 +308,7 @@ mod tests {
         sc.cable.truncate(5);
         let e = err(&sc);
         assert!(e.starts_with("cable has 5 [[cable]] tables"), "{e}");
-        // build() reports the same, not the generic refusal.
+        // build() reports the same.
         assert_eq!(sc.build().unwrap_err().to_string(), e);
     }
 

@@ -198,6 +198,13 @@ impl Trajectory for TimedSpline {
         [0.0, self.t_end].into_iter().find(|&b| b > t)
     }
 
+    /// A timed spline has no path scaling of its own: its progress is a
+    /// rest-to-rest quintic in the time fraction (the file's own timing
+    /// still sets the position).
+    fn progress(&self, t: f64) -> (f64, f64, f64) {
+        super::quintic_progress(t, self.t_end)
+    }
+
     /// By arc length approximated by the chord length between rows.
     fn point_at_fraction(&self, f: f64) -> Vector3<f64> {
         let n = self.chord.len();

@@ -125,6 +125,39 @@ pub trait Trajectory: Send + Sync {
     fn next_breakpoint(&self, t: f64) -> Option<f64>;
     /// Point \[m\] at path fraction `f` in [0, 1] (clamped), by arc length.
     fn point_at_fraction(&self, f: f64) -> Vector3<f64>;
+    /// The progress along the motion at `t` \[s\]: the fraction `s` in
+    /// `[0, 1]` and its rates `sdot` \[1/s\], `sddot` \[1/s^2\]. The
+    /// orientation of a 6-DOF platform follows it (`model.md` section 13),
+    /// so that rotation and translation share one time scaling.
+    fn progress(&self, t: f64) -> (f64, f64, f64);
+}
+
+/// The progress of a path of length `length` \[m\] traversed by the
+/// scaling `(s, sdot, sddot)` \[m, m/s, m/s^2\]; at rest on a zero-length
+/// path (a pure rotation runs on the time fraction, quintic).
+fn progress_of(length: f64, (s, sdot, sddot): (f64, f64, f64), t: f64, duration: f64) -> (f64, f64, f64) {
+    if length > 0.0 {
+        (s / length, sdot / length, sddot / length)
+    } else {
+        quintic_progress(t, duration)
+    }
+}
+
+/// A rest-to-rest quintic in the time fraction `tau = t / duration`:
+/// `s = 10 tau^3 - 15 tau^4 + 6 tau^5`, with its rates.
+pub(crate) fn quintic_progress(t: f64, duration: f64) -> (f64, f64, f64) {
+    if !(duration > 0.0) || t >= duration {
+        return (1.0, 0.0, 0.0);
+    }
+    if t <= 0.0 {
+        return (0.0, 0.0, 0.0);
+    }
+    let tau = t / duration;
+    let (t2, t3) = (tau * tau, tau * tau * tau);
+    let s = t3 * (10.0 - 15.0 * tau + 6.0 * t2);
+    let sd = 30.0 * t2 * (1.0 - 2.0 * tau + t2) / duration;
+    let sdd = 60.0 * tau * (1.0 - 3.0 * tau + 2.0 * t2) / (duration * duration);
+    (s, sd, sdd)
 }
 
 /// A path traversed with a time scaling: `p(t) = path(s(t))`, so
@@ -222,6 +255,15 @@ impl Trajectory for PathTrajectory {
 
     fn point_at_fraction(&self, f: f64) -> Vector3<f64> {
         self.path.eval(f.clamp(0.0, 1.0) * self.path.length()).p
+    }
+
+    fn progress(&self, t: f64) -> (f64, f64, f64) {
+        progress_of(
+            self.path.length(),
+            self.timing.eval(t),
+            t,
+            self.timing.duration(),
+        )
     }
 }
 
@@ -363,6 +405,10 @@ impl Trajectory for StraightLine {
 
     fn point_at_fraction(&self, f: f64) -> Vector3<f64> {
         StraightLine::point_at_fraction(self, f)
+    }
+
+    fn progress(&self, t: f64) -> (f64, f64, f64) {
+        progress_of(self.length(), self.profile.eval(t), t, self.duration())
     }
 }
 
