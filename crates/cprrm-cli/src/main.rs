@@ -182,11 +182,12 @@ struct WinchArgs {
     #[arg(long, value_name = "FILE", conflicts_with = "preset")]
     scenario: Option<PathBuf>,
     /// A built-in scenario instead of a file: `paper` (the default, the
-    /// paper's 3-cable case study) or `camera4` (a 4-cable point-mass camera
-    /// robot). `cprrm scenario --preset NAME` prints it.
+    /// paper's 3-cable case study), `camera4` (a 4-cable point-mass camera
+    /// robot) or `ipanema1` (an 8-cable 6-DOF platform). `cprrm scenario
+    /// --preset NAME` prints it.
     #[arg(long, value_name = "NAME")]
     preset: Option<String>,
-    /// Winch number, 1-3.
+    /// Winch (cable) number, 1 to the robot's number of cables.
     #[arg(long, default_value_t = 1)]
     winch: usize,
     /// First winch angle [rad], measured from the cable's attachment point
@@ -443,9 +444,6 @@ fn write_run_outputs(
 }
 
 fn winch_table(args: &WinchArgs) -> Result<()> {
-    if !(1..=3).contains(&args.winch) {
-        bail!("--winch must be 1, 2 or 3, got {}", args.winch);
-    }
     if !args.from.is_finite() {
         bail!(
             "--from must be a finite angle [rad], got {}",
@@ -461,11 +459,19 @@ fn winch_table(args: &WinchArgs) -> Result<()> {
     if args.points < 2 {
         bail!("--points must be >= 2, got {}", args.points);
     }
-    let sc = match &args.scenario {
-        Some(path) => Scenario::from_file(path)?,
-        None => Scenario::paper(),
+    let sc = match (&args.scenario, &args.preset) {
+        (Some(path), _) => Scenario::from_file(path)?,
+        (None, Some(name)) => Scenario::preset(name)?.0,
+        (None, None) => Scenario::paper(),
     };
     let winches = sc.winch_models()?;
+    let n = winches.len();
+    if !(1..=n).contains(&args.winch) {
+        bail!(
+            "--winch must be 1 to {n} (the robot's {n} cables, one winch each), got {}",
+            args.winch
+        );
+    }
     let w = &winches[args.winch - 1];
     let to = args.to.unwrap_or_else(|| w.theta_max());
     if !to.is_finite() {
@@ -535,12 +541,15 @@ fn compare(args: &CompareArgs) -> Result<()> {
         groups.push(("controllers", variants));
     }
     if args.controllers.is_none() && (what == "winches" || what == "all") {
-        // The single-layer drum gets each winch's starting moment arm, so all
-        // three drums start from the same radius.
+        // The single-layer drum gets each winch table's starting moment arm
+        // (that of its first cable), so all three drums start from the same
+        // radius.
         let mut single = vec![("winch.kind".to_string(), "single-layer".to_string())];
-        for i in 0..3 {
+        let n = base_model.n_cables();
+        for j in 0..base.winch.len().max(1) {
+            let i = j.min(n - 1);
             let st = base_model.dynamics.kin.eval(i, base_model.theta0[i])?;
-            single.push((format!("winch[{}].r0_m", i + 1), format!("{}", st.r)));
+            single.push((format!("winch[{}].r0_m", j + 1), format!("{}", st.r)));
         }
         groups.push((
             "winches",
@@ -561,9 +570,21 @@ fn compare(args: &CompareArgs) -> Result<()> {
         ));
     }
     if args.controllers.is_none() && (what == "formulations" || what == "all") {
+        // The literal eq. (41) map exists for the paper's 3-cable CPRRM only.
+        let literal = base_model.dynamics.kin.geometry.is_cprrm();
+        if !literal {
+            eprintln!(
+                "note: formulation `paper` (the literal eq. (41) map) is defined only for the paper's 3-cable CPRRM; compared: exact, paper-vw"
+            );
+        }
+        let formulations: &[&str] = if literal {
+            &["exact", "paper-vw", "paper"]
+        } else {
+            &["exact", "paper-vw"]
+        };
         groups.push((
             "formulations",
-            ["exact", "paper-vw", "paper"]
+            formulations
                 .iter()
                 .map(|f| Variant {
                     label: (*f).to_string(),

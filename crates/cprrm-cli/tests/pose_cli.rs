@@ -148,6 +148,12 @@ fn bad_options_are_one_line_errors_naming_the_option() {
     assert!(e.contains("--orientation needs a 6-DOF scenario"), "{e}");
 }
 
+fn summary_verdict(dir: &std::path::Path) -> String {
+    let summary: Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
+    summary["verdict"].as_str().unwrap().to_string()
+}
+
 #[test]
 fn simulate_ipanema1_writes_orientation_columns() {
     let dir = std::env::temp_dir().join(format!("cprrm-ipanema1-sim-{}", std::process::id()));
@@ -172,10 +178,14 @@ fn simulate_ipanema1_writes_orientation_columns() {
     );
     let trace = std::fs::read_to_string(dir.join("trace.csv")).unwrap();
     let header = trace.lines().next().unwrap();
+    // The 3T columns, then the orientation, then the cables: one schema.
     assert!(
-        header.starts_with("t,x,y,z,a,b,c,x_ref,y_ref,z_ref,a_ref,b_ref,c_ref,theta1"),
+        header.starts_with(
+            "t,x,y,z,x_ref,y_ref,z_ref,vx,vy,vz,vx_ref,vy_ref,vz_ref,vc,vc_ref,a,b,c,a_ref,b_ref,c_ref,wx,wy,wz,wx_ref,wy_ref,wz_ref,theta1,"
+        ),
         "{header}"
     );
+    assert_eq!(summary_verdict(&dir), "ok");
     assert_eq!(trace.lines().count(), 502);
     let summary: Value =
         serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();

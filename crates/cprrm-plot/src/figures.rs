@@ -981,6 +981,14 @@ fn run_jobs(runs: &[Run], sketch: &RobotSketch) -> Result<Vec<Job>> {
     };
 
     let mut jobs = Vec::new();
+    if first.trace.is_platform() {
+        jobs.push(Job {
+            number: None,
+            stem: "platform_orientation".into(),
+            title: "Platform orientation (a, b, c), R = Rx(a) Ry(b) Rz(c), and its reference".into(),
+            chart: panels(orientation_panels(runs)),
+        });
+    }
     jobs.push(Job {
         number: Some(3),
         stem: "fig03_speed".into(),
@@ -1114,6 +1122,43 @@ fn speed_panel(runs: &[Run]) -> Panel {
         trace_line(runs[0].trace, |s| s.vc_ref),
     ));
     panel
+}
+
+/// One panel per orientation angle of a 6-DOF platform: each run's angle,
+/// and the reference dashed on top.
+fn orientation_panels(runs: &[Run]) -> Vec<Panel> {
+    let single = runs.len() == 1;
+    (0..3)
+        .map(|c| {
+            let name = ["a", "b", "c"][c];
+            let mut panel = Panel {
+                y_label: format!("{name} [rad]"),
+                ..Panel::default()
+            };
+            for (k, run) in runs.iter().enumerate() {
+                let label = if single {
+                    format!("{name} real")
+                } else {
+                    format!("{name} {}", run.label)
+                };
+                panel.lines.push(run_line(
+                    label,
+                    run_color(k),
+                    trace_line(run.trace, |s| s.orientation.map_or(f64::NAN, |o| o.angles[c])),
+                    k,
+                    runs.len(),
+                ));
+            }
+            panel.lines.push(reference_line(
+                format!("{name} reference"),
+                REFERENCE_COLOR,
+                trace_line(runs[0].trace, |s| {
+                    s.orientation.map_or(f64::NAN, |o| o.angles_ref[c])
+                }),
+            ));
+            panel
+        })
+        .collect()
 }
 
 fn voltage_panels(runs: &[Run], rated: f64) -> Vec<Panel> {

@@ -461,12 +461,14 @@ R1,R2,R3,dR1,dR2,dR3,lw1,lw2,lw3,dlw1,dlw2,dlw3,gamma1,gamma2,gamma3,\
 region1,region2,region3";
 
 /// The trace as CSV text, with the library's columns
-/// ([`Trace::column_names`]; for 3 cables the [`TRACE_HEADER`]), SI units;
+/// ([`Trace::names`]: for a 3-cable point mass the [`TRACE_HEADER`]; a 6-DOF
+/// platform's has the orientation columns after `vc_ref`), SI units;
 /// floats in shortest round-trip form.
 pub fn trace_csv(trace: &Trace) -> String {
     let n = trace.n_cables();
     let mut s = String::with_capacity(64 + trace.samples.len() * (260 + 280 * n));
-    let header: Vec<String> = Trace::column_names(n)
+    let header: Vec<String> = trace
+        .names()
         .into_iter()
         .map(|(name, _)| name)
         .collect();
@@ -494,6 +496,14 @@ pub fn trace_csv(trace: &Trace) -> String {
         for v in [x.vc, x.vc_ref] {
             s.push(',');
             num(&mut s, v);
+        }
+        if let Some(o) = &x.orientation {
+            for arr in [&o.angles, &o.angles_ref, &o.w, &o.w_ref] {
+                for &v in arr {
+                    s.push(',');
+                    num(&mut s, v);
+                }
+            }
         }
         for arr in [
             &x.theta,

@@ -273,9 +273,9 @@ fn trace_dict(py: Python<'_>, columns: Vec<Column>) -> PyResult<Bound<'_, PyDict
 
 /// The Rust trace of a trace dict made by [`trace_dict`] (as the user may
 /// have changed it: the arrays must keep their names, lengths and types).
-fn trace_of_dict(d: &Bound<'_, PyDict>, n: usize) -> PyResult<Trace> {
+fn trace_of_dict(d: &Bound<'_, PyDict>, n: usize, platform: bool) -> PyResult<Trace> {
     let mut columns = Vec::new();
-    for (name, unit) in Trace::column_names(n) {
+    for (name, unit) in Trace::column_names_of(n, platform) {
         let item = d.get_item(&name)?.ok_or_else(|| {
             PyValueError::new_err(format!("the trace has no column `{name}` any more"))
         })?;
@@ -312,9 +312,9 @@ fn trace_of_dict(d: &Bound<'_, PyDict>, n: usize) -> PyResult<Trace> {
 }
 
 /// Units of the trace columns, name -> unit.
-fn units_dict<'py>(py: Python<'py>, n: usize) -> PyResult<Bound<'py, PyDict>> {
+fn units_dict<'py>(py: Python<'py>, n: usize, platform: bool) -> PyResult<Bound<'py, PyDict>> {
     let d = PyDict::new(py);
-    for (name, unit) in Trace::column_names(n) {
+    for (name, unit) in Trace::column_names_of(n, platform) {
         d.set_item(name, unit)?;
     }
     Ok(d)
@@ -329,6 +329,9 @@ fn units_dict<'py>(py: Python<'py>, n: usize) -> PyResult<Bound<'py, PyDict>> {
 #[pyclass(name = "Result", module = "cprrm", frozen)]
 pub struct PyRunResult {
     n_cables: usize,
+    /// Whether the robot is a 6-DOF platform (the trace has orientation
+    /// columns).
+    platform: bool,
     n_samples: usize,
     summary: Summary,
     sketch: RobotSketch,
@@ -353,7 +356,7 @@ impl PyRunResult {
     /// `rad/s`, `V`, `A`, `N m`, `N`, `-`).
     #[getter]
     fn units<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        units_dict(py, self.n_cables)
+        units_dict(py, self.n_cables, self.platform)
     }
 
     /// The summary as a dict (the CLI's `summary.json`): tracking errors [m,
@@ -437,7 +440,7 @@ impl PyRunResult {
 impl PyRunResult {
     /// The Rust trace of `.trace` (for the CSV and the figures).
     fn rust_trace(&self, py: Python<'_>) -> PyResult<Trace> {
-        trace_of_dict(self.trace_py.bind(py), self.n_cables)
+        trace_of_dict(self.trace_py.bind(py), self.n_cables, self.platform)
     }
 }
 
@@ -647,6 +650,7 @@ fn simulate(
         elapsed_s,
         controller_calls: py_ctrl.map_or(0, |c| c.calls.load(Ordering::Relaxed)),
         n_cables: model.n_cables(),
+        platform: model.platform.is_some(),
         n_samples,
         summary: out.summary,
         trace_py: trace_py.unbind(),

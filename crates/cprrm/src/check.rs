@@ -12,7 +12,8 @@
 //! broken, per quantity and cable, with the worst value.
 
 use crate::sim::{Model, ReferenceSolver};
-use crate::tension::{distribute, Method, TensionLimits};
+use crate::task::{reference_distribution, PointMass};
+use crate::tension::{Method, TensionLimits};
 use nalgebra::Vector3;
 use serde::Serialize;
 
@@ -170,7 +171,7 @@ pub fn check_reference(
             got: limits.len(),
         });
     }
-    let method = if n == 3 {
+    let method = if n == model.dof() {
         Method::Unique
     } else {
         method.clone()
@@ -200,11 +201,11 @@ pub fn check_reference(
             break;
         }
         let r = model.trajectory.eval(t);
-        let c = &d.carrier;
-        let w = c.mass_kg * (r.pddot + Vector3::new(0.0, 0.0, c.gravity_m_per_s2));
-        let solved = if n == 3 {
+        let solved = if n == 3 && model.platform.is_none() {
             // The unique solve in fixed-size types (what `distribute` with
             // `Method::Unique` computes, without its allocations).
+            let c = &d.carrier;
+            let w = c.mass_kg * (r.pddot + Vector3::new(0.0, 0.0, c.gravity_m_per_s2));
             let (_, a3) = kin.geometry.rho_jacobian3(&r.p);
             a3.transpose()
                 .lu()
@@ -213,10 +214,20 @@ pub fn check_reference(
                 .map(|t| crate::geometry::CableVector::from_column_slice(t.as_slice()))
                 .ok_or_else(|| "the cable Jacobian A is singular".to_string())
         } else {
-            let a = kin.geometry.jacobian(&r.p);
-            distribute(&a, &w, limits, &method)
-                .map(|dist| dist.tensions)
-                .map_err(|e| e.to_string())
+            // The one inverse dynamics of the reference, for either pattern.
+            let o = model.reference_orientation(t);
+            let dist = match &model.platform {
+                Some(pb) => reference_distribution(&pb.body, &kin.geometry, &r, &o, limits, &method),
+                None => {
+                    let c = &d.carrier;
+                    let body = PointMass {
+                        mass_kg: c.mass_kg,
+                        gravity_m_per_s2: c.gravity_m_per_s2,
+                    };
+                    reference_distribution(&body, &kin.geometry, &r, &o, limits, &method)
+                }
+            };
+            dist.map(|dist| dist.tensions).map_err(|e| e.to_string())
         };
         let tensions = match solved {
             Ok(t) => t,

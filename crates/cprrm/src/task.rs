@@ -463,6 +463,30 @@ impl TaskSpace<DOF_3R3T> for RigidBody {
     }
 }
 
+/// The tension distribution of the wrench that the body needs to follow
+/// a reference (position `p`, velocity `pdot`, acceleration `pddot`,
+/// orientation `o`): `W = M xddot_ref + c - w_g` at the reference pose,
+/// shared out by `method` within `limits` (`-A^T T = W`). The one inverse
+/// dynamics of the reference, for the feedforward, the reference check and
+/// the analyses.
+///
+/// # Errors
+/// The tension distribution's (a singular `A`, an infeasible QP, ...).
+pub fn reference_distribution<S: TaskSpace<K>, const K: usize>(
+    body: &S,
+    geometry: &Geometry,
+    r: &crate::trajectory::Reference,
+    o: &OrientationReference,
+    limits: &crate::tension::TensionLimits,
+    method: &crate::tension::Method,
+) -> Result<crate::tension::Distribution, crate::tension::TensionError> {
+    let pose = S::reference_pose(&r.p, o);
+    let (xdot, xddot) = S::reference_twist(&r.pdot, &r.pddot, o);
+    let (_, a) = S::rho_jacobian(geometry, &pose);
+    let (mm, free) = body.mass_and_free_wrench(&pose, &xdot);
+    crate::tension::distribute(&a, &(mm * xddot - free), limits, method)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

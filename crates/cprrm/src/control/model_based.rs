@@ -28,14 +28,17 @@ fn tensions<const K: usize>(
 ) -> CableVector {
     match distribute(a, w, limits, method) {
         Ok(d) => d.tensions,
-        Err(_) => {
-            let ata: SMatrix<f64, K, K> = a.transpose() * a;
-            let y = ata
-                .cholesky()
-                .map_or_else(SVector::zeros, |ch| ch.solve(&-w));
-            a * y
-        }
+        Err(_) => least_norm(a, w),
     }
+}
+
+/// The least-norm tensions of `-A^T T = w` (zero for a singular `A`).
+fn least_norm<const K: usize>(a: &CableJacobian<K>, w: &SVector<f64, K>) -> CableVector {
+    let ata: SMatrix<f64, K, K> = a.transpose() * a;
+    let y = ata
+        .cholesky()
+        .map_or_else(SVector::zeros, |ch| ch.solve(&-w));
+    a * y
 }
 
 /// The wrench \[N, N m\] the cables must supply for the acceleration
@@ -70,7 +73,9 @@ fn point_mass(ctx: &ControlContext) -> PointMass {
     }
 }
 
-/// The tensions of the reference wrench along the reference of `ctx`.
+/// The tensions of the reference wrench along the reference of `ctx`
+/// ([`crate::task::reference_distribution`]); the least-norm solution where
+/// the distribution fails.
 fn reference_tensions<S: TaskSpace<K>, const K: usize>(
     body: &S,
     ctx: &ControlContext,
@@ -78,16 +83,22 @@ fn reference_tensions<S: TaskSpace<K>, const K: usize>(
     limits: &TensionLimits,
 ) -> CableVector {
     let r = &ctx.reference;
-    let pose = S::reference_pose(&r.p, &r.orientation);
-    let (xdot, xddot) = S::reference_twist(&r.pdot, &r.pddot, &r.orientation);
-    let (_, a) = S::rho_jacobian(&ctx.dynamics.kin.geometry, &pose);
-    let n = r.theta.len();
-    tensions(
-        &a,
-        &wrench(body, &pose, &xdot, &xddot),
-        &method_for(n, K, method),
-        limits,
-    )
+    let geometry = &ctx.dynamics.kin.geometry;
+    let reference = crate::trajectory::Reference {
+        p: r.p,
+        pdot: r.pdot,
+        pddot: r.pddot,
+    };
+    let method = method_for(r.theta.len(), K, method);
+    match crate::task::reference_distribution(body, geometry, &reference, &r.orientation, limits, &method) {
+        Ok(d) => d.tensions,
+        Err(_) => {
+            let pose = S::reference_pose(&r.p, &r.orientation);
+            let (xdot, xddot) = S::reference_twist(&r.pdot, &r.pddot, &r.orientation);
+            let (_, a) = S::rho_jacobian(geometry, &pose);
+            least_norm(&a, &wrench(body, &pose, &xdot, &xddot))
+        }
+    }
 }
 
 /// PID plus the inverse-dynamics feedforward of the reference:

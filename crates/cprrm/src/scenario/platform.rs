@@ -285,8 +285,8 @@ mod tests {
             assert_eq!(r.attachment_m, Vector3::new(0.06 * sx, 0.06 * sy, 0.0));
         }
         assert_eq!(robot.platform.mass_kg(), 25.0);
-        assert_eq!(robot.limits.lo()[0], 1.0);
-        assert_eq!(robot.limits.hi()[7], 10.0);
+        assert_eq!(robot.limits.lo()[0], 10.0);
+        assert_eq!(robot.limits.hi()[7], 720.0);
         // The calibration: IK at the start gives back theta0.
         let theta = platform::ik(&robot.kin, &robot.pose0).unwrap();
         assert!((theta - &robot.theta0).amax() < 1e-12);
