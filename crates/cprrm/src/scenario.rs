@@ -838,8 +838,9 @@ pub struct SimulationSection {
     /// reference's first pose: the tensions of the static wrench within the
     /// limits, the drives at their holding voltages, a bumpless controller
     /// start) or `"rest"` (the paper's: zero controller states). Default:
-    /// `equilibrium` for robots described with `[[cable]]` tables, `rest`
-    /// for the paper's CPRRM format. `model.md` section 13.
+    /// `rest` for the paper's CPRRM (in either format: its start needs
+    /// cable 3 to push, so it has no equilibrium within the limits),
+    /// `equilibrium` for every other robot. `model.md` section 13.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub start: Option<StartKind>,
     /// Orientation tracking limit \[rad\], > 0 (default 0.01; 3R3T only):
@@ -2509,6 +2510,7 @@ impl Scenario {
             None => self.geometry()?,
         };
         let n = geometry.n();
+        let is_cprrm = geometry.is_cprrm();
         let limits = self.tension_limits()?;
 
         // [carrier] (a platform's mass and gravity are [platform]'s)
@@ -2790,7 +2792,7 @@ impl Scenario {
             }
         }
 
-        let start_rule = match sim.start.unwrap_or(if self.cable.is_empty() {
+        let start_rule = match sim.start.unwrap_or(if is_cprrm {
             StartKind::Rest
         } else {
             StartKind::Equilibrium

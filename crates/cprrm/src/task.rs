@@ -517,6 +517,65 @@ mod tests {
         assert!((orientation_error(&q_ref, &q) - d).norm() < 1e-12);
     }
 
+    /// A free rigid body (no cables, no gravity) as an ODE of the task
+    /// space's state `[r; q; v; omega]`.
+    struct FreeBody(RigidBody);
+
+    impl crate::integrate::HybridSystem for FreeBody {
+        type Error = std::convert::Infallible;
+        fn dim(&self) -> usize {
+            13
+        }
+        fn rhs(&mut self, _t: f64, y: &[f64], d: &mut [f64]) -> Result<(), Self::Error> {
+            let (pose, xdot) = RigidBody::read(y);
+            RigidBody::pose_rate(y, &mut d[..7]);
+            let a = self
+                .0
+                .acceleration(&pose, &xdot, &SVector::zeros())
+                .expect("M is positive definite");
+            d[7..13].copy_from_slice(a.as_slice());
+            Ok(())
+        }
+    }
+
+    #[test]
+    fn free_motion_conserves_energy_and_angular_momentum() {
+        // An asymmetric inertia and an offset centre of mass, tumbling: the
+        // task space's M and c, the quaternion rate and the integrator.
+        let inertia = Matrix3::new(0.04, 0.003, -0.002, 0.003, 0.05, 0.001, -0.002, 0.001, 0.07);
+        let platform = Platform::new(25.0, inertia, Vector3::new(0.01, -0.02, 0.015)).unwrap();
+        let body = RigidBody {
+            platform,
+            gravity_m_per_s2: 0.0,
+        };
+        let pose0 = Pose::new(
+            Vector3::new(0.1, 0.2, 1.0),
+            platform::rotation_from_angles([0.2, -0.1, 0.3]),
+        );
+        let x0 = SVector::<f64, 6>::new(0.1, -0.05, 0.02, 1.5, -2.0, 3.0);
+        let mut y0 = vec![0.0; 13];
+        RigidBody::write_pose(&pose0, &mut y0);
+        y0[7..13].copy_from_slice(x0.as_slice());
+        let e0 = body.kinetic_energy(&pose0, &x0);
+        let l0 = body.angular_momentum(&pose0, &x0);
+        let mut sys = FreeBody(body.clone());
+        let method = crate::integrate::Method::Rk4 { h: 1e-3 };
+        let (y, _, _) =
+            crate::integrate::integrate(&mut sys, &method, 0.0, &y0, 2.0, 0.5, |_, _, _| {
+                Ok(crate::integrate::EventAction::Continue)
+            })
+            .unwrap();
+        let (pose, x) = RigidBody::read(&y);
+        let e = body.kinetic_energy(&pose, &x);
+        let l = body.angular_momentum(&pose, &x);
+        assert!(((e - e0) / e0).abs() < 1e-9, "energy {e0} -> {e}");
+        assert!((l - l0).norm() / l0.norm() < 1e-9, "momentum {l0} -> {l}");
+        let qn = (0..4).map(|k| y[3 + k] * y[3 + k]).sum::<f64>().sqrt();
+        assert!((qn - 1.0).abs() < 1e-9, "|q| = {qn}");
+        // Not moot: the body turned by more than a radian.
+        assert!(pose.orientation.angle_to(&pose0.orientation) > 1.0);
+    }
+
     #[test]
     fn quaternion_rate_keeps_the_norm() {
         let pose = Pose::new(Vector3::new(1.0, 2.0, 3.0), platform::rotation_from_angles([0.4, -0.3, 0.2]));

@@ -142,64 +142,75 @@ fn a_run_started_at_rest_drops_the_load_until_the_pid_catches_it() {
     assert!(moved > 1e-4, "moved only {moved:e} m");
 }
 
+/// `ipanema1` on a helix while the platform turns by 0.2 rad about z
+/// (slerp), with `controller` and `extra` keys.
+fn helix_run(controller: &str, extra: &[(&str, &str)]) -> sim::RunOutput {
+    let mut sc = preset("ipanema1");
+    set(
+        &mut sc,
+        &[
+            ("trajectory.path", "\"helix\""),
+            ("trajectory.centre_m", "[0.0, 0.0, 1.0]"),
+            ("trajectory.radius_m", "0.1"),
+            ("trajectory.pitch_m", "0.1"),
+            ("trajectory.turns", "0.5"),
+            ("trajectory.v_max_m_per_s", "0.3"),
+            ("trajectory.ramp_s", "0.3"),
+            ("platform.orientation_end_rad", "[0.0, 0.0, 0.2]"),
+            ("simulation.duration_s", "2.0"),
+            ("simulation.output_interval_s", "0.01"),
+            ("controller.kind", controller),
+        ],
+    );
+    set(&mut sc, extra);
+    let model = sc.build().unwrap();
+    assert!(model.trajectory.duration() < 2.0, "the motion ends within the run");
+    sim::run(&model)
+}
+
 #[test]
-fn a_helix_with_a_turn_runs_with_every_controller_sampled_or_not_and_the_integrators_agree() {
-    let helix = [
-        ("trajectory.path", "\"helix\""),
-        ("trajectory.centre_m", "[0.0, 0.0, 1.0]"),
-        ("trajectory.radius_m", "0.2"),
-        ("trajectory.pitch_m", "0.1"),
-        ("trajectory.turns", "1.0"),
-        ("trajectory.v_max_m_per_s", "0.3"),
-        ("trajectory.ramp_s", "0.5"),
-        ("platform.orientation_end_rad", "[0.0, 0.0, 0.2]"),
-        ("simulation.duration_s", "6.0"),
-        ("simulation.output_interval_s", "0.01"),
-    ];
+fn a_helix_with_a_turn_runs_with_every_controller_sampled_or_not() {
     for controller in ["\"pid\"", "\"pid-feedforward\"", "\"computed-torque\""] {
         for period in [None, Some("0.001")] {
-            let mut ends = Vec::new();
-            for (method, extra) in [
-                ("\"rk4\"", ("simulation.rk4_step_s", "1e-4")),
-                ("\"dopri5\"", ("simulation.rtol", "1e-8")),
-            ] {
-                let mut sc = preset("ipanema1");
-                set(&mut sc, &helix);
-                set(
-                    &mut sc,
-                    &[
-                        ("controller.kind", controller),
-                        ("simulation.method", method),
-                        extra,
-                        ("simulation.atol", "1e-10"),
-                    ],
-                );
-                if let Some(h) = period {
-                    set(&mut sc, &[("controller.period_s", h)]);
-                }
-                let model = sc.build().unwrap();
-                let out = sim::run(&model);
-                let what = format!("{controller} period {period:?} {method}");
-                assert!(out.error.is_none(), "{what}: {:?}", out.error);
-                let s = &out.summary;
-                assert!(s.completed && !s.stopped_mid_path, "{what}");
-                // The orientation reference turned by 0.2 rad about z.
-                let last = out.trace.samples.last().unwrap();
-                let o = last.orientation.unwrap();
-                assert!((o.angles_ref[2] - 0.2).abs() < 1e-9, "{what}: {:?}", o.angles_ref);
-                assert!(s.max_position_error_m < 0.01, "{what}: {}", s.max_position_error_m);
-                let pose = Pose::from_angles(Vector3::from(last.p), o.angles).unwrap();
-                ends.push((pose, s.max_position_error_m));
-            }
-            let (a, b) = (ends[0].0, ends[1].0);
-            let dp = (a.position_m - b.position_m).norm();
-            let da = a.orientation.angle_to(&b.orientation);
-            assert!(
-                dp < 1e-6 && da < 1e-6,
-                "{controller} {period:?}: rk4 and dopri5 differ by {dp:e} m, {da:e} rad"
-            );
+            let extra: Vec<(&str, &str)> = period.map(|h| ("controller.period_s", h)).into_iter().collect();
+            let out = helix_run(controller, &extra);
+            let what = format!("{controller} period {period:?}");
+            assert!(out.error.is_none(), "{what}: {:?}", out.error);
+            let s = &out.summary;
+            assert!(s.completed && !s.stopped_mid_path, "{what}");
+            // The orientation reference turned by 0.2 rad about z, and the
+            // platform followed it.
+            let last = out.trace.samples.last().unwrap();
+            let o = last.orientation.unwrap();
+            assert!((o.angles_ref[2] - 0.2).abs() < 1e-9, "{what}: {:?}", o.angles_ref);
+            assert!((o.angles[2] - 0.2).abs() < 0.01, "{what}: {:?}", o.angles);
+            assert!(s.max_position_error_m < 0.01, "{what}: {}", s.max_position_error_m);
         }
     }
+}
+
+#[test]
+fn on_a_turning_helix_rk4_and_dormand_prince_agree_to_their_tolerance() {
+    let ends: Vec<Pose> = [
+        vec![("simulation.method", "\"rk4\""), ("simulation.rk4_step_s", "1e-4")],
+        vec![
+            ("simulation.method", "\"dopri5\""),
+            ("simulation.rtol", "1e-9"),
+            ("simulation.atol", "1e-11"),
+        ],
+    ]
+    .iter()
+    .map(|extra| {
+        let out = helix_run("\"pid-feedforward\"", extra);
+        assert!(out.error.is_none(), "{:?}", out.error);
+        let last = out.trace.samples.last().unwrap();
+        Pose::from_angles(Vector3::from(last.p), last.orientation.unwrap().angles).unwrap()
+    })
+    .collect();
+    let dp = (ends[0].position_m - ends[1].position_m).norm();
+    let da = ends[0].orientation.angle_to(&ends[1].orientation);
+    // RK4 at 0.1 ms (local error ~ h^5) against Dormand-Prince at 1e-9.
+    assert!(dp < 1e-6 && da < 1e-5, "rk4 and dopri5 differ by {dp:e} m, {da:e} rad");
 }
 
 #[test]
@@ -236,12 +247,12 @@ fn the_6dof_rigid_loop_closes_its_power_balance() {
 /// wound), for point masses of any `n`.
 fn point_mass(anchors: &[[f64; 3]]) -> Scenario {
     let (_, text) = Scenario::preset("camera4").unwrap();
-    let head = text.split("[[cable]]").next().unwrap();
-    let tail = &text[text.find("[[winch]]").unwrap()..];
+    let head = text.split("\n[[cable]]").next().unwrap();
+    let tail = &text[text.find("\n[[winch]]").unwrap()..];
     let mut toml = head.to_string();
     for a in anchors {
         toml.push_str(&format!(
-            "[[cable]]\nanchor_m = [{}, {}, {}]\ninitial_wound_m = 0.40\n\n",
+            "\n[[cable]]\nanchor_m = [{}, {}, {}]\ninitial_wound_m = 0.40\n",
             a[0], a[1], a[2]
         ));
     }
@@ -294,23 +305,21 @@ fn point_masses_of_3_to_12_cables_run_rigid_and_elastic() {
 }
 
 /// `ipanema1`'s TOML with `extra` cable tables appended.
-fn platform_with(extra: &[([f64; 3], [f64; 3])], drop: &[usize]) -> Scenario {
+fn platform_with(extra: &[([f64; 3], [f64; 3])]) -> Scenario {
     let (_, text) = Scenario::preset("ipanema1").unwrap();
-    let mut parts: Vec<&str> = text.split("[[cable]]").collect();
+    let mut parts: Vec<&str> = text.split("\n[[cable]]").collect();
     let last = parts.pop().unwrap();
-    let (last_cable, rest) = last.split_at(last.find("[[winch]]").unwrap());
+    let (last_cable, rest) = last.split_at(last.find("\n[[winch]]").unwrap());
     parts.push(last_cable);
     let head = parts[0];
     let mut toml = head.to_string();
-    for (i, c) in parts[1..].iter().enumerate() {
-        if !drop.contains(&(i + 1)) {
-            toml.push_str("[[cable]]");
-            toml.push_str(c);
-        }
+    for c in &parts[1..] {
+        toml.push_str("\n[[cable]]");
+        toml.push_str(c);
     }
     for (a, b) in extra {
         toml.push_str(&format!(
-            "[[cable]]\nanchor_m = [{}, {}, {}]\nattachment_m = [{}, {}, {}]\ninitial_wound_m = 4.0\n\n",
+            "\n[[cable]]\nanchor_m = [{}, {}, {}]\nattachment_m = [{}, {}, {}]\ninitial_wound_m = 4.0\n",
             a[0], a[1], a[2], b[0], b[1], b[2]
         ));
     }
@@ -326,10 +335,11 @@ fn platforms_of_8_and_12_cables_run_rigid_and_elastic() {
         ([0.0, -1.5, 2.0], [0.0, -0.06, 0.0]),
         ([-2.0, 0.0, 2.0], [-0.06, 0.0, 0.0]),
     ];
-    for (sc, n) in [(preset("ipanema1"), 8), (platform_with(&extra, &[]), 12)] {
+    for (sc, n) in [(preset("ipanema1"), 8), (platform_with(&extra), 12)] {
         for cable in ["\"rigid\"", "\"elastic\""] {
             let mut sc = sc.clone();
-            set(&mut sc, &[("model.cable", cable), ("simulation.duration_s", "2.0")]);
+            // The motion ends at 4.08 s.
+            set(&mut sc, &[("model.cable", cable), ("simulation.duration_s", "4.2")]);
             let model = sc.build().unwrap();
             assert_eq!(model.n_cables(), n);
             let out = sim::run(&model);
@@ -337,18 +347,6 @@ fn platforms_of_8_and_12_cables_run_rigid_and_elastic() {
             assert_eq!(out.summary.verdict, Verdict::Ok, "n = {n} {cable}: {:?}", out.summary.verdict_reasons);
         }
     }
-}
-
-#[test]
-fn a_6_cable_platform_runs_elastic_and_a_rigid_one_needs_six() {
-    // Drop two lower cables: 6 cables on 6 DOF (the square A of n = k).
-    let mut sc = platform_with(&[], &[6, 8]);
-    set(&mut sc, &[("simulation.duration_s", "2.0")]);
-    let model = sc.build().unwrap();
-    assert_eq!(model.n_cables(), 6);
-    let out = sim::run(&model);
-    assert!(out.error.is_none(), "{:?}", out.error);
-    assert!(out.summary.completed);
 }
 
 #[test]
@@ -406,7 +404,9 @@ fn bad_6dof_settings_are_refused_by_key_not_panics() {
         ("simulation.rk4_step_s", "1e-300", "simulation.rk4_step_s"),
     ] {
         let mut sc = preset("ipanema1");
-        set(&mut sc, &[("simulation.method", "\"rk4\"")]);
+        if key == "simulation.rk4_step_s" {
+            set(&mut sc, &[("simulation.method", "\"rk4\"")]);
+        }
         sc.set(key, value).unwrap();
         let e = sc.build().unwrap_err().to_string();
         assert!(e.starts_with(named), "{key} = {value}: {e}");

@@ -67,13 +67,17 @@ fn a_run_stopped_by_an_error_failed() {
 #[test]
 fn a_clean_run_is_ok() {
     // camera4: four cables, all taut, voltages within their rating. Its
-    // motor 3 peaks at 5.06 A against the preset's 5 A current rating (at
-    // t = 5.22 s, in the trace too), which is a finding of its own:
+    // motor 3 peaks at 5.10 A (started in equilibrium) against the preset's
+    // 5 A current rating, which is a finding of its own:
     let (sc, _) = Scenario::preset("camera4").unwrap();
     let s = summary_in(sc.clone(), &[]);
     assert_eq!(s.verdict, Verdict::Warnings);
     assert_eq!(s.verdict_reasons.len(), 1, "{:?}", s.verdict_reasons);
-    assert!(s.verdict_reasons[0].starts_with("motor 3: peak current 5.06"));
+    assert!(
+        s.verdict_reasons[0].starts_with("motor 3: peak current 5.09"),
+        "{:?}",
+        s.verdict_reasons
+    );
     // With motors rated for 6 A nothing is left to report.
     let s = summary_in(sc, &[("motor.rated_current_a", "6")]);
     assert_eq!(s.verdict, Verdict::Ok, "{:?}", s.verdict_reasons);
