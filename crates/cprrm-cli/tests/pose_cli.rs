@@ -92,8 +92,9 @@ fn default_wrench_is_gravity_and_the_table_prints() {
         .unwrap();
     assert!(out.status.success());
     let text = String::from_utf8_lossy(&out.stdout);
+    // Gravity within the preset's 10-720 N: held.
     assert!(
-        text.contains("tension [N]") && text.contains("feasible: no"),
+        text.contains("tension [N]") && text.contains("feasible: yes"),
         "{text}"
     );
 }
