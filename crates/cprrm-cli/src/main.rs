@@ -77,6 +77,9 @@ enum Command {
     /// The statics of one pose (3T or 3R3T): free lengths, structure
     /// matrix, tensions and winch angles, as a table or JSON.
     Pose(commands::pose::PoseArgs),
+    /// Check the cables for interference (with each other, the platform and
+    /// the scenario's obstacles) along the reference path.
+    Interference(commands::interference::InterferenceArgs),
 }
 
 /// Options of `cprrm scenario`.
@@ -264,6 +267,7 @@ fn main() -> ExitCode {
         Some(Command::Sweep(a)) => commands::sweep::run(&a),
         Some(Command::Workspace(a)) => commands::workspace::run(&a),
         Some(Command::Pose(a)) => commands::pose::run(&a),
+        Some(Command::Interference(a)) => commands::interference::run(&a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -182,3 +182,35 @@ fn simulate_ipanema1_writes_orientation_columns() {
     assert!(summary["max_position_error_m"].as_f64().unwrap() < 0.01);
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// Issue 18: the equilibrium tolerance scales with the tensions.
+#[test]
+fn zero_wrench_with_large_limits_is_feasible() {
+    let v = json(&[
+        "--preset",
+        "ipanema1",
+        "--position",
+        "0.31,-0.2,1.1",
+        "--wrench",
+        "0,0,0,0,0,0",
+        "--tension-limits",
+        "0,1e6",
+        "--method",
+        "closed-form",
+    ]);
+    assert_eq!(v["feasible"], true, "{v}");
+}
+
+/// Issue 18: `--wrench 1e308` is an error naming the option, not `null`s.
+#[test]
+fn a_huge_wrench_is_refused() {
+    let e = error(&[
+        "--preset",
+        "ipanema1",
+        "--position",
+        "0,0,1",
+        "--wrench",
+        "1e308,0,0,0,0,0",
+    ]);
+    assert!(e.starts_with("error: --wrench: wrench component 1"), "{e}");
+}

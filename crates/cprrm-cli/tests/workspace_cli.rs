@@ -329,3 +329,183 @@ fn bad_tension_limits_are_refused_in_one_line() {
         assert!(!dir.exists(), "nothing is written on a bad option");
     }
 }
+
+fn json_file(path: &Path) -> serde_json::Value {
+    serde_json::from_str(&read(path)).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
+}
+
+/// Issue 18: one tension set per point, from the method named, the same as
+/// `cprrm pose --method` at that point.
+#[test]
+fn the_path_start_has_one_tension_set_the_same_as_pose() {
+    let dir = temp_out("one-set");
+    let out = cprrm()
+        .args([
+            "workspace",
+            "--preset",
+            "camera4",
+            "--resolution",
+            "4",
+            "--volume-resolution",
+            "3",
+            "--samples",
+            "11",
+            "--method",
+            "optimal",
+            "--out",
+        ])
+        .arg(&dir)
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{stdout}{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(
+        stdout.contains("(method optimal, as every tension of this summary)"),
+        "{stdout}"
+    );
+    let j = json_file(&dir.join("workspace.json"));
+    let start: Vec<f64> = serde_json::from_value(j["start_static_tensions_n"].clone()).unwrap();
+    // path.csv's first row: the same tensions, read by column name.
+    let csv = read(&dir.join("path.csv"));
+    let mut lines = csv.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let row: Vec<f64> = lines
+        .next()
+        .unwrap()
+        .split(',')
+        .map(|c| c.parse::<f64>().unwrap_or(f64::NAN))
+        .collect();
+    let col = |name: &str| row[header.iter().position(|h| *h == name).unwrap()];
+    for (i, t) in start.iter().enumerate() {
+        assert_eq!(col(&format!("T{}", i + 1)), *t);
+    }
+    let pos = format!("{},{},{}", col("x"), col("y"), col("z"));
+    let out = cprrm()
+        .args([
+            "pose",
+            "--preset",
+            "camera4",
+            "--position",
+            &pos,
+            "--method",
+            "optimal",
+            "--json",
+        ])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let p: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let pose_t: Vec<f64> = serde_json::from_value(p["tensions_n"].clone()).unwrap();
+    for (a, b) in start.iter().zip(&pose_t) {
+        assert!(
+            (a - b).abs() <= 1e-9 * (1.0 + b.abs()),
+            "{start:?} vs {pose_t:?}"
+        );
+    }
+}
+
+/// The hull with WireX's settings writes `volume_m3` and `surface_m2`.
+#[test]
+fn ipanema1_hull_volume_and_surface_in_the_json() {
+    let dir = temp_out("hull");
+    let out = cprrm()
+        .args([
+            "workspace",
+            "--preset",
+            "ipanema1",
+            "--no-gravity",
+            "--tension-limits",
+            "1,10",
+            "--method",
+            "closed-form",
+            "--orientation",
+            "0,0,0",
+            "--volume-method",
+            "hull",
+            "--hull-center",
+            "0,0,1",
+            "--hull-depth",
+            "2",
+            "--threads",
+            "2",
+            "--out",
+        ])
+        .arg(&dir)
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{stdout}{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let j = json_file(&dir.join("workspace.json"));
+    assert_eq!(j["volume_method"], "hull");
+    assert_eq!(j["hull"]["triangles"], 128);
+    assert_eq!(j["hull"]["rays"], 66);
+    let v = j["volume_m3"].as_f64().unwrap();
+    let s = j["surface_m2"].as_f64().unwrap();
+    // Between the inscribed-octahedron bound and the frame's 24 m^3.
+    assert!(v > 3.0 && v < 24.0, "{v}");
+    assert!(s > 10.0 && s < 52.0, "{s}");
+    assert!(
+        stdout.contains("hull around (0, 0, 1) m, depth 2"),
+        "{stdout}"
+    );
+}
+
+fn one_line_error(args: &[&str]) -> String {
+    let dir = temp_out("err");
+    let out = cprrm().args(args).arg("--out").arg(&dir).output().unwrap();
+    assert!(!out.status.success(), "{args:?} succeeded");
+    let e = String::from_utf8_lossy(&out.stderr).trim().to_string();
+    assert_eq!(e.lines().count(), 1, "{e}");
+    e
+}
+
+#[test]
+fn bad_hull_settings_are_one_line_errors_naming_the_option() {
+    let base = [
+        "workspace",
+        "--preset",
+        "ipanema1",
+        "--no-gravity",
+        "--tension-limits",
+        "1,10",
+        "--method",
+        "closed-form",
+        "--volume-method",
+        "hull",
+    ];
+    let with = |extra: &[&str]| {
+        let mut v: Vec<&str> = base.to_vec();
+        v.extend_from_slice(extra);
+        one_line_error(&v)
+    };
+    let e = with(&["--hull-center", "1.95,1.45,1.9"]);
+    assert!(
+        e.contains("--hull-center (1.95, 1.45, 1.9) m is not feasible"),
+        "{e}"
+    );
+    let e = with(&["--hull-center", "0,0,1", "--hull-depth", "9"]);
+    assert!(e.contains("--hull-depth must be at most 8, got 9"), "{e}");
+    let e = with(&["--hull-center", "0,0"]);
+    assert!(e.contains("--hull-center"), "{e}");
+    let e = with(&["--hull-center", "0,0,1", "--hull-ray", "-1"]);
+    assert!(e.contains("--hull-ray = -1"), "{e}");
+    let e = one_line_error(&["workspace", "--volume-method", "mesh"]);
+    assert!(
+        e.contains("--volume-method must be `grid` or `hull`, got `mesh`"),
+        "{e}"
+    );
+    let e = one_line_error(&["workspace", "--threads", "0"]);
+    assert!(e.contains("--threads"), "{e}");
+}

@@ -61,6 +61,7 @@ pub mod control;
 pub mod dynamics;
 pub mod geometry;
 pub mod integrate;
+pub mod interference;
 pub mod kinematics;
 pub mod platform;
 pub mod platform_dynamics;

@@ -11,7 +11,7 @@
 
 use crate::platform::{self, PlatformRobot, Pose, Twist};
 use crate::tension::{self, Method, TensionError, TensionLimits};
-use crate::workspace::{self, WorkspaceError, WorkspaceVolume};
+use crate::workspace::{self, HullSpec, WorkspaceError, WorkspaceHull, WorkspaceVolume};
 use nalgebra::{UnitQuaternion, Vector3};
 use serde::Serialize;
 
@@ -79,15 +79,7 @@ pub fn is_feasible(
     for w in wrenches {
         // The cables supply W = -(w + w_g).
         let big_w = -(w + g);
-        let d = match tension::distribute(&a, &big_w, &feas.limits, &feas.method) {
-            Err(TensionError::SolverFailed { .. } | TensionError::PolishFailed { .. })
-                if matches!(feas.method, Method::Optimal(_)) =>
-            {
-                tension::improved_closed_form(&a, &big_w, &feas.limits)
-            }
-            other => other,
-        };
-        match d {
+        match tension::distribute_or_fallback(&a, &big_w, &feas.limits, &feas.method) {
             Ok(d) if d.feasible => {}
             Ok(_) | Err(TensionError::RankDeficient { .. } | TensionError::Singular { .. }) => {
                 return Ok(false)
@@ -96,6 +88,111 @@ pub fn is_feasible(
         }
     }
     Ok(true)
+}
+
+/// The orientations a position must be feasible at (WireX's orientation
+/// workspaces).
+#[derive(Debug, Clone, PartialEq)]
+pub enum OrientationSet {
+    /// One fixed orientation: the constant orientation workspace.
+    Constant(UnitQuaternion<f64>),
+    /// Every orientation of the set must be feasible: the total orientation
+    /// workspace.
+    Total(Vec<UnitQuaternion<f64>>),
+    /// At least one orientation of the set must be feasible: the inclusion
+    /// orientation workspace.
+    Inclusion(Vec<UnitQuaternion<f64>>),
+}
+
+impl OrientationSet {
+    /// `constant`, `total` or `inclusion`.
+    pub fn kind(&self) -> &'static str {
+        match self {
+            Self::Constant(_) => "constant",
+            Self::Total(_) => "total",
+            Self::Inclusion(_) => "inclusion",
+        }
+    }
+
+    /// Number of orientations tested per position.
+    pub fn len(&self) -> usize {
+        match self {
+            Self::Constant(_) => 1,
+            Self::Total(v) | Self::Inclusion(v) => v.len(),
+        }
+    }
+
+    /// Whether the set holds no orientation (an empty total set holds at
+    /// every position, an empty inclusion set at none).
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+}
+
+/// Whether `position` \[m\] is feasible for the orientations of `set`
+/// (all of them for [`OrientationSet::Total`], one for
+/// [`OrientationSet::Inclusion`]), each judged by [`is_feasible`].
+///
+/// Errors: as [`is_feasible`].
+pub fn is_feasible_for(
+    robot: &PlatformRobot,
+    position: &Vector3<f64>,
+    set: &OrientationSet,
+    feas: &PlatformFeasibility,
+) -> Result<bool, WorkspaceError> {
+    let ok = |q: &UnitQuaternion<f64>| is_feasible(robot, &Pose::new(*position, *q), feas);
+    match set {
+        OrientationSet::Constant(q) => ok(q),
+        OrientationSet::Total(qs) => {
+            for q in qs {
+                if !ok(q)? {
+                    return Ok(false);
+                }
+            }
+            Ok(true)
+        }
+        OrientationSet::Inclusion(qs) => {
+            for q in qs {
+                if ok(q)? {
+                    return Ok(true);
+                }
+            }
+            Ok(false)
+        }
+    }
+}
+
+/// The hull ([`workspace::hull_of`]) of the positions feasible for the
+/// orientations of `set` ([`is_feasible_for`]), not clipped to the frame.
+///
+/// Errors: as [`workspace::hull_of`].
+pub fn hull(
+    robot: &PlatformRobot,
+    set: &OrientationSet,
+    feas: &PlatformFeasibility,
+    spec: &HullSpec,
+) -> Result<WorkspaceHull, WorkspaceError> {
+    workspace::hull_of(spec, |p| is_feasible_for(robot, p, set, feas))
+}
+
+/// The volume ([`workspace::volume_of`]) of the robot's box feasible for the
+/// orientations of `set` ([`is_feasible_for`]).
+///
+/// Errors: as [`volume`].
+pub fn volume_for(
+    robot: &PlatformRobot,
+    set: &OrientationSet,
+    feas: &PlatformFeasibility,
+    n_per_axis: usize,
+) -> Result<WorkspaceVolume, WorkspaceError> {
+    let g = &robot.kin.geometry;
+    workspace::volume_of(
+        g.lower(),
+        g.extent(),
+        n_per_axis,
+        feas.method.as_str(),
+        |p| is_feasible_for(robot, p, set, feas),
+    )
 }
 
 /// The wrench-feasible volume \[m^3\] of the robot's box at the fixed
@@ -107,13 +204,11 @@ pub fn volume(
     feas: &PlatformFeasibility,
     n_per_axis: usize,
 ) -> Result<WorkspaceVolume, WorkspaceError> {
-    let g = &robot.kin.geometry;
-    workspace::volume_of(
-        g.lower(),
-        g.extent(),
+    volume_for(
+        robot,
+        &OrientationSet::Constant(*orientation),
+        feas,
         n_per_axis,
-        feas.method.as_str(),
-        |p| is_feasible(robot, &Pose::new(*p, *orientation), feas),
     )
 }
 
@@ -301,5 +396,177 @@ mod tests {
             // The robot is symmetric under mirror images through the centre.
             assert!((g.hi_rad + g.lo_rad).abs() < 1e-9, "{g:?}");
         }
+    }
+
+    /// Issue 18: with a zero wrench the equilibrium tolerance scales with
+    /// the tensions, so `pose` (the statics) and the workspace agree at
+    /// every limit set, from 0-0 N to 0-1e12 N, and with the large limits
+    /// (T = 0 balances w = 0) every pose is feasible.
+    #[test]
+    fn pose_and_workspace_agree_at_every_limit_set_with_a_zero_wrench() {
+        let r = ipanema1();
+        let points = [
+            Vector3::new(0.31, -0.2, 1.1),
+            Vector3::new(0.0, 0.0, 1.0),
+            Vector3::new(1.5, 1.0, 0.4),
+            Vector3::new(-1.9, 1.4, 1.9),
+        ];
+        let methods = [
+            Method::ClosedForm,
+            Method::ImprovedClosedForm,
+            Method::Optimal(Default::default()),
+        ];
+        for (lo, hi) in [
+            (0.0, 0.0),
+            (0.0, 1.0),
+            (1.0, 10.0),
+            (0.0, 1e6),
+            (0.0, 1e9),
+            (0.0, 1e12),
+        ] {
+            let limits = TensionLimits::uniform(8, lo, hi).unwrap();
+            for m in &methods {
+                let f = PlatformFeasibility::zero_wrench(m.clone(), limits.clone());
+                for p in &points {
+                    let pose = Pose::at(*p);
+                    let ws = is_feasible(&r, &pose, &f).unwrap();
+                    let st =
+                        crate::statics::platform_statics(&r, &pose, Some(&[0.0; 6]), &limits, m)
+                            .unwrap();
+                    assert_eq!(ws, st.feasible, "{lo}..{hi} N, {m}, {p}: {st:?}");
+                    if lo == 0.0 {
+                        // T = 0 is an equilibrium within the limits; the
+                        // closed form's T is the projection of f_m, which
+                        // need not be within them, but the optimum is.
+                        if matches!(m, Method::Optimal(_)) || hi == 0.0 {
+                            assert!(ws, "{lo}..{hi} N, {m}, {p}: {st:?}");
+                        }
+                    }
+                }
+            }
+        }
+        // The issue's point: 0..1e6 N, closed form, feasible.
+        let limits = TensionLimits::uniform(8, 0.0, 1e6).unwrap();
+        let st = crate::statics::platform_statics(
+            &r,
+            &Pose::at(points[0]),
+            Some(&[0.0; 6]),
+            &limits,
+            &Method::ClosedForm,
+        )
+        .unwrap();
+        assert!(st.feasible, "{st:?}");
+        assert!(st.margin_n > 3e5, "{}", st.margin_n);
+    }
+
+    /// Issue 18: a wrench of 1e308 N is refused with its component, not
+    /// answered with NaN tensions.
+    #[test]
+    fn a_huge_wrench_is_refused_not_answered_with_nan() {
+        let r = ipanema1();
+        let limits = TensionLimits::uniform(8, 1.0, 10.0).unwrap();
+        let e = crate::statics::platform_statics(
+            &r,
+            &Pose::at(Vector3::new(0.0, 0.0, 1.0)),
+            Some(&[1e308, 0.0, 0.0, 0.0, 0.0, 0.0]),
+            &limits,
+            &Method::ClosedForm,
+        )
+        .unwrap_err();
+        let msg = e.to_string();
+        assert!(
+            msg.contains("wrench component 1") && msg.contains("1e308"),
+            "{msg}"
+        );
+        // At the cap the answer is still a number.
+        let st = crate::statics::platform_statics(
+            &r,
+            &Pose::at(Vector3::new(0.0, 0.0, 1.0)),
+            Some(&[1e150, 0.0, 0.0, 0.0, 0.0, 0.0]),
+            &limits,
+            &Method::ClosedForm,
+        )
+        .unwrap();
+        assert!(st.tensions_n.iter().all(|t| t.is_finite()) && !st.feasible);
+    }
+
+    /// The hull with WireX's settings (zero wrench, closed form, 1-10 N,
+    /// identity, centre (0, 0, 1), rays of 12 m bisected to 1e-4 m): the
+    /// mesh counts of the subdivided octahedron, the boundary points on the
+    /// boundary, and a volume near the grid's.
+    #[test]
+    fn ipanema1_hull_with_wirex_settings() {
+        let r = ipanema1();
+        let f = zero(Method::ClosedForm);
+        let set = OrientationSet::Constant(UnitQuaternion::identity());
+        let h = hull(&r, &set, &f, &HullSpec::wirex([0.0, 0.0, 1.0], 3)).unwrap();
+        assert_eq!(h.triangles.len(), 512);
+        assert_eq!(h.vertices.len(), 258);
+        assert_eq!(h.open_rays, 0);
+        // 17 halvings of 12 m reach 9.2e-5 m <= 1e-4 m, after one test of
+        // the far end: 18 evaluations per ray, and the centre's.
+        assert_eq!(h.evaluations, 1 + 258 * 18);
+        let c = Vector3::new(0.0, 0.0, 1.0);
+        for v in &h.vertices {
+            let v = Vector3::from(*v);
+            let u = (v - c).normalize();
+            let ok = |l: f64| is_feasible(&r, &Pose::at(v + l * u), &f).unwrap();
+            assert!(ok(-1e-4) && !ok(1e-4), "{v}");
+        }
+        let grid = volume(&r, &UnitQuaternion::identity(), &f, 12).unwrap();
+        let rel = (h.volume_m3 - grid.volume_m3).abs() / grid.volume_m3;
+        assert!(
+            rel < 0.05,
+            "hull {} m^3, grid {} m^3",
+            h.volume_m3,
+            grid.volume_m3
+        );
+        assert!(h.surface_m2 > 0.0);
+        // An infeasible centre is refused, naming the option.
+        let e = hull(&r, &set, &f, &HullSpec::wirex([1.95, 1.45, 1.9], 3)).unwrap_err();
+        assert!(
+            e.to_string().contains("--hull-center (1.95, 1.45, 1.9)"),
+            "{e}"
+        );
+        let e = hull(&r, &set, &f, &HullSpec::wirex([0.0, 0.0, 1.0], 9)).unwrap_err();
+        assert!(e.to_string().contains("--hull-depth = 9"), "{e}");
+    }
+
+    /// Total and inclusion orientation workspaces: total is inside the
+    /// constant one of each member, inclusion contains it.
+    #[test]
+    fn total_is_within_constant_is_within_inclusion() {
+        let r = ipanema1();
+        let f = zero(Method::ClosedForm);
+        let qs: Vec<_> = [[0.0, 0.0, 0.0], [0.03, 0.0, 0.0], [0.0, -0.03, 0.02]]
+            .iter()
+            .map(|a| platform::rotation_from_angles(*a))
+            .collect();
+        let total = OrientationSet::Total(qs.clone());
+        let incl = OrientationSet::Inclusion(qs.clone());
+        let mut seen = [0; 3];
+        for i in 0..9 {
+            for j in 0..7 {
+                for k in 0..5 {
+                    let p = Vector3::new(
+                        -1.8 + 0.45 * i as f64,
+                        -1.35 + 0.45 * j as f64,
+                        0.2 + 0.4 * k as f64,
+                    );
+                    let t = is_feasible_for(&r, &p, &total, &f).unwrap();
+                    let u = is_feasible_for(&r, &p, &incl, &f).unwrap();
+                    let each: Vec<bool> = qs
+                        .iter()
+                        .map(|q| is_feasible(&r, &Pose::new(p, *q), &f).unwrap())
+                        .collect();
+                    assert_eq!(t, each.iter().all(|&b| b), "{p}");
+                    assert_eq!(u, each.iter().any(|&b| b), "{p}");
+                    seen[0] += t as usize;
+                    seen[1] += u as usize;
+                    seen[2] += (u && !t) as usize;
+                }
+            }
+        }
+        assert!(seen[0] > 0 && seen[2] > 0, "{seen:?}");
     }
 }

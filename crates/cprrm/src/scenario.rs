@@ -183,6 +183,161 @@ pub struct Scenario {
     /// Dormand-Prince).
     #[serde(default)]
     pub simulation: SimulationSection,
+    /// `[[obstacle]]`: boxes and cylinders the cables must not touch
+    /// ([`crate::interference`]); none by default.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub obstacle: Vec<ObstacleSection>,
+    /// `[interference]`: when cables count as touching (default: 0 m).
+    #[serde(default, skip_serializing_if = "InterferenceSection::is_default")]
+    pub interference: InterferenceSection,
+}
+
+/// One `[[obstacle]]` table: an axis-aligned box (`shape = "box"`,
+/// `center_m`, `size_m`) or a solid cylinder (`shape = "cylinder"`,
+/// `from_m`, `to_m`: the centres of its end faces, `radius_m`), in the
+/// world frame \[m\].
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ObstacleSection {
+    /// A name for the reports (default `obstacle N`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub name: Option<String>,
+    /// `"box"` or `"cylinder"`.
+    pub shape: String,
+    /// Box: centre \[m\].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub center_m: Option<[f64; 3]>,
+    /// Box: edge lengths along x, y, z \[m\], each > 0.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub size_m: Option<[f64; 3]>,
+    /// Cylinder: centre of one end face \[m\].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub from_m: Option<[f64; 3]>,
+    /// Cylinder: centre of the other end face \[m\].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub to_m: Option<[f64; 3]>,
+    /// Cylinder: radius \[m\], > 0.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub radius_m: Option<f64>,
+}
+
+/// `[interference]`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+#[serde(default, deny_unknown_fields)]
+pub struct InterferenceSection {
+    /// Distance \[m\] at or below which a cable touches another cable or
+    /// an obstacle (e.g. the cable diameter), >= 0 (default 0).
+    pub clearance_m: f64,
+}
+
+impl InterferenceSection {
+    fn is_default(&self) -> bool {
+        *self == Self::default()
+    }
+}
+
+impl Scenario {
+    /// The obstacles of `[[obstacle]]`, checked: each key named with its
+    /// table number in an error (`obstacle[2].size_m`).
+    pub fn obstacles(&self) -> Result<Vec<crate::interference::Obstacle>, ScenarioError> {
+        use crate::interference::Obstacle;
+        self.obstacle
+            .iter()
+            .enumerate()
+            .map(|(i, o)| {
+                let key = |k: &str| format!("obstacle[{}].{k}", i + 1);
+                let name = o
+                    .name
+                    .clone()
+                    .unwrap_or_else(|| format!("obstacle {}", i + 1));
+                let need = |k: &str, v: Option<[f64; 3]>| {
+                    let v = v.ok_or_else(|| {
+                        invalid(key(k), format!("is required for shape = {:?}", o.shape))
+                    })?;
+                    finite_all(&key(k), &v)?;
+                    Ok::<_, ScenarioError>(v)
+                };
+                let refuse = |k: &str, given: bool| {
+                    if given {
+                        Err(invalid(
+                            key(k),
+                            format!("does not apply to shape = {:?}", o.shape),
+                        ))
+                    } else {
+                        Ok(())
+                    }
+                };
+                match o.shape.as_str() {
+                    "box" => {
+                        refuse("from_m", o.from_m.is_some())?;
+                        refuse("to_m", o.to_m.is_some())?;
+                        refuse("radius_m", o.radius_m.is_some())?;
+                        let center_m = need("center_m", o.center_m)?;
+                        let size_m = need("size_m", o.size_m)?;
+                        for (axis, v) in ["x", "y", "z"].iter().zip(size_m) {
+                            if !(v > 0.0) {
+                                return Err(invalid(
+                                    key("size_m"),
+                                    format!("{axis} = {} m must be > 0", num(v)),
+                                ));
+                            }
+                        }
+                        Ok(Obstacle::Box {
+                            name,
+                            center_m,
+                            size_m,
+                        })
+                    }
+                    "cylinder" => {
+                        refuse("center_m", o.center_m.is_some())?;
+                        refuse("size_m", o.size_m.is_some())?;
+                        let from_m = need("from_m", o.from_m)?;
+                        let to_m = need("to_m", o.to_m)?;
+                        let radius_m = o.radius_m.ok_or_else(|| {
+                            invalid(key("radius_m"), "is required for shape = \"cylinder\"")
+                        })?;
+                        positive(&key("radius_m"), radius_m)?;
+                        let len = (0..3)
+                            .map(|j| (to_m[j] - from_m[j]).powi(2))
+                            .sum::<f64>()
+                            .sqrt();
+                        if !(len > 0.0) {
+                            return Err(invalid(
+                                key("to_m"),
+                                format!(
+                                    "= {} m equals from_m: the cylinder has no length",
+                                    nums(&to_m)
+                                ),
+                            ));
+                        }
+                        Ok(Obstacle::Cylinder {
+                            name,
+                            from_m,
+                            to_m,
+                            radius_m,
+                        })
+                    }
+                    other => Err(invalid(
+                        key("shape"),
+                        format!("must be \"box\" or \"cylinder\", got {other:?}"),
+                    )),
+                }
+            })
+            .collect()
+    }
+
+    /// The interference settings: `[interference]` and `[[obstacle]]`,
+    /// checked; the platform's hull is checked for `3R3T`.
+    pub fn interference_spec(
+        &self,
+    ) -> Result<crate::interference::InterferenceSpec, ScenarioError> {
+        non_negative("interference.clearance_m", self.interference.clearance_m)?;
+        Ok(crate::interference::InterferenceSpec {
+            clearance_m: self.interference.clearance_m,
+            obstacles: self.obstacles()?,
+            platform: self.robot.pattern == PatternKind::R3T3,
+        })
+    }
 }
 
 /// The motion pattern: `pattern` in `[robot]`.

@@ -118,7 +118,7 @@ fn finish<const K: usize>(
     method: &Method,
 ) -> Result<(tension::Distribution, Vec<Vec<f64>>, f64), StaticsError> {
     // The cables supply W = -w.
-    let d = tension::distribute(a, &(-w), limits, method)?;
+    let d = tension::distribute_or_fallback(a, &(-w), limits, method)?;
     let rows = (0..a.nrows())
         .map(|i| (0..K).map(|c| -a[(i, c)]).collect())
         .collect();

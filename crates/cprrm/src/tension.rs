@@ -31,8 +31,10 @@
 //!
 //! Every method returns a [`Distribution`]: the tensions, whether they are
 //! feasible (within the bounds *and* in equilibrium to
-//! [`EQUILIBRIUM_TOL`]` (1 + |W|_inf)`), the margin to the nearest bound and
-//! the equilibrium residual.
+//! [`EQUILIBRIUM_TOL`]` (1 + |W|_inf + max_j sum_i |A_ij T_i|)`, a tolerance
+//! that scales with the forces summed, so that `T = 0` and `T = 1e11` N are
+//! judged alike), the margin to the nearest bound and the equilibrium
+//! residual.
 //!
 //! The task space `k` is a const generic (`k = 3` for a point mass, `6` for a
 //! rigid platform); the cable space `n` is dynamic.
@@ -68,8 +70,18 @@ use nalgebra::{Const, DMatrix, DVector, Dyn, OMatrix, SVector};
 pub type CableJacobian<const K: usize> = OMatrix<f64, Dyn, Const<K>>;
 
 /// Relative tolerance of the equilibrium: a distribution is feasible only if
-/// `|A^T T + W|_inf <= EQUILIBRIUM_TOL (1 + |W|_inf)`.
+/// `|A^T T + W|_inf <= EQUILIBRIUM_TOL (1 + |W|_inf + max_j sum_i |A_ij T_i|)`.
+///
+/// The last term is the size of the cable forces that `A^T T` sums: the
+/// round-off of that sum grows with it (about `n 1e-16` of it), so an
+/// absolute tolerance would call a distribution of `1e6` N infeasible for
+/// round-off alone (issue 18: `0 .. 1e6` N limits with a zero wrench).
 pub const EQUILIBRIUM_TOL: f64 = 1e-10;
+
+/// Largest `|W|_inf` \[N, N m\] and tension limit \[N\] the distribution
+/// accepts: beyond, `A^T T` can overflow `f64` (`1e308`) and no answer would
+/// be a number.
+pub const MAX_MAGNITUDE: f64 = 1e150;
 
 /// `A` (or the rows of its free cables) counts as rank deficient when its
 /// smallest singular value is at most this fraction of its largest.
@@ -191,6 +203,17 @@ pub enum TensionError {
     PolishFailed {
         /// The best equilibrium residual reached \[N or N m\].
         residual: f64,
+    },
+    /// A wrench component or a tension limit is too large to compute with
+    /// ([`MAX_MAGNITUDE`]).
+    #[error("{what} {value:e} is too large: the distribution accepts magnitudes up to {max:e} (beyond, A^T T overflows)")]
+    TooLarge {
+        /// `wrench component N` or `tension limit of cable N`.
+        what: String,
+        /// The value.
+        value: f64,
+        /// [`MAX_MAGNITUDE`].
+        max: f64,
     },
     /// [`Method::parse`] got an unknown name.
     #[error(
@@ -362,7 +385,7 @@ pub struct Distribution {
     /// Cable tensions `T` \[N\], one per cable; never NaN.
     pub tensions: DVector<f64>,
     /// Whether `t_min <= T <= t_max` holds and `|A^T T + W|_inf <=`
-    /// [`EQUILIBRIUM_TOL`]` (1 + |W|_inf)`.
+    /// [`EQUILIBRIUM_TOL`]` (1 + |W|_inf + max_j sum_i |A_ij T_i|)`.
     pub feasible: bool,
     /// `min_i min(T_i - t_min_i, t_max_i - T_i)` \[N\]; negative when some
     /// cable is outside its limits.
@@ -386,6 +409,32 @@ pub fn distribute<const K: usize>(
         Method::ClosedForm => closed_form(a, w, limits),
         Method::ImprovedClosedForm => improved_closed_form(a, w, limits),
         Method::Optimal(objective) => optimal(a, w, limits, objective),
+    }
+}
+
+/// [`distribute`], except that when [`Method::Optimal`]'s solver or polish
+/// fails ([`TensionError::SolverFailed`], [`TensionError::PolishFailed`]:
+/// this happens at the boundary of the feasible set, where the feasible
+/// tensions degenerate) the improved closed form's distribution is returned
+/// instead (its `method` says so): the pose is then feasible only if that
+/// one is, a conservative answer. This is the one feasibility test of the
+/// workspace, of `cprrm pose` and of the interference-free workspace, so that
+/// they agree at every pose.
+///
+/// Errors: as [`distribute`], except the two solver failures.
+pub fn distribute_or_fallback<const K: usize>(
+    a: &CableJacobian<K>,
+    w: &SVector<f64, K>,
+    limits: &TensionLimits,
+    method: &Method,
+) -> Result<Distribution, TensionError> {
+    match distribute(a, w, limits, method) {
+        Err(TensionError::SolverFailed { .. } | TensionError::PolishFailed { .. })
+            if matches!(method, Method::Optimal(_)) =>
+        {
+            improved_closed_form(a, w, limits)
+        }
+        other => other,
     }
 }
 
@@ -613,6 +662,20 @@ impl<'l> Problem<'l> {
                 value: w[j],
             });
         }
+        if let Some(j) = w.iter().position(|v| v.abs() > MAX_MAGNITUDE) {
+            return Err(TensionError::TooLarge {
+                what: format!("wrench component {}", j + 1),
+                value: w[j],
+                max: MAX_MAGNITUDE,
+            });
+        }
+        if let Some(i) = limits.hi().iter().position(|v| *v > MAX_MAGNITUDE) {
+            return Err(TensionError::TooLarge {
+                what: format!("tension limit of cable {}", i + 1),
+                value: limits.hi()[i],
+                max: MAX_MAGNITUDE,
+            });
+        }
         Ok(Self {
             a: DMatrix::from_column_slice(n, K, a.as_slice()),
             w: DVector::from_column_slice(w.as_slice()),
@@ -641,9 +704,17 @@ impl<'l> Problem<'l> {
         self.a.tr_mul(t) + &self.w
     }
 
-    /// The absolute equilibrium tolerance.
-    fn eq_tol(&self) -> f64 {
-        EQUILIBRIUM_TOL * (1.0 + self.w.amax())
+    /// The absolute equilibrium tolerance for the tensions `t`: relative to
+    /// the wrench and to the cable forces summed ([`EQUILIBRIUM_TOL`]).
+    fn eq_tol(&self, t: &DVector<f64>) -> f64 {
+        let forces = (0..self.k())
+            .map(|j| {
+                (0..self.n())
+                    .map(|i| (self.a[(i, j)] * t[i]).abs())
+                    .sum::<f64>()
+            })
+            .fold(0.0, f64::max);
+        EQUILIBRIUM_TOL * (1.0 + self.w.amax() + forces)
     }
 
     fn finish(&self, t: DVector<f64>, method: Method) -> Distribution {
@@ -651,7 +722,7 @@ impl<'l> Problem<'l> {
         let residual = self.residual_vec(&t).amax();
         let margin_n = self.limits.margin(&t);
         Distribution {
-            feasible: margin_n >= 0.0 && residual <= self.eq_tol(),
+            feasible: margin_n >= 0.0 && residual <= self.eq_tol(&t),
             tensions: t,
             margin_n,
             residual,
@@ -833,7 +904,6 @@ impl<'l> Problem<'l> {
         let n = self.n();
         let lo = self.limits.lo();
         let hi = self.limits.hi();
-        let tol = self.eq_tol();
         let snap = 1e-7 * (1.0 + x.amax());
         let mut t = x;
         let mut fixed = vec![false; n];
@@ -872,7 +942,7 @@ impl<'l> Problem<'l> {
                     moved = true;
                 }
             }
-            if !moved && self.residual_vec(&t).amax() <= tol {
+            if !moved && self.residual_vec(&t).amax() <= self.eq_tol(&t) {
                 return Ok(t);
             }
         }
@@ -883,7 +953,7 @@ impl<'l> Problem<'l> {
         let mut t = start;
         let mut residual = self.residual_vec(&t).amax();
         for _ in 0..1000 {
-            if residual <= tol {
+            if residual <= self.eq_tol(&t) {
                 return Ok(t);
             }
             t -= pinv.apply(&self.residual_vec(&t));

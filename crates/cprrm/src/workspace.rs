@@ -81,6 +81,22 @@ pub enum WorkspaceError {
     /// cables, limits not one per cable, or a solver failure).
     #[error(transparent)]
     Tension(#[from] TensionError),
+    /// A setting of the hull method is out of range.
+    #[error("{key} = {value}: {why}")]
+    HullSetting {
+        /// The option (`--hull-depth`, `--hull-center`, ...).
+        key: &'static str,
+        /// The value given.
+        value: f64,
+        /// The rule it breaks.
+        why: String,
+    },
+    /// The hull's centre is not in the feasible set, so no ray starts inside.
+    #[error("--hull-center ({}, {}, {}) m is not feasible: the hull's rays must start inside the workspace (try a point that `cprrm pose` finds feasible)", .center[0], .center[1], .center[2])]
+    HullCenter {
+        /// The centre \[m\].
+        center: [f64; 3],
+    },
 }
 
 /// Upper tension limit \[N\] that stands for "no upper limit" in
@@ -425,51 +441,6 @@ fn gravity_force(model: &Model) -> Vector3<f64> {
     Vector3::new(0.0, 0.0, c.mass_kg * c.gravity_m_per_s2)
 }
 
-/// Tensions \[N\] for a required cable force `force` \[N\]: `-A^T T = F`.
-fn tensions_for_force(
-    geometry: &Geometry,
-    p: &Vector3<f64>,
-    force: &Vector3<f64>,
-) -> Result<CableVector, GeometryError> {
-    if geometry.n() != 3 {
-        return least_norm(geometry, p, force);
-    }
-    let (_, a) = geometry.rho_jacobian3(p);
-    a.transpose()
-        .lu()
-        .solve(&-force)
-        .filter(|t| t.iter().all(|v| v.is_finite()))
-        .map(|t| CableVector::from_column_slice(t.as_slice()))
-        .ok_or(GeometryError::Singular {
-            x: p.x,
-            y: p.y,
-            z: p.z,
-        })
-}
-
-/// `T = -A (A^T A)^-1 F`: the exact solve for 3 cables, the least-norm one
-/// for more.
-fn least_norm(
-    geometry: &Geometry,
-    p: &Vector3<f64>,
-    force: &Vector3<f64>,
-) -> Result<CableVector, GeometryError> {
-    let singular = GeometryError::Singular {
-        x: p.x,
-        y: p.y,
-        z: p.z,
-    };
-    let a = geometry.jacobian(p);
-    let ata: nalgebra::Matrix3<f64> = a.transpose() * &a;
-    let y = ata.lu().solve(&-force).ok_or(singular.clone())?;
-    let t = a * y;
-    if t.iter().all(|v| v.is_finite()) {
-        Ok(t)
-    } else {
-        Err(singular)
-    }
-}
-
 /// Winch load torques [N m] that hold the carrier at rest with tensions `t`.
 ///
 /// Virtual work gives `M_i = B_i T_i` ([`Formulation::Exact`]: `B = R`;
@@ -524,24 +495,13 @@ fn distribution_at(
     Ok((d, feasible))
 }
 
-/// [`tension::distribute`], except that when [`Method::Optimal`]'s solver or
-/// polish fails ([`TensionError::SolverFailed`], [`TensionError::PolishFailed`];
-/// this happens at the boundary of the feasible set, where the feasible
-/// tensions degenerate) the improved closed form's distribution is used: a
-/// point is then feasible only if that one is (conservative).
+/// [`tension::distribute_or_fallback`] with the method and limits of `feas`.
 fn distribute(
     a: &tension::CableJacobian<3>,
     w: &Vector3<f64>,
     feas: &FeasibilitySpec,
 ) -> Result<tension::Distribution, TensionError> {
-    match tension::distribute(a, w, &feas.limits, &feas.method) {
-        Err(TensionError::SolverFailed { .. } | TensionError::PolishFailed { .. })
-            if matches!(feas.method, Method::Optimal(_)) =>
-        {
-            tension::improved_closed_form(a, w, &feas.limits)
-        }
-        other => other,
-    }
+    tension::distribute_or_fallback(a, w, &feas.limits, &feas.method)
 }
 
 /// Whether `p` \[m\] is wrench-feasible under `feas`.
@@ -897,6 +857,236 @@ where
     })
 }
 
+/// Deepest subdivision [`hull_of`] accepts: `8 4^D` triangles, 524 288 at
+/// depth 8 (about 2.6e5 rays of bisection, a few seconds).
+pub const MAX_HULL_DEPTH: usize = 8;
+
+/// Largest ray length \[m\] [`hull_of`] accepts.
+pub const MAX_HULL_RAY_M: f64 = 1e4;
+
+/// The settings of the hull method ([`hull_of`]), WireX's defaults.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct HullSpec {
+    /// The centre \[m\] the rays start from; it must be feasible.
+    pub center_m: [f64; 3],
+    /// Subdivision depth `D` of the octahedron (`8 4^D` triangles,
+    /// `4^(D+1) + 2` vertices), at most [`MAX_HULL_DEPTH`].
+    pub depth: usize,
+    /// Length \[m\] of every ray, the upper end of the bisection (WireX's
+    /// `searchMax`; 12 m).
+    pub ray_m: f64,
+    /// The bisection stops when its interval is at most this long \[m\]
+    /// (WireX's `eps`; 1e-4 m).
+    pub tolerance_m: f64,
+}
+
+impl HullSpec {
+    /// WireX's settings around `center_m` at `depth`: rays of 12 m,
+    /// bisection to 1e-4 m.
+    pub fn wirex(center_m: [f64; 3], depth: usize) -> Self {
+        Self {
+            center_m,
+            depth,
+            ray_m: 12.0,
+            tolerance_m: 1e-4,
+        }
+    }
+}
+
+/// A star-shaped hull of the feasible set around a centre ([`hull_of`]).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct WorkspaceHull {
+    /// The settings.
+    pub spec: HullSpec,
+    /// Boundary points \[m\], one per ray.
+    pub vertices: Vec<[f64; 3]>,
+    /// Triangles, indices into `vertices`, counter-clockwise seen from
+    /// outside.
+    pub triangles: Vec<[usize; 3]>,
+    /// Enclosed volume \[m^3\]: the sum over the triangles of the
+    /// tetrahedra `(c, v_i, v_j, v_k)`, `((v_i - c) x (v_j - c)) . (v_k - c) / 6`.
+    pub volume_m3: f64,
+    /// Surface \[m^2\]: the sum of the triangles' areas.
+    pub surface_m2: f64,
+    /// Rays whose whole length is feasible (the boundary is beyond
+    /// `ray_m`, or the set is not bounded).
+    pub open_rays: usize,
+    /// Feasibility evaluations made.
+    pub evaluations: usize,
+}
+
+/// Errors of the hull's settings.
+fn hull_check(spec: &HullSpec) -> Result<(), WorkspaceError> {
+    if spec.depth > MAX_HULL_DEPTH {
+        return Err(WorkspaceError::HullSetting {
+            key: "--hull-depth",
+            value: spec.depth as f64,
+            why: format!(
+                "the limit is {MAX_HULL_DEPTH} ({} triangles)",
+                8usize << (2 * MAX_HULL_DEPTH)
+            ),
+        });
+    }
+    if !(spec.ray_m > 0.0 && spec.ray_m <= MAX_HULL_RAY_M) {
+        return Err(WorkspaceError::HullSetting {
+            key: "--hull-ray",
+            value: spec.ray_m,
+            why: format!("the ray length must be in (0, {MAX_HULL_RAY_M}] m"),
+        });
+    }
+    if !(spec.tolerance_m > 0.0 && spec.tolerance_m < spec.ray_m) {
+        return Err(WorkspaceError::HullSetting {
+            key: "--hull-tolerance",
+            value: spec.tolerance_m,
+            why: format!("the bisection tolerance must be in (0, {}) m", spec.ray_m),
+        });
+    }
+    if let Some(i) = spec.center_m.iter().position(|v| !v.is_finite()) {
+        return Err(WorkspaceError::HullSetting {
+            key: "--hull-center",
+            value: spec.center_m[i],
+            why: "the centre must be finite".to_string(),
+        });
+    }
+    Ok(())
+}
+
+/// The unit sphere of WireX's `makeSphere`: the octahedron
+/// `(+-1, 0, 0), (0, +-1, 0), (0, 0, +-1)`, each triangle cut into four
+/// `depth` times, the new vertices (edge midpoints) pushed onto the sphere.
+/// Shared edges share their midpoint. Returns the unit vectors and the
+/// triangles (counter-clockwise from outside).
+pub fn subdivided_octahedron(depth: usize) -> (Vec<Vector3<f64>>, Vec<[usize; 3]>) {
+    let mut v = vec![
+        Vector3::new(1.0, 0.0, 0.0),
+        Vector3::new(0.0, 1.0, 0.0),
+        Vector3::new(0.0, 0.0, 1.0),
+        Vector3::new(-1.0, 0.0, 0.0),
+        Vector3::new(0.0, -1.0, 0.0),
+        Vector3::new(0.0, 0.0, -1.0),
+    ];
+    let mut t: Vec<[usize; 3]> = vec![
+        [0, 1, 2],
+        [1, 3, 2],
+        [3, 4, 2],
+        [4, 0, 2],
+        [1, 0, 5],
+        [3, 1, 5],
+        [4, 3, 5],
+        [0, 4, 5],
+    ];
+    for _ in 0..depth {
+        let mut mid = std::collections::HashMap::new();
+        let mut next = Vec::with_capacity(4 * t.len());
+        let mut midpoint = |a: usize, b: usize, v: &mut Vec<Vector3<f64>>| {
+            *mid.entry((a.min(b), a.max(b))).or_insert_with(|| {
+                v.push((v[a] + v[b]).normalize());
+                v.len() - 1
+            })
+        };
+        for &[a, b, c] in &t {
+            let ab = midpoint(a, b, &mut v);
+            let bc = midpoint(b, c, &mut v);
+            let ca = midpoint(c, a, &mut v);
+            next.extend([[a, ab, ca], [ab, b, bc], [ca, bc, c], [ab, bc, ca]]);
+        }
+        t = next;
+    }
+    (v, t)
+}
+
+/// The hull of the feasible set seen from `spec.center_m` (WireX's
+/// `CWorkspaceHull`): one ray from the centre through each vertex of
+/// [`subdivided_octahedron`]`(depth)`, its boundary found by WireX's line
+/// search (test the far end `ray_m`, then bisect `[lo, hi]`, starting from
+/// `[0, ray_m]`, until `hi - lo <= tolerance_m`, and take the midpoint), and
+/// the triangles' volume and surface. The rays run in parallel.
+///
+/// The hull is exact for a set that is star-shaped about the centre (every
+/// ray leaves it once); otherwise it finds one crossing per ray. It is not
+/// clipped to any box: `feasible` decides alone.
+///
+/// Errors: a setting out of range ([`WorkspaceError::HullSetting`]: depth
+/// above [`MAX_HULL_DEPTH`], a ray not in `(0, 1e4]` m, a tolerance not below
+/// the ray), an infeasible centre ([`WorkspaceError::HullCenter`]), and those
+/// of `feasible`.
+pub fn hull_of<F>(spec: &HullSpec, feasible: F) -> Result<WorkspaceHull, WorkspaceError>
+where
+    F: Fn(&Vector3<f64>) -> Result<bool, WorkspaceError> + Sync,
+{
+    hull_check(spec)?;
+    let c = Vector3::from(spec.center_m);
+    if !feasible(&c)? {
+        return Err(WorkspaceError::HullCenter {
+            center: spec.center_m,
+        });
+    }
+    let (dirs, triangles) = subdivided_octahedron(spec.depth);
+    let rays = dirs
+        .par_iter()
+        .map(|u| -> Result<(Vector3<f64>, bool, usize), WorkspaceError> {
+            let (mut lo, mut hi) = (0.0, spec.ray_m);
+            let mut lambda = hi;
+            let mut evaluations = 0;
+            let mut open = false;
+            while hi - lo > spec.tolerance_m {
+                evaluations += 1;
+                if feasible(&(c + lambda * u))? {
+                    if lambda == spec.ray_m {
+                        open = true;
+                    }
+                    lo = lambda;
+                } else {
+                    hi = lambda;
+                }
+                lambda = 0.5 * (lo + hi);
+            }
+            Ok((c + lambda * u, open, evaluations))
+        })
+        .collect::<Result<Vec<_>, _>>()?;
+    let vertices: Vec<Vector3<f64>> = rays.iter().map(|r| r.0).collect();
+    let (mut volume_m3, mut surface_m2) = (0.0, 0.0);
+    for &[i, j, k] in &triangles {
+        let (a, b, d) = (vertices[i] - c, vertices[j] - c, vertices[k] - c);
+        volume_m3 += a.cross(&b).dot(&d) / 6.0;
+        surface_m2 += 0.5 * (a - b).cross(&(a - d)).norm();
+    }
+    Ok(WorkspaceHull {
+        spec: *spec,
+        vertices: vertices.iter().map(|v| [v.x, v.y, v.z]).collect(),
+        triangles,
+        volume_m3,
+        surface_m2,
+        open_rays: rays.iter().filter(|r| r.1).count(),
+        evaluations: 1 + rays.iter().map(|r| r.2).sum::<usize>(),
+    })
+}
+
+/// The hull ([`hull_of`]) of the point mass's wrench-feasible set under
+/// `feas`, not clipped to the box.
+pub fn hull(
+    model: &Model,
+    feas: &FeasibilitySpec,
+    spec: &HullSpec,
+) -> Result<WorkspaceHull, WorkspaceError> {
+    hull_of(spec, |p| is_feasible_or_singular(model, p, feas))
+}
+
+/// [`is_feasible`], with a singular `A` (a hanging point, the cable plane)
+/// counted as infeasible, for searches that may cross such points.
+pub fn is_feasible_or_singular(
+    model: &Model,
+    p: &Vector3<f64>,
+    feas: &FeasibilitySpec,
+) -> Result<bool, WorkspaceError> {
+    match is_feasible(model, p, feas) {
+        Err(WorkspaceError::Tension(
+            TensionError::RankDeficient { .. } | TensionError::Singular { .. },
+        )) => Ok(false),
+        other => other,
+    }
+}
+
 /// Reference winch motion at one instant: `theta_ref = IK(p_ref)` and its
 /// time derivatives.
 #[derive(Debug, Clone, PartialEq)]
@@ -946,12 +1136,14 @@ pub struct PathSample {
     pub t: f64,
     /// Reference position \[m\].
     pub p: [f64; 3],
-    /// Tensions \[N\]: static, or with the reference acceleration in dynamic
-    /// mode.
+    /// Tensions \[N\] of the [`FeasibilitySpec`]'s method (the same as at
+    /// that point of the map and of `cprrm pose --method`): static, or with
+    /// the reference acceleration in dynamic mode.
     pub tensions: Vec<f64>,
     /// `min_i T_i` \[N\].
     pub min_tension_n: f64,
-    /// Whether all tensions are positive.
+    /// Whether that distribution is feasible: within the limits and in
+    /// equilibrium ([`tension::Distribution::feasible`]).
     pub feasible: bool,
     /// Motor voltages \[V\]: the hold voltage at rest (static mode) or the
     /// feed-forward voltage of eq. (42) along the reference (dynamic mode).
@@ -959,7 +1151,7 @@ pub struct PathSample {
     pub voltage: Option<Vec<f64>>,
 }
 
-/// A stretch of the path on which some tension is not positive.
+/// A stretch of the path on which the distribution is not feasible.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct PathStretch {
     /// Path fraction where it starts, in [0, 1].
@@ -971,9 +1163,11 @@ pub struct PathStretch {
     /// End time \[s\] (the duration, or located to
     /// [`STRETCH_TIME_TOLERANCE_S`]).
     pub t_end_s: f64,
-    /// The cables (1-3) with a negative tension at some sample of the
-    /// stretch.
+    /// The cables (1-based) below their lower tension limit at some sample
+    /// of the stretch (with a lower limit of 0 N: that would have to push).
     pub cables: Vec<usize>,
+    /// The cables (1-based) above their upper tension limit at some sample.
+    pub cables_above: Vec<usize>,
     /// The smallest tension at the stretch's samples \[N\].
     pub min_tension_n: f64,
 }
@@ -993,18 +1187,20 @@ pub struct PathReport {
     pub duration_s: f64,
 }
 
-/// Tensions \[N\] at reference `r`: `T = -A^-T m (pddot + g e_z)` (dynamic) or
-/// the static ones (`pddot = 0`).
-fn path_tensions(
+/// The distribution of `feas` at reference `r` for the force
+/// `W = m (pddot + g e_z)` (dynamic) or the static one (`pddot = 0`).
+fn path_distribution(
     model: &Model,
     r: &Reference,
     dynamic: bool,
-) -> Result<CableVector, GeometryError> {
+    feas: &FeasibilitySpec,
+) -> Result<tension::Distribution, WorkspaceError> {
     let mut force = gravity_force(model);
     if dynamic {
         force += model.dynamics.carrier.mass_kg * r.pddot;
     }
-    tensions_for_force(&model.dynamics.kin.geometry, &r.p, &force)
+    let a = model.dynamics.kin.geometry.jacobian(&r.p);
+    Ok(distribute(&a, &force, feas)?)
 }
 
 fn path_sample(
@@ -1013,8 +1209,10 @@ fn path_sample(
     f: f64,
     r: &Reference,
     dynamic: bool,
+    feas: &FeasibilitySpec,
 ) -> Result<PathSample, WorkspaceError> {
-    let tension = path_tensions(model, r, dynamic)?;
+    let d = path_distribution(model, r, dynamic, feas)?;
+    let tension = CableVector::from_column_slice(d.tensions.as_slice());
     let dynamics = &model.dynamics;
     let kin = &dynamics.kin;
     let voltage = match winch_motion(model, t) {
@@ -1051,17 +1249,19 @@ fn path_sample(
         p: [r.p.x, r.p.y, r.p.z],
         tensions: tension.iter().copied().collect(),
         min_tension_n: tension.min(),
-        feasible: tension.iter().all(|&v| v > 0.0),
+        feasible: d.feasible,
         voltage,
     })
 }
 
 /// Feasibility of the model's reference path at `n_samples` instants evenly
-/// spaced over `[0, duration]` (`n_samples >= 2`).
+/// spaced over `[0, duration]` (`n_samples >= 2`), by the test `feas` (its
+/// method and limits; its extra wrenches are not used along the path).
 ///
-/// With `dynamic = false` the tensions are static (`-A^T T = m g e_z`); with
-/// `dynamic = true` they include the reference acceleration,
-/// `T = -A^-T m (pddot_ref + g e_z)`, and the voltages are eq. (42) along the
+/// With `dynamic = false` the tensions are the static distribution of
+/// `feas` (`-A^T T = m g e_z`), the same as [`evaluate_with`] at that point;
+/// with `dynamic = true` they balance the reference acceleration too,
+/// `-A^T T = m (pddot_ref + g e_z)`, and the voltages are eq. (42) along the
 /// reference, `u = G_v thetaddot_ref + L_v thetadot_ref + S_v M_ref`, with
 /// `M_ref` from the formulation's torque map.
 ///
@@ -1075,6 +1275,7 @@ pub fn path_feasibility(
     model: &Model,
     n_samples: usize,
     dynamic: bool,
+    feas: &FeasibilitySpec,
 ) -> Result<PathReport, WorkspaceError> {
     if n_samples < 2 {
         return Err(WorkspaceError::Samples(n_samples));
@@ -1107,7 +1308,16 @@ pub fn path_feasibility(
     };
     let samples = (0..n_samples)
         .into_par_iter()
-        .map(|j| path_sample(model, times[j], fraction(j, &refs[j].p), &refs[j], dynamic))
+        .map(|j| {
+            path_sample(
+                model,
+                times[j],
+                fraction(j, &refs[j].p),
+                &refs[j],
+                dynamic,
+                feas,
+            )
+        })
         .collect::<Result<Vec<_>, _>>()?;
 
     // Locate the feasibility switch in (times[j], times[j + 1]): returns its
@@ -1118,7 +1328,7 @@ pub fn path_feasibility(
         while hi - lo > STRETCH_TIME_TOLERANCE_S {
             let mid = 0.5 * (lo + hi);
             let r = traj.eval(mid);
-            let feasible = path_tensions(model, &r, dynamic)?.iter().all(|&v| v > 0.0);
+            let feasible = path_distribution(model, &r, dynamic, feas)?.feasible;
             if feasible == feasible_lo {
                 lo = mid;
             } else {
@@ -1152,8 +1362,13 @@ pub fn path_feasibility(
             locate(end)?
         };
         let stretch = &samples[first..=end];
+        let (lo, hi) = (feas.limits.lo(), feas.limits.hi());
         let cables = (0..model.n_cables())
-            .filter(|&i| stretch.iter().any(|s| s.tensions[i] <= 0.0))
+            .filter(|&i| stretch.iter().any(|s| s.tensions[i] < lo[i]))
+            .map(|i| i + 1)
+            .collect();
+        let cables_above = (0..model.n_cables())
+            .filter(|&i| stretch.iter().any(|s| s.tensions[i] > hi[i]))
             .map(|i| i + 1)
             .collect();
         let min_tension_n = stretch
@@ -1166,6 +1381,7 @@ pub fn path_feasibility(
             t_start_s,
             t_end_s,
             cables,
+            cables_above,
             min_tension_n,
         });
     }
@@ -1217,7 +1433,7 @@ mod tests {
         assert!(!r.feasible);
         assert_eq!(r.min_tension_n, r.tensions[2]);
 
-        let rep = path_feasibility(&m, 301, false).unwrap();
+        let rep = path_feasibility(&m, 301, false, &FeasibilitySpec::positive(3)).unwrap();
         assert!(!rep.dynamic);
         assert_eq!(rep.infeasible.len(), 1, "{:#?}", rep.infeasible);
         let s = &rep.infeasible[0];
@@ -1241,7 +1457,14 @@ mod tests {
     }
 
     fn traj_tensions(m: &Model, t: f64, dynamic: bool) -> CableVector {
-        path_tensions(m, &m.trajectory.eval(t), dynamic).unwrap()
+        let d = path_distribution(
+            m,
+            &m.trajectory.eval(t),
+            dynamic,
+            &FeasibilitySpec::positive(3),
+        )
+        .unwrap();
+        CableVector::from_column_slice(d.tensions.as_slice())
     }
 
     /// The feasible region is a wedge around the mid-plane `y = s/2`, with
@@ -1424,8 +1647,8 @@ mod tests {
     #[test]
     fn dynamic_tensions_equal_static_ones_in_the_cruise() {
         let m = model(Formulation::Exact);
-        let stat = path_feasibility(&m, 121, false).unwrap();
-        let dynm = path_feasibility(&m, 121, true).unwrap();
+        let stat = path_feasibility(&m, 121, false, &FeasibilitySpec::positive(3)).unwrap();
+        let dynm = path_feasibility(&m, 121, true, &FeasibilitySpec::positive(3)).unwrap();
         assert!(dynm.dynamic);
         let mut cruise = 0;
         for (a, b) in stat.samples.iter().zip(&dynm.samples) {
@@ -1535,7 +1758,7 @@ mod tests {
         );
         assert_eq!(GridSpec::uniform(464).validate().unwrap(), 99_897_344);
         assert_eq!(
-            path_feasibility(&m, 1, false).unwrap_err(),
+            path_feasibility(&m, 1, false, &FeasibilitySpec::positive(3)).unwrap_err(),
             WorkspaceError::Samples(1)
         );
     }
@@ -1701,6 +1924,55 @@ mod tests {
                 axis: "nx",
                 value: 1
             }
+        );
+    }
+
+    #[test]
+    fn subdivided_octahedron_counts_and_orientation() {
+        for d in 0..4 {
+            let (v, t) = subdivided_octahedron(d);
+            assert_eq!(t.len(), 8 << (2 * d));
+            assert_eq!(v.len(), (4usize << (2 * d)) + 2);
+            for u in &v {
+                assert!((u.norm() - 1.0).abs() < 1e-15);
+            }
+            // Counter-clockwise from outside: every tetrahedron positive.
+            for &[i, j, k] in &t {
+                assert!(v[i].cross(&v[j]).dot(&v[k]) > 0.0);
+            }
+        }
+    }
+
+    /// The hull of a ball of radius 0.5 m: its vertices on the sphere to the
+    /// bisection tolerance, its volume and surface below the ball's and
+    /// converging to them with the depth (an inscribed polyhedron).
+    #[test]
+    fn hull_of_a_ball_converges_to_its_volume_and_surface() {
+        let c = Vector3::new(0.3, -0.2, 1.0);
+        let ball = |p: &Vector3<f64>| Ok((p - c).norm() <= 0.5);
+        let exact_v = 4.0 / 3.0 * std::f64::consts::PI * 0.125;
+        let exact_s = 4.0 * std::f64::consts::PI * 0.25;
+        let mut last = 0.0;
+        for d in 0..6 {
+            let spec = HullSpec {
+                tolerance_m: 1e-9,
+                ..HullSpec::wirex([c.x, c.y, c.z], d)
+            };
+            let h = hull_of(&spec, ball).unwrap();
+            for v in &h.vertices {
+                assert!(((Vector3::from(*v) - c).norm() - 0.5).abs() < 1e-9);
+            }
+            assert!(
+                h.volume_m3 < exact_v && h.volume_m3 > last,
+                "depth {d}: {}",
+                h.volume_m3
+            );
+            assert!(h.surface_m2 < exact_s * 1.0001);
+            last = h.volume_m3;
+        }
+        assert!(
+            (last - exact_v).abs() / exact_v < 2e-3,
+            "{last} vs {exact_v}"
         );
     }
 }

@@ -6,12 +6,14 @@ use std::fmt::Write as _;
 
 use anyhow::{anyhow, bail, Context, Result};
 use cprrm::platform::{self, Pose};
-use cprrm::platform_workspace::{self as pw, PlatformFeasibility};
+use cprrm::platform_workspace::{self as pw, OrientationSet, PlatformFeasibility};
 use cprrm::scenario::Scenario;
 use cprrm::tension::{Method, TensionLimits};
 use serde_json::json;
 
-use super::workspace::{parse_tension_limits, WorkspaceArgs};
+use super::workspace::{
+    hull_json, hull_spec, hull_words, parse_tension_limits, uses_hull, WorkspaceArgs,
+};
 use crate::output::{atomic_write, ensure_dir};
 
 /// Samples along the reference line for the path check.
@@ -20,6 +22,54 @@ const PATH_SAMPLES: usize = 101;
 /// Scan step and limit \[rad\] of the orientation ranges.
 const ANGLE_STEP_RAD: f64 = 0.02;
 const ANGLE_MAX_RAD: f64 = std::f64::consts::FRAC_PI_2;
+
+/// The orientations of `--orientation-mode` and `--orientation-set`, with
+/// `base` for `constant`.
+fn orientation_set(
+    args: &WorkspaceArgs,
+    base: nalgebra::UnitQuaternion<f64>,
+) -> Result<OrientationSet> {
+    let list = |text: &str| -> Result<Vec<nalgebra::UnitQuaternion<f64>>> {
+        text.split(';')
+            .filter(|t| !t.trim().is_empty())
+            .map(|t| {
+                let v: Vec<f64> = t
+                    .split(',')
+                    .map(|x| x.trim().parse::<f64>())
+                    .collect::<std::result::Result<_, _>>()
+                    .map_err(|_| anyhow!("--orientation-set expects A,B,C;A,B,C;... [rad], got `{t}`"))?;
+                if v.len() != 3 || v.iter().any(|x| !x.is_finite()) {
+                    bail!("--orientation-set expects three finite angles A,B,C [rad] per orientation, got `{t}`");
+                }
+                Ok(platform::rotation_from_angles([v[0], v[1], v[2]]))
+            })
+            .collect()
+    };
+    match (args.orientation_mode.as_str(), &args.orientation_set) {
+        ("constant", None) => Ok(OrientationSet::Constant(base)),
+        ("constant", Some(_)) => {
+            bail!("--orientation-set needs --orientation-mode total or inclusion")
+        }
+        (mode @ ("total" | "inclusion"), Some(text)) => {
+            let qs = list(text)?;
+            if qs.is_empty() {
+                bail!("--orientation-set is empty: give at least one orientation A,B,C [rad]");
+            }
+            Ok(if mode == "total" {
+                OrientationSet::Total(qs)
+            } else {
+                OrientationSet::Inclusion(qs)
+            })
+        }
+        ("total" | "inclusion", None) => bail!(
+            "--orientation-mode {} needs --orientation-set A,B,C;A,B,C;... [rad]",
+            args.orientation_mode
+        ),
+        (other, _) => {
+            bail!("--orientation-mode must be constant, total or inclusion, got `{other}`")
+        }
+    }
+}
 
 /// Run `cprrm workspace` on a `3R3T` scenario.
 ///
@@ -66,9 +116,22 @@ pub fn run(args: &WorkspaceArgs, sc: &Scenario) -> Result<()> {
         None => robot.pose0.angles_rad(),
     };
     let q = platform::rotation_from_angles(angles);
+    let set = orientation_set(args, q)?;
+    let hull_mode = uses_hull(args)?;
     let started = std::time::Instant::now();
-    let vol =
-        pw::volume(&robot, &q, &feas, args.volume_resolution).context("wrench-feasible volume")?;
+    let (vol, hull) = if hull_mode {
+        let g = &robot.kin.geometry;
+        let c = g.lower() + 0.5 * g.extent();
+        let spec = hull_spec(args, [c.x, c.y, c.z])?;
+        (
+            None,
+            Some(pw::hull(&robot, &set, &feas, &spec).context("hull")?),
+        )
+    } else {
+        let v = pw::volume_for(&robot, &set, &feas, args.volume_resolution)
+            .context("wrench-feasible volume")?;
+        (Some(v), None)
+    };
     let volume_s = started.elapsed().as_secs_f64();
     let start = robot.pose0.position_m;
     let ranges =
@@ -78,7 +141,7 @@ pub fn run(args: &WorkspaceArgs, sc: &Scenario) -> Result<()> {
     for k in 0..PATH_SAMPLES {
         let f = k as f64 / (PATH_SAMPLES - 1) as f64;
         let p = start.lerp(&robot.pose_end.position_m, f);
-        path.push((f, pw::is_feasible(&robot, &Pose::new(p, q), &feas)?));
+        path.push((f, pw::is_feasible_for(&robot, &p, &set, &feas)?));
     }
     let infeasible = path.iter().filter(|(_, ok)| !ok).count();
 
@@ -88,22 +151,37 @@ pub fn run(args: &WorkspaceArgs, sc: &Scenario) -> Result<()> {
         text,
         "{}: 3R3T, {n} cables; {wrench} wrench, method {}, tension limits {} .. {} N",
         sc.name,
-        vol.method,
+        feas.method.as_str(),
         limits.lo().min(),
         limits.hi().max()
     );
-    let _ = writeln!(
-        text,
-        "wrench-feasible volume at orientation ({}, {}, {}) rad: {:.6} m^3 = {:.2} % of the {:.3} m^3 box ({}^3 cells, {} feasible centres, {} boundary crossings bisected; {:.1} s)",
-        angles[0], angles[1], angles[2],
-        vol.volume_m3,
-        100.0 * vol.fraction,
-        vol.box_volume_m3,
-        vol.n_per_axis,
-        vol.feasible_cells,
-        vol.switches,
-        volume_s
-    );
+    let orientation_words = match &set {
+        OrientationSet::Constant(_) => format!(
+            "at orientation ({}, {}, {}) rad",
+            angles[0], angles[1], angles[2]
+        ),
+        other => format!(
+            "{} orientation workspace of {} orientations",
+            other.kind(),
+            other.len()
+        ),
+    };
+    if let Some(vol) = &vol {
+        let _ = writeln!(
+            text,
+            "wrench-feasible volume {orientation_words}: {:.6} m^3 = {:.2} % of the {:.3} m^3 box ({}^3 cells, {} feasible centres, {} boundary crossings bisected; {:.1} s)",
+            vol.volume_m3,
+            100.0 * vol.fraction,
+            vol.box_volume_m3,
+            vol.n_per_axis,
+            vol.feasible_cells,
+            vol.switches,
+            volume_s
+        );
+    }
+    if let Some(h) = &hull {
+        let _ = writeln!(text, "{orientation_words}: {}", hull_words(h, volume_s));
+    }
     let _ = writeln!(
         text,
         "orientation ranges at the path start ({}, {}, {}) m, one angle at a time:",
@@ -134,14 +212,8 @@ pub fn run(args: &WorkspaceArgs, sc: &Scenario) -> Result<()> {
         "path: {} of {PATH_SAMPLES} samples along the line infeasible",
         infeasible
     );
-    let summary = json!({
-        "scenario": sc.name,
-        "pattern": "3R3T",
-        "wrench": wrench,
-        "method": vol.method,
-        "tension_limits_n": (0..n).map(|i| [limits.lo()[i], limits.hi()[i]]).collect::<Vec<_>>(),
-        "orientation_rad": angles,
-        "volume": {
+    let volume_json = vol.as_ref().map(|vol| {
+        json!({
             "volume_m3": vol.volume_m3,
             "estimates_m3": vol.estimates_m3,
             "box_volume_m3": vol.box_volume_m3,
@@ -150,7 +222,22 @@ pub fn run(args: &WorkspaceArgs, sc: &Scenario) -> Result<()> {
             "feasible_cells": vol.feasible_cells,
             "switches": vol.switches,
             "seconds": volume_s,
-        },
+        })
+    });
+    let summary = json!({
+        "scenario": sc.name,
+        "pattern": "3R3T",
+        "wrench": wrench,
+        "method": feas.method.as_str(),
+        "tension_limits_n": (0..n).map(|i| [limits.lo()[i], limits.hi()[i]]).collect::<Vec<_>>(),
+        "orientation_rad": angles,
+        "orientation_mode": set.kind(),
+        "orientations": set.len(),
+        "volume_method": if hull.is_some() { "hull" } else { "grid" },
+        "volume_m3": hull.as_ref().map_or_else(|| vol.as_ref().map(|v| v.volume_m3), |h| Some(h.volume_m3)),
+        "surface_m2": hull.as_ref().map(|h| h.surface_m2),
+        "volume": volume_json,
+        "hull": hull.as_ref().map(|h| hull_json(h, volume_s)),
         "orientation_ranges": ranges,
         "path": {
             "samples": PATH_SAMPLES,

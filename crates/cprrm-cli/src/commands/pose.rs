@@ -145,6 +145,24 @@ fn method_of(args: &PoseArgs, n: usize, k: usize) -> Result<Method> {
     Ok(method)
 }
 
+/// A statics error prefixed with the option it comes from: `--wrench` or
+/// `--tension-limits` for a value too large to compute with, `--position`
+/// otherwise.
+fn flag_error(e: statics::StaticsError) -> anyhow::Error {
+    use cprrm::tension::TensionError;
+    let flag = match &e {
+        statics::StaticsError::Tension(TensionError::TooLarge { what, .. }) => {
+            if what.starts_with("wrench") {
+                "--wrench"
+            } else {
+                "--tension-limits"
+            }
+        }
+        _ => "--position",
+    };
+    anyhow!("{flag}: {e}")
+}
+
 /// The statics of the pose of `args`, with the scenario's name.
 ///
 /// # Errors
@@ -188,7 +206,7 @@ pub fn compute(args: &PoseArgs) -> Result<(PoseStatics, TensionLimits, String)> 
             .collect();
         let limits = limits_of(args, &lim)?;
         let s = statics::platform_statics(&robot, &pose, wrench.as_deref(), &limits, &method)
-            .map_err(|e| anyhow!("--position: {e}"))?;
+            .map_err(flag_error)?;
         (s, limits)
     } else {
         if args.orientation.is_some() {
@@ -197,7 +215,7 @@ pub fn compute(args: &PoseArgs) -> Result<(PoseStatics, TensionLimits, String)> 
         let model = sc.build()?;
         let limits = limits_of(args, &sc.tension_limits()?)?;
         let s = statics::point_statics(&model, &p, wrench.as_deref(), &limits, &method)
-            .map_err(|e| anyhow!("--position: {e}"))?;
+            .map_err(flag_error)?;
         (s, limits)
     };
     Ok((statics.0, statics.1, sc.name))

@@ -170,15 +170,165 @@ pub struct WorkspaceArgs {
     /// 3R3T only: test the zero wrench instead of gravity [default: off].
     #[arg(long)]
     pub no_gravity: bool,
+    /// How the volume is estimated: `grid` (the --volume-resolution grid
+    /// refined at the boundary by bisection, clipped to the box) or `hull`
+    /// (WireX's: rays from --hull-center through the vertices of an
+    /// octahedron subdivided --hull-depth times, each bisected to the
+    /// boundary; volume and surface; not clipped to the box).
+    #[arg(long, value_name = "grid|hull", default_value = "grid")]
+    pub volume_method: String,
+    /// The hull's centre `X,Y,Z` [m]; it must be feasible [default: the
+    /// centre of the box].
+    #[arg(long, value_name = "X,Y,Z", allow_hyphen_values = true)]
+    pub hull_center: Option<String>,
+    /// The hull's subdivision depth D: 8 4^D triangles, 4^(D+1) + 2 rays;
+    /// at most 8.
+    #[arg(long, value_name = "D", default_value_t = 3)]
+    pub hull_depth: usize,
+    /// Length [m] of every ray of the hull (the far end of the bisection).
+    #[arg(long, value_name = "M", default_value_t = 12.0)]
+    pub hull_ray: f64,
+    /// The hull's bisection stops at an interval this long [m].
+    #[arg(long, value_name = "M", default_value_t = 1e-4)]
+    pub hull_tolerance: f64,
+    /// 3R3T only: `constant` (the --orientation alone), `total` (every
+    /// orientation of --orientation-set must be feasible) or `inclusion`
+    /// (at least one).
+    #[arg(long, value_name = "MODE", default_value = "constant")]
+    pub orientation_mode: String,
+    /// 3R3T only: the orientations of `total`/`inclusion`, `A,B,C;A,B,C;...`
+    /// in rad (R = Rx(A) Ry(B) Rz(C)).
+    #[arg(long, value_name = "A,B,C;...", allow_hyphen_values = true)]
+    pub orientation_set: Option<String>,
+    /// Worker threads for the grid, the bisections and the hull's rays, 1 to
+    /// 256 [default: the machine's cores].
+    #[arg(long, value_name = "N")]
+    pub threads: Option<usize>,
 }
 
-/// Run `cprrm workspace`.
+/// Parse `--hull-center X,Y,Z` [m].
+pub(crate) fn parse_point(flag: &str, s: &str) -> Result<[f64; 3]> {
+    let v: Vec<f64> = s
+        .split(',')
+        .map(|x| x.trim().parse::<f64>())
+        .collect::<std::result::Result<_, _>>()
+        .map_err(|_| anyhow!("{flag} expects X,Y,Z [m], got `{s}`"))?;
+    if v.len() != 3 || v.iter().any(|x| !x.is_finite()) {
+        bail!("{flag} expects three finite numbers X,Y,Z [m], got `{s}`");
+    }
+    Ok([v[0], v[1], v[2]])
+}
+
+/// The hull settings of the options, around `default_center` [m].
+pub(crate) fn hull_spec(
+    args: &WorkspaceArgs,
+    default_center: [f64; 3],
+) -> Result<workspace::HullSpec> {
+    let center_m = match &args.hull_center {
+        Some(c) => parse_point("--hull-center", c)?,
+        None => default_center,
+    };
+    if args.hull_depth > workspace::MAX_HULL_DEPTH {
+        bail!(
+            "--hull-depth must be at most {}, got {} ({} triangles)",
+            workspace::MAX_HULL_DEPTH,
+            args.hull_depth,
+            8u128 << (2 * args.hull_depth.min(60))
+        );
+    }
+    Ok(workspace::HullSpec {
+        center_m,
+        depth: args.hull_depth,
+        ray_m: args.hull_ray,
+        tolerance_m: args.hull_tolerance,
+    })
+}
+
+/// Whether `--volume-method` is `hull` (else `grid`).
+pub(crate) fn uses_hull(args: &WorkspaceArgs) -> Result<bool> {
+    match args.volume_method.as_str() {
+        "grid" => Ok(false),
+        "hull" => Ok(true),
+        other => bail!("--volume-method must be `grid` or `hull`, got `{other}`"),
+    }
+}
+
+/// The JSON of a hull.
+pub(crate) fn hull_json(h: &workspace::WorkspaceHull, seconds: f64) -> Value {
+    json!({
+        "method": "hull",
+        "volume_m3": h.volume_m3,
+        "surface_m2": h.surface_m2,
+        "center_m": h.spec.center_m,
+        "depth": h.spec.depth,
+        "triangles": h.triangles.len(),
+        "rays": h.vertices.len(),
+        "ray_m": h.spec.ray_m,
+        "tolerance_m": h.spec.tolerance_m,
+        "open_rays": h.open_rays,
+        "evaluations": h.evaluations,
+        "seconds": seconds,
+        "evaluations_per_s": h.evaluations as f64 / seconds.max(1e-9),
+    })
+}
+
+/// The hull's line of the summary.
+pub(crate) fn hull_words(h: &workspace::WorkspaceHull, seconds: f64) -> String {
+    let c = h.spec.center_m;
+    let mut s = format!(
+        "hull around ({}, {}, {}) m, depth {} ({} triangles, {} rays of {} m bisected to {} m): \
+         volume {:.6} m^3, surface {:.6} m^2 ({} evaluations in {:.3} s, {:.0} per s)",
+        c[0],
+        c[1],
+        c[2],
+        h.spec.depth,
+        h.triangles.len(),
+        h.vertices.len(),
+        h.spec.ray_m,
+        h.spec.tolerance_m,
+        h.volume_m3,
+        h.surface_m2,
+        h.evaluations,
+        seconds,
+        h.evaluations as f64 / seconds.max(1e-9)
+    );
+    if h.open_rays > 0 {
+        let _ = write!(
+            s,
+            "; {} rays feasible to their end (the set reaches beyond {} m)",
+            h.open_rays, h.spec.ray_m
+        );
+    }
+    s
+}
+
+/// Run `cprrm workspace` on `--threads` worker threads.
+///
+/// # Errors
+/// As [`run_here`], or a bad `--threads`.
+pub fn run(args: &WorkspaceArgs) -> Result<()> {
+    let threads = match args.threads {
+        Some(n) if n == 0 || n > super::sweep::MAX_THREADS => bail!(
+            "--threads must be in 1..={}, got {n}",
+            super::sweep::MAX_THREADS
+        ),
+        Some(n) => n,
+        None => std::thread::available_parallelism().map_or(1, |n| n.get()),
+    };
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .context("cannot start the worker threads")?;
+    pool.install(|| run_here(args))
+}
+
+/// Run `cprrm workspace` on the current thread pool.
 ///
 /// # Errors
 /// If an option is invalid (the message names it), the scenario does not
 /// load or build, the analysis fails (a singular `A` or torque map), or a
 /// file cannot be written.
-pub fn run(args: &WorkspaceArgs) -> Result<()> {
+pub fn run_here(args: &WorkspaceArgs) -> Result<()> {
     let spec = parse_resolution(&args.resolution)?;
     if args.samples < 2 {
         bail!("--samples must be >= 2, got {}", args.samples);
@@ -195,12 +345,20 @@ pub fn run(args: &WorkspaceArgs) -> Result<()> {
             args.volume_resolution
         );
     }
+    let hull_mode = uses_hull(args)?;
     let (scenario, scenario_text) = load_scenario(args)?;
     if scenario.robot.pattern == cprrm::scenario::PatternKind::R3T3 {
         return super::platform_workspace::run(args, &scenario);
     }
-    if args.orientation.is_some() || args.no_gravity {
-        bail!("--orientation and --no-gravity need a 6-DOF scenario (robot.pattern = \"3R3T\")");
+    if args.orientation.is_some()
+        || args.no_gravity
+        || args.orientation_set.is_some()
+        || args.orientation_mode != "constant"
+    {
+        bail!(
+            "--orientation, --orientation-mode, --orientation-set and --no-gravity need a 6-DOF \
+             scenario (robot.pattern = \"3R3T\")"
+        );
     }
     let model = scenario.build()?;
     let feas = feasibility(args, &scenario)?;
@@ -208,16 +366,29 @@ pub fn run(args: &WorkspaceArgs) -> Result<()> {
     let wmap = workspace::map_with(&model, &spec, &feas).context("workspace map")?;
     let volume = workspace::volume(&model, &feas, args.volume_resolution)
         .context("wrench-feasible volume")?;
-    let stat = workspace::path_feasibility(&model, args.samples, false).context("path check")?;
+    let hull = if hull_mode {
+        let g = &model.dynamics.kin.geometry;
+        let c = g.lower() + 0.5 * g.extent();
+        let spec = hull_spec(args, [c.x, c.y, c.z])?;
+        let started = std::time::Instant::now();
+        let h = workspace::hull(&model, &feas, &spec).context("hull")?;
+        Some((h, started.elapsed().as_secs_f64()))
+    } else {
+        None
+    };
+    let stat =
+        workspace::path_feasibility(&model, args.samples, false, &feas).context("path check")?;
     let dynm = if args.dynamic {
         Some(
-            workspace::path_feasibility(&model, args.samples, true)
+            workspace::path_feasibility(&model, args.samples, true, &feas)
                 .context("--dynamic path check")?,
         )
     } else {
         None
     };
-    let start_point = workspace::evaluate_with(&model, &model.trajectory.eval(0.0).p, &feas)?;
+    // The path's first sample is the start: its tensions are the map's and
+    // `cprrm pose --method`'s at that point (one distribution, `feas`).
+    let start_tensions = stat.samples[0].tensions.clone();
 
     // Held while the files are written, so that they all come from this run.
     let _lock = OutDirLock::acquire(&args.out)?;
@@ -233,24 +404,38 @@ pub fn run(args: &WorkspaceArgs) -> Result<()> {
 
     let figures = write_figures(dir, &model, &wmap, &stat, dynm.as_ref())?;
 
-    let text = summary_text(
+    let mut text = summary_text(
         &scenario,
         &wmap,
         &volume,
         &stat,
         dynm.as_ref(),
-        &start_point.tensions,
+        &start_tensions,
     );
-    let summary = summary_json(
+    let mut summary = summary_json(
         &scenario,
         &wmap,
         &volume,
         &stat,
         dynm.as_ref(),
-        &start_point.tensions,
+        &start_tensions,
         &figures,
         dir,
     );
+    match &hull {
+        Some((h, secs)) => {
+            let _ = writeln!(text, "{}", hull_words(h, *secs));
+            summary["volume_method"] = json!("hull");
+            summary["volume_m3"] = json!(h.volume_m3);
+            summary["surface_m2"] = json!(h.surface_m2);
+            summary["hull"] = hull_json(h, *secs);
+        }
+        None => {
+            summary["volume_method"] = json!("grid");
+            summary["volume_m3"] = json!(volume.volume_m3);
+            summary["surface_m2"] = Value::Null;
+        }
+    }
     let json_text = serde_json::to_string_pretty(&summary)? + "\n";
     atomic_write(&dir.join("workspace.json"), json_text.as_bytes())?;
 
@@ -495,27 +680,60 @@ fn join_and(items: &[String]) -> String {
 }
 
 /// `infeasible from 0.0 % to 16.45 % of the path (t = ...): cable 3 would
-/// have to push (min T3 = -0.669 N)`.
-fn stretch_words(report: &PathReport, s: &PathStretch) -> String {
+/// have to push (min T3 = -0.669 N)`; a cable below a positive lower limit
+/// or above its upper limit is named with that limit.
+fn stretch_words(report: &PathReport, s: &PathStretch, limits: &[(f64, f64)]) -> String {
     let minima = cable_minima(report, s);
-    let cables = join_and(&s.cables.iter().map(|c| c.to_string()).collect::<Vec<_>>());
-    let noun = if s.cables.len() == 1 {
-        "cable"
-    } else {
-        "cables"
-    };
-    let mins = minima
+    let mut parts = Vec::new();
+    let pushing: Vec<usize> = s
+        .cables
         .iter()
-        .map(|(c, m)| format!("min T{c} = {m:.3} N"))
-        .collect::<Vec<_>>()
-        .join(", ");
+        .copied()
+        .filter(|&c| limits[c - 1].0 == 0.0)
+        .collect();
+    if !pushing.is_empty() {
+        let cables = join_and(&pushing.iter().map(|c| c.to_string()).collect::<Vec<_>>());
+        let noun = if pushing.len() == 1 {
+            "cable"
+        } else {
+            "cables"
+        };
+        let mins = minima
+            .iter()
+            .filter(|(c, _)| pushing.contains(c))
+            .map(|(c, m)| format!("min T{c} = {m:.3} N"))
+            .collect::<Vec<_>>()
+            .join(", ");
+        parts.push(format!("{noun} {cables} would have to push ({mins})"));
+    }
+    for &(c, m) in minima.iter().filter(|(c, _)| !pushing.contains(c)) {
+        parts.push(format!(
+            "cable {c} below its lower limit {} N (min T{c} = {m:.3} N)",
+            limits[c - 1].0
+        ));
+    }
+    for &c in &s.cables_above {
+        let max = report
+            .samples
+            .iter()
+            .filter(|x| x.t >= s.t_start_s && x.t <= s.t_end_s)
+            .map(|x| x.tensions[c - 1])
+            .fold(f64::NEG_INFINITY, f64::max);
+        parts.push(format!(
+            "cable {c} above its upper limit {} N (max T{c} = {max:.3} N)",
+            limits[c - 1].1
+        ));
+    }
+    if parts.is_empty() {
+        parts.push("the distribution is not in equilibrium".to_string());
+    }
     format!(
-        "infeasible from {} % to {} % of the path (t = {:.3} s to {:.3} s): {noun} {cables} \
-         would have to push ({mins})",
+        "infeasible from {} % to {} % of the path (t = {:.3} s to {:.3} s): {}",
         percent(s.f_start),
         percent(s.f_end),
         s.t_start_s,
-        s.t_end_s
+        s.t_end_s,
+        parts.join("; ")
     )
 }
 
@@ -539,7 +757,8 @@ fn max_voltage(report: &PathReport) -> Option<(f64, usize, &PathSample)> {
         .max_by(|a, b| a.0.total_cmp(&b.0))
 }
 
-fn path_words(out: &mut String, label: &str, report: &PathReport, rated: f64, what_u: &str) {
+fn path_words(out: &mut String, label: &str, report: &PathReport, w: &WorkspaceMap, what_u: &str) {
+    let rated = w.rated_voltage_v;
     if report.infeasible.is_empty() {
         let low = report
             .samples
@@ -554,7 +773,11 @@ fn path_words(out: &mut String, label: &str, report: &PathReport, rated: f64, wh
         );
     }
     for s in &report.infeasible {
-        let _ = writeln!(out, "{label}: {}", stretch_words(report, s));
+        let _ = writeln!(
+            out,
+            "{label}: {}",
+            stretch_words(report, s, &w.tension_limits)
+        );
     }
     let missing = report
         .samples
@@ -661,7 +884,8 @@ fn summary_text(
     );
     let _ = writeln!(
         out,
-        "path start ({}, {}, {}) m: static T = ({}) N",
+        "path start ({}, {}, {}) m: static T = ({}) N (method {}, as every tension of this \
+         summary)",
         p0[0],
         p0[1],
         p0[2],
@@ -669,15 +893,16 @@ fn summary_text(
             .iter()
             .map(|t| format!("{t:.4}"))
             .collect::<Vec<_>>()
-            .join(", ")
+            .join(", "),
+        w.method
     );
-    path_words(&mut out, "path", stat, w.rated_voltage_v, "hold voltage");
+    path_words(&mut out, "path", stat, w, "hold voltage");
     if let Some(d) = dynm {
         path_words(
             &mut out,
             "path with accelerations",
             d,
-            w.rated_voltage_v,
+            w,
             "feed-forward voltage",
         );
     }
@@ -695,6 +920,7 @@ fn stretch_json(report: &PathReport, s: &PathStretch) -> Value {
         "t_start_s": s.t_start_s,
         "t_end_s": s.t_end_s,
         "cables": s.cables,
+        "cables_above_max": s.cables_above,
         "min_tension_n": s.min_tension_n,
         "cable_min_tension_n": cable_minima(report, s).iter().map(|m| m.1).collect::<Vec<_>>(),
     })
