@@ -368,7 +368,8 @@ fn the_path_start_has_one_tension_set_the_same_as_pose() {
         "{stdout}"
     );
     let j = json_file(&dir.join("workspace.json"));
-    let start: Vec<f64> = serde_json::from_value(j["start_static_tensions_n"].clone()).unwrap();
+    let start: Vec<f64> =
+        serde_json::from_value(j["path"]["start_static_tensions_n"].clone()).unwrap();
     // path.csv's first row: the same tensions, read by column name.
     let csv = read(&dir.join("path.csv"));
     let mut lines = csv.lines();
@@ -499,7 +500,7 @@ fn bad_hull_settings_are_one_line_errors_naming_the_option() {
     assert!(e.contains("--hull-depth must be at most 8, got 9"), "{e}");
     let e = with(&["--hull-center", "0,0"]);
     assert!(e.contains("--hull-center"), "{e}");
-    let e = with(&["--hull-center", "0,0,1", "--hull-ray", "-1"]);
+    let e = with(&["--hull-center", "0,0,1", "--hull-ray=-1"]);
     assert!(e.contains("--hull-ray = -1"), "{e}");
     let e = one_line_error(&["workspace", "--volume-method", "mesh"]);
     assert!(

@@ -645,6 +645,8 @@ pub struct WorkspaceVolume {
     pub switches: usize,
     /// Name of the distribution method ([`Method::as_str`]).
     pub method: &'static str,
+    /// Feasibility evaluations made (centres, face probes, bisections).
+    pub evaluations: usize,
 }
 
 /// The wrench-feasible volume \[m^3\] of the workspace box under `feas`, on
@@ -715,6 +717,11 @@ where
 {
     let spec = GridSpec::uniform(n_per_axis);
     let count = spec.validate()?;
+    let evaluations = std::sync::atomic::AtomicUsize::new(0);
+    let feasible = |p: &Vector3<f64>| {
+        evaluations.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+        feasible(p)
+    };
     let n = n_per_axis;
     let ext = extent;
     let (xs, ys, zs) = (
@@ -854,6 +861,7 @@ where
         feasible_cells: flags.iter().filter(|&&f| f).count(),
         switches,
         method,
+        evaluations: evaluations.into_inner(),
     })
 }
 

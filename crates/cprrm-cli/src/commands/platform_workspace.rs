@@ -5,7 +5,7 @@
 use std::fmt::Write as _;
 
 use anyhow::{anyhow, bail, Context, Result};
-use cprrm::platform::{self, Pose};
+use cprrm::platform;
 use cprrm::platform_workspace::{self as pw, OrientationSet, PlatformFeasibility};
 use cprrm::scenario::Scenario;
 use cprrm::tension::{Method, TensionLimits};
@@ -169,13 +169,14 @@ pub fn run(args: &WorkspaceArgs, sc: &Scenario) -> Result<()> {
     if let Some(vol) = &vol {
         let _ = writeln!(
             text,
-            "wrench-feasible volume {orientation_words}: {:.6} m^3 = {:.2} % of the {:.3} m^3 box ({}^3 cells, {} feasible centres, {} boundary crossings bisected; {:.1} s)",
+            "wrench-feasible volume {orientation_words}: {:.6} m^3 = {:.2} % of the {:.3} m^3 box ({}^3 cells, {} feasible centres, {} boundary crossings bisected; {} evaluations in {:.1} s)",
             vol.volume_m3,
             100.0 * vol.fraction,
             vol.box_volume_m3,
             vol.n_per_axis,
             vol.feasible_cells,
             vol.switches,
+            vol.evaluations,
             volume_s
         );
     }
@@ -222,6 +223,8 @@ pub fn run(args: &WorkspaceArgs, sc: &Scenario) -> Result<()> {
             "feasible_cells": vol.feasible_cells,
             "switches": vol.switches,
             "seconds": volume_s,
+            "evaluations": vol.evaluations,
+            "evaluations_per_s": vol.evaluations as f64 / volume_s.max(1e-9),
         })
     });
     let summary = json!({
