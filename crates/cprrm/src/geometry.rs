@@ -86,6 +86,10 @@ pub enum GeometryError {
     },
 }
 
+/// Round-off tolerance \[m\] of the closed faces of the workspace box
+/// ([`Geometry::contains`]).
+pub const BOX_TOL_M: f64 = 1e-9;
+
 /// One cable's route from its frame anchor to the platform.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Route {
@@ -565,13 +569,20 @@ impl Geometry {
         })
     }
 
-    /// Whether `p` lies inside the workspace box (`lower <= p <= upper` with
-    /// `z < upper.z` strictly; for the CPRRM `0 <= x <= d`, `0 <= y <= s`,
-    /// `-v <= z < 0`).
+    /// Whether `p` lies inside the workspace box: the one box rule, used by
+    /// the scenario's validation and by the run alike. The box is closed at
+    /// its sides and bottom and open at its top (the anchor plane of a
+    /// suspended robot, where `A` is singular): `lower - tol <= p` and
+    /// `x, y <= upper + tol`, `z < upper.z`, with the round-off tolerance
+    /// `tol = `[`BOX_TOL_M`]. For the CPRRM `0 <= x <= d`, `0 <= y <= s`,
+    /// `-v <= z < 0`. The tolerance keeps a point on a closed face inside
+    /// when it is recomputed (a forward kinematics that returns
+    /// `z = -1e-17` for a start on `z = 0`).
     pub fn contains(&self, p: &Vector3<f64>) -> bool {
-        (self.lower.x..=self.upper.x).contains(&p.x)
-            && (self.lower.y..=self.upper.y).contains(&p.y)
-            && p.z >= self.lower.z
+        let t = BOX_TOL_M;
+        (self.lower.x - t..=self.upper.x + t).contains(&p.x)
+            && (self.lower.y - t..=self.upper.y + t).contains(&p.y)
+            && p.z >= self.lower.z - t
             && p.z < self.upper.z
     }
 
@@ -625,6 +636,12 @@ mod tests {
         assert!(!g.contains(&Vector3::new(0.6, 0.1, -0.3)));
         assert!(!g.contains(&Vector3::new(0.1, 0.1, 0.01)));
         assert!(!g.contains(&Vector3::new(0.1, 0.1, -0.51)));
+        // The closed faces keep a round-off error inside, not more; the top
+        // (the anchor plane) is open.
+        assert!(g.contains(&Vector3::new(-1e-17, 0.1, -0.5 - 1e-16)));
+        assert!(!g.contains(&Vector3::new(-2e-9, 0.1, -0.3)));
+        assert!(!g.contains(&Vector3::new(0.1, 0.1, -0.5 - 2e-9)));
+        assert!(!g.contains(&Vector3::new(0.1, 0.1, 0.0)));
         assert!(Geometry::cprrm(0.5, -0.44, 0.5).is_err());
     }
 
