@@ -195,6 +195,16 @@ pub fn volume_for(
     )
 }
 
+/// Whether the cables hold `pose` in wrench closure
+/// ([`tension::wrench_closure`]): every wrench can be balanced by positive
+/// tensions, whatever the limits.
+///
+/// Errors: as [`tension::wrench_closure`].
+pub fn is_wrench_closure(robot: &PlatformRobot, pose: &Pose) -> Result<bool, WorkspaceError> {
+    let a = platform::jacobian(&robot.kin.geometry, pose);
+    Ok(tension::wrench_closure(&a)?)
+}
+
 /// The wrench-feasible volume \[m^3\] of the robot's box at the fixed
 /// `orientation`, on `n_per_axis`^3 cells with the boundary located by
 /// bisection ([`workspace::volume_of`]).
@@ -568,5 +578,39 @@ mod tests {
             }
         }
         assert!(seen[0] > 0 && seen[2] > 0, "{seen:?}");
+    }
+
+    proptest::proptest! {
+        #![proptest_config(proptest::prelude::ProptestConfig::with_cases(48))]
+        /// Wrench-closure contains wrench-feasible: a pose that balances the
+        /// zero wrench within any limits with a positive lower limit has
+        /// positive tensions in the null space of `A^T`, so it is in closure.
+        #[test]
+        fn wrench_closure_contains_wrench_feasible(
+            x in -1.9f64..1.9,
+            y in -1.4f64..1.4,
+            z in 0.1f64..1.9,
+            a in -0.2f64..0.2,
+            lo in 0.01f64..5.0,
+            span in 0.0f64..50.0,
+        ) {
+            let r = ipanema1();
+            let pose = Pose::from_angles(Vector3::new(x, y, z), [a, 0.5 * a, -a]).unwrap();
+            let limits = TensionLimits::uniform(8, lo, lo + span).unwrap();
+            for m in [Method::ClosedForm, Method::Optimal(Default::default())] {
+                let f = PlatformFeasibility::zero_wrench(m, limits.clone());
+                if is_feasible(&r, &pose, &f).unwrap() {
+                    proptest::prop_assert!(is_wrench_closure(&r, &pose).unwrap(), "{:?}", pose);
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn closure_holds_at_the_centre_and_not_outside_the_frame() {
+        let r = ipanema1();
+        assert!(is_wrench_closure(&r, &Pose::at(Vector3::new(0.0, 0.0, 1.0))).unwrap());
+        // Above the frame every cable pulls down: no closure.
+        assert!(!is_wrench_closure(&r, &Pose::at(Vector3::new(0.0, 0.0, 2.5))).unwrap());
     }
 }

@@ -438,6 +438,33 @@ pub fn distribute_or_fallback<const K: usize>(
     }
 }
 
+/// Largest tension ratio `max T / min T` that [`wrench_closure`] looks for.
+pub const CLOSURE_RATIO: f64 = 1e9;
+
+/// Whether the cables of `a` are in wrench closure (CASPR's
+/// `WrenchClosure`, Pott's "force closure"): every wrench can be balanced by
+/// positive tensions, i.e. `A` has rank `k` and some `T > 0` has
+/// `A^T T = 0`. Decided by the LP of [`optimal`] ([`Objective::MinMax`])
+/// for `W = 0` and the limits `1 <= T <= `[`CLOSURE_RATIO`] (the problem is
+/// scale-free: a `T > 0` exists iff one with `min T = 1` does), so a closure
+/// that needs a tension ratio above `1e9` is reported as none.
+///
+/// Errors: the input errors of [`distribute`] (a non-finite `A`); a
+/// rank-deficient `A` is `Ok(false)`.
+pub fn wrench_closure<const K: usize>(a: &CableJacobian<K>) -> Result<bool, TensionError> {
+    let limits = TensionLimits::uniform(a.nrows(), 1.0, CLOSURE_RATIO)?;
+    match distribute_or_fallback(
+        a,
+        &SVector::<f64, K>::zeros(),
+        &limits,
+        &Method::Optimal(Objective::MinMax),
+    ) {
+        Ok(d) => Ok(d.feasible),
+        Err(TensionError::RankDeficient { .. }) => Ok(false),
+        Err(e) => Err(e),
+    }
+}
+
 /// `n = k`: the solve of `A^T T = -W` (LU), feasible if and only if it is
 /// within the limits.
 ///
