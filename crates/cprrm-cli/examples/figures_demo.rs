@@ -152,6 +152,7 @@ fn main() -> Result<()> {
             figures: &figs,
             scenario_toml: toml,
             paper_case: true,
+            animation: None,
         },
     )?;
     let sweep_figs = vec![line, map_seq, map_div];

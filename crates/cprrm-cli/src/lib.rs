@@ -6,8 +6,9 @@
 //!   a sketch of the robot, and generic line plots and heatmaps, each written
 //!   as SVG and PNG.
 //! - [`report`]: one self-contained HTML page per run or sweep.
+//! - [`animate`]: the robot in motion (HTML player and GIF).
 //! - [`output`]: atomic file writes and output directories.
 #![warn(missing_docs)]
 
 pub mod commands;
-pub use cprrm_plot::{figures, output, report};
+pub use cprrm_plot::{animate, figures, output, report};

@@ -20,17 +20,17 @@ Simulate and design cable-suspended parallel robots with realistic winches.
 
 cprrm implements the CPRRM robot of Filipovic and Kevac: a camera carrier hung
 from three cables, each driven by a DC motor and a two-cylinder winch that
-winds the cable in smooth radial layers. It simulates any point-mass cable
-robot the same way: n cables, each with its own route, drum and drive
-(`--preset camera4` is a 4-cable camera robot).
+winds the cable in smooth radial layers. It simulates any cable robot the
+same way, a point mass (3T) or a 6-DOF platform (3R3T): n cables, each with
+its own route, drum and drive (`cprrm scenario --list` lists the presets).
 All quantities are SI (m, s, rad, V, A, N, N m).
 
 Run with no arguments to reproduce the paper's case study (Section 4): the
 embedded scenario is simulated and trace.csv, summary.json, the figures
 (SVG + PNG) and report.html are written to out/.
 
-Start your own design from the default scenario:
-    cprrm scenario > mine.toml      # commented TOML, edit it
+Start your own design from a preset (docs/guide.md walks through it):
+    cprrm scenario > mine.toml      # every key, commented; edit it
     cprrm check --scenario mine.toml  # can the robot follow the reference?
     cprrm simulate --scenario mine.toml --out mine/";
 
@@ -58,9 +58,10 @@ enum Command {
     Simulate(SimulateArgs),
     /// Tabulate a winch's geometry over an angle range as CSV on stdout.
     Winch(WinchArgs),
-    /// Print a scenario as commented TOML: the default (the paper's case
-    /// study) or a preset (`--preset camera4`).
-    Scenario(PresetArgs),
+    /// Print a preset as commented TOML with every key of its robot
+    /// (`--preset NAME`, default the paper's case study), or the key
+    /// reference (`--reference`).
+    Scenario(commands::scenario::ScenarioCmdArgs),
     /// Run one scenario under several variants and overlay them in one
     /// figure set: the three winch kinds, the three formulations, or the
     /// controllers (`--controllers`).
@@ -77,14 +78,9 @@ enum Command {
     /// The statics of one pose (3T or 3R3T): free lengths, structure
     /// matrix, tensions and winch angles, as a table or JSON.
     Pose(commands::pose::PoseArgs),
-}
-
-/// Options of `cprrm scenario`.
-#[derive(Args, Debug, Clone, Default)]
-struct PresetArgs {
-    /// The preset to print: `paper` (default), `camera4` or `ipanema1`.
-    #[arg(long, value_name = "NAME")]
-    preset: Option<String>,
+    /// The robot in motion: animation.html (the report's player) and an
+    /// animated GIF, from a scenario or an earlier run's trace.csv.
+    Animate(commands::animate::AnimateArgs),
 }
 
 /// Options shared by commands that load a scenario.
@@ -94,10 +90,8 @@ pub struct ScenarioArgs {
     /// `cprrm scenario`].
     #[arg(long, value_name = "FILE", conflicts_with = "preset")]
     scenario: Option<PathBuf>,
-    /// A built-in scenario instead of a file: `paper` (the default, the
-    /// paper's 3-cable case study) or `camera4` (a 4-cable point-mass camera
-    /// robot). `cprrm scenario --preset NAME` prints it.
-    #[arg(long, value_name = "NAME")]
+    /// A built-in scenario (help: the preset table).
+    #[arg(long, value_name = "NAME", help = commands::scenario::preset_help())]
     preset: Option<String>,
     /// Model formulation: `exact` (exact wound length, M = R T), `paper-vw`
     /// (the paper's w = theta R with the virtual-work map) or `paper` (the
@@ -110,7 +104,8 @@ pub struct ScenarioArgs {
     #[arg(long, value_name = "MODEL", value_parser = ["rigid", "elastic"])]
     cable: Option<String>,
     /// Override any scenario key, e.g. `--set controller.kp=60` or
-    /// `--set winch[2].r0_m=0.015` (winches numbered 1-3). Repeatable.
+    /// `--set winch[2].r0_m=0.015` (winches and cables numbered from 1).
+    /// Repeatable.
     #[arg(long = "set", value_name = "KEY=VALUE")]
     set: Vec<String>,
 }
@@ -181,10 +176,8 @@ struct WinchArgs {
     /// winches]. The file may hold only the winch tables.
     #[arg(long, value_name = "FILE", conflicts_with = "preset")]
     scenario: Option<PathBuf>,
-    /// A built-in scenario instead of a file: `paper` (the default, the
-    /// paper's 3-cable case study) or `camera4` (a 4-cable point-mass camera
-    /// robot). `cprrm scenario --preset NAME` prints it.
-    #[arg(long, value_name = "NAME")]
+    /// A built-in scenario (help: the preset table).
+    #[arg(long, value_name = "NAME", help = commands::scenario::preset_help())]
     preset: Option<String>,
     /// Winch number, 1-3.
     #[arg(long, default_value_t = 1)]
@@ -243,27 +236,13 @@ fn main() -> ExitCode {
         None => simulate(&cli.simulate),
         Some(Command::Simulate(a)) => simulate(&a),
         Some(Command::Winch(a)) => winch_table(&a),
-        Some(Command::Scenario(a)) => {
-            let name = a.preset.as_deref().unwrap_or("paper");
-            match Scenario::preset(name) {
-                Ok((_, text)) => {
-                    if let Err(e) = cprrm_cli::output::emit(text) {
-                        eprintln!("error: {e:#}");
-                        return ExitCode::FAILURE;
-                    }
-                }
-                Err(e) => {
-                    eprintln!("error: {e}");
-                    return ExitCode::FAILURE;
-                }
-            }
-            Ok(())
-        }
+        Some(Command::Scenario(a)) => commands::scenario::run(&a),
         Some(Command::Compare(a)) => compare(&a),
         Some(Command::Check(a)) => check(&a),
         Some(Command::Sweep(a)) => commands::sweep::run(&a),
         Some(Command::Workspace(a)) => commands::workspace::run(&a),
         Some(Command::Pose(a)) => commands::pose::run(&a),
+        Some(Command::Animate(a)) => commands::animate::run(&a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
@@ -430,6 +409,10 @@ fn write_run_outputs(
             }],
             &RobotSketch::of(model),
         )?;
+        let animation = cprrm_cli::animate::Animation::new(
+            cprrm_cli::animate::Robot::from_geometry(&model.dynamics.kin.geometry, false),
+            cprrm_cli::animate::Motion::from_trace(&out.trace)?,
+        )?;
         report::write_report(
             &dir.join("report.html"),
             &report::RunReport {
@@ -439,6 +422,7 @@ fn write_run_outputs(
                 figures: &figs,
                 scenario_toml: scenario_text,
                 paper_case: is_paper_case(sc),
+                animation: Some(&animation),
             },
         )?;
     }

@@ -1625,7 +1625,7 @@ fn tick_formatter(lo: f64, hi: f64, n: usize) -> impl Fn(&f64) -> String {
 /// # Panics
 /// If the bundled font files are invalid (a build error, not a run-time
 /// condition).
-fn register_fonts() {
+pub(crate) fn register_fonts() {
     static ONCE: Once = Once::new();
     ONCE.call_once(|| {
         let ok = register_font(FONT, FontStyle::Normal, FONT_REGULAR).is_ok()
@@ -1698,7 +1698,7 @@ fn render_png(job: &Job) -> Result<Vec<u8>> {
 /// plotters' layout (the same anchor and vertical placement), so that text
 /// boxes and label areas are unchanged. Everything else goes to the inner
 /// backend.
-struct GlyphFix<B>(B);
+pub(crate) struct GlyphFix<B>(pub(crate) B);
 
 /// The bundled fonts, parsed once: regular and bold.
 fn glyph_fonts() -> &'static (ab_glyph::FontRef<'static>, ab_glyph::FontRef<'static>) {

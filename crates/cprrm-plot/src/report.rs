@@ -73,6 +73,14 @@ pub enum Section<'a> {
         /// The listing.
         text: &'a str,
     },
+    /// Trusted HTML made by this crate (the animation of
+    /// [`crate::animate::Animation::html_fragment`]), kept as it is.
+    Html {
+        /// Section heading.
+        heading: &'a str,
+        /// The markup.
+        html: &'a str,
+    },
     /// Figures with their captions, embedded as PNG.
     Figures {
         /// Section heading.
@@ -108,6 +116,9 @@ pub struct RunReport<'a> {
     /// then winch 1's region timeline is set next to the paper's Section 4
     /// values ([`PAPER_WINCH1_TIMELINE`]).
     pub paper_case: bool,
+    /// The robot in motion, shown after the verdict (`None`: no
+    /// animation, e.g. an empty trace).
+    pub animation: Option<&'a crate::animate::Animation>,
 }
 
 /// Winch 1's region switches in the paper's Section 4 (Filipovic and Kevac,
@@ -143,11 +154,18 @@ pub fn write_report(path: &Path, report: &RunReport) -> Result<()> {
     } else {
         "Winch 1 region timeline"
     };
-    let mut sections = vec![
-        Section::Verdict {
-            verdict: s.verdict,
-            reasons: &s.verdict_reasons,
-        },
+    let animation = report.animation.map(|a| a.html_fragment());
+    let mut sections = vec![Section::Verdict {
+        verdict: s.verdict,
+        reasons: &s.verdict_reasons,
+    }];
+    if let Some(html) = &animation {
+        sections.push(Section::Html {
+            heading: "The robot in motion",
+            html,
+        });
+    }
+    sections.extend([
         Section::Table {
             heading: "Key numbers per cable",
             columns: &cable_cols,
@@ -158,7 +176,7 @@ pub fn write_report(path: &Path, report: &RunReport) -> Result<()> {
             columns: &run_cols,
             rows: &run_rows,
         },
-    ];
+    ]);
     if !w1_rows.is_empty() {
         sections.push(Section::Table {
             heading: w1_heading,
@@ -445,7 +463,11 @@ pub fn render_page(page: &Page, base_dir: Option<&Path>) -> Result<String> {
     h.push_str("<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n");
     h.push_str("<meta name=\"viewport\" content=\"width=device-width, initial-scale=1\">\n");
     let _ = writeln!(h, "<title>{title}</title>");
-    let _ = writeln!(h, "<style>{CSS}</style>\n</head>\n<body>\n<main>");
+    let _ = writeln!(
+        h,
+        "<style>{CSS}{}</style>\n</head>\n<body>\n<main>",
+        crate::animate::ANIMATION_CSS
+    );
     let _ = writeln!(h, "<h1>{title}</h1>");
 
     let figures: Vec<&Figure> = page
@@ -543,6 +565,10 @@ pub fn render_page(page: &Page, base_dir: Option<&Path>) -> Result<String> {
             Section::Code { heading, text } => {
                 heading_html(&mut h, heading);
                 let _ = writeln!(h, "<pre class=\"code\">{}</pre>", escape(text));
+            }
+            Section::Html { heading, html } => {
+                heading_html(&mut h, heading);
+                h.push_str(html);
             }
             Section::Figures { heading, figures } => {
                 heading_html(&mut h, heading);
@@ -905,6 +931,7 @@ mod tests {
             figures: &figs,
             scenario_toml: "name = \"paper-case-study\"\n",
             paper_case: true,
+            animation: None,
         };
         write_report(&path, &report).unwrap();
         let html = std::fs::read_to_string(&path).unwrap();
@@ -952,6 +979,7 @@ mod tests {
         // Not the paper's case: no paper column.
         let other = RunReport {
             paper_case: false,
+            animation: None,
             ..report
         };
         write_report(&path, &other).unwrap();

@@ -24,8 +24,9 @@
 //! errors.
 //!
 //! Units live in the key names (`cable_diameter_m`); everything is SI.
-//! Winch numbers are 1-based (1 to 3) in keys and messages: `winch[1]` is the
-//! first `[[winch]]` table and drives cable 1.
+//! Winch and cable numbers are 1-based in keys and messages: `winch[1]` is
+//! the first `[[winch]]` table and drives cable 1. Every key, with its
+//! type, unit, default and robots, is in [`reference`] (`docs/scenario.md`).
 
 use crate::actuator::{ActuatorError, DcMotor, Drive, Gear};
 use crate::control::ControlError;
@@ -67,6 +68,7 @@ pub const PRESETS: [(&str, &str); 3] = [
 pub const IPANEMA1_TOML: &str = include_str!("../../../scenarios/ipanema1.toml");
 
 mod platform;
+pub mod reference;
 pub use platform::PlatformSection;
 
 /// Initial wound lengths `s_i(0)` \[m\] of the case study's calibration
@@ -567,7 +569,7 @@ impl Default for ControllerSection {
 }
 
 /// `[trajectory]`: a geometric path and a time scaling along it
-/// (`docs/model.md` section 12). The default is the paper's straight line
+/// (`docs/model.md` section 6). The default is the paper's straight line
 /// from `start_m` to `end_m` with a trapezoidal speed profile; the carrier
 /// starts at rest at the trajectory's point at `t = 0` (for a line,
 /// `start_m`).
@@ -925,7 +927,7 @@ impl Scenario {
     /// - `key` addresses a field: `controller.kp`, `model.formulation`,
     ///   `model.literal_map.cond_max`, `trajectory.v_max_m_per_s`;
     ///   `winch.r0_m` sets the key on all winches, `winch[2].r0_m` on winch 2
-    ///   only (winch numbers are 1-based, 1 to 3).
+    ///   only (winch and cable numbers are 1-based, 1 to n).
     /// - `value` is a TOML value: `40`, `1e-3`, `nan`, `[0.0, 0.12]`,
     ///   `"paper"`; for string fields the quotes may be left out
     ///   (`model.formulation=paper`).

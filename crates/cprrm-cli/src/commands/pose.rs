@@ -45,9 +45,8 @@ pub struct PoseArgs {
     /// Scenario TOML file [default: the embedded paper case study].
     #[arg(long, value_name = "FILE", conflicts_with = "preset")]
     pub scenario: Option<PathBuf>,
-    /// A built-in scenario instead of a file: `paper`, `camera4` or
-    /// `ipanema1` (a 6-DOF, 8-cable robot).
-    #[arg(long, value_name = "NAME")]
+    /// A built-in scenario (help: the preset table).
+    #[arg(long, value_name = "NAME", help = crate::commands::scenario::preset_help())]
     pub preset: Option<String>,
     /// Position `X,Y,Z` of the platform's reference point, in m.
     #[arg(long, value_name = "X,Y,Z", allow_hyphen_values = true)]

@@ -120,9 +120,8 @@ pub struct WorkspaceArgs {
     /// `cprrm scenario`].
     #[arg(long, value_name = "FILE", conflicts_with = "preset")]
     pub scenario: Option<PathBuf>,
-    /// A built-in scenario instead of a file: `paper` or `camera4` (a
-    /// 4-cable robot).
-    #[arg(long, value_name = "NAME")]
+    /// A built-in scenario (help: the preset table).
+    #[arg(long, value_name = "NAME", help = crate::commands::scenario::preset_help())]
     pub preset: Option<String>,
     /// Tension distribution that decides feasibility: `unique`,
     /// `closed-form`, `improved-closed-form` or `optimal` [default: `unique`

@@ -29,7 +29,10 @@ class Scenario:
 
     @staticmethod
     def preset(name: str) -> "Scenario":
-        """``"paper"`` (3 cables, the paper's case study) or ``"camera4"``."""
+        """A built-in scenario: ``"paper"`` (the paper's 3-cable case study),
+        ``"camera4"`` (a 4-cable point-mass camera robot) or ``"ipanema1"``
+        (an 8-cable 6-DOF platform); ``cprrm scenario --preset NAME`` prints
+        it with every key."""
     @staticmethod
     def from_file(path: Union[str, "PathLike[str]"]) -> "Scenario": ...
     @staticmethod
