@@ -2,7 +2,7 @@
 //! browser: headless Chromium loads the page without script errors, the
 //! animation runs, and at a stated time the cable end points the page draws
 //! agree with `trace.csv` at that time; a screenshot at that time shows the
-//! cables where the trace puts them.
+//! cables where the trace puts them (`target/tmp/browser/paper/report-t3-top.png`).
 //!
 //! Needs Debian's `chromium` (`/usr/bin/chromium`, or `CPRRM_CHROMIUM`).
 //! Without it the tests print why and pass, unless `CPRRM_REQUIRE_BROWSER`
@@ -170,11 +170,14 @@ fn report_animation_runs_and_draws_the_cables_where_the_trace_says() {
 
     // At the stated time the page's cable ends are the trace's.
     let at = 3.0;
-    let seek = format!("{url}#t={at}&view=side");
+    let seek = format!("{url}#t={at}&view=top");
+    // The window of the screenshot below, so that the canvas sits where it
+    // is drawn there.
+    let window = "--window-size=1200,1400";
     let dom = browse(
         &chrome,
         &dir.join("profile2"),
-        &["--virtual-time-budget=500", "--dump-dom"],
+        &["--virtual-time-budget=500", window, "--dump-dom"],
         &seek,
     );
     assert_no_page_errors(&dom);
@@ -210,16 +213,17 @@ fn report_animation_runs_and_draws_the_cables_where_the_trace_says() {
         "the page's cable ends differ from trace.csv at t = {at} s by {worst} m"
     );
 
-    // The screenshot at that time: each cable's colour along the segment
-    // from its anchor to the trace's carrier position, projected with the
-    // page's scale.
-    let shot = dir.join("report-t3-side.png");
+    // The screenshot at that time (top view, where the paper's three cables
+    // do not overlap): each cable's colour along the segment from its
+    // anchor to the trace's carrier position, projected with the page's
+    // scale.
+    let shot = dir.join("report-t3-top.png");
     browse(
         &chrome,
         &dir.join("profile3"),
         &[
             "--virtual-time-budget=500",
-            "--window-size=1200,1400",
+            window,
             &format!("--screenshot={}", shot.display()),
         ],
         &seek,
@@ -229,16 +233,18 @@ fn report_animation_runs_and_draws_the_cables_where_the_trace_says() {
     let colours = [(31, 119, 180), (255, 127, 14), (44, 160, 44)];
     for (i, route) in geometry.routes().iter().enumerate() {
         let mut hits = 0;
+        let mut probed = Vec::new();
         for w in [0.3, 0.5, 0.7] {
             let q = route.anchor_m + (p - route.anchor_m) * w;
-            let (x, y) = to_screen(canvas, q.x, q.z);
+            let (x, y) = to_screen(canvas, q.x, q.y);
+            probed.push((x, y));
             if near_colour(&img, width, x, y, colours[i]) {
                 hits += 1;
             }
         }
         assert!(
             hits >= 2,
-            "cable {} is not drawn where the trace puts it ({hits} of 3 points)",
+            "cable {} is not drawn where the trace puts it ({hits} of 3 points, pixels {probed:?}, canvas {canvas})",
             i + 1
         );
     }

@@ -18,7 +18,8 @@
 //! play/pause and a projection to choose: top (x-y), side (x-z), front
 //! (y-z) or a 3-D orbit (drag to turn). A URL fragment `#t=3&view=side`
 //! seeks to `t` \[s\] and pauses. After each frame the page writes what it
-//! drew (time, pose, every cable's end points \[m\]) as JSON into
+//! drew (time, pose, every cable's end points \[m\], and where the canvas
+//! sits on the page with its scale) as JSON into
 //! `<pre id="cprrm-anim-state">`, and any script error into
 //! `<pre id="cprrm-anim-errors">`.
 
@@ -558,7 +559,7 @@ impl Animation {
         h.push_str(
             "<canvas id=\"cprrm-canvas\" width=\"800\" height=\"560\"></canvas>\n\
              <p class=\"anim-note\">Cables numbered 1..n from their anchors (squares) to the \
-             carrier or platform; the reference path dashed, the path so far solid. \
+             carrier or platform; the reference path dashed grey, the path so far solid black. \
              In the 3-D view, drag to turn the robot. A link ending in <code>#t=3&amp;view=side</code> \
              opens at t = 3 s in the side view.</p>\n",
         );
@@ -654,17 +655,17 @@ impl Animation {
         let m = &self.motion;
         let path_ref: Vec<(i32, i32)> = m.position_ref_m.iter().map(|&p| px(p)).collect();
         for pair in path_ref.chunks(2).step_by(4) {
-            root.draw(&PathElement::new(pair.to_vec(), BLACK.stroke_width(1)))
-                .map_err(err)?;
+            root.draw(&PathElement::new(
+                pair.to_vec(),
+                RGBColor(136, 136, 136).stroke_width(1),
+            ))
+            .map_err(err)?;
         }
         let upto = m.t.partition_point(|&x| x <= t);
         let path: Vec<(i32, i32)> = m.position_m[..upto].iter().map(|&p| px(p)).collect();
         if path.len() > 1 {
-            root.draw(&PathElement::new(
-                path,
-                RGBColor(31, 119, 180).stroke_width(2),
-            ))
-            .map_err(err)?;
+            root.draw(&PathElement::new(path, BLACK.stroke_width(2)))
+                .map_err(err)?;
         }
         for (a, b) in self.body_edges_at(t) {
             root.draw(&PathElement::new(vec![px(a), px(b)], BLACK.stroke_width(2)))
@@ -830,8 +831,8 @@ function polyline(a,n){if(n<2)return;cx.beginPath();var p=px(vec(a,0));cx.moveTo
 function r7(x){return Math.round(x*1e7)/1e7;}
 function draw(){if(!fit)computeFit();cx.clearRect(0,0,cv.width,cv.height);cx.fillStyle='#fff';cx.fillRect(0,0,cv.width,cv.height);
 cx.lineWidth=1;cx.strokeStyle='#aaa';BOX.forEach(function(e){line(e[0],e[1]);});
-cx.strokeStyle='#000';cx.setLineDash([5,4]);polyline(D.p_ref,N);cx.setLineDash([]);
-var pose=poseAt(t);cx.strokeStyle='#1f77b4';cx.lineWidth=2;polyline(D.p,pose.k+1);
+cx.strokeStyle='#888';cx.setLineDash([5,4]);polyline(D.p_ref,N);cx.setLineDash([]);
+var pose=poseAt(t);cx.strokeStyle='#000';cx.lineWidth=2;polyline(D.p,pose.k+1);
 cx.strokeStyle='#000';D.body_edges_m.forEach(function(e){line(place(pose,e[0]),place(pose,e[1]));});
 var cables=[];cx.font='14px sans-serif';
 D.cables.forEach(function(c,i){var col=COLORS[i%COLORS.length],end=place(pose,c.attachment_m);cx.strokeStyle=col;cx.fillStyle=col;cx.lineWidth=2;
@@ -843,7 +844,7 @@ cx.fillText('t = '+t.toFixed(3)+' s',8,18);
 label.textContent='t = '+t.toFixed(3)+' s';slider.value=t;drawn++;
 var rect=cv.getBoundingClientRect();
 stateEl.textContent=JSON.stringify({t:t,view:view,playing:playing,frames_drawn:drawn,position_m:pose.p.map(r7),orientation_rad:pose.o.map(r7),cables:cables,
-canvas:{left:rect.left+window.scrollX,top:rect.top+window.scrollY,css_width:rect.width,css_height:rect.height,width:cv.width,height:cv.height,scale:fit.s,centre_h:fit.cx,centre_v:fit.cy}});}
+canvas:{left:rect.left+cv.clientLeft+window.scrollX,top:rect.top+cv.clientTop+window.scrollY,css_width:cv.clientWidth,css_height:cv.clientHeight,width:cv.width,height:cv.height,scale:fit.s,centre_h:fit.cx,centre_v:fit.cy}});}
 function tick(){var now=performance.now();if(playing&&last!==null){t+=(now-last)/1000*parseFloat(speedSel.value);if(t>T1)t=T0+(t-T1)%Math.max(T1-T0,1e-9);}last=now;if(playing)draw();}
 play.addEventListener('click',function(){playing=!playing;play.textContent=playing?'Pause':'Play';last=null;draw();});
 slider.addEventListener('input',function(){t=parseFloat(slider.value);playing=false;play.textContent='Play';draw();});
