@@ -9,6 +9,10 @@
 //! - [`animate`]: the robot in motion (HTML player and GIF).
 //! - [`output`]: atomic file writes and output directories.
 #![warn(missing_docs)]
+// The doc comments of the commands' options are their `--help` texts, which
+// write units as `[m]`, `[s]`, `[N]`: rustdoc would take those for links,
+// and escaping them would print the backslashes in `--help`.
+#![allow(rustdoc::broken_intra_doc_links)]
 
 pub mod commands;
 pub use cprrm_plot::{animate, figures, output, report};

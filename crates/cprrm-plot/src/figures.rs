@@ -39,13 +39,13 @@ const FONT: &str = "sans-serif";
 static FONT_REGULAR: &[u8] = include_bytes!("../assets/DejaVuSans.ttf");
 static FONT_BOLD: &[u8] = include_bytes!("../assets/DejaVuSans-Bold.ttf");
 
-/// Size of a one-panel figure [px].
+/// Size of a one-panel figure \[px\].
 const SIZE_SINGLE: (u32, u32) = (1100, 620);
-/// Size of a figure of three stacked panels [px].
+/// Size of a figure of three stacked panels \[px\].
 const SIZE_STACKED: (u32, u32) = (1100, 900);
-/// Size of the robot sketch [px].
+/// Size of the robot sketch \[px\].
 const SIZE_ROBOT: (u32, u32) = (1250, 640);
-/// Size of a heatmap [px].
+/// Size of a heatmap \[px\].
 const SIZE_HEATMAP: (u32, u32) = (1100, 720);
 
 /// Colours of winch (cable) 1, 2, 3, ...: blue, orange, green, then
@@ -150,15 +150,15 @@ impl Figure {
 /// What the robot sketch and the figures need to know about the robot.
 #[derive(Debug, Clone, PartialEq)]
 pub struct RobotSketch {
-    /// Workspace box `[d, s, v]` [m] (x, y, z extents; origin at an upper
+    /// Workspace box `[d, s, v]` \[m\] (x, y, z extents; origin at an upper
     /// corner, z up, so the box spans `z` in `[-v, 0]`).
     pub box_m: [f64; 3],
-    /// Hanging points (guide pulleys) [m].
+    /// Hanging points (guide pulleys) \[m\].
     pub anchors: Vec<[f64; 3]>,
     /// The cables, in order (cable `i` is index `i - 1`): each drawn from
     /// its anchor to the carrier, and on to its ring end for a ring route.
     pub cables: Vec<SketchCable>,
-    /// Rated motor voltage [V] (paper: 12), drawn as `+-` rules in figure 4.
+    /// Rated motor voltage \[V\] (paper: 12), drawn as `+-` rules in figure 4.
     pub rated_voltage_v: f64,
     /// Whether the cables are elastic (unilateral): the tension figure then
     /// shades the slack intervals (`T <= 0`) of each cable; for rigid
@@ -169,12 +169,12 @@ pub struct RobotSketch {
 /// One cable of a [`RobotSketch`]: its route.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SketchCable {
-    /// Frame anchor (guide pulley) where the cable leaves the frame [m].
+    /// Frame anchor (guide pulley) where the cable leaves the frame \[m\].
     pub anchor_m: [f64; 3],
     /// For a ring route (cable 1 of the paper's CPRRM): the second anchor
-    /// where the cable ends after the ring on the carrier [m].
+    /// where the cable ends after the ring on the carrier \[m\].
     pub ring_end_m: Option<[f64; 3]>,
-    /// Attachment on the carrier, as an offset from the carrier point [m].
+    /// Attachment on the carrier, as an offset from the carrier point \[m\].
     pub attachment_m: [f64; 3],
 }
 
@@ -1943,7 +1943,7 @@ fn legend_style() -> TextStyle<'static> {
         .pos(Pos::new(HPos::Left, VPos::Center))
 }
 
-/// Width of a legend column that fits every label [px].
+/// Width of a legend column that fits every label \[px\].
 fn legend_width<DB: DrawingBackend>(
     area: &DrawingArea<DB, Shift>,
     labels: impl Iterator<Item = String>,

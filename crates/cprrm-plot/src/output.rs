@@ -358,7 +358,7 @@ impl Drop for OutDirLock {
     }
 }
 
-/// Age [s] after which a lock file without a readable PID is stale.
+/// Age \[s\] after which a lock file without a readable PID is stale.
 const STALE_UNREADABLE_S: u64 = 10;
 
 /// Whether `path` is a regular file last modified more than `secs` ago.

@@ -5,7 +5,7 @@
 //! - [`PyScenario`] (`cprrm.Scenario`): presets, files, TOML text, `set`.
 //! - [`simulate`]: one run, its trace as numpy arrays ([`PyRunResult`],
 //!   `cprrm.Result`), optionally with a controller written in Python
-//!   ([`PyController`], run as a sampled-data controller).
+//!   (`PyController`, run as a sampled-data controller).
 //! - [`sweep`]: parameter sweeps in parallel, the GIL released.
 //! - [`workspace`] and [`pose`]: the wrench-feasible volume, and the
 //!   statics and kinematics of one carrier position.
@@ -13,6 +13,11 @@
 //! Errors never cross the FFI boundary as panics: a panic in the library is
 //! caught and raised as `RuntimeError`; scenario errors are `ValueError`s
 //! with the CLI's one-line message; a failed run is `cprrm.SimulationError`.
+
+// The doc comments of the functions and classes are their Python
+// docstrings, which write units as `[m]`, `[s]`, `[N]`: rustdoc would take
+// those for links, and escaping them would put backslashes into `help()`.
+#![allow(rustdoc::broken_intra_doc_links)]
 
 use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};

@@ -26,7 +26,8 @@
 //! Units live in the key names (`cable_diameter_m`); everything is SI.
 //! Winch and cable numbers are 1-based in keys and messages: `winch[1]` is
 //! the first `[[winch]]` table and drives cable 1. Every key, with its
-//! type, unit, default and robots, is in [`reference`] (`docs/scenario.md`).
+//! type, unit, default and robots, is in the module [`mod@reference`]
+//! (`docs/scenario.md`).
 
 use crate::actuator::{ActuatorError, DcMotor, Drive, Gear};
 use crate::control::ControlError;
