@@ -517,12 +517,11 @@ pub fn commented_toml(name: &str) -> Result<String, ScenarioError> {
     let values = toml::Table::try_from(&sc).expect("a scenario serializes");
     let lines: Vec<&str> = text.lines().collect();
     // Blocks: (start line, generic table name, concrete table path).
-    let mut blocks: Vec<(usize, String, Vec<(String, Option<usize>)>)> =
-        vec![(0, String::new(), Vec::new())];
+    let mut blocks: Vec<(usize, String, TablePath)> = vec![(0, String::new(), Vec::new())];
     let mut counts: std::collections::HashMap<String, usize> = Default::default();
     for (n, line) in lines.iter().enumerate() {
         if let Some((table, array)) = table_header(line) {
-            let path: Vec<(String, Option<usize>)> = if array {
+            let path: TablePath = if array {
                 let c = counts.entry(table.to_string()).or_insert(0);
                 *c += 1;
                 vec![(table.to_string(), Some(*c - 1))]
@@ -609,7 +608,10 @@ pub fn commented_toml(name: &str) -> Result<String, ScenarioError> {
     Ok(out)
 }
 
-/// The table at `path` (names, with an index into arrays of tables).
+/// A table's place in a file: names, with an index into arrays of tables.
+type TablePath = Vec<(String, Option<usize>)>;
+
+/// The table at `path`.
 fn resolve(root: &toml::Table, path: &[(String, Option<usize>)]) -> Option<toml::Table> {
     let mut t = root;
     for (name, index) in path {
@@ -718,10 +720,7 @@ mod tests {
                 .lines()
                 .zip(generated.lines())
                 .position(|(a, b)| a != b)
-                .map_or_else(
-                    || committed.lines().count().min(generated.lines().count()),
-                    |n| n,
-                );
+                .unwrap_or_else(|| committed.lines().count().min(generated.lines().count()));
             panic!(
                 "docs/scenario.md is stale (first difference at line {}): regenerate it with \
                  `cargo run -p cprrm-cli -- scenario --reference > docs/scenario.md`",
