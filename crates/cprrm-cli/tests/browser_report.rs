@@ -212,6 +212,7 @@ fn report_animation_runs_and_draws_the_cables_where_the_trace_says() {
         worst < 1e-6,
         "the page's cable ends differ from trace.csv at t = {at} s by {worst} m"
     );
+    eprintln!("paper, t = {at} s: the page's cable ends within {worst:.1e} m of trace.csv");
 
     // The screenshot at that time (top view, where the paper's three cables
     // do not overlap): each cable's colour along the segment from its
@@ -308,6 +309,7 @@ fn animate_page_turns_the_platform_with_the_trace() {
         worst < 1e-6,
         "the page's attachments differ from p + R b of trace.csv by {worst} m"
     );
+    eprintln!("ipanema1, t = {at} s: the page's attachments within {worst:.1e} m of p + R b");
     let angle = get("a").abs() + get("b").abs() + get("c").abs();
     assert!(
         angle > 1e-6,
