@@ -2,7 +2,9 @@
 //! tested and reused; `main.rs` only dispatches to them.
 
 pub mod interference;
+pub mod animate;
 pub mod platform_workspace;
 pub mod pose;
+pub mod scenario;
 pub mod sweep;
 pub mod workspace;
