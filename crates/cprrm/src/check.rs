@@ -100,6 +100,11 @@ pub struct CheckReport {
     /// Where the reference leaves the drums' reach or the box, if it does:
     /// the time \[s\] and why. The check stops there.
     pub stopped: Option<(f64, String)>,
+    /// The inverse-dynamics cost of the reference, as CASPR scores a design
+    /// along a trajectory: the sum over the samples checked of `sum_i
+    /// T_i^2` \[N^2\]. Left out of the JSON (summary.json keeps its form).
+    #[serde(skip_serializing)]
+    pub sum_squared_tension_n2: f64,
 }
 
 impl CheckReport {
@@ -226,6 +231,7 @@ pub fn check_reference(
             }
         };
         report.samples += 1;
+        report.sum_squared_tension_n2 += tensions.iter().map(|t| t * t).sum::<f64>();
         let st = solver.states();
         let (td, tdd) = (solver.rates(), solver.accelerations());
         for i in 0..n {
@@ -319,6 +325,7 @@ fn empty_report(
         max_abs_current_a: vec![0.0; n],
         max_abs_speed_rad_per_s: vec![0.0; n],
         stopped,
+        sum_squared_tension_n2: 0.0,
     }
 }
 

@@ -319,7 +319,7 @@ fn parse_range(text: &str, key: &str, parts: &[&str]) -> Result<Axis, SweepError
 
 /// A range value as TOML text: plain decimals from 1e-4 to 1e15, the
 /// exponent form outside (`1e300`, not 301 digits; `2.5e-7`).
-fn value_text(x: f64) -> String {
+pub(crate) fn value_text(x: f64) -> String {
     if x == 0.0 || (1e-4..1e15).contains(&x.abs()) {
         format!("{x}")
     } else {
@@ -776,8 +776,8 @@ impl Row {
 /// If `index >= plan.total`.
 pub fn run_point(base: &Scenario, plan: &Plan, index: usize, record: bool) -> (Row, Option<Trace>) {
     let values: Vec<String> = plan.point(index).iter().map(|v| v.to_string()).collect();
-    let model = match plan.scenario(base, index).and_then(|s| s.build()) {
-        Ok(m) => m,
+    match plan.scenario(base, index).and_then(|s| s.build()) {
+        Ok(model) => run_model(index, values, &model, record, &mut ()),
         Err(e) => {
             let row = Row {
                 index,
@@ -785,20 +785,70 @@ pub fn run_point(base: &Scenario, plan: &Plan, index: usize, record: bool) -> (R
                 metrics: None,
                 error: Some(e.to_string()),
             };
-            return (row, None);
+            (row, None)
         }
-    };
+    }
+}
+
+/// Forwards to an observer held by reference, so that it can be paired with
+/// a trace recorder.
+struct Forward<'a>(&'a mut dyn sim::Observer);
+
+impl sim::Observer for Forward<'_> {
+    fn wants_samples(&self) -> bool {
+        self.0.wants_samples()
+    }
+    fn sample(&mut self, sample: &sim::Sample, power: Option<&sim::PowerBalance>) {
+        self.0.sample(sample, power);
+    }
+    fn progress(&mut self, t: f64) {
+        self.0.progress(t);
+    }
+    fn keep_going(&self) -> bool {
+        self.0.keep_going()
+    }
+    fn failure(&self) -> Option<String> {
+        self.0.failure()
+    }
+}
+
+/// Run one sweep point whose scenario is built: `model` with the axis
+/// `values` (TOML text) of run `index`, observed by `observer` (say, for
+/// integrals over the run, as [`crate::optimize`] takes them; `&mut ()` for
+/// none) and with the trace recorded only with `record`. This is the one
+/// evaluator of sweeps and optimisations: the run is the one `cprrm
+/// simulate` makes of the same scenario, bit for bit.
+pub fn run_model(
+    index: usize,
+    values: Vec<String>,
+    model: &sim::Model,
+    record: bool,
+    observer: &mut dyn sim::Observer,
+) -> (Row, Option<Trace>) {
+    let (row, trace, _) = run_model_with_summary(index, values, model, record, observer);
+    (row, trace)
+}
+
+/// [`run_model`] that also gives the run's whole [`Summary`] (per-motor
+/// currents, per-cable tensions), for metrics the [`Row`] reduces away.
+pub fn run_model_with_summary(
+    index: usize,
+    values: Vec<String>,
+    model: &sim::Model,
+    record: bool,
+    observer: &mut dyn sim::Observer,
+) -> (Row, Option<Trace>, Summary) {
     // No shared reference table: a table solved apart from the run reaches
     // the same Newton solutions from other warm starts, which differs from
     // the standalone run at 1e-13 (the cause of rows that changed with the
     // thread count).
     let mut out = if record {
-        let mut rec = sim::TraceRecorder::default();
-        let mut out = sim::run_observed(&model, None, &mut rec);
-        out.trace = rec.trace;
+        let mut pair = (Forward(observer), sim::TraceRecorder::default());
+        let mut out = sim::run_observed(model, None, &mut pair);
+        out.trace = pair.1.trace;
         out
     } else {
-        sim::run_observed(&model, None, &mut ())
+        sim::run_observed(model, None, observer)
     };
     let trace = std::mem::take(&mut out.trace);
     // `regions` is filled once the initial state is set up, i.e. the run
@@ -810,7 +860,7 @@ pub fn run_point(base: &Scenario, plan: &Plan, index: usize, record: bool) -> (R
         metrics: started.then(|| Metrics::from_summary(&out.summary)),
         error: out.error.as_ref().map(|e| e.to_string()),
     };
-    (row, record.then_some(trace))
+    (row, record.then_some(trace), out.summary)
 }
 
 /// Run `indices` in parallel, one rayon task per run (runs take
