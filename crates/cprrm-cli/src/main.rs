@@ -71,6 +71,9 @@ enum Command {
     Check(CheckArgs),
     /// Sweep scenario parameters over a grid, in parallel, into sweep.csv.
     Sweep(commands::sweep::SweepArgs),
+    /// Choose scenario values (geometry, drive train, gains) by CMA-ES
+    /// against a metric, under constraints, into history.csv and best.toml.
+    Optimize(commands::optimize::OptimizeArgs),
     /// Map the wrench-feasible workspace (tensions within limits, by the
     /// chosen distribution method) with its volume, and check the path.
     Workspace(commands::workspace::WorkspaceArgs),
@@ -262,6 +265,7 @@ fn main() -> ExitCode {
         Some(Command::Compare(a)) => compare(&a),
         Some(Command::Check(a)) => check(&a),
         Some(Command::Sweep(a)) => commands::sweep::run(&a),
+        Some(Command::Optimize(a)) => commands::optimize::run(&a),
         Some(Command::Workspace(a)) => commands::workspace::run(&a),
         Some(Command::Pose(a)) => commands::pose::run(&a),
     };

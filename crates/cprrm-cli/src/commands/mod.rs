@@ -1,6 +1,7 @@
 //! The subcommands of `cprrm` that live in the library, so that they can be
 //! tested and reused; `main.rs` only dispatches to them.
 
+pub mod optimize;
 pub mod platform_simulate;
 pub mod platform_workspace;
 pub mod pose;

@@ -41,7 +41,7 @@ impl std::fmt::Display for UsageError {
 impl std::error::Error for UsageError {}
 
 /// `Err(UsageError)` as an `anyhow` error.
-fn usage(msg: impl Into<String>) -> anyhow::Error {
+pub(crate) fn usage(msg: impl Into<String>) -> anyhow::Error {
     anyhow::Error::new(UsageError(msg.into()))
 }
 
@@ -246,9 +246,20 @@ pub fn run(args: &SweepArgs) -> Result<()> {
 
 /// The base scenario: the file (or the paper's) with the `--set` overrides.
 fn load_base(scenario: Option<&Path>, set: &[String]) -> Result<Scenario> {
-    let mut sc = match scenario {
-        Some(path) => Scenario::from_file(path)?,
-        None => Scenario::paper(),
+    load_base_or_preset(scenario, None, set)
+}
+
+/// The base scenario: the file, the preset (an unknown name is a usage
+/// error listing the presets) or the paper's, with the `--set` overrides.
+pub(crate) fn load_base_or_preset(
+    scenario: Option<&Path>,
+    preset: Option<&str>,
+    set: &[String],
+) -> Result<Scenario> {
+    let mut sc = match (scenario, preset) {
+        (Some(path), _) => Scenario::from_file(path)?,
+        (None, Some(name)) => Scenario::preset(name).map_err(|e| usage(e.to_string()))?.0,
+        (None, None) => Scenario::paper(),
     };
     // A bad --set is a usage error (exit 2); an unreadable file is not.
     for kv in set {
@@ -1285,7 +1296,7 @@ fn merge(m: &MergeArgs) -> Result<()> {
 
 /// Print to stdout; a closed pipe (`cprrm sweep ... | head -1`) is not an
 /// error.
-fn print_stdout(text: &str) -> Result<()> {
+pub(crate) fn print_stdout(text: &str) -> Result<()> {
     use std::io::Write as _;
     let mut out = std::io::stdout().lock();
     match out.write_all(text.as_bytes()).and_then(|()| out.flush()) {
