@@ -20,6 +20,7 @@ use std::sync::{Arc, Mutex};
 use std::time::Instant;
 
 use cprrm::control::{ControlContext, ControlOutput, Controller};
+use cprrm::optimize as opt;
 use cprrm::scenario::Scenario;
 use cprrm::sim::{self, Column, ColumnRecorder, ColumnValues, Observer, RunOutput, Summary, Trace};
 use cprrm::sweep::{Axis, Plan, METRIC_COLUMNS};
@@ -674,13 +675,19 @@ fn simulate(
 /// stop the sweep; a misspelt key or a value of the wrong type raises
 /// ValueError before any run. A sweep runs to its end: Ctrl-C during it
 /// raises KeyboardInterrupt once it returns.
+///
+/// `indices` (run numbers of the product) runs only those runs, in the order
+/// given: the unit of work the Python `cprrm.sweep(..., client=...)` sends
+/// to each Dask worker. Each run is the same bit for bit whichever process
+/// runs it and with which others.
 #[pyfunction]
-#[pyo3(signature = (scenario, vary, threads = None))]
+#[pyo3(signature = (scenario, vary, threads = None, indices = None))]
 fn sweep<'py>(
     py: Python<'py>,
     scenario: &PyScenario,
     vary: &Bound<'py, PyDict>,
     threads: Option<usize>,
+    indices: Option<Vec<usize>>,
 ) -> PyResult<Bound<'py, PyDict>> {
     let mut axes = Vec::new();
     let mut originals: Vec<Vec<Bound<'py, PyAny>>> = Vec::new();
@@ -715,10 +722,16 @@ fn sweep<'py>(
             "threads must be >= 1 (or None for all cores)",
         ));
     }
+    if let Some(bad) = indices.iter().flatten().find(|&&i| i >= plan.total) {
+        return Err(PyValueError::new_err(format!(
+            "indices: run {bad} is outside the sweep's {} runs",
+            plan.total
+        )));
+    }
     let rows = {
         let plan = &plan;
         detached(py, move || -> Result<Vec<cprrm::sweep::Row>, String> {
-            let all: Vec<usize> = (0..plan.total).collect();
+            let all: Vec<usize> = indices.unwrap_or_else(|| (0..plan.total).collect());
             let go = || {
                 cprrm::sweep::run_sweep(base, plan, &all, false, &|_| {})
                     .into_iter()
@@ -786,6 +799,324 @@ fn sweep<'py>(
             }
         }
     }
+    Ok(out)
+}
+
+// ---------------------------------------------------------------------------
+// optimize
+// ---------------------------------------------------------------------------
+
+/// The problem of `cprrm.optimize`'s arguments (the CLI's vocabulary).
+#[allow(clippy::too_many_arguments)]
+fn optimize_problem(
+    base: Scenario,
+    vary: &[String],
+    minimize: Option<&str>,
+    maximize: Option<&str>,
+    constraints: &[String],
+    verdict: &str,
+    check: bool,
+    workspace_resolution: usize,
+) -> PyResult<opt::Problem> {
+    let vars = vary
+        .iter()
+        .map(|t| opt::Variable::parse(t))
+        .collect::<Result<Vec<_>, _>>()
+        .map_err(value_error)?;
+    let objective = match (minimize, maximize) {
+        (Some(t), None) => opt::Objective::parse(opt::Sense::Minimize, t),
+        (None, Some(t)) => opt::Objective::parse(opt::Sense::Maximize, t),
+        _ => return Err(PyValueError::new_err("give one of minimize= or maximize=")),
+    }
+    .map_err(value_error)?;
+    let constraints = constraints
+        .iter()
+        .map(|t| opt::Constraint::parse(t))
+        .collect::<Result<Vec<_>, _>>()
+        .map_err(value_error)?;
+    let verdict = match verdict {
+        "ok" => Some(sim::Verdict::Ok),
+        "warnings" => Some(sim::Verdict::Warnings),
+        "failed" => Some(sim::Verdict::Failed),
+        "none" => None,
+        other => {
+            return Err(PyValueError::new_err(format!(
+                "verdict must be ok, warnings, failed or none, got {other:?}"
+            )))
+        }
+    };
+    opt::Problem::new(
+        base,
+        vars,
+        objective,
+        constraints,
+        verdict,
+        check,
+        workspace_resolution,
+    )
+    .map_err(value_error)
+}
+
+/// One evaluation of an optimisation, as a record string (the unit of
+/// work of `cprrm.optimize(..., client=...)` on a Dask worker): the problem
+/// from the scenario TOML and the options, the design `x` as evaluation
+/// `index`. The same Rust function as the local path.
+#[pyfunction]
+#[pyo3(signature = (scenario_toml, vary, minimize, maximize, constraints, verdict, check, workspace_resolution, index, x))]
+#[allow(clippy::too_many_arguments)]
+fn _optimize_point(
+    py: Python<'_>,
+    scenario_toml: &str,
+    vary: Vec<String>,
+    minimize: Option<String>,
+    maximize: Option<String>,
+    constraints: Vec<String>,
+    verdict: &str,
+    check: bool,
+    workspace_resolution: usize,
+    index: usize,
+    x: Vec<f64>,
+) -> PyResult<String> {
+    let base = Scenario::from_toml_str(scenario_toml).map_err(value_error)?;
+    let problem = optimize_problem(
+        base,
+        &vary,
+        minimize.as_deref(),
+        maximize.as_deref(),
+        &constraints,
+        verdict,
+        check,
+        workspace_resolution,
+    )?;
+    if x.len() != problem.variables.len() {
+        return Err(PyValueError::new_err(format!(
+            "x has {} values for {} variables",
+            x.len(),
+            problem.variables.len()
+        )));
+    }
+    detached(py, || opt::evaluate(&problem, index, &x).to_record())
+}
+
+/// Optimise scenario values by CMA-ES with IPOP restarts, as `cprrm
+/// optimize` does (see its `--help` for the vocabulary). `vary` is a list
+/// of `"KEYS=LO:HI"`; give `minimize` or `maximize` (a metric or a weighted
+/// sum); `constraints` a list of `"METRIC<=VALUE"`. `evaluate`, if given,
+/// is called with each batch, a list of `(index, x)`, and must return one
+/// record per item (`cprrm._cprrm._optimize_point`'s), in order: the
+/// executor hook that `cprrm.optimize(..., client=...)` uses for Dask.
+///
+/// Returns a dict: `history` (columns, as history.csv), `best` (the index
+/// of the best feasible evaluation, or None), `best_scenario` (a Scenario
+/// or None), `restarts`, `ending`.
+#[pyfunction]
+#[pyo3(signature = (scenario, vary, minimize = None, maximize = None, constraints = Vec::new(), verdict = "ok", check = false, budget = 100, seed = 1, threads = None, workspace_resolution = 12, population = None, evaluate = None))]
+#[allow(clippy::too_many_arguments)]
+fn optimize<'py>(
+    py: Python<'py>,
+    scenario: &PyScenario,
+    vary: Vec<String>,
+    minimize: Option<String>,
+    maximize: Option<String>,
+    constraints: Vec<String>,
+    verdict: &str,
+    check: bool,
+    budget: usize,
+    seed: u64,
+    threads: Option<usize>,
+    workspace_resolution: usize,
+    population: Option<usize>,
+    evaluate: Option<Bound<'py, PyAny>>,
+) -> PyResult<Bound<'py, PyDict>> {
+    let problem = optimize_problem(
+        scenario.inner.clone(),
+        &vary,
+        minimize.as_deref(),
+        maximize.as_deref(),
+        &constraints,
+        verdict,
+        check,
+        workspace_resolution,
+    )?;
+    if budget == 0 || threads == Some(0) || population.is_some_and(|p| p < 2) {
+        return Err(PyValueError::new_err(
+            "budget and threads must be >= 1, population >= 2",
+        ));
+    }
+    let settings = opt::Settings {
+        seed,
+        budget,
+        lambda: population,
+    };
+    let outcome = match &evaluate {
+        Some(callback) => {
+            let mut failure: Option<PyErr> = None;
+            let mut remote = |batch: &[(usize, Vec<f64>)]| -> Vec<opt::Evaluation> {
+                let got = (|| -> PyResult<Vec<opt::Evaluation>> {
+                    let items: Vec<(usize, Vec<f64>)> = batch.to_vec();
+                    let records: Vec<String> = callback.call1((items,))?.extract()?;
+                    if records.len() != batch.len() {
+                        return Err(PyValueError::new_err(format!(
+                            "evaluate returned {} records for {} designs",
+                            records.len(),
+                            batch.len()
+                        )));
+                    }
+                    records
+                        .iter()
+                        .zip(batch)
+                        .map(|(r, (i, _))| {
+                            let e = opt::Evaluation::from_record(r).map_err(value_error)?;
+                            if e.index != *i {
+                                return Err(PyValueError::new_err(format!(
+                                    "evaluate returned evaluation {} in the place of {i}",
+                                    e.index
+                                )));
+                            }
+                            Ok(e)
+                        })
+                        .collect()
+                })();
+                match got {
+                    Ok(v) => v,
+                    Err(e) => {
+                        failure.get_or_insert(e);
+                        // Placeholders, never used: the batch handler below
+                        // aborts the search.
+                        batch
+                            .iter()
+                            .map(|(i, x)| opt::Evaluation {
+                                index: *i,
+                                restart: 0,
+                                generation: 0,
+                                x: x.clone(),
+                                values: problem.values_text(x),
+                                metrics: vec![None; opt::Metric::ALL.len()],
+                                verdict: None,
+                                verdict_reasons: Vec::new(),
+                                check_passes: None,
+                                error: Some("evaluate failed".into()),
+                                objective: None,
+                                violation: 0.0,
+                                feasible: false,
+                            })
+                            .collect()
+                    }
+                }
+            };
+            let failed = std::cell::Cell::new(false);
+            let out = opt::run(
+                &problem,
+                &settings,
+                &[],
+                &|| false,
+                &mut |b| {
+                    let r = remote(b);
+                    failed.set(failure.is_some());
+                    r
+                },
+                &mut |_| !failed.get(),
+            )
+            .map_err(value_error)?;
+            if let Some(e) = failure {
+                return Err(e);
+            }
+            out
+        }
+        None => {
+            let problem = &problem;
+            detached(py, move || -> Result<opt::Outcome, String> {
+                let go = || {
+                    opt::run(
+                        problem,
+                        &settings,
+                        &[],
+                        &|| false,
+                        &mut |b| opt::evaluate_batch(problem, b),
+                        &mut |_| true,
+                    )
+                    .map_err(|e| e.to_string())
+                };
+                match threads {
+                    None => go(),
+                    Some(t) => rayon::ThreadPoolBuilder::new()
+                        .num_threads(t)
+                        .build()
+                        .map_err(|e| e.to_string())
+                        .and_then(|pool| pool.install(go)),
+                }
+            })?
+            .map_err(PyRuntimeError::new_err)?
+        }
+    };
+    let h = &outcome.history;
+    let cols = PyDict::new(py);
+    cols.set_item("index", h.iter().map(|e| e.index).collect::<Vec<_>>())?;
+    cols.set_item("restart", h.iter().map(|e| e.restart).collect::<Vec<_>>())?;
+    cols.set_item(
+        "generation",
+        h.iter().map(|e| e.generation).collect::<Vec<_>>(),
+    )?;
+    for (j, v) in problem.variables.iter().enumerate() {
+        cols.set_item(
+            &v.name,
+            PyArray1::from_vec(py, h.iter().map(|e| e.x[j]).collect()),
+        )?;
+    }
+    let nan = |x: Option<f64>| x.unwrap_or(f64::NAN);
+    cols.set_item(
+        "objective",
+        PyArray1::from_vec(py, h.iter().map(|e| nan(e.objective)).collect()),
+    )?;
+    cols.set_item("feasible", h.iter().map(|e| e.feasible).collect::<Vec<_>>())?;
+    cols.set_item(
+        "violation",
+        PyArray1::from_vec(py, h.iter().map(|e| e.violation).collect()),
+    )?;
+    cols.set_item(
+        "verdict",
+        h.iter()
+            .map(|e| e.verdict.map(sim::Verdict::as_str))
+            .collect::<Vec<_>>(),
+    )?;
+    for (k, m) in opt::Metric::ALL.iter().enumerate() {
+        cols.set_item(
+            m.name(),
+            PyArray1::from_vec(py, h.iter().map(|e| nan(e.metrics[k])).collect()),
+        )?;
+    }
+    cols.set_item(
+        "verdict_reasons",
+        h.iter()
+            .map(|e| e.verdict_reasons.clone())
+            .collect::<Vec<_>>(),
+    )?;
+    cols.set_item(
+        "error",
+        h.iter().map(|e| e.error.clone()).collect::<Vec<_>>(),
+    )?;
+    let out = PyDict::new(py);
+    out.set_item("history", cols)?;
+    let best = outcome.best(&problem);
+    out.set_item("best", best.map(|b| b.index))?;
+    match best {
+        Some(b) => out.set_item(
+            "best_scenario",
+            PyScenario {
+                inner: problem.scenario_at(&b.x).map_err(value_error)?,
+            },
+        )?,
+        None => out.set_item("best_scenario", py.None())?,
+    }
+    out.set_item("restarts", outcome.restarts)?;
+    out.set_item(
+        "ending",
+        match outcome.ending {
+            opt::Ending::Budget => "budget",
+            opt::Ending::Stopped => "stopped",
+            opt::Ending::Aborted => "aborted",
+        },
+    )?;
     Ok(out)
 }
 
@@ -910,6 +1241,8 @@ fn _cprrm(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PyRunResult>()?;
     m.add_function(wrap_pyfunction!(simulate, m)?)?;
     m.add_function(wrap_pyfunction!(sweep, m)?)?;
+    m.add_function(wrap_pyfunction!(optimize, m)?)?;
+    m.add_function(wrap_pyfunction!(_optimize_point, m)?)?;
     m.add_function(wrap_pyfunction!(workspace, m)?)?;
     m.add_function(wrap_pyfunction!(pose, m)?)?;
     m.add("SimulationError", m.py().get_type::<SimulationError>())?;

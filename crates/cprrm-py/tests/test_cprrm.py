@@ -379,3 +379,59 @@ def test_pose_statics():
     assert abs(f[0]) < 1e-9 and abs(f[1]) < 1e-9 and f[2] > 0
     with pytest.raises(ValueError, match="not inside"):
         cprrm.pose(s, position=[5.0, 0.0, -0.1])
+
+
+def test_optimize_improves_on_the_start_and_never_reports_an_infeasible_best():
+    s = short(cprrm.Scenario.preset("paper"))
+    res = cprrm.optimize(
+        s,
+        vary=["controller.kp=20:300", "controller.kd=0.1:3"],
+        minimize="max_position_error_m",
+        constraints=["max_abs_voltage_v<=3"],
+        verdict="warnings",
+        budget=10,
+        population=4,
+        threads=2,
+    )
+    h = res["history"]
+    assert len(h["index"]) == 10 and h["index"][0] == 0
+    b = res["best"]
+    assert b is not None and h["feasible"][b]
+    assert h["max_abs_voltage_v"][b] <= 3
+    feasible = [i for i in h["index"] if h["feasible"][i]]
+    assert h["objective"][b] == min(h["objective"][i] for i in feasible)
+    r = cprrm.simulate(res["best_scenario"])
+    assert r.summary["max_position_error_m"] == h["max_position_error_m"][b]
+    with pytest.raises(ValueError, match="controller.kpp"):
+        cprrm.optimize(s, vary=["controller.kpp=1:2"], minimize="max_position_error_m")
+
+
+def test_dask_sweep_and_optimize_match_the_local_runs():
+    distributed = pytest.importorskip("distributed")
+    s = short(cprrm.Scenario.preset("paper"))
+    vary = {"controller.kp": [40, 60, 80], "controller.kd": [0.5, 0.9]}
+    local = cprrm.sweep(s, vary=vary, threads=1)
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True) as cluster:
+        with distributed.Client(cluster) as client:
+            remote = cprrm.sweep(s, vary=vary, client=client)
+            args = dict(
+                vary=["controller.kp=20:300"],
+                minimize="max_position_error_m",
+                verdict="warnings",
+                budget=7,
+                population=3,
+            )
+            opt_remote = cprrm.optimize(s, client=client, **args)
+    assert remote.keys() == local.keys()
+    for k in local:
+        if isinstance(local[k], np.ndarray):
+            np.testing.assert_array_equal(remote[k], local[k])
+        else:
+            assert remote[k] == local[k], k
+    opt_local = cprrm.optimize(s, threads=2, **args)
+    for k, v in opt_local["history"].items():
+        if isinstance(v, np.ndarray):
+            np.testing.assert_array_equal(opt_remote["history"][k], v)
+        else:
+            assert opt_remote["history"][k] == v, k
+    assert opt_remote["best"] == opt_local["best"]

@@ -76,8 +76,34 @@ def sweep(
     scenario: Scenario,
     vary: Mapping[str, Sequence[Value]],
     threads: Optional[int] = None,
+    client: Optional[Any] = None,
 ) -> Dict[str, Union[List[Any], npt.NDArray[np.float64]]]:
-    """The runs of the product of ``vary``, in parallel: a dict of columns."""
+    """The runs of the product of ``vary``, in parallel: a dict of columns.
+
+    ``client``: a ``dask.distributed.Client`` (``Client(LocalCluster(...))``
+    on this machine, ``Client("tcp://scheduler:8786")`` for a cluster) to
+    run the runs on its workers; the columns are bit for bit the same."""
+
+def optimize(
+    scenario: Scenario,
+    vary: Sequence[str],
+    minimize: Optional[str] = None,
+    maximize: Optional[str] = None,
+    constraints: Sequence[str] = (),
+    verdict: str = "ok",
+    check: bool = False,
+    budget: int = 100,
+    seed: int = 1,
+    threads: Optional[int] = None,
+    workspace_resolution: int = 12,
+    population: Optional[int] = None,
+    client: Optional[Any] = None,
+) -> Dict[str, Any]:
+    """CMA-ES with IPOP restarts over ``vary`` (``"KEYS=LO:HI"``), as
+    ``cprrm optimize``: ``history`` (columns), ``best`` (index or None),
+    ``best_scenario``, ``restarts``, ``ending``. ``client``: a Dask client
+    (as for :func:`sweep`) evaluating each generation on its workers, with
+    the same history as the local run."""
 
 def workspace(scenario: Scenario, n: int = 20, method: Optional[str] = None) -> Dict[str, Any]:
     """The wrench-feasible volume [m^3] on ``n``^3 cells."""
