@@ -108,6 +108,8 @@ fn bad_input_is_refused_by_key_before_any_evaluation() {
         ),
         (
             &[
+                "--preset",
+                "camera4",
                 "--vary",
                 "cable[1].anchor_m[5]=0:1",
                 "--minimize",

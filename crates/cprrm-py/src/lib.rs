@@ -950,75 +950,65 @@ fn optimize<'py>(
     };
     let outcome = match &evaluate {
         Some(callback) => {
-            let mut failure: Option<PyErr> = None;
-            let mut remote = |batch: &[(usize, Vec<f64>)]| -> Vec<opt::Evaluation> {
-                let got = (|| -> PyResult<Vec<opt::Evaluation>> {
-                    let items: Vec<(usize, Vec<f64>)> = batch.to_vec();
-                    let records: Vec<String> = callback.call1((items,))?.extract()?;
-                    if records.len() != batch.len() {
-                        return Err(PyValueError::new_err(format!(
-                            "evaluate returned {} records for {} designs",
-                            records.len(),
-                            batch.len()
-                        )));
-                    }
-                    records
-                        .iter()
-                        .zip(batch)
-                        .map(|(r, (i, _))| {
-                            let e = opt::Evaluation::from_record(r).map_err(value_error)?;
-                            if e.index != *i {
-                                return Err(PyValueError::new_err(format!(
-                                    "evaluate returned evaluation {} in the place of {i}",
-                                    e.index
-                                )));
-                            }
-                            Ok(e)
-                        })
-                        .collect()
-                })();
-                match got {
-                    Ok(v) => v,
-                    Err(e) => {
-                        failure.get_or_insert(e);
-                        // Placeholders, never used: the batch handler below
-                        // aborts the search.
-                        batch
-                            .iter()
-                            .map(|(i, x)| opt::Evaluation {
-                                index: *i,
-                                restart: 0,
-                                generation: 0,
-                                x: x.clone(),
-                                values: problem.values_text(x),
-                                metrics: vec![None; opt::Metric::ALL.len()],
-                                verdict: None,
-                                verdict_reasons: Vec::new(),
-                                check_passes: None,
-                                error: Some("evaluate failed".into()),
-                                objective: None,
-                                violation: 0.0,
-                                feasible: false,
-                            })
-                            .collect()
-                    }
+            let failure: std::cell::RefCell<Option<PyErr>> = std::cell::RefCell::new(None);
+            let remote = |batch: &[(usize, Vec<f64>)]| -> PyResult<Vec<opt::Evaluation>> {
+                let items: Vec<(usize, Vec<f64>)> = batch.to_vec();
+                let records: Vec<String> = callback.call1((items,))?.extract()?;
+                if records.len() != batch.len() {
+                    return Err(PyValueError::new_err(format!(
+                        "evaluate returned {} records for {} designs",
+                        records.len(),
+                        batch.len()
+                    )));
                 }
+                records
+                    .iter()
+                    .zip(batch)
+                    .map(|(r, (i, _))| {
+                        let e = opt::Evaluation::from_record(r).map_err(value_error)?;
+                        if e.index != *i {
+                            return Err(PyValueError::new_err(format!(
+                                "evaluate returned evaluation {} in the place of {i}",
+                                e.index
+                            )));
+                        }
+                        Ok(e)
+                    })
+                    .collect()
             };
-            let failed = std::cell::Cell::new(false);
+            // Placeholders after a failed batch, never used: the batch
+            // handler then aborts the search.
+            let placeholder = |i: usize, x: &Vec<f64>| opt::Evaluation {
+                index: i,
+                restart: 0,
+                generation: 0,
+                x: x.clone(),
+                values: problem.values_text(x),
+                metrics: vec![None; opt::Metric::ALL.len()],
+                verdict: None,
+                verdict_reasons: Vec::new(),
+                check_passes: None,
+                error: Some("evaluate failed".into()),
+                objective: None,
+                violation: 0.0,
+                feasible: false,
+            };
             let out = opt::run(
                 &problem,
                 &settings,
                 &[],
                 &|| false,
-                &mut |b| {
-                    let r = remote(b);
-                    failed.set(failure.is_some());
-                    r
+                &mut |b| match remote(b) {
+                    Ok(v) => v,
+                    Err(e) => {
+                        failure.borrow_mut().get_or_insert(e);
+                        b.iter().map(|(i, x)| placeholder(*i, x)).collect()
+                    }
                 },
-                &mut |_| !failed.get(),
+                &mut |_| failure.borrow().is_none(),
             )
             .map_err(value_error)?;
-            if let Some(e) = failure {
+            if let Some(e) = failure.into_inner() {
                 return Err(e);
             }
             out

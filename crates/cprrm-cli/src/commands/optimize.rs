@@ -68,8 +68,9 @@ generation, the variables, objective, feasible, violation, verdict, check,
 every metric, verdict_reasons, error; a plain CSV, pandas.read_csv reads it),
 optimize.json (the problem's identity, for --resume), best.toml (the complete
 best scenario: `cprrm simulate --scenario best.toml` reproduces its metrics),
-convergence.svg/png, figures/ (the start and best designs' runs overlaid) and
-optimize.html. A killed run continues with the same command and --resume:
+convergence.svg/png, figures/ (the start and best designs' runs overlaid),
+optimize.html, and with --pareto (an objective of two terms) pareto.csv and
+pareto.svg/png: the non-dominated feasible evaluations over the two metrics. A killed run continues with the same command and --resume:
 history.csv is replayed, so the optimiser reaches exactly the state it had,
 and the run ends as an uninterrupted one would (a larger --budget or
 --max-time continues a finished one).
@@ -146,6 +147,13 @@ pub struct OptimizeArgs {
     /// (refused if optimize.json is of another problem or seed).
     #[arg(long)]
     pub resume: bool,
+    /// With an objective of two terms (`--minimize 'a + b'`): also write
+    /// the non-dominated front of the feasible evaluations over the two
+    /// metrics (each in the objective's sense) as pareto.csv and
+    /// pareto.svg/png. The search itself minimises the weighted sum; vary
+    /// the weights to move along the front.
+    #[arg(long)]
+    pub pareto: bool,
     /// Output directory.
     #[arg(long, value_name = "DIR", default_value = "out/optimize")]
     pub out: PathBuf,
@@ -195,6 +203,13 @@ pub fn problem_of(a: &OptimizeArgs) -> Result<Problem> {
         if !(2..=100_000).contains(&l) {
             return Err(usage(format!("--lambda must be in 2..=100000, got {l}")));
         }
+    }
+    if a.pareto && objective.terms.len() != 2 {
+        return Err(usage(format!(
+            "--pareto needs an objective of two metrics (`--minimize 'a + b'`), got {} term{}",
+            objective.terms.len(),
+            if objective.terms.len() == 1 { "" } else { "s" }
+        )));
     }
     let base = load_base_or_preset(a.scenario.as_deref(), a.preset.as_deref(), &a.set)?;
     Problem::new(
@@ -549,6 +564,12 @@ pub fn run(a: &OptimizeArgs) -> Result<()> {
         atomic_write(&toml_path, (head + &best_sc.to_toml_string()).as_bytes())?;
         wrote.push(toml_path.display().to_string());
         let figs = pool.install(|| write_figures(&a.out, &problem, history, start_eval, b))?;
+        let mut figs = figs;
+        if a.pareto {
+            let (csv_path, fig) = write_pareto(&a.out, &problem, history)?;
+            wrote.push(csv_path.display().to_string());
+            figs.extend(fig);
+        }
         let html = a.out.join("optimize.html");
         write_html(&html, &problem, &text, start_eval, b, &figs, &best_sc)?;
         wrote.push(html.display().to_string());
@@ -564,6 +585,85 @@ pub fn run(a: &OptimizeArgs) -> Result<()> {
         );
     }
     Ok(())
+}
+
+/// The non-dominated feasible evaluations over the objective's two
+/// metrics (each minimised, or maximised with the objective's sense): no
+/// other feasible evaluation is at least as good in both and better in
+/// one. Sorted by the first metric; ties of both values keep the first.
+pub fn pareto_front<'a>(problem: &Problem, history: &'a [Evaluation]) -> Vec<&'a Evaluation> {
+    let sign = match problem.objective.sense {
+        Sense::Minimize => 1.0,
+        Sense::Maximize => -1.0,
+    };
+    let [(_, ma), (_, mb)] = problem.objective.terms[..] else {
+        return Vec::new();
+    };
+    let (ia, ib) = (
+        Metric::ALL.iter().position(|m| *m == ma).expect("a metric"),
+        Metric::ALL.iter().position(|m| *m == mb).expect("a metric"),
+    );
+    let pts: Vec<(&Evaluation, f64, f64)> = history
+        .iter()
+        .filter(|e| e.feasible)
+        .filter_map(|e| Some((e, sign * e.metrics[ia]?, sign * e.metrics[ib]?)))
+        .collect();
+    let mut front: Vec<(&Evaluation, f64, f64)> = pts
+        .iter()
+        .filter(|(e, a, b)| {
+            !pts.iter().any(|(o, c, d)| {
+                (c <= a && d <= b && (c < a || d < b)) || (c == a && d == b && o.index < e.index)
+            })
+        })
+        .copied()
+        .collect();
+    front.sort_by(|x, y| x.1.total_cmp(&y.1).then(x.0.index.cmp(&y.0.index)));
+    front.into_iter().map(|(e, _, _)| e).collect()
+}
+
+/// pareto.csv and the front's figure.
+fn write_pareto(
+    out: &Path,
+    problem: &Problem,
+    history: &[Evaluation],
+) -> Result<(PathBuf, Option<figures::Figure>)> {
+    let front = pareto_front(problem, history);
+    let (ma, mb) = (problem.objective.terms[0].1, problem.objective.terms[1].1);
+    let at = |m: Metric| Metric::ALL.iter().position(|x| *x == m).expect("a metric");
+    let mut cols = vec!["index".to_string()];
+    cols.extend(problem.variables.iter().map(|v| v.name.clone()));
+    cols.push(ma.name().into());
+    cols.push(mb.name().into());
+    let mut text = csv_line(&cols);
+    let mut points = Vec::new();
+    for e in &front {
+        let (a, b) = (e.metrics[at(ma)], e.metrics[at(mb)]);
+        let mut cells = vec![e.index.to_string()];
+        cells.extend(e.values.iter().cloned());
+        cells.push(float_cell(a));
+        cells.push(float_cell(b));
+        text.push_str(&csv_line(&cells));
+        points.push((a.unwrap_or(f64::NAN), b.unwrap_or(f64::NAN)));
+    }
+    let path = out.join("pareto.csv");
+    atomic_write(&path, text.as_bytes())?;
+    let fig = if points.is_empty() {
+        None
+    } else {
+        Some(figures::line_plot(
+            out,
+            "pareto",
+            &format!(
+                "Non-dominated feasible designs: {} against {}",
+                mb.name(),
+                ma.name()
+            ),
+            ma.name(),
+            mb.name(),
+            &[(format!("front ({} designs)", points.len()), points)],
+        )?)
+    };
+    Ok((path, fig))
 }
 
 /// `name = value` of the variables of an evaluation.
@@ -804,6 +904,50 @@ fn write_html(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_front_holds_exactly_the_non_dominated_feasible_designs() {
+        let vars = vec![Variable::parse("controller.kp=10:300").unwrap()];
+        let p = Problem::new(
+            Scenario::paper(),
+            vars,
+            Objective::parse(Sense::Minimize, "max_position_error_m + peak_current_a").unwrap(),
+            vec![],
+            None,
+            false,
+            4,
+        )
+        .unwrap();
+        let (ie, ic) = (0, 5);
+        assert_eq!(Metric::ALL[ie], Metric::MaxPositionError);
+        assert_eq!(Metric::ALL[ic], Metric::PeakCurrent);
+        // (error, current, feasible): 1 and 3 are dominated by 0; 4 is
+        // infeasible though it would dominate all.
+        let pts = [
+            (1.0, 3.0, true),
+            (2.0, 3.5, true),
+            (2.0, 1.0, true),
+            (3.0, 3.0, true),
+            (0.1, 0.1, false),
+            (0.5, 5.0, true),
+        ];
+        let h: Vec<Evaluation> = pts
+            .iter()
+            .enumerate()
+            .map(|(i, &(e, c, f))| {
+                let mut ev = optimize::Evaluation::from_record(
+                    &optimize::evaluate(&p, i, &[50.0]).to_record(),
+                )
+                .unwrap();
+                ev.metrics[ie] = Some(e);
+                ev.metrics[ic] = Some(c);
+                ev.feasible = f;
+                ev
+            })
+            .collect();
+        let front: Vec<usize> = pareto_front(&p, &h).iter().map(|e| e.index).collect();
+        assert_eq!(front, [5, 0, 2]);
+    }
 
     #[test]
     fn history_rows_read_back_into_the_same_evaluations() {
