@@ -24,7 +24,7 @@ use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 
 use super::sweep::{load_base_or_preset, print_stdout, usage, MAX_THREADS};
 use crate::figures::{self, RobotSketch, Run};
-use crate::output::{atomic_write, ensure_dir};
+use crate::output::{atomic_write, OutDirLock};
 use crate::report::{self, Page, Section};
 
 /// The long help after the options.
@@ -409,7 +409,9 @@ pub fn run(a: &OptimizeArgs) -> Result<()> {
         .num_threads(threads)
         .build()
         .context("cannot start the worker threads")?;
-    ensure_dir(&a.out)?;
+    // One run per --out at a time (a second, or a second --resume, is
+    // refused naming the lock); held until the outputs are written.
+    let _lock = OutDirLock::acquire(&a.out)?;
     let hist_path = a.out.join("history.csv");
     let id_path = a.out.join("optimize.json");
     let hist_name = hist_path.display().to_string();

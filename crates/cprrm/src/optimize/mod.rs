@@ -1282,6 +1282,9 @@ pub fn evaluate(problem: &Problem, index: usize, x: &[f64]) -> Evaluation {
 // The optimiser
 // ---------------------------------------------------------------------------
 
+/// A design to evaluate: its evaluation number and variable values.
+pub type Design = (usize, Vec<f64>);
+
 /// How long to search.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Settings {
@@ -1337,7 +1340,7 @@ pub fn best_of<'a>(problem: &Problem, history: &'a [Evaluation]) -> Option<&'a E
 /// Evaluate the designs `(index, x)` of one batch on the current rayon
 /// pool, in parallel; results in the order given. Each is [`evaluate`],
 /// independent of the others and of the thread count.
-pub fn evaluate_batch(problem: &Problem, batch: &[(usize, Vec<f64>)]) -> Vec<Evaluation> {
+pub fn evaluate_batch(problem: &Problem, batch: &[Design]) -> Vec<Evaluation> {
     batch
         .par_iter()
         .with_max_len(1)
@@ -1364,7 +1367,7 @@ pub fn run(
     settings: &Settings,
     replay: &[Evaluation],
     stop: &dyn Fn() -> bool,
-    evaluate: &mut dyn FnMut(&[(usize, Vec<f64>)]) -> Vec<Evaluation>,
+    evaluate: &mut dyn FnMut(&[Design]) -> Vec<Evaluation>,
     on_batch: &mut dyn FnMut(&[Evaluation]) -> bool,
 ) -> Result<Outcome, OptimizeError> {
     let d = problem.variables.len();
