@@ -1421,6 +1421,9 @@ pub fn run(
                 let mut e = new.next().expect("one evaluation per point");
                 e.restart = restart;
                 e.generation = generation;
+                // Whatever evaluated it (a remote worker's record carries
+                // only what it measured), the optimiser judges it.
+                problem.judge(&mut e);
                 *slot = Some(e);
             }
         }
