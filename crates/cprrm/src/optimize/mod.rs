@@ -1729,6 +1729,23 @@ mod tests {
         assert_eq!(resumed.history, one.history);
         let best = one.best(&p).unwrap();
         assert!(best.objective.unwrap() <= one.history[0].objective.unwrap());
+        // A remote executor returns records, not judged evaluations: the
+        // history is the same.
+        let remote = run(
+            &p,
+            &s,
+            &[],
+            &|| false,
+            &mut |b| {
+                evaluate_batch(&p, b)
+                    .iter()
+                    .map(|e| Evaluation::from_record(&e.to_record()).unwrap())
+                    .collect()
+            },
+            &mut |_| true,
+        )
+        .unwrap();
+        assert_eq!(remote.history, one.history);
         // Another seed does not replay.
         let other = Settings { seed: 6, ..s };
         let e = run(
