@@ -1,8 +1,9 @@
 //! The subcommands of `cprrm` that live in the library, so that they can be
 //! tested and reused; `main.rs` only dispatches to them.
 
-pub mod interference;
 pub mod animate;
+pub mod interference;
+pub mod optimize;
 pub mod platform_workspace;
 pub mod pose;
 pub mod scenario;
