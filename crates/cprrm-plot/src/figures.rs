@@ -985,7 +985,8 @@ fn run_jobs(runs: &[Run], sketch: &RobotSketch) -> Result<Vec<Job>> {
         jobs.push(Job {
             number: None,
             stem: "platform_orientation".into(),
-            title: "Platform orientation (a, b, c), R = Rx(a) Ry(b) Rz(c), and its reference".into(),
+            title: "Platform orientation (a, b, c), R = Rx(a) Ry(b) Rz(c), and its reference"
+                .into(),
             chart: panels(orientation_panels(runs)),
         });
     }
@@ -1144,7 +1145,9 @@ fn orientation_panels(runs: &[Run]) -> Vec<Panel> {
                 panel.lines.push(run_line(
                     label,
                     run_color(k),
-                    trace_line(run.trace, |s| s.orientation.map_or(f64::NAN, |o| o.angles[c])),
+                    trace_line(run.trace, |s| {
+                        s.orientation.map_or(f64::NAN, |o| o.angles[c])
+                    }),
                     k,
                     runs.len(),
                 ));

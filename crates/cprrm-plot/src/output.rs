@@ -467,11 +467,7 @@ region1,region2,region3";
 pub fn trace_csv(trace: &Trace) -> String {
     let n = trace.n_cables();
     let mut s = String::with_capacity(64 + trace.samples.len() * (260 + 280 * n));
-    let header: Vec<String> = trace
-        .names()
-        .into_iter()
-        .map(|(name, _)| name)
-        .collect();
+    let header: Vec<String> = trace.names().into_iter().map(|(name, _)| name).collect();
     s.push_str(&header.join(","));
     s.push('\n');
     let mut buf = ryu::Buffer::new();

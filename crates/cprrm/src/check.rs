@@ -222,7 +222,9 @@ pub fn check_reference(
             // The one inverse dynamics of the reference, for either pattern.
             let o = model.reference_orientation(t);
             let dist = match &model.platform {
-                Some(pb) => reference_distribution(&pb.body, &kin.geometry, &r, &o, limits, &method),
+                Some(pb) => {
+                    reference_distribution(&pb.body, &kin.geometry, &r, &o, limits, &method)
+                }
                 None => {
                     let c = &d.carrier;
                     let body = PointMass {

@@ -35,8 +35,8 @@ use crate::dynamics::{CableModel, Carrier, Dynamics, ElasticCable, Formulation, 
 use crate::geometry::{Geometry, Route, DOF_3T};
 use crate::integrate::{DpOptions, Method};
 use crate::kinematics::{Kinematics, KinematicsError};
-use crate::sim::RigidState;
 use crate::platform::{self as pf, PlatformError, Pose};
+use crate::sim::RigidState;
 use crate::sim::{Model, PlatformBody, Sample, Start};
 use crate::task::{OrientationProfile, RigidBody};
 use crate::trajectory::{
@@ -1725,7 +1725,8 @@ fn trajectory_point(
     finite_all(key, &p)?;
     let v = Vector3::from(p);
     let (lo, hi) = (geometry.lower(), geometry.upper());
-    let point_mass_box = lo == Vector3::new(0.0, 0.0, -ws.v_m) && hi == Vector3::new(ws.d_m, ws.s_m, 0.0);
+    let point_mass_box =
+        lo == Vector3::new(0.0, 0.0, -ws.v_m) && hi == Vector3::new(ws.d_m, ws.s_m, 0.0);
     if !geometry.contains(&v) && !point_mass_box {
         return Err(invalid(
             key,
@@ -2678,18 +2679,18 @@ impl Scenario {
                 gravity_m_per_s2: r.gravity_m_per_s2,
             },
             None => Carrier {
-            mass_kg: plausible(
-                "carrier.mass_kg",
-                positive("carrier.mass_kg", self.carrier.mass_kg)?,
-                1e-6,
-                1e6,
-            )?,
-            gravity_m_per_s2: plausible(
-                "carrier.gravity_m_per_s2",
-                non_negative("carrier.gravity_m_per_s2", self.carrier.gravity_m_per_s2)?,
-                0.0,
-                1e3,
-            )?,
+                mass_kg: plausible(
+                    "carrier.mass_kg",
+                    positive("carrier.mass_kg", self.carrier.mass_kg)?,
+                    1e-6,
+                    1e6,
+                )?,
+                gravity_m_per_s2: plausible(
+                    "carrier.gravity_m_per_s2",
+                    non_negative("carrier.gravity_m_per_s2", self.carrier.gravity_m_per_s2)?,
+                    0.0,
+                    1e3,
+                )?,
             },
         };
 
@@ -2923,9 +2924,8 @@ impl Scenario {
             let reach = match &platform {
                 Some(pb) => {
                     let pose = Pose::new(p, pb.orientation.eval(f, 0.0, 0.0).q);
-                    kin.check_box(&p).and_then(|()| {
-                        kin.angles_for_free_lengths(&pf::rho(&kin.geometry, &pose))
-                    })
+                    kin.check_box(&p)
+                        .and_then(|()| kin.angles_for_free_lengths(&pf::rho(&kin.geometry, &pose)))
                 }
                 None => kin.ik(&p),
             };

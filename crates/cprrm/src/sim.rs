@@ -579,7 +579,10 @@ fn state_name(plant: Plant, n: usize, platform: bool, index: usize) -> String {
         }
         if platform {
             if (c + 3..c + 7).contains(&index) {
-                return format!("platform quaternion q{} [-]", ["w", "x", "y", "z"][index - c - 3]);
+                return format!(
+                    "platform quaternion q{} [-]",
+                    ["w", "x", "y", "z"][index - c - 3]
+                );
             }
             if (c + 7..c + 10).contains(&index) {
                 return format!("platform velocity v{} [m/s]", xyz[index - c - 7]);
@@ -987,10 +990,7 @@ impl Model {
 
     /// The reference pose at `t` \[s\].
     pub fn reference_pose(&self, t: f64) -> Pose {
-        Pose::new(
-            self.trajectory.eval(t).p,
-            self.reference_orientation(t).q,
-        )
+        Pose::new(self.trajectory.eval(t).p, self.reference_orientation(t).q)
     }
 }
 
@@ -1413,7 +1413,11 @@ impl std::fmt::Display for Summary {
             )?;
         }
         if let Some(t) = self.tracking_lost_at_s {
-            writeln!(f, "  WARNING: tracking lost: {}", self.tracking_lost_text(t))?;
+            writeln!(
+                f,
+                "  WARNING: tracking lost: {}",
+                self.tracking_lost_text(t)
+            )?;
         }
         let umax = self.max_abs_voltage_v.iter().copied().fold(0.0, f64::max);
         let clamped: f64 = self.time_saturated_s.iter().sum();
@@ -2345,13 +2349,12 @@ impl<S: TaskSpace<K>, const K: usize> ClosedLoop<'_, S, K> {
                     &y[n..2 * n],
                     u,
                 );
-                let xddot = self
-                    .body
-                    .acceleration(&pose, &xdot, &ev.force)
-                    .ok_or(DynamicsError::Singular {
+                let xddot = self.body.acceleration(&pose, &xdot, &ev.force).ok_or(
+                    DynamicsError::Singular {
                         what: "platform mass matrix",
                         t,
-                    })?;
+                    },
+                )?;
                 let out = &mut self.ev;
                 out.pose = pose;
                 out.xdot = xdot;
@@ -2783,7 +2786,12 @@ fn bookkeeping_residual<S: TaskSpace<K>, const K: usize>(sys: &ClosedLoop<S, K>)
             .fold(0.0, f64::max)
     };
     if sys.n == 3 && sys.model.platform.is_none() {
-        return residual(kin.geometry.rho_jacobian3(&sys.ev.pose.position_m).0.as_slice());
+        return residual(
+            kin.geometry
+                .rho_jacobian3(&sys.ev.pose.position_m)
+                .0
+                .as_slice(),
+        );
     }
     let rho = S::rho_jacobian(&kin.geometry, &sys.ev.pose).0;
     (0..sys.n)
@@ -3534,7 +3542,11 @@ fn run_in<S: TaskSpace<K>, const K: usize>(
         t_reached_s: t_reached,
         motion_end_s: model.trajectory.duration(),
         stopped_mid_path: t_reached < model.trajectory.duration(),
-        pattern: if model.platform.is_some() { "3R3T" } else { "3T" },
+        pattern: if model.platform.is_some() {
+            "3R3T"
+        } else {
+            "3T"
+        },
         max_position_error_m: reducer.max_pos_err,
         max_orientation_error_rad: model.platform.as_ref().map(|_| reducer.max_orient_err),
         tracking_limit_rad: model.platform.as_ref().map(|pb| pb.tracking_limit_rad),

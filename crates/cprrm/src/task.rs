@@ -14,8 +14,8 @@
 
 use crate::geometry::{CableJacobian, CableVector, Geometry, DOF_3T};
 use crate::kinematics::Kinematics;
-use crate::winch::WinchState;
 use crate::platform::{self, Platform, Pose, DOF_3R3T};
+use crate::winch::WinchState;
 use nalgebra::{Matrix3, Quaternion, SMatrix, SVector, UnitQuaternion, Vector3};
 
 /// The reference orientation at one instant (world frame): `R_ref`, its
@@ -147,13 +147,20 @@ pub trait TaskSpace<const K: usize>: Send + Sync {
 
     /// The mass matrix `M` \[kg, kg m\] and the wrench `w_g - c` \[N, N m\]
     /// (gravity less the velocity terms) at `pose` with twist `xdot`.
-    fn mass_and_free_wrench(&self, pose: &Pose, xdot: &SVector<f64, K>)
-        -> (SMatrix<f64, K, K>, SVector<f64, K>);
+    fn mass_and_free_wrench(
+        &self,
+        pose: &Pose,
+        xdot: &SVector<f64, K>,
+    ) -> (SMatrix<f64, K, K>, SVector<f64, K>);
 
     /// The acceleration of the body under the cable wrench `f = -A^T T`
     /// \[N, N m\]: `M xddot = f + w_g - c`.
-    fn acceleration(&self, pose: &Pose, xdot: &SVector<f64, K>, f: &SVector<f64, K>)
-        -> Option<SVector<f64, K>>;
+    fn acceleration(
+        &self,
+        pose: &Pose,
+        xdot: &SVector<f64, K>,
+        f: &SVector<f64, K>,
+    ) -> Option<SVector<f64, K>>;
 
     /// The twist and its rate of the reference: `(pdot, pddot)` or
     /// `([pdot; omega], [pddot; omegadot])`.
@@ -174,8 +181,12 @@ pub trait TaskSpace<const K: usize>: Send + Sync {
 
     /// Kinetic energy rate \[W\] `d/dt(E_kin)` from the twist and its rate,
     /// and the potential energy rate \[W\] against gravity.
-    fn energy_rates(&self, pose: &Pose, xdot: &SVector<f64, K>, xddot: &SVector<f64, K>)
-        -> (f64, f64);
+    fn energy_rates(
+        &self,
+        pose: &Pose,
+        xdot: &SVector<f64, K>,
+        xddot: &SVector<f64, K>,
+    ) -> (f64, f64);
 
     /// Forward kinematics: the pose whose free lengths are those of the
     /// winch states `st` (least squares for `n > K`), from `guess`.
@@ -227,14 +238,23 @@ impl TaskSpace<DOF_3T> for PointMass {
         geometry.rho_jacobian(&pose.position_m)
     }
 
-    fn mass_and_free_wrench(&self, _pose: &Pose, _xdot: &Vector3<f64>) -> (Matrix3<f64>, Vector3<f64>) {
+    fn mass_and_free_wrench(
+        &self,
+        _pose: &Pose,
+        _xdot: &Vector3<f64>,
+    ) -> (Matrix3<f64>, Vector3<f64>) {
         (
             Matrix3::identity() * self.mass_kg,
             -Vector3::new(0.0, 0.0, self.mass_kg * self.gravity_m_per_s2),
         )
     }
 
-    fn acceleration(&self, _pose: &Pose, _xdot: &Vector3<f64>, f: &Vector3<f64>) -> Option<Vector3<f64>> {
+    fn acceleration(
+        &self,
+        _pose: &Pose,
+        _xdot: &Vector3<f64>,
+        f: &Vector3<f64>,
+    ) -> Option<Vector3<f64>> {
         // The same operations as the CPRRM's elastic plant always did:
         // `-(A^T T)/m - g e_z`.
         Some(f / self.mass_kg - Vector3::new(0.0, 0.0, self.gravity_m_per_s2))
@@ -327,7 +347,10 @@ impl RigidBody {
         mm.fixed_view_mut::<3, 3>(3, 0).copy_from(&(m * sx));
         mm.fixed_view_mut::<3, 3>(3, 3).copy_from(&i_o);
         let (_, w) = split(xdot);
-        (mm, twist(&(m * w.cross(&w.cross(&s))), &w.cross(&(i_o * w))))
+        (
+            mm,
+            twist(&(m * w.cross(&w.cross(&s))), &w.cross(&(i_o * w))),
+        )
     }
 
     /// Kinetic energy \[J\]: `m |v_c|^2 / 2 + omega . I_w omega / 2`.
@@ -445,7 +468,10 @@ impl TaskSpace<DOF_3R3T> for RigidBody {
         let vc = v + w.cross(&s);
         let ac = vd + wd.cross(&s) + w.cross(&w.cross(&s));
         let kinetic = m * vc.dot(&ac) + w.dot(&(i_w * wd));
-        let gravity = -self.platform.gravity_wrench(pose, self.gravity_m_per_s2).dot(xdot);
+        let gravity = -self
+            .platform
+            .gravity_wrench(pose, self.gravity_m_per_s2)
+            .dot(xdot);
         (kinetic, gravity)
     }
 
@@ -504,9 +530,17 @@ mod tests {
         let r = at(t);
         // omega from the finite difference of R: (R(t+h) R(t-h)^T) ~ exp(2 h omega).
         let w_fd = (at(t + h).q * at(t - h).q.inverse()).scaled_axis() / (2.0 * h);
-        assert!((w_fd - r.omega).norm() < 1e-7 * r.omega.norm(), "{w_fd} vs {}", r.omega);
+        assert!(
+            (w_fd - r.omega).norm() < 1e-7 * r.omega.norm(),
+            "{w_fd} vs {}",
+            r.omega
+        );
         let wd_fd = (at(t + h).omega - at(t - h).omega) / (2.0 * h);
-        assert!((wd_fd - r.omegadot).norm() < 1e-7, "{wd_fd} vs {}", r.omegadot);
+        assert!(
+            (wd_fd - r.omegadot).norm() < 1e-7,
+            "{wd_fd} vs {}",
+            r.omegadot
+        );
     }
 
     #[test]
@@ -578,7 +612,10 @@ mod tests {
 
     #[test]
     fn quaternion_rate_keeps_the_norm() {
-        let pose = Pose::new(Vector3::new(1.0, 2.0, 3.0), platform::rotation_from_angles([0.4, -0.3, 0.2]));
+        let pose = Pose::new(
+            Vector3::new(1.0, 2.0, 3.0),
+            platform::rotation_from_angles([0.4, -0.3, 0.2]),
+        );
         let mut y = [0.0; 13];
         RigidBody::write_pose(&pose, &mut y);
         y[7..13].copy_from_slice(&[0.1, 0.2, 0.3, 1.5, -0.7, 2.0]);

@@ -43,7 +43,11 @@ fn ipanema1_is_ok_within_its_force_range_and_tracks_to_a_millimetre_and_a_millir
         assert_eq!(s.pattern, "3R3T");
         let (lo, hi) = tension_range(&out.trace);
         assert!(lo >= 10.0 && hi <= 720.0, "{cable}: tensions {lo}..{hi} N");
-        assert!(s.max_position_error_m < 1e-3, "{cable}: {}", s.max_position_error_m);
+        assert!(
+            s.max_position_error_m < 1e-3,
+            "{cable}: {}",
+            s.max_position_error_m
+        );
         let angle = s.max_orientation_error_rad.expect("a platform");
         assert!(angle < 1e-3, "{cable}: {angle} rad");
         // The trace carries the orientation, the reference's too.
@@ -164,7 +168,10 @@ fn helix_run(controller: &str, extra: &[(&str, &str)]) -> sim::RunOutput {
     );
     set(&mut sc, extra);
     let model = sc.build().unwrap();
-    assert!(model.trajectory.duration() < 2.0, "the motion ends within the run");
+    assert!(
+        model.trajectory.duration() < 2.0,
+        "the motion ends within the run"
+    );
     sim::run(&model)
 }
 
@@ -172,7 +179,10 @@ fn helix_run(controller: &str, extra: &[(&str, &str)]) -> sim::RunOutput {
 fn a_helix_with_a_turn_runs_with_every_controller_sampled_or_not() {
     for controller in ["\"pid\"", "\"pid-feedforward\"", "\"computed-torque\""] {
         for period in [None, Some("0.001")] {
-            let extra: Vec<(&str, &str)> = period.map(|h| ("controller.period_s", h)).into_iter().collect();
+            let extra: Vec<(&str, &str)> = period
+                .map(|h| ("controller.period_s", h))
+                .into_iter()
+                .collect();
             let out = helix_run(controller, &extra);
             let what = format!("{controller} period {period:?}");
             assert!(out.error.is_none(), "{what}: {:?}", out.error);
@@ -182,12 +192,20 @@ fn a_helix_with_a_turn_runs_with_every_controller_sampled_or_not() {
             // platform followed it.
             let last = out.trace.samples.last().unwrap();
             let o = last.orientation.unwrap();
-            assert!((o.angles_ref[2] - 0.2).abs() < 1e-9, "{what}: {:?}", o.angles_ref);
+            assert!(
+                (o.angles_ref[2] - 0.2).abs() < 1e-9,
+                "{what}: {:?}",
+                o.angles_ref
+            );
             if controller != "\"pid\"" {
                 // The model-based controllers follow it (a PID on the angles
                 // alone lags the turn: 0.14 of 0.2 rad at the end).
                 assert!((o.angles[2] - 0.2).abs() < 0.01, "{what}: {:?}", o.angles);
-                assert!(s.max_position_error_m < 0.01, "{what}: {}", s.max_position_error_m);
+                assert!(
+                    s.max_position_error_m < 0.01,
+                    "{what}: {}",
+                    s.max_position_error_m
+                );
             }
         }
     }
@@ -196,7 +214,10 @@ fn a_helix_with_a_turn_runs_with_every_controller_sampled_or_not() {
 #[test]
 fn on_a_turning_helix_rk4_and_dormand_prince_agree_to_their_tolerance() {
     let ends: Vec<Pose> = [
-        vec![("simulation.method", "\"rk4\""), ("simulation.rk4_step_s", "1e-4")],
+        vec![
+            ("simulation.method", "\"rk4\""),
+            ("simulation.rk4_step_s", "1e-4"),
+        ],
         vec![
             ("simulation.method", "\"dopri5\""),
             ("simulation.rtol", "1e-9"),
@@ -214,7 +235,10 @@ fn on_a_turning_helix_rk4_and_dormand_prince_agree_to_their_tolerance() {
     let dp = (ends[0].position_m - ends[1].position_m).norm();
     let da = ends[0].orientation.angle_to(&ends[1].orientation);
     // RK4 at 0.1 ms (local error ~ h^5) against Dormand-Prince at 1e-9.
-    assert!(dp < 1e-6 && da < 1e-5, "rk4 and dopri5 differ by {dp:e} m, {da:e} rad");
+    assert!(
+        dp < 1e-6 && da < 1e-5,
+        "rk4 and dopri5 differ by {dp:e} m, {da:e} rad"
+    );
 }
 
 #[test]
@@ -244,7 +268,10 @@ fn the_6dof_rigid_loop_closes_its_power_balance() {
         .map(|b| b.residual().abs())
         .fold(0.0, f64::max);
     assert!(peak > 10.0, "moot unless the drives work: {peak} W");
-    assert!(worst < 1e-6 * peak, "power residual {worst:e} W of {peak} W");
+    assert!(
+        worst < 1e-6 * peak,
+        "power residual {worst:e} W of {peak} W"
+    );
 }
 
 /// `camera4`'s TOML with the cables replaced by `anchors` (each with 0.4 m
@@ -292,7 +319,10 @@ fn point_masses_of_3_to_12_cables_run_rigid_and_elastic() {
     for n in [3, 4, 5, 8, 12] {
         for cable in ["\"rigid\"", "\"elastic\""] {
             let mut sc = point_mass(&perimeter(n));
-            set(&mut sc, &[("model.cable", cable), ("simulation.duration_s", "2.0")]);
+            set(
+                &mut sc,
+                &[("model.cable", cable), ("simulation.duration_s", "2.0")],
+            );
             let model = sc.build().unwrap();
             assert_eq!(model.n_cables(), n);
             let out = sim::run(&model);
@@ -343,12 +373,20 @@ fn platforms_of_8_and_12_cables_run_rigid_and_elastic() {
         for cable in ["\"rigid\"", "\"elastic\""] {
             let mut sc = sc.clone();
             // The motion ends at 4.08 s.
-            set(&mut sc, &[("model.cable", cable), ("simulation.duration_s", "4.2")]);
+            set(
+                &mut sc,
+                &[("model.cable", cable), ("simulation.duration_s", "4.2")],
+            );
             let model = sc.build().unwrap();
             assert_eq!(model.n_cables(), n);
             let out = sim::run(&model);
             assert!(out.error.is_none(), "n = {n} {cable}: {:?}", out.error);
-            assert_eq!(out.summary.verdict, Verdict::Ok, "n = {n} {cable}: {:?}", out.summary.verdict_reasons);
+            assert_eq!(
+                out.summary.verdict,
+                Verdict::Ok,
+                "n = {n} {cable}: {:?}",
+                out.summary.verdict_reasons
+            );
         }
     }
 }
@@ -362,10 +400,20 @@ fn the_3r3t_pid_is_the_3t_pid_with_its_anti_windup() {
     let mut outs = Vec::new();
     for name in ["camera4", "ipanema1"] {
         let mut sc = preset(name);
-        set(&mut sc, &[("controller.kind", "\"pid\""), ("controller.u_max_v", "2.0")]);
+        set(
+            &mut sc,
+            &[
+                ("controller.kind", "\"pid\""),
+                ("controller.u_max_v", "2.0"),
+            ],
+        );
         let model = sc.build().unwrap();
         let n = 4;
-        let st = model.dynamics.kin.eval_all(&model.theta0.as_slice()[..n]).unwrap();
+        let st = model
+            .dynamics
+            .kin
+            .eval_all(&model.theta0.as_slice()[..n])
+            .unwrap();
         let theta_ref = [0.1, -0.1, 0.001, -0.05];
         let ctx = ControlContext {
             t: 0.0,
@@ -386,7 +434,9 @@ fn the_3r3t_pid_is_the_3t_pid_with_its_anti_windup() {
             elastic: None,
         };
         let mut out = ControlOutput::new(n, n);
-        model.controller.output(&ctx, &[1.0, 1.0, 0.0, 0.0], &mut out);
+        model
+            .controller
+            .output(&ctx, &[1.0, 1.0, 0.0, 0.0], &mut out);
         outs.push(out);
     }
     assert_eq!(outs[0], outs[1]);

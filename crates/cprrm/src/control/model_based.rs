@@ -90,7 +90,14 @@ fn reference_tensions<S: TaskSpace<K>, const K: usize>(
         pddot: r.pddot,
     };
     let method = method_for(r.theta.len(), K, method);
-    match crate::task::reference_distribution(body, geometry, &reference, &r.orientation, limits, &method) {
+    match crate::task::reference_distribution(
+        body,
+        geometry,
+        &reference,
+        &r.orientation,
+        limits,
+        &method,
+    ) {
         Ok(d) => d.tensions,
         Err(_) => {
             let pose = S::reference_pose(&r.p, &r.orientation);

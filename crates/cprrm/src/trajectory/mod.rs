@@ -135,7 +135,12 @@ pub trait Trajectory: Send + Sync {
 /// The progress of a path of length `length` \[m\] traversed by the
 /// scaling `(s, sdot, sddot)` \[m, m/s, m/s^2\]; at rest on a zero-length
 /// path (a pure rotation runs on the time fraction, quintic).
-fn progress_of(length: f64, (s, sdot, sddot): (f64, f64, f64), t: f64, duration: f64) -> (f64, f64, f64) {
+fn progress_of(
+    length: f64,
+    (s, sdot, sddot): (f64, f64, f64),
+    t: f64,
+    duration: f64,
+) -> (f64, f64, f64) {
     if length > 0.0 {
         (s / length, sdot / length, sddot / length)
     } else {
