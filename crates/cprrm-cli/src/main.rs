@@ -113,6 +113,10 @@ pub struct ScenarioArgs {
     /// `--set winch[2].r0_m=0.015` (winches numbered 1-3). Repeatable.
     #[arg(long = "set", value_name = "KEY=VALUE")]
     set: Vec<String>,
+    /// Judge every finding of a run as `fail`, whatever the scenario's
+    /// `[verdict]` table says (the key `verdict.strict`).
+    #[arg(long)]
+    strict: bool,
 }
 
 impl ScenarioArgs {
@@ -138,6 +142,10 @@ impl ScenarioArgs {
         }
         if let Some(c) = &self.cable {
             sc.set("model.cable", c).context("--cable")?;
+            overridden = true;
+        }
+        if self.strict {
+            sc.set("verdict.strict", "true").context("--strict")?;
             overridden = true;
         }
         for kv in &self.set {
@@ -173,6 +181,33 @@ struct SimulateArgs {
     /// Do not print the summary.
     #[arg(long, short)]
     quiet: bool,
+    /// Exit with the verdict, for scripts and CI of a design: 0 `ok`, 3
+    /// `warnings`, 4 `failed` (also when an error stopped the run); errors
+    /// before the run are 1 (2 for a bad option), as always.
+    #[arg(long)]
+    exit_status_from_verdict: bool,
+}
+
+/// The exit status of `simulate --exit-status-from-verdict` when the
+/// verdict is not `ok` (the summary says why; no further message).
+#[derive(Debug)]
+struct VerdictStatus(u8);
+
+impl std::fmt::Display for VerdictStatus {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "exit status {} from the verdict", self.0)
+    }
+}
+
+impl std::error::Error for VerdictStatus {}
+
+/// `simulate --exit-status-from-verdict`: 0 (`ok`), 3 or 4.
+fn verdict_status(v: sim::Verdict) -> u8 {
+    match v {
+        sim::Verdict::Ok => 0,
+        sim::Verdict::Warnings => 3,
+        sim::Verdict::Failed => 4,
+    }
 }
 
 #[derive(Args, Debug)]
@@ -267,6 +302,9 @@ fn main() -> ExitCode {
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
+        Err(e) if e.downcast_ref::<VerdictStatus>().is_some() => {
+            ExitCode::from(e.downcast_ref::<VerdictStatus>().map_or(1, |v| v.0))
+        }
         Err(e) => {
             let msg = format!("{e:#}").replace('\n', " ");
             eprintln!("error: {msg}");
@@ -320,9 +358,9 @@ fn simulate(args: &SimulateArgs) -> Result<()> {
     // removes the temporary files of killed runs.
     let lock = OutDirLock::acquire(&args.out)?;
     let out = run_with_bar(&model, &sc.name);
-    // Every 10 ms (or the output interval, if longer): `cprrm check` resolves
-    // the stretches finer.
-    let checked = reference_check(&sc, &model, model.dt_out_s.max(0.01))?;
+    // At the output interval, as `cprrm check` samples by default: the two
+    // print the same text.
+    let checked = reference_check(&sc, &model, model.dt_out_s)?;
     let words = format!("{}\n{checked}\n", out.summary);
     write_run_outputs(
         &args.out,
@@ -339,11 +377,22 @@ fn simulate(args: &SimulateArgs) -> Result<()> {
         emit(&format!("{words}wrote {}\n", args.out.display()))?;
     }
     if let Some(e) = &out.error {
+        if args.exit_status_from_verdict {
+            eprintln!(
+                "error: {e} (the trace up to t = {:.4} s is in {})",
+                out.summary.t_reached_s,
+                args.out.join("trace.csv").display()
+            );
+            return Err(VerdictStatus(verdict_status(sim::Verdict::Failed)).into());
+        }
         bail!(
             "{e} (the trace up to t = {:.4} s is in {})",
             out.summary.t_reached_s,
             args.out.join("trace.csv").display()
         );
+    }
+    if args.exit_status_from_verdict && out.summary.verdict != sim::Verdict::Ok {
+        return Err(VerdictStatus(verdict_status(out.summary.verdict)).into());
     }
     Ok(())
 }
@@ -611,6 +660,7 @@ fn compare(args: &CompareArgs) -> Result<()> {
             "layer changes",
             "max R jump [m]",
             "error",
+            "verdict reasons",
         ]
         .iter()
         .map(|s| s.to_string())
@@ -638,6 +688,7 @@ fn compare(args: &CompareArgs) -> Result<()> {
                 s.layer_changes.to_string(),
                 format!("{jump:e}"),
                 s.error.clone().unwrap_or_default(),
+                s.verdict_reasons.join("; "),
             ]);
             let _ = writeln!(
                 text,
@@ -646,6 +697,9 @@ fn compare(args: &CompareArgs) -> Result<()> {
                 s.max_position_error_m * 1e3,
                 s.error.as_ref().map(|e| format!(", stopped: {e}")).unwrap_or_default()
             );
+            for r in &s.verdict_reasons {
+                let _ = writeln!(text, "  - {r}");
+            }
         }
         let page = report::Page {
             title: &format!("cprrm compare: {group}"),

@@ -134,6 +134,7 @@ pub const PAPER_WINCH1_TIMELINE: [(f64, &str, Option<f64>); 5] = [
 /// If the file cannot be written.
 pub fn write_report(path: &Path, report: &RunReport) -> Result<()> {
     let s = report.summary;
+    let (finding_cols, finding_rows) = findings_table(s);
     let (cable_cols, cable_rows) = cable_table(s);
     let (run_cols, run_rows) = run_table(s);
     let (tl_cols, tl_rows) = timeline_table(s);
@@ -147,6 +148,11 @@ pub fn write_report(path: &Path, report: &RunReport) -> Result<()> {
         Section::Verdict {
             verdict: s.verdict,
             reasons: &s.verdict_reasons,
+        },
+        Section::Table {
+            heading: "Findings (severities from [verdict])",
+            columns: &finding_cols,
+            rows: &finding_rows,
         },
         Section::Table {
             heading: "Key numbers per cable",
@@ -214,6 +220,53 @@ fn sci(v: f64) -> String {
 }
 
 /// The per-cable table: one row per quantity, one column per cable 1..n.
+/// One row per finding: kind, severity, cables, intervals, worst value and
+/// limit.
+fn findings_table(s: &Summary) -> (Vec<String>, Vec<Vec<String>>) {
+    let cols = [
+        "kind",
+        "severity",
+        "cables",
+        "intervals",
+        "worst",
+        "limit",
+        "finding",
+    ]
+    .map(String::from)
+    .to_vec();
+    let value = |v: Option<f64>, unit: &str| v.map_or(String::new(), |v| format!("{v:.4} {unit}"));
+    let rows = s
+        .findings
+        .iter()
+        .map(|f| {
+            let ivs = match f.intervals.as_slice() {
+                [] => String::new(),
+                [one] => format!("{:.3}-{:.3} s", one.t_start_s, one.t_end_s),
+                [first, rest @ ..] => format!(
+                    "{:.3}-{:.3} s and {} more",
+                    first.t_start_s,
+                    first.t_end_s,
+                    rest.len()
+                ),
+            };
+            vec![
+                f.kind.key().to_string(),
+                f.severity.as_str().to_string(),
+                f.cables
+                    .iter()
+                    .map(|c| c.to_string())
+                    .collect::<Vec<_>>()
+                    .join(", "),
+                ivs,
+                value(f.worst, f.unit),
+                value(f.limit, f.unit),
+                f.reason.clone(),
+            ]
+        })
+        .collect();
+    (cols, rows)
+}
+
 fn cable_table(s: &Summary) -> (Vec<String>, Vec<Vec<String>>) {
     let n = s.n_cables;
     let mut cols = vec!["quantity".to_string()];

@@ -67,6 +67,23 @@ pub struct DcMotor {
     /// Speed rating of the motor shaft [rad/s] (default 600, about 5700
     /// rpm, assumed); compared against `N thetadot`.
     pub rated_speed_rad_per_s: f64,
+    /// Continuous (thermal) current rating \[A\], > 0: the run's RMS current
+    /// is compared against it. Default (omitted): `rated_current_a`. The
+    /// paper gives one rated current, and a DC motor datasheet's "nominal"
+    /// current is its continuous, thermal one; where a datasheet gives a
+    /// higher peak, set `rated_current_a` to the peak and this key to the
+    /// nominal current.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub rated_continuous_current_a: Option<f64>,
+}
+
+impl DcMotor {
+    /// The continuous current rating \[A\] (`rated_continuous_current_a`,
+    /// or `rated_current_a` when it is not given).
+    pub fn continuous_current_a(&self) -> f64 {
+        self.rated_continuous_current_a
+            .unwrap_or(self.rated_current_a)
+    }
 }
 
 impl Default for DcMotor {
@@ -80,6 +97,7 @@ impl Default for DcMotor {
             rated_voltage_v: 12.0,
             rated_current_a: 5.0,
             rated_speed_rad_per_s: 600.0,
+            rated_continuous_current_a: None,
         }
     }
 }
@@ -242,6 +260,7 @@ impl Drive {
             ("motor.rated_voltage_v", m.rated_voltage_v),
             ("motor.rated_current_a", m.rated_current_a),
             ("motor.rated_speed_rad_per_s", m.rated_speed_rad_per_s),
+            ("motor.rated_continuous_current_a", m.continuous_current_a()),
             ("gear.ratio", self.gear.ratio),
         ];
         for (name, value) in positive {

@@ -109,19 +109,24 @@ impl CheckReport {
     }
 }
 
+/// How the check's report is headed: what it is, so that it is not read as
+/// the run's own finding (a run's controller does not track the reference
+/// ideally, and its peaks differ).
+pub const CHECK_NAME: &str = "check (ideal inverse dynamics of the reference)";
+
 impl std::fmt::Display for CheckReport {
     /// One line per violating stretch.
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         if self.passes() {
             return write!(
                 f,
-                "check: the reference stays within the tension limits and the motor ratings ({} samples every {} s, tensions by {})",
+                "{CHECK_NAME}: the reference stays within the tension limits and the motor ratings ({} samples every {} s, tensions by {})",
                 self.samples, self.dt_s, self.method
             );
         }
         write!(
             f,
-            "check: {} stretch{} out of a limit ({} samples every {} s, tensions by {})",
+            "{CHECK_NAME}: {} stretch{} out of a limit ({} samples every {} s, tensions by {})",
             self.violations.len(),
             if self.violations.len() == 1 { "" } else { "es" },
             self.samples,

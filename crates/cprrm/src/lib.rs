@@ -62,6 +62,7 @@ pub mod dynamics;
 pub mod geometry;
 pub mod integrate;
 pub mod kinematics;
+pub mod noise;
 pub mod platform;
 pub mod platform_dynamics;
 pub mod platform_sim;

@@ -183,6 +183,16 @@ pub struct Scenario {
     /// Dormand-Prince).
     #[serde(default)]
     pub simulation: SimulationSection,
+    /// `[verdict]`: the severity (`"ignore"`, `"warn"` or `"fail"`) of each
+    /// kind of finding, and `strict` (default: see
+    /// [`crate::sim::FindingKind`]; numerical failure, stopped mid-path and
+    /// tracking lost fail, the rest warn).
+    #[serde(default, skip_serializing_if = "is_default_verdict")]
+    pub verdict: crate::sim::Severities,
+}
+
+fn is_default_verdict(v: &crate::sim::Severities) -> bool {
+    *v == crate::sim::Severities::default()
 }
 
 /// The motion pattern: `pattern` in `[robot]`.
@@ -392,6 +402,11 @@ pub enum Gain {
 }
 
 impl Gain {
+    /// Whether every value is 0.
+    pub fn is_zero(&self) -> bool {
+        self.values().iter().all(|v| *v == 0.0)
+    }
+
     /// The values (one, or one per cable).
     pub fn values(&self) -> Vec<f64> {
         match self {
@@ -542,6 +557,76 @@ pub struct ControllerSection {
     pub voltage_resolution_v: f64,
     /// Sampled data: apply each voltage one period late (default false).
     pub delay: bool,
+    /// Sampled data: standard deviation of the angle sensor's Gaussian
+    /// noise \[rad\], >= 0 (default 0), drawn once per control instant
+    /// (`docs/model.md` section 14; needs `period_s`).
+    #[serde(skip_serializing_if = "is_zero")]
+    pub angle_noise_rad: f64,
+    /// Sampled data: standard deviation of the rate sensor's Gaussian noise
+    /// [rad/s], >= 0 (default 0; needs `period_s`, and an ideal encoder,
+    /// since with `encoder_counts_per_turn` the rates are differences of
+    /// the measured angles).
+    #[serde(skip_serializing_if = "is_zero")]
+    pub rate_noise_rad_per_s: f64,
+    /// Sampled data: standard deviation of the current sensor's noise \[A\],
+    /// >= 0 (default 0). No built-in controller reads the motor current, so
+    /// a value > 0 is refused rather than ignored.
+    #[serde(skip_serializing_if = "is_zero")]
+    pub current_noise_a: f64,
+    /// Sampled data: constant offset of each angle sensor \[rad\], one value
+    /// or one per cable (default 0; needs `period_s`).
+    #[serde(skip_serializing_if = "Gain::is_zero")]
+    pub encoder_offset_rad: Gain,
+    /// `[controller.model]`: what the controller believes, as overrides of
+    /// the plant's parameters (default: none, the controller's model is
+    /// the plant).
+    #[serde(skip_serializing_if = "ControllerModelSection::is_empty")]
+    pub model: ControllerModelSection,
+}
+
+fn is_zero(v: &f64) -> bool {
+    *v == 0.0
+}
+
+/// `[controller.model]`: the parameters the controller believes
+/// (`docs/model.md` section 14), as overrides of the scenario's own; every
+/// table mirrors the scenario's and every key is optional (absent: the
+/// plant's value). Feedforward, computed torque, the forward kinematics
+/// inside the controller and the tension distribution it calls use this
+/// model; the plant always uses the scenario itself.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+#[serde(default, deny_unknown_fields)]
+pub struct ControllerModelSection {
+    /// `[controller.model.carrier]`: keys of `[carrier]` (`mass_kg`, ...).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub carrier: Option<toml::Table>,
+    /// `[controller.model.platform]`: keys of `[platform]` (3R3T).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub platform: Option<toml::Table>,
+    /// `[controller.model.motor]`: keys of `[motor]` (`resistance_ohm`, ...).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub motor: Option<toml::Table>,
+    /// `[controller.model.gear]`: keys of `[gear]`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub gear: Option<toml::Table>,
+    /// `[controller.model.elastic]`: keys of `[model.elastic]` (`ea_n`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub elastic: Option<toml::Table>,
+    /// `[[controller.model.cable]]`: per-cable overrides as in `[[cable]]`
+    /// (table `i` for cable `i`; the robot must have `[[cable]]` tables).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub cable: Vec<toml::Table>,
+    /// Scale of each drum's bare radius `r0` [-], > 0 (one value or one per
+    /// cable; default 1): the controller believes `r0` times this.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub drum_radius_scale: Option<Gain>,
+}
+
+impl ControllerModelSection {
+    /// Whether no key is given (the controller's model is the plant).
+    pub fn is_empty(&self) -> bool {
+        *self == Self::default()
+    }
 }
 
 impl Default for ControllerSection {
@@ -562,6 +647,11 @@ impl Default for ControllerSection {
             encoder_counts_per_turn: 0,
             voltage_resolution_v: 0.0,
             delay: false,
+            angle_noise_rad: 0.0,
+            rate_noise_rad_per_s: 0.0,
+            current_noise_a: 0.0,
+            encoder_offset_rad: Gain::One(0.0),
+            model: ControllerModelSection::default(),
         }
     }
 }
@@ -832,6 +922,14 @@ pub struct SimulationSection {
     /// numerical failure naming this key, instead of running for hours (a
     /// voltage clamp with very high gains chatters at every step).
     pub max_steps: u64,
+    /// Seed of the sensor noise's generator (default 0; see
+    /// [`crate::noise`]): the same seed gives the same trace to the bit.
+    #[serde(skip_serializing_if = "is_zero_u64")]
+    pub seed: u64,
+}
+
+fn is_zero_u64(v: &u64) -> bool {
+    *v == 0
 }
 
 impl Default for SimulationSection {
@@ -847,6 +945,7 @@ impl Default for SimulationSection {
             tracking_limit_m: crate::sim::DEFAULT_TRACKING_LIMIT_M,
             max_trace_mib: 2048,
             max_steps: DEFAULT_MAX_STEPS,
+            seed: 0,
         }
     }
 }
@@ -2227,6 +2326,10 @@ impl Scenario {
                 &over("motor", "rated_speed_rad_per_s"),
                 m.rated_speed_rad_per_s,
             )?,
+            rated_continuous_current_a: m
+                .rated_continuous_current_a
+                .map(|a| positive(&over("motor", "rated_continuous_current_a"), a))
+                .transpose()?,
         };
         positive(&over("gear", "ratio"), g.ratio)?;
         let eta = finite(&over("gear", "efficiency"), g.efficiency)?;
@@ -2660,8 +2763,12 @@ impl Scenario {
         }
 
         let dynamics = Dynamics::new(kin, carrier, drives, formulation, literal);
+        let sensors = self.sensors(n)?;
+        let controller_dynamics = self.controller_dynamics(&dynamics)?;
         Ok(Model {
             dynamics,
+            controller_dynamics,
+            sensors,
             cable,
             rigid_state: md.rigid_state,
             trajectory,
@@ -2674,6 +2781,220 @@ impl Scenario {
             method,
             rated_voltage_v: rated,
             tracking_limit_m: tracking_limit,
+            tension_limits_n: self.tension_limits()?,
+            severities: self.verdict,
+        })
+    }
+}
+
+/// Merge `over` into `base`, key by key; tables merge recursively, any
+/// other value replaces the base's.
+fn merge_table(base: &mut toml::Table, over: &toml::Table) {
+    for (k, v) in over {
+        match (base.get_mut(k), v) {
+            (Some(toml::Value::Table(b)), toml::Value::Table(o)) => merge_table(b, o),
+            _ => {
+                base.insert(k.clone(), v.clone());
+            }
+        }
+    }
+}
+
+/// The table at `path` in `root`, created empty where missing.
+fn table_at<'a>(root: &'a mut toml::Table, path: &[&str]) -> Option<&'a mut toml::Table> {
+    let mut t = root;
+    for k in path {
+        t = t
+            .entry((*k).to_string())
+            .or_insert_with(|| toml::Value::Table(toml::Table::new()))
+            .as_table_mut()?;
+    }
+    Some(t)
+}
+
+impl Scenario {
+    /// The scenario as the controller believes it: this one with the
+    /// `[controller.model]` overrides applied (and no controller model of
+    /// its own). Errors name the `controller.model` key.
+    pub fn controller_scenario(&self) -> Result<Scenario, ScenarioError> {
+        let m = &self.controller.model;
+        let mut root = toml::Table::try_from(self)
+            .map_err(|e| invalid("controller.model", format!("cannot be applied: {e}")))?;
+        if let Some(toml::Value::Table(c)) = root.get_mut("controller") {
+            c.remove("model");
+        }
+        if m.platform.is_some() && self.platform.is_none() {
+            return Err(invalid(
+                "controller.model.platform",
+                "is given, but the scenario has no [platform] (a 3T robot's body is [carrier])",
+            ));
+        }
+        for (path, over) in [
+            (&["carrier"][..], &m.carrier),
+            (&["platform"][..], &m.platform),
+            (&["motor"][..], &m.motor),
+            (&["gear"][..], &m.gear),
+            (&["model", "elastic"][..], &m.elastic),
+        ] {
+            if let Some(over) = over {
+                let key = format!("controller.model.{}", path[path.len() - 1]);
+                let t =
+                    table_at(&mut root, path).ok_or_else(|| invalid(&key, "cannot be applied"))?;
+                merge_table(t, over);
+            }
+        }
+        if !m.cable.is_empty() {
+            if m.cable.len() != self.cable.len() {
+                return Err(invalid(
+                    "controller.model.cable",
+                    format!(
+                        "has {} tables, but the scenario has {} [[cable]] tables: give one per cable (an empty table keeps a cable's values)",
+                        m.cable.len(),
+                        self.cable.len()
+                    ),
+                ));
+            }
+            if let Some(toml::Value::Array(items)) = root.get_mut("cable") {
+                for (item, over) in items.iter_mut().zip(&m.cable) {
+                    if let Some(t) = item.as_table_mut() {
+                        merge_table(t, over);
+                    }
+                }
+            }
+        }
+        let mut sc: Scenario =
+            toml::Value::Table(root)
+                .try_into()
+                .map_err(|e: toml::de::Error| {
+                    invalid(
+                        "controller.model",
+                        format!("cannot be applied: {}", one_line(e.message())),
+                    )
+                })?;
+        if let Some(scale) = &m.drum_radius_scale {
+            let key = "controller.model.drum_radius_scale";
+            let n = self.n_cables();
+            let v = scale.values();
+            if v.len() != 1 && v.len() != n {
+                return Err(invalid(
+                    key,
+                    format!(
+                        "has {} values, but the robot has {n} cables: give one value for all cables or one per cable",
+                        v.len()
+                    ),
+                ));
+            }
+            for x in &v {
+                plausible(key, positive(key, *x)?, 0.1, 10.0)?;
+            }
+            if sc.winch.len() == 1 && v.len() > 1 {
+                sc.winch = vec![sc.winch[0]; n];
+            }
+            for (i, w) in sc.winch.iter_mut().enumerate() {
+                w.r0_m *= if v.len() == 1 { v[0] } else { v[i] };
+            }
+        }
+        Ok(sc)
+    }
+
+    /// The controller's model (`[controller.model]`): the plant's
+    /// `dynamics` when no key is given, else the dynamics of
+    /// [`Scenario::controller_scenario`], checked as any scenario is, with
+    /// the error naming the `controller.model` key.
+    pub fn controller_dynamics(&self, plant: &Dynamics) -> Result<Dynamics, ScenarioError> {
+        if self.controller.model.is_empty() {
+            return Ok(plant.clone());
+        }
+        let sc = self.controller_scenario()?;
+        sc.build().map(|m| m.dynamics).map_err(|e| match e {
+            ScenarioError::Invalid { key, reason } => {
+                let key = if key.starts_with("winch") {
+                    format!("controller.model.drum_radius_scale (as {key})")
+                } else {
+                    format!(
+                        "controller.model.{}",
+                        key.strip_prefix("model.").unwrap_or(&key)
+                    )
+                };
+                invalid(key, reason)
+            }
+            other => other,
+        })
+    }
+
+    /// The controller's sensors (`docs/model.md` section 14), checked: each
+    /// noise >= 0 and finite, the offsets one or one per cable; any of them
+    /// without `controller.period_s` is refused naming both keys, as is rate
+    /// noise with a quantising encoder (whose rates are differences of the
+    /// measured angles) and current noise (no built-in controller reads the
+    /// current).
+    pub fn sensors(&self, n: usize) -> Result<crate::noise::Sensors, ScenarioError> {
+        let c = &self.controller;
+        let angle = non_negative("controller.angle_noise_rad", c.angle_noise_rad)?;
+        let rate = non_negative("controller.rate_noise_rad_per_s", c.rate_noise_rad_per_s)?;
+        let current = non_negative("controller.current_noise_a", c.current_noise_a)?;
+        let offsets = c.encoder_offset_rad.values();
+        finite_all("controller.encoder_offset_rad", &offsets)?;
+        if offsets.len() != 1 && offsets.len() != n {
+            return Err(invalid(
+                "controller.encoder_offset_rad",
+                format!(
+                    "has {} values, but the robot has {n} cables: give one value for all cables or one per cable",
+                    offsets.len()
+                ),
+            ));
+        }
+        if current > 0.0 {
+            return Err(invalid(
+                "controller.current_noise_a",
+                format!(
+                    "= {} A: no built-in controller reads the motor current, so the noise would change nothing; omit it",
+                    num(current)
+                ),
+            ));
+        }
+        let given = [
+            ("controller.angle_noise_rad", angle > 0.0),
+            ("controller.rate_noise_rad_per_s", rate > 0.0),
+            (
+                "controller.encoder_offset_rad",
+                offsets.iter().any(|o| *o != 0.0),
+            ),
+        ];
+        if c.period_s.is_none() {
+            if let Some((key, _)) = given.iter().find(|(_, g)| *g) {
+                return Err(invalid(
+                    *key,
+                    "needs controller.period_s: sensor noise is drawn once per control instant of sampled-data control (a right-hand side that changed at every evaluation would break the adaptive integrator)",
+                ));
+            }
+        }
+        if rate > 0.0 && c.encoder_counts_per_turn > 0 {
+            return Err(invalid(
+                "controller.rate_noise_rad_per_s",
+                format!(
+                    "cannot be combined with controller.encoder_counts_per_turn = {}: the rates are then backward differences of the measured angles, not a rate sensor's (use controller.angle_noise_rad)",
+                    c.encoder_counts_per_turn
+                ),
+            ));
+        }
+        Ok(crate::noise::Sensors {
+            encoder_offset_rad: if offsets.iter().all(|o| *o == 0.0) {
+                Vec::new()
+            } else {
+                (0..n)
+                    .map(|i| {
+                        if offsets.len() == 1 {
+                            offsets[0]
+                        } else {
+                            offsets[i]
+                        }
+                    })
+                    .collect()
+            },
+            angle_noise_rad: angle,
+            rate_noise_rad_per_s: rate,
+            seed: self.simulation.seed,
         })
     }
 }

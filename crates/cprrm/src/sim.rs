@@ -30,7 +30,7 @@ use crate::kinematics::{KinematicsError, WinchStates};
 use crate::trajectory::{Reference, Trajectory};
 use crate::winch::{Accounting, Region, Winch, WinchError, WinchState};
 use nalgebra::Vector3;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 use smallvec::SmallVec;
 use std::sync::Arc;
 
@@ -765,6 +765,12 @@ pub struct Model {
     /// Plant dynamics (kinematics with the robot's routes and winches,
     /// carrier, one drive per cable, formulation).
     pub dynamics: Dynamics,
+    /// The controller's model of the dynamics (`[controller.model]`): what
+    /// the controller believes, seen by it through
+    /// [`ControlContext::dynamics`]; equal to `dynamics` without overrides.
+    pub controller_dynamics: Dynamics,
+    /// The controller's sensors (offsets and noise of sampled data).
+    pub sensors: crate::noise::Sensors,
     /// Cable model.
     pub cable: CableModel,
     /// The state of rigid cables (default [`RigidState::Auto`]).
@@ -791,6 +797,12 @@ pub struct Model {
     /// where `|p_ref - p|` exceeds it (`simulation.tracking_limit_m`,
     /// default [`DEFAULT_TRACKING_LIMIT_M`]).
     pub tracking_limit_m: f64,
+    /// Tension limits `(min, max)` \[N\] per cable, against which the
+    /// summary judges the tensions (`tension.min_n`, `tension.max_n` and
+    /// the per-cable overrides; empty: 0 to infinity).
+    pub tension_limits_n: Vec<(f64, f64)>,
+    /// The severity of each finding kind (`[verdict]`).
+    pub severities: Severities,
 }
 
 /// Default tracking limit \[m\] (`simulation.tracking_limit_m`): 10 mm,
@@ -826,6 +838,8 @@ impl std::fmt::Debug for Model {
             .field("method", &self.method)
             .field("rated_voltage_v", &self.rated_voltage_v)
             .field("tracking_limit_m", &self.tracking_limit_m)
+            .field("tension_limits_n", &self.tension_limits_n)
+            .field("severities", &self.severities)
             .finish_non_exhaustive()
     }
 }
@@ -928,18 +942,19 @@ pub struct Singularity {
     pub cond: f64,
 }
 
-/// The overall verdict of a run: `ok` (nothing to report), `warnings` (it
-/// ran, but a finding limits what its numbers mean: a clamped motor, a
-/// cable that pushed or went slack, a run stopped mid-path, ...) or `failed`
-/// (an error stopped it). The reasons are in [`Summary::verdict_reasons`].
+/// The overall verdict of a run, from its [`Finding`]s and their
+/// [`Severity`]: `failed` if any finding fails (by default a numerical
+/// failure, a run stopped mid-path, lost tracking), `warnings` if any warns
+/// (a clamped motor, a cable below its minimum tension, a current above its
+/// rating, ...), else `ok`. The reasons are in [`Summary::verdict_reasons`].
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Verdict {
     /// Completed, with no finding against it.
     Ok,
-    /// Completed, with findings (see the reasons).
+    /// A finding warns (see the reasons).
     Warnings,
-    /// Stopped by an error.
+    /// A finding fails (see the reasons).
     Failed,
 }
 
@@ -960,14 +975,309 @@ impl std::fmt::Display for Verdict {
     }
 }
 
+/// What a finding of a run is about (`docs/model.md` section 14). Its
+/// `[verdict]` key, and its name in `summary.json`, is the snake_case name
+/// (`tension_below_min`, ...).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum FindingKind {
+    /// The run stopped on an error (a numerical failure, or a state the
+    /// model cannot continue from). Default `fail`: nothing after it was
+    /// computed, so no number of the run describes the motion.
+    NumericalFailure,
+    /// The run ended before the reference motion did. Default `fail`: the
+    /// robot did not perform the motion asked of it, and the extremes miss
+    /// the rest of the path.
+    StoppedMidPath,
+    /// `|p_ref - p|` exceeded `simulation.tracking_limit_m`. Default
+    /// `fail`: the robot did not follow the path.
+    TrackingLost,
+    /// A cable's tension below its minimum (`tension.min_n`; with a minimum
+    /// of 0, a rigid cable pushing or an elastic one slack). Default `warn`:
+    /// the rigid model keeps the numbers computable, so the run says where
+    /// a real cable would have gone slack, rather than hiding the rest.
+    TensionBelowMin,
+    /// A cable's tension above its maximum (`tension.max_n`). Default
+    /// `warn`: a limit with a safety factor, which a design study probes.
+    TensionAboveMax,
+    /// A motor on the controller's voltage clamp. Default `warn`: the clamp
+    /// is designed behaviour (the motor gives what it can); its effect on
+    /// the motion is judged by `tracking_lost`.
+    VoltageClamp,
+    /// The voltage above the motor's `rated_voltage_v` (a clamp set above
+    /// the rating). Default `warn`: short excursions are common practice.
+    VoltageRating,
+    /// Peak current above `motor.rated_current_a`. Default `warn`: a peak
+    /// rating is a short-time one, and a drive limits its current.
+    PeakCurrent,
+    /// RMS current over the run above `motor.rated_continuous_current_a`.
+    /// Default `warn`: the thermal limit depends on the duty cycle, of which
+    /// one run is a sample.
+    RmsCurrent,
+    /// Motor speed `N |thetadot|` above `motor.rated_speed_rad_per_s`.
+    /// Default `warn`: a rating with margin, not a breakage.
+    Speed,
+    /// A winch's reference held at a layer junction (a jump of `w + lw`).
+    /// Default `warn`: the reference, not the robot, is unfollowable there.
+    ReferenceGap,
+}
+
+impl FindingKind {
+    /// Every kind, in the order of the verdict's reasons.
+    pub const ALL: [FindingKind; 11] = [
+        FindingKind::NumericalFailure,
+        FindingKind::StoppedMidPath,
+        FindingKind::VoltageClamp,
+        FindingKind::VoltageRating,
+        FindingKind::PeakCurrent,
+        FindingKind::RmsCurrent,
+        FindingKind::Speed,
+        FindingKind::TrackingLost,
+        FindingKind::TensionBelowMin,
+        FindingKind::TensionAboveMax,
+        FindingKind::ReferenceGap,
+    ];
+
+    /// The `[verdict]` key: `tension_below_min`, ...
+    pub fn key(self) -> &'static str {
+        match self {
+            FindingKind::NumericalFailure => "numerical_failure",
+            FindingKind::StoppedMidPath => "stopped_mid_path",
+            FindingKind::TrackingLost => "tracking_lost",
+            FindingKind::TensionBelowMin => "tension_below_min",
+            FindingKind::TensionAboveMax => "tension_above_max",
+            FindingKind::VoltageClamp => "voltage_clamp",
+            FindingKind::VoltageRating => "voltage_rating",
+            FindingKind::PeakCurrent => "peak_current",
+            FindingKind::RmsCurrent => "rms_current",
+            FindingKind::Speed => "speed",
+            FindingKind::ReferenceGap => "reference_gap",
+        }
+    }
+
+    /// The default severity (documented on each kind).
+    pub fn default_severity(self) -> Severity {
+        match self {
+            FindingKind::NumericalFailure
+            | FindingKind::StoppedMidPath
+            | FindingKind::TrackingLost => Severity::Fail,
+            _ => Severity::Warn,
+        }
+    }
+}
+
+/// How much a finding counts: `ignore` (listed, but no reason), `warn` or
+/// `fail`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Severity {
+    /// Listed among the findings; not a reason of the verdict.
+    Ignore,
+    /// Makes the verdict at least `warnings`.
+    Warn,
+    /// Makes the verdict `failed`.
+    Fail,
+}
+
+impl Severity {
+    /// `ignore`, `warn` or `fail`.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Severity::Ignore => "ignore",
+            Severity::Warn => "warn",
+            Severity::Fail => "fail",
+        }
+    }
+}
+
+/// The severity of each finding kind: the scenario's `[verdict]` table
+/// (every key optional, defaults in [`FindingKind::default_severity`]),
+/// and `strict`, which makes every finding fail (`--strict`).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct Severities {
+    /// [`FindingKind::NumericalFailure`] (default `fail`).
+    pub numerical_failure: Severity,
+    /// [`FindingKind::StoppedMidPath`] (default `fail`).
+    pub stopped_mid_path: Severity,
+    /// [`FindingKind::TrackingLost`] (default `fail`).
+    pub tracking_lost: Severity,
+    /// [`FindingKind::TensionBelowMin`] (default `warn`).
+    pub tension_below_min: Severity,
+    /// [`FindingKind::TensionAboveMax`] (default `warn`).
+    pub tension_above_max: Severity,
+    /// [`FindingKind::VoltageClamp`] (default `warn`).
+    pub voltage_clamp: Severity,
+    /// [`FindingKind::VoltageRating`] (default `warn`).
+    pub voltage_rating: Severity,
+    /// [`FindingKind::PeakCurrent`] (default `warn`).
+    pub peak_current: Severity,
+    /// [`FindingKind::RmsCurrent`] (default `warn`).
+    pub rms_current: Severity,
+    /// [`FindingKind::Speed`] (default `warn`).
+    pub speed: Severity,
+    /// [`FindingKind::ReferenceGap`] (default `warn`).
+    pub reference_gap: Severity,
+    /// Every finding fails, whatever its severity (default false;
+    /// `--strict`).
+    pub strict: bool,
+}
+
+impl Default for Severities {
+    fn default() -> Self {
+        let d = FindingKind::default_severity;
+        Self {
+            numerical_failure: d(FindingKind::NumericalFailure),
+            stopped_mid_path: d(FindingKind::StoppedMidPath),
+            tracking_lost: d(FindingKind::TrackingLost),
+            tension_below_min: d(FindingKind::TensionBelowMin),
+            tension_above_max: d(FindingKind::TensionAboveMax),
+            voltage_clamp: d(FindingKind::VoltageClamp),
+            voltage_rating: d(FindingKind::VoltageRating),
+            peak_current: d(FindingKind::PeakCurrent),
+            rms_current: d(FindingKind::RmsCurrent),
+            speed: d(FindingKind::Speed),
+            reference_gap: d(FindingKind::ReferenceGap),
+            strict: false,
+        }
+    }
+}
+
+impl Severities {
+    /// The severity a finding of `kind` gets (`fail` for all when strict).
+    pub fn of(&self, kind: FindingKind) -> Severity {
+        if self.strict {
+            return Severity::Fail;
+        }
+        match kind {
+            FindingKind::NumericalFailure => self.numerical_failure,
+            FindingKind::StoppedMidPath => self.stopped_mid_path,
+            FindingKind::TrackingLost => self.tracking_lost,
+            FindingKind::TensionBelowMin => self.tension_below_min,
+            FindingKind::TensionAboveMax => self.tension_above_max,
+            FindingKind::VoltageClamp => self.voltage_clamp,
+            FindingKind::VoltageRating => self.voltage_rating,
+            FindingKind::PeakCurrent => self.peak_current,
+            FindingKind::RmsCurrent => self.rms_current,
+            FindingKind::Speed => self.speed,
+            FindingKind::ReferenceGap => self.reference_gap,
+        }
+    }
+}
+
+/// A closed interval `[t_start, t_end]` \[s\] of the summary's points in
+/// which one quantity of cable (or motor) `cable` was beyond its limit.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct LimitInterval {
+    /// Cable or motor number (1-based; 0 for the whole robot, as for the
+    /// tracking error).
+    pub cable: usize,
+    /// First point beyond the limit \[s\].
+    pub t_start_s: f64,
+    /// Last point beyond the limit \[s\].
+    pub t_end_s: f64,
+    /// The worst value in the interval, in the unit of its finding.
+    pub worst: f64,
+}
+
+/// One finding of a run: its kind and severity, the cables or motors
+/// concerned, the intervals, the worst value against its limit, and the
+/// reason in words.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Finding {
+    /// What it is about.
+    pub kind: FindingKind,
+    /// How much it counts (from `[verdict]`).
+    pub severity: Severity,
+    /// Cables (or their motors), 1-based; empty when the finding concerns
+    /// the whole run.
+    pub cables: Vec<usize>,
+    /// Where it holds, in time order (empty for a finding over the whole
+    /// run, such as the RMS current).
+    pub intervals: Vec<LimitInterval>,
+    /// The worst value, in `unit` (`None` when there is none, as for a
+    /// numerical failure).
+    pub worst: Option<f64>,
+    /// The limit it breaks, in `unit`.
+    pub limit: Option<f64>,
+    /// Unit of `worst` and `limit` (`N`, `A`, `rad/s`, `V`, `m`, `s`).
+    pub unit: &'static str,
+    /// The finding in words.
+    pub reason: String,
+}
+
+/// Intervals per cable in which a quantity is beyond its limit, with the
+/// worst value of each: the summary's running reduction for one finding.
+#[derive(Debug, Clone, Default)]
+struct Exceedances {
+    open: Vec<Option<LimitInterval>>,
+    closed: Vec<LimitInterval>,
+}
+
+impl Exceedances {
+    fn new(n: usize) -> Self {
+        Self {
+            open: vec![None; n],
+            closed: Vec::new(),
+        }
+    }
+
+    /// Fold in `value` of cable `i` (0-based) at `t`: `bad` whether it is
+    /// beyond its limit; `lower` whether smaller values are worse.
+    fn push(&mut self, i: usize, t: f64, bad: bool, value: f64, lower: bool) {
+        match (&mut self.open[i], bad) {
+            (Some(iv), true) => {
+                iv.t_end_s = t;
+                let worse = if lower {
+                    value < iv.worst
+                } else {
+                    value > iv.worst
+                };
+                if worse {
+                    iv.worst = value;
+                }
+            }
+            (None, true) => {
+                self.open[i] = Some(LimitInterval {
+                    cable: i + 1,
+                    t_start_s: t,
+                    t_end_s: t,
+                    worst: value,
+                })
+            }
+            (Some(_), false) => self.closed.push(self.open[i].take().expect("open")),
+            (None, false) => {}
+        }
+    }
+
+    /// The intervals, in time order then by cable.
+    fn finish(mut self) -> Vec<LimitInterval> {
+        for iv in self.open.iter_mut().filter_map(Option::take) {
+            self.closed.push(iv);
+        }
+        self.closed.sort_by(|a, b| {
+            a.t_start_s
+                .total_cmp(&b.t_start_s)
+                .then(a.cable.cmp(&b.cable))
+        });
+        self.closed
+    }
+}
+
 /// What a run found, in numbers. Serialized to `summary.json`.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Summary {
     /// The overall verdict (see [`Verdict`]).
     pub verdict: Verdict,
-    /// Why the verdict is not `ok`, one finding per entry, in words (empty
-    /// for `ok`).
+    /// Why the verdict is not `ok`: the findings that warn or fail, one
+    /// per entry, in words after their severity (`fail: tracking lost:
+    /// ...`; empty for `ok`).
     pub verdict_reasons: Vec<String>,
+    /// Every finding of the run (also those whose severity is `ignore`),
+    /// with its kind, severity, cables, intervals and worst value.
+    pub findings: Vec<Finding>,
+    /// The severities the findings were judged with (`[verdict]`).
+    pub severities: Severities,
     /// Formulation name.
     pub formulation: &'static str,
     /// Cable model name.
@@ -1020,12 +1330,42 @@ pub struct Summary {
     pub max_abs_current_a: Vec<f64>,
     /// Peak current rating per motor \[A\] (`motor.rated_current_a`).
     pub rated_current_a: Vec<f64>,
+    /// Intervals with `|i|` above the peak current rating (worst: `|i|`
+    /// \[A\]).
+    pub current_intervals: Vec<LimitInterval>,
+    /// RMS current per motor over the run \[A\] (trapezoidal rule over
+    /// the summary's points).
+    pub rms_current_a: Vec<f64>,
+    /// Continuous current rating per motor \[A\]
+    /// (`motor.rated_continuous_current_a`).
+    pub rated_continuous_current_a: Vec<f64>,
+    /// Largest motor speed `N |thetadot|` per motor [rad/s].
+    pub max_motor_speed_rad_per_s: Vec<f64>,
+    /// Speed rating per motor [rad/s] (`motor.rated_speed_rad_per_s`).
+    pub rated_speed_rad_per_s: Vec<f64>,
+    /// Intervals with the motor speed above its rating (worst: [rad/s]).
+    pub speed_intervals: Vec<LimitInterval>,
     /// Smallest tension per cable \[N\].
     pub min_tension_n: Vec<f64>,
     /// Intervals of negative tension (rigid) or slack cable (elastic).
     pub tension_intervals: Vec<TensionInterval>,
     /// Total time in which any cable had a negative tension or was slack \[s\].
     pub time_negative_or_slack_s: f64,
+    /// Largest tension per cable \[N\].
+    pub max_tension_n: Vec<f64>,
+    /// Tension limits `[min, max]` per cable \[N\] (`tension.min_n`,
+    /// `tension.max_n`, per-cable overrides).
+    pub tension_limits_n: Vec<[f64; 2]>,
+    /// Intervals with a tension below the cable's minimum (with a minimum
+    /// of 0: negative for rigid cables, slack for elastic ones; worst: the
+    /// smallest tension \[N\]).
+    pub tension_below_min_intervals: Vec<LimitInterval>,
+    /// Intervals with a tension above the cable's maximum (worst: the
+    /// largest tension \[N\]).
+    pub tension_above_max_intervals: Vec<LimitInterval>,
+    /// Intervals with `|p_ref - p|` above the tracking limit (cable 0;
+    /// worst \[m\]).
+    pub tracking_intervals: Vec<LimitInterval>,
     /// Intervals in which a reference cable length lies in a jump of the
     /// taken-up length (see [`ReferenceGap`]); empty unless a drum's `R`
     /// jumps under the paper's accounting.
@@ -1063,29 +1403,101 @@ fn list(v: &[f64], f: impl Fn(f64) -> String) -> String {
 }
 
 impl Summary {
-    /// The verdict and its reasons, from the findings of this summary. Run
-    /// by [`run_observed`]; call it again after changing a finding.
+    /// The findings, the verdict and its reasons, from the numbers of this
+    /// summary and its [`Summary::severities`]. Run by [`run_observed`];
+    /// call it again after changing a number or a severity.
     pub fn judge(&mut self) {
-        let mut reasons = Vec::new();
+        let mut findings = Vec::new();
+        let mut add = |kind: FindingKind,
+                       cables: Vec<usize>,
+                       intervals: Vec<LimitInterval>,
+                       worst: Option<f64>,
+                       limit: Option<f64>,
+                       unit: &'static str,
+                       reason: String| {
+            findings.push(Finding {
+                kind,
+                severity: self.severities.of(kind),
+                cables,
+                intervals,
+                worst,
+                limit,
+                unit,
+                reason,
+            });
+        };
+        let of_cable = |ivs: &[LimitInterval], c: usize| -> Vec<LimitInterval> {
+            ivs.iter().filter(|iv| iv.cable == c).copied().collect()
+        };
+        let span =
+            |ivs: &[LimitInterval]| -> f64 { ivs.iter().map(|iv| iv.t_end_s - iv.t_start_s).sum() };
+        let count = |k: usize| if k == 1 { "" } else { "s" };
         if let Some(e) = &self.error {
-            reasons.push(format!("stopped at t = {:.4} s: {e}", self.t_reached_s));
+            add(
+                FindingKind::NumericalFailure,
+                Vec::new(),
+                Vec::new(),
+                None,
+                None,
+                "s",
+                format!("stopped at t = {:.4} s: {e}", self.t_reached_s),
+            );
         }
         if self.stopped_mid_path {
-            reasons.push(format!(
-                "the run ends at t = {:.3} s, before the reference motion ends at {:.3} s",
-                self.t_reached_s, self.motion_end_s
-            ));
+            add(
+                FindingKind::StoppedMidPath,
+                Vec::new(),
+                Vec::new(),
+                Some(self.t_reached_s),
+                Some(self.motion_end_s),
+                "s",
+                format!(
+                    "the run ends at t = {:.3} s, before the reference motion ends at {:.3} s",
+                    self.t_reached_s, self.motion_end_s
+                ),
+            );
         }
         for (i, t) in self.time_saturated_s.iter().enumerate() {
             if *t > 0.0 {
-                reasons.push(format!("motor {} on the voltage clamp for {t:.3} s", i + 1));
+                let ivs: Vec<LimitInterval> = self
+                    .saturation_intervals
+                    .iter()
+                    .filter(|iv| iv.motor == i + 1)
+                    .map(|iv| LimitInterval {
+                        cable: iv.motor,
+                        t_start_s: iv.t_start_s,
+                        t_end_s: iv.t_end_s,
+                        worst: self.max_abs_voltage_v[i],
+                    })
+                    .collect();
+                add(
+                    FindingKind::VoltageClamp,
+                    vec![i + 1],
+                    ivs,
+                    Some(*t),
+                    None,
+                    "s",
+                    format!("motor {} on the voltage clamp for {t:.3} s", i + 1),
+                );
             }
         }
         if self.voltage_margin_v < 0.0 {
-            reasons.push(format!(
-                "the voltage exceeds the {} V rating by {:.3} V",
-                self.rated_voltage_v, -self.voltage_margin_v
-            ));
+            let motors: Vec<usize> = (0..self.max_abs_voltage_v.len())
+                .filter(|&i| self.max_abs_voltage_v[i] > self.rated_voltage_v)
+                .map(|i| i + 1)
+                .collect();
+            add(
+                FindingKind::VoltageRating,
+                motors,
+                Vec::new(),
+                Some(self.rated_voltage_v - self.voltage_margin_v),
+                Some(self.rated_voltage_v),
+                "V",
+                format!(
+                    "the voltage exceeds the {} V rating by {:.3} V",
+                    self.rated_voltage_v, -self.voltage_margin_v
+                ),
+            );
         }
         for (k, (i, rated)) in self
             .max_abs_current_a
@@ -1094,55 +1506,183 @@ impl Summary {
             .enumerate()
         {
             if i > rated {
-                reasons.push(format!(
-                    "motor {}: peak current {i:.3} A exceeds its {rated} A rating (motor.rated_current_a)",
-                    k + 1
-                ));
+                add(
+                    FindingKind::PeakCurrent,
+                    vec![k + 1],
+                    of_cable(&self.current_intervals, k + 1),
+                    Some(*i),
+                    Some(*rated),
+                    "A",
+                    format!(
+                        "motor {}: peak current {i:.3} A exceeds its {rated} A rating (motor.rated_current_a)",
+                        k + 1
+                    ),
+                );
+            }
+        }
+        for (k, (i, rated)) in self
+            .rms_current_a
+            .iter()
+            .zip(&self.rated_continuous_current_a)
+            .enumerate()
+        {
+            if i > rated {
+                add(
+                    FindingKind::RmsCurrent,
+                    vec![k + 1],
+                    Vec::new(),
+                    Some(*i),
+                    Some(*rated),
+                    "A",
+                    format!(
+                        "motor {}: RMS current {i:.3} A over the run exceeds its {rated} A continuous rating (motor.rated_continuous_current_a)",
+                        k + 1
+                    ),
+                );
+            }
+        }
+        for (k, (w, rated)) in self
+            .max_motor_speed_rad_per_s
+            .iter()
+            .zip(&self.rated_speed_rad_per_s)
+            .enumerate()
+        {
+            if w > rated {
+                let ivs = of_cable(&self.speed_intervals, k + 1);
+                let first = ivs.first().map_or(0.0, |iv| iv.t_start_s);
+                add(
+                    FindingKind::Speed,
+                    vec![k + 1],
+                    ivs.clone(),
+                    Some(*w),
+                    Some(*rated),
+                    "rad/s",
+                    format!(
+                        "motor {}: speed {w:.1} rad/s exceeds its {rated} rad/s rating (motor.rated_speed_rad_per_s) for {:.3} s from t = {first:.3} s",
+                        k + 1,
+                        span(&ivs)
+                    ),
+                );
             }
         }
         if let Some(t) = self.tracking_lost_at_s {
-            reasons.push(format!(
-                "tracking lost: |p_ref - p| exceeds the {:.4} mm limit (simulation.tracking_limit_m) from t = {t:.4} s, max {:.4} mm",
-                self.tracking_limit_m * 1e3,
-                self.max_position_error_m * 1e3
-            ));
+            add(
+                FindingKind::TrackingLost,
+                Vec::new(),
+                self.tracking_intervals.clone(),
+                Some(self.max_position_error_m),
+                Some(self.tracking_limit_m),
+                "m",
+                format!(
+                    "tracking lost: |p_ref - p| exceeds the {:.4} mm limit (simulation.tracking_limit_m) from t = {t:.4} s, max {:.4} mm",
+                    self.tracking_limit_m * 1e3,
+                    self.max_position_error_m * 1e3
+                ),
+            );
         }
-        let what = if self.cable == "elastic" {
-            "slack"
-        } else {
-            "negative tension (the rigid model lets it push)"
-        };
+        let elastic = self.cable == "elastic";
         for c in 1..=self.n_cables {
-            let ivs: Vec<&TensionInterval> = self
-                .tension_intervals
-                .iter()
-                .filter(|iv| iv.cable == c)
-                .collect();
+            let [lo, hi] = self
+                .tension_limits_n
+                .get(c - 1)
+                .copied()
+                .unwrap_or([0.0, f64::INFINITY]);
+            let ivs = of_cable(&self.tension_below_min_intervals, c);
             if let Some(first) = ivs.first() {
-                let time: f64 = ivs.iter().map(|iv| iv.t_end_s - iv.t_start_s).sum();
-                reasons.push(format!(
-                    "cable {c}: {what} for {time:.3} s in {} interval{} (first from t = {:.3} s, min {:.4} N)",
+                let worst = ivs.iter().map(|iv| iv.worst).fold(f64::INFINITY, f64::min);
+                let what = if lo > 0.0 {
+                    format!("tension below its {lo} N minimum (tension.min_n)")
+                } else if elastic {
+                    "slack".to_string()
+                } else {
+                    "negative tension (the rigid model lets it push)".to_string()
+                };
+                let reason = format!(
+                    "cable {c}: {what} for {:.3} s in {} interval{} (first from t = {:.3} s, min {worst:.4} N)",
+                    span(&ivs),
                     ivs.len(),
-                    if ivs.len() == 1 { "" } else { "s" },
+                    count(ivs.len()),
                     first.t_start_s,
-                    ivs.iter().map(|iv| iv.min_tension_n).fold(f64::INFINITY, f64::min)
-                ));
+                );
+                add(
+                    FindingKind::TensionBelowMin,
+                    vec![c],
+                    ivs,
+                    Some(worst),
+                    Some(lo),
+                    "N",
+                    reason,
+                );
+            }
+            let ivs = of_cable(&self.tension_above_max_intervals, c);
+            if let Some(first) = ivs.first() {
+                let worst = ivs
+                    .iter()
+                    .map(|iv| iv.worst)
+                    .fold(f64::NEG_INFINITY, f64::max);
+                let reason = format!(
+                    "cable {c}: tension above its {hi} N maximum (tension.max_n) for {:.3} s in {} interval{} (first from t = {:.3} s, max {worst:.4} N)",
+                    span(&ivs),
+                    ivs.len(),
+                    count(ivs.len()),
+                    first.t_start_s,
+                );
+                add(
+                    FindingKind::TensionAboveMax,
+                    vec![c],
+                    ivs,
+                    Some(worst),
+                    Some(hi),
+                    "N",
+                    reason,
+                );
             }
         }
         for g in &self.reference_gaps {
-            reasons.push(format!(
-                "winch {}: the reference holds at a layer junction from t = {:.3} s to {:.3} s",
-                g.winch, g.t_start_s, g.t_end_s
-            ));
+            add(
+                FindingKind::ReferenceGap,
+                vec![g.winch],
+                vec![LimitInterval {
+                    cable: g.winch,
+                    t_start_s: g.t_start_s,
+                    t_end_s: g.t_end_s,
+                    worst: g.theta_rad,
+                }],
+                None,
+                None,
+                "rad",
+                format!(
+                    "winch {}: the reference holds at a layer junction from t = {:.3} s to {:.3} s",
+                    g.winch, g.t_start_s, g.t_end_s
+                ),
+            );
         }
-        self.verdict = if self.error.is_some() {
-            Verdict::Failed
-        } else if reasons.is_empty() {
-            Verdict::Ok
-        } else {
-            Verdict::Warnings
+        let worst = findings
+            .iter()
+            .map(|f| f.severity)
+            .max()
+            .unwrap_or(Severity::Ignore);
+        self.verdict = match worst {
+            Severity::Fail => Verdict::Failed,
+            Severity::Warn => Verdict::Warnings,
+            Severity::Ignore => Verdict::Ok,
         };
-        self.verdict_reasons = reasons;
+        self.verdict_reasons = findings
+            .iter()
+            .filter(|f| f.severity != Severity::Ignore)
+            .map(|f| format!("{}: {}", f.severity.as_str(), f.reason))
+            .collect();
+        self.findings = findings;
+    }
+
+    /// `FAIL`, `WARN` or `IGNORE`: the severity of a finding of `kind`.
+    fn severity_word(&self, kind: FindingKind) -> String {
+        self.findings
+            .iter()
+            .find(|x| x.kind == kind)
+            .map_or(self.severities.of(kind), |x| x.severity)
+            .as_str()
+            .to_uppercase()
     }
 
     /// `, 4 cables in carrier coordinates` and the like; empty for the
@@ -1181,8 +1721,10 @@ impl std::fmt::Display for Summary {
         if self.stopped_mid_path && self.error.is_none() {
             writeln!(
                 f,
-                "  WARNING: the run ends at t = {:.3} s, before the reference motion ends at {:.3} s: the carrier stops mid-path (raise simulation.duration_s)",
-                self.t_reached_s, self.motion_end_s
+                "  {}: the run ends at t = {:.3} s, before the reference motion ends at {:.3} s: the carrier stops mid-path (raise simulation.duration_s)",
+                self.severity_word(FindingKind::StoppedMidPath),
+                self.t_reached_s,
+                self.motion_end_s
             )?;
         }
         let [ex, ey, ez] = self.max_position_error_xyz_m.map(mm);
@@ -1195,7 +1737,8 @@ impl std::fmt::Display for Summary {
         if let Some(t) = self.tracking_lost_at_s {
             writeln!(
                 f,
-                "  WARNING: tracking lost: |p_ref - p| exceeds the {:.4} mm limit (simulation.tracking_limit_m) from t = {t:.4} s",
+                "  {}: tracking lost: |p_ref - p| exceeds the {:.4} mm limit (simulation.tracking_limit_m) from t = {t:.4} s",
+                self.severity_word(FindingKind::TrackingLost),
                 mm(self.tracking_limit_m)
             )?;
         }
@@ -1253,18 +1796,71 @@ impl std::fmt::Display for Summary {
             .iter()
             .zip(&self.rated_current_a)
             .any(|(i, r)| i > r);
+        let rms_over = self
+            .rms_current_a
+            .iter()
+            .zip(&self.rated_continuous_current_a)
+            .any(|(i, r)| i > r);
         writeln!(
             f,
-            "current: max |i| = {} A against the {} A rating ({})",
+            "current: max |i| = {} A against the {} A rating ({}); RMS {} A against the {} A continuous rating ({})",
             list(&self.max_abs_current_a, |v| format!("{v:.3}")),
             ratings(&self.rated_current_a),
-            if imax_over { "EXCEEDED" } else { "within" }
+            if imax_over { "EXCEEDED" } else { "within" },
+            list(&self.rms_current_a, |v| format!("{v:.3}")),
+            ratings(&self.rated_continuous_current_a),
+            if rms_over { "EXCEEDED" } else { "within" }
+        )?;
+        let speed_over = self
+            .max_motor_speed_rad_per_s
+            .iter()
+            .zip(&self.rated_speed_rad_per_s)
+            .any(|(w, r)| w > r);
+        writeln!(
+            f,
+            "speed: max N |thetadot| = {} rad/s against the {} rad/s rating ({})",
+            list(&self.max_motor_speed_rad_per_s, |v| format!("{v:.1}")),
+            ratings(&self.rated_speed_rad_per_s),
+            if speed_over { "EXCEEDED" } else { "within" }
         )?;
         writeln!(
             f,
-            "tensions: min T = {} N",
-            list(&self.min_tension_n, |v| format!("{v:.4}"))
+            "tensions: min T = {} N, max T = {} N, limits {} N",
+            list(&self.min_tension_n, |v| format!("{v:.4}")),
+            list(&self.max_tension_n, |v| format!("{v:.4}")),
+            match self.tension_limits_n.split_first() {
+                Some((first, rest)) if rest.iter().all(|x| x == first) =>
+                    format!("{} to {}", first[0], first[1]),
+                _ => self
+                    .tension_limits_n
+                    .iter()
+                    .map(|[lo, hi]| format!("{lo} to {hi}"))
+                    .collect::<Vec<_>>()
+                    .join(", "),
+            }
         )?;
+        for (name, ivs) in [
+            ("below", &self.tension_below_min_intervals),
+            ("above", &self.tension_above_max_intervals),
+        ] {
+            for iv in ivs.iter() {
+                let [lo, hi] = self
+                    .tension_limits_n
+                    .get(iv.cable - 1)
+                    .copied()
+                    .unwrap_or([0.0, f64::INFINITY]);
+                let limit = if name == "below" { lo } else { hi };
+                // A minimum of 0 is the sign check listed below.
+                if name == "below" && limit <= 0.0 {
+                    continue;
+                }
+                writeln!(
+                    f,
+                    "  cable {}: tension {name} its {limit} N limit from t = {:.3} s to {:.3} s (worst {:.4} N)",
+                    iv.cable, iv.t_start_s, iv.t_end_s, iv.worst
+                )?;
+            }
+        }
         let what = if self.cable == "elastic" {
             "slack"
         } else {
@@ -1332,17 +1928,34 @@ impl std::fmt::Display for Summary {
             st.rhs_evals, st.accepted, st.rejected, st.events
         )?;
         write!(f, "verdict: {}", self.verdict.as_str().to_uppercase())?;
+        let ignored = self
+            .findings
+            .iter()
+            .filter(|x| x.severity == Severity::Ignore)
+            .count();
         match self.verdict_reasons.as_slice() {
-            [] => Ok(()),
-            [one] => write!(f, ": {one}"),
+            [] => {}
+            [one] => write!(f, ": {one}")?,
             many => {
                 write!(f, ", {} findings:", many.len())?;
                 for r in many {
                     write!(f, "\n  - {r}")?;
                 }
-                Ok(())
             }
         }
+        if ignored > 0 {
+            write!(
+                f,
+                "{}({ignored} finding{} ignored by [verdict])",
+                if self.verdict_reasons.len() > 1 {
+                    "\n  "
+                } else {
+                    " "
+                },
+                if ignored == 1 { "" } else { "s" }
+            )?;
+        }
+        Ok(())
     }
 }
 
@@ -1822,8 +2435,11 @@ impl ClosedLoop<'_> {
         let n = self.n;
         let sd = self.sampled.as_mut().expect("sampled-data state");
         let h = sd.spec.period_s;
+        let sensors = &model.sensors;
         for i in 0..n {
-            sd.measured[i] = sd.spec.measure_angle(self.ev.theta[i]);
+            sd.measured[i] = sd
+                .spec
+                .measure_angle(sensors.angle(i, sd.k, self.ev.theta[i]));
         }
         for i in 0..n {
             sd.rates[i] = if sd.spec.quantizes() {
@@ -1831,7 +2447,7 @@ impl ClosedLoop<'_> {
                     .as_ref()
                     .map_or(0.0, |last| (sd.measured[i] - last[i]) / h)
             } else {
-                self.ev.thetadot[i]
+                sensors.rate(i, sd.k, self.ev.thetadot[i])
             };
         }
         let ctx = ControlContext {
@@ -1847,7 +2463,7 @@ impl ClosedLoop<'_> {
                 thetaddot: &self.reference.thetaddot,
                 states: &self.reference.st,
             },
-            dynamics: &model.dynamics,
+            dynamics: &model.controller_dynamics,
         };
         model.controller.output(&ctx, &sd.z, &mut sd.out);
         for (z, dz) in sd.z.iter_mut().zip(&sd.out.dz) {
@@ -1994,7 +2610,7 @@ impl ClosedLoop<'_> {
                         thetaddot: &self.reference.thetaddot,
                         states: &self.reference.st,
                     },
-                    dynamics,
+                    dynamics: &model.controller_dynamics,
                 };
                 model.controller.output(&ctx, z, &mut self.ev.ctrl);
             }
@@ -2294,6 +2910,21 @@ struct Reducer {
     time_saturated: Vec<f64>,
     /// Time \[s\] of the previous sample (NaN before the first).
     prev_t: f64,
+    /// Findings against the scenario's limits and ratings.
+    limits: Vec<(f64, f64)>,
+    rated_current: Vec<f64>,
+    rated_speed: Vec<f64>,
+    max_t: Vec<f64>,
+    max_speed: Vec<f64>,
+    below_min: Exceedances,
+    above_max: Exceedances,
+    over_current: Exceedances,
+    over_speed: Exceedances,
+    lost: Exceedances,
+    /// `int i^2 dt` per motor \[A^2 s\], the last `i^2`, and the first time.
+    i2_int: Vec<f64>,
+    last_i2: Vec<f64>,
+    t_first: f64,
 }
 
 impl Reducer {
@@ -2320,7 +2951,37 @@ impl Reducer {
             saturation: Vec::new(),
             time_saturated: vec![0.0; n],
             prev_t: f64::NAN,
+            limits: vec![(0.0, f64::INFINITY); n],
+            rated_current: vec![f64::INFINITY; n],
+            rated_speed: vec![f64::INFINITY; n],
+            max_t: vec![f64::NEG_INFINITY; n],
+            max_speed: vec![0.0; n],
+            below_min: Exceedances::new(n),
+            above_max: Exceedances::new(n),
+            over_current: Exceedances::new(n),
+            over_speed: Exceedances::new(n),
+            lost: Exceedances::new(1),
+            i2_int: vec![0.0; n],
+            last_i2: vec![0.0; n],
+            t_first: f64::NAN,
         }
+    }
+
+    /// The reductions of a run of `model`, judged against its tension
+    /// limits and its motors' ratings.
+    fn for_model(model: &Model) -> Self {
+        let n = model.n_cables();
+        let mut r = Self::new(n, model.tracking_limit_m);
+        if model.tension_limits_n.len() == n {
+            r.limits.clone_from(&model.tension_limits_n);
+        }
+        let drives = &model.dynamics.drives;
+        r.rated_current = drives.iter().map(|d| d.motor.rated_current_a).collect();
+        r.rated_speed = drives
+            .iter()
+            .map(|d| d.motor.rated_speed_rad_per_s)
+            .collect();
+        r
     }
 
     /// Fold in the closed loop `ev` at `t`: an output sample
@@ -2335,6 +2996,15 @@ impl Reducer {
         if self.tracking_lost_at.is_none() && err > self.tracking_limit {
             self.tracking_lost_at = Some(t);
         }
+        self.lost.push(0, t, err > self.tracking_limit, err, false);
+        if self.t_first.is_nan() {
+            self.t_first = t;
+        }
+        let dt_i2 = if self.prev_t.is_nan() {
+            0.0
+        } else {
+            t - self.prev_t
+        };
         for i in 0..3 {
             self.max_pos_err_xyz[i] = self.max_pos_err_xyz[i].max(dp[i].abs());
         }
@@ -2347,6 +3017,26 @@ impl Reducer {
             let current = drives[i].current(ev.ctrl.u[i], ev.thetadot[i]);
             self.max_i[i] = self.max_i[i].max(current.abs());
             self.min_t[i] = self.min_t[i].min(ev.tension[i]);
+            self.max_t[i] = self.max_t[i].max(ev.tension[i]);
+            let (lo, hi) = self.limits[i];
+            let tension = ev.tension[i];
+            let low = if elastic && lo <= 0.0 {
+                tension <= 0.0
+            } else {
+                tension < lo
+            };
+            self.below_min.push(i, t, low, tension, true);
+            self.above_max.push(i, t, tension > hi, tension, false);
+            let i_abs = current.abs();
+            let over = i_abs > self.rated_current[i];
+            self.over_current.push(i, t, over, i_abs, false);
+            let speed = (drives[i].gear.ratio * ev.thetadot[i]).abs();
+            self.max_speed[i] = self.max_speed[i].max(speed);
+            let fast = speed > self.rated_speed[i];
+            self.over_speed.push(i, t, fast, speed, false);
+            let i2 = current * current;
+            self.i2_int[i] += 0.5 * (self.last_i2[i] + i2) * dt_i2;
+            self.last_i2[i] = i2;
             let bad = if elastic {
                 ev.tension[i] <= 0.0
             } else {
@@ -2858,7 +3548,7 @@ fn new_system(model: &Model) -> Result<ClosedLoop<'_>, SimError> {
         switches: Vec::new(),
         layer_changes: Vec::new(),
         crossings: vec![(usize::MAX, 0, 0.0); n],
-        reducer: Reducer::new(n, model.tracking_limit_m),
+        reducer: Reducer::for_model(model),
         elastic: matches!(plant, Plant::Elastic(_)),
     })
 }
@@ -2908,7 +3598,7 @@ pub fn run_observed(
             Vec::new(),
             (Vec::new(), Vec::new()),
             0.0,
-            Reducer::new(n, model.tracking_limit_m),
+            Reducer::for_model(model),
         ),
         Ok(mut sys) => {
             let regions0: Vec<(Region, f64)> = (0..n)
@@ -3024,9 +3714,18 @@ pub fn run_observed(
         })
         .collect();
     let max_u_all = reducer.max_u.iter().copied().fold(0.0, f64::max);
+    let t_span = reducer.last_t - reducer.t_first;
+    let rms_current_a: Vec<f64> = if t_span > 0.0 {
+        reducer.i2_int.iter().map(|q| (q / t_span).sqrt()).collect()
+    } else {
+        reducer.last_i2.iter().map(|q| q.sqrt()).collect()
+    };
+    let drives = &model.dynamics.drives;
     let mut summary = Summary {
         verdict: Verdict::Ok,
         verdict_reasons: Vec::new(),
+        findings: Vec::new(),
+        severities: model.severities,
         formulation: model.dynamics.formulation.as_str(),
         cable: model.cable.as_str(),
         plant: plant.as_str(),
@@ -3054,9 +3753,26 @@ pub fn run_observed(
             .iter()
             .map(|d| d.motor.rated_current_a)
             .collect(),
+        current_intervals: reducer.over_current.finish(),
+        rms_current_a,
+        rated_continuous_current_a: drives
+            .iter()
+            .map(|d| d.motor.continuous_current_a())
+            .collect(),
+        max_motor_speed_rad_per_s: reducer.max_speed,
+        rated_speed_rad_per_s: drives
+            .iter()
+            .map(|d| d.motor.rated_speed_rad_per_s)
+            .collect(),
+        speed_intervals: reducer.over_speed.finish(),
         min_tension_n: reducer.min_t,
         tension_intervals: reducer.intervals,
         time_negative_or_slack_s: reducer.bad_time,
+        max_tension_n: reducer.max_t,
+        tension_limits_n: reducer.limits.iter().map(|&(lo, hi)| [lo, hi]).collect(),
+        tension_below_min_intervals: reducer.below_min.finish(),
+        tension_above_max_intervals: reducer.above_max.finish(),
+        tracking_intervals: reducer.lost.finish(),
         reference_gaps: reducer.gaps,
         region_switches: switches.len(),
         layer_changes: layer_changes.len(),
@@ -3132,7 +3848,9 @@ pub(crate) mod tests {
             LiteralMap::default(),
         );
         Model {
+            controller_dynamics: dynamics.clone(),
             dynamics,
+            sensors: crate::noise::Sensors::default(),
             cable,
             rigid_state: RigidState::Auto,
             trajectory: Arc::new(StraightLine::paper()),
@@ -3145,6 +3863,8 @@ pub(crate) mod tests {
             method,
             rated_voltage_v: 12.0,
             tracking_limit_m: DEFAULT_TRACKING_LIMIT_M,
+            tension_limits_n: Vec::new(),
+            severities: Severities::default(),
         }
     }
 

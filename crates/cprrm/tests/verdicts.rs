@@ -21,34 +21,43 @@ fn the_paper_case_warns_of_the_pushing_cable_3_and_nothing_else() {
     let s = summary_of(&[]);
     assert_eq!(s.verdict, Verdict::Warnings);
     assert_eq!(s.verdict_reasons.len(), 1, "{:?}", s.verdict_reasons);
-    assert!(s.verdict_reasons[0].starts_with("cable 3: negative tension"));
+    assert!(s.verdict_reasons[0].starts_with("warn: cable 3: negative tension"));
 }
 
 #[test]
 fn a_clamped_motor_is_a_warning_not_within() {
-    // The issue's reproducer: a motion too fast for the 12 V motors.
+    // The issue's reproducer: a motion too fast for the 12 V motors. The
+    // clamp warns; the tracking it loses fails the run (issue 18).
     let s = summary_of(&[
         ("trajectory.v_max_m_per_s", "10"),
         ("trajectory.ramp_s", "0.001"),
     ]);
     assert!(s.time_saturated_s.iter().any(|t| *t > 0.0));
-    assert_eq!(s.verdict, Verdict::Warnings);
+    assert_eq!(s.verdict, Verdict::Failed);
     assert!(
         s.verdict_reasons
             .iter()
-            .any(|r| r.contains("on the voltage clamp")),
+            .any(|r| r.starts_with("warn: motor") && r.contains("on the voltage clamp")),
         "{:?}",
         s.verdict_reasons
     );
     let text = s.to_string();
-    assert!(text.contains("verdict: WARNINGS"), "{text}");
+    assert!(text.contains("verdict: FAILED"), "{text}");
+    // Without the tracking finding, the clamp alone warns.
+    let s = summary_of(&[
+        ("trajectory.v_max_m_per_s", "10"),
+        ("trajectory.ramp_s", "0.001"),
+        ("verdict.tracking_lost", "warn"),
+    ]);
+    assert_eq!(s.verdict, Verdict::Warnings);
+    assert!(s.to_string().contains("verdict: WARNINGS"));
 }
 
 #[test]
-fn a_run_shorter_than_the_motion_warns() {
+fn a_run_shorter_than_the_motion_fails() {
     let s = summary_of(&[("simulation.duration_s", "2")]);
     assert!(s.error.is_none());
-    assert_eq!(s.verdict, Verdict::Warnings);
+    assert_eq!(s.verdict, Verdict::Failed);
     assert!(s
         .verdict_reasons
         .iter()
@@ -61,7 +70,7 @@ fn a_run_stopped_by_an_error_failed() {
     let s = summary_of(&[("motor.viscous_friction_nm_s_per_rad", "1e3")]);
     assert!(s.error.is_some());
     assert_eq!(s.verdict, Verdict::Failed);
-    assert!(s.verdict_reasons[0].starts_with("stopped at t ="));
+    assert!(s.verdict_reasons[0].starts_with("fail: stopped at t ="));
 }
 
 #[test]
@@ -69,11 +78,14 @@ fn a_clean_run_is_ok() {
     // camera4: four cables, all taut, voltages within their rating. Its
     // motor 3 peaks at 5.06 A against the preset's 5 A current rating (at
     // t = 5.22 s, in the trace too), which is a finding of its own:
-    let (sc, _) = Scenario::preset("camera4").unwrap();
+    // (Its tensions at t = 0, from rest, lie below the preset's 0.1 N
+    // minimum: a finding of issue 18's tension limits, set aside here.)
+    let (mut sc, _) = Scenario::preset("camera4").unwrap();
+    sc.set("tension.min_n", "0.01").unwrap();
     let s = summary_in(sc.clone(), &[]);
     assert_eq!(s.verdict, Verdict::Warnings);
     assert_eq!(s.verdict_reasons.len(), 1, "{:?}", s.verdict_reasons);
-    assert!(s.verdict_reasons[0].starts_with("motor 3: peak current 5.06"));
+    assert!(s.verdict_reasons[0].starts_with("warn: motor 3: peak current 5.06"));
     // With motors rated for 6 A nothing is left to report.
     let s = summary_in(sc, &[("motor.rated_current_a", "6")]);
     assert_eq!(s.verdict, Verdict::Ok, "{:?}", s.verdict_reasons);
@@ -140,7 +152,8 @@ fn tracking_is_lost_when_the_error_passes_the_limit() {
     assert!(
         s.verdict_reasons
             .iter()
-            .any(|r| r.starts_with("tracking lost") && r.contains("simulation.tracking_limit_m")),
+            .any(|r| r.starts_with("fail: tracking lost")
+                && r.contains("simulation.tracking_limit_m")),
         "{:?}",
         s.verdict_reasons
     );
@@ -176,7 +189,7 @@ fn a_coarse_output_interval_still_finds_the_pushing_cable_3() {
     assert!(s
         .verdict_reasons
         .iter()
-        .any(|r| r.starts_with("cable 3: negative tension")));
+        .any(|r| r.starts_with("warn: cable 3: negative tension")));
     assert!(
         (s.max_position_error_m - fine.max_position_error_m).abs()
             < 0.05 * fine.max_position_error_m,

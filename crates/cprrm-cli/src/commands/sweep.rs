@@ -21,7 +21,7 @@ use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use rayon::prelude::*;
 
 use crate::figures::{self, Figure, HeatmapScale};
-use crate::output::{atomic_write_with, ensure_dir, trace_csv};
+use crate::output::{atomic_write_with, ensure_dir, remove_stale_temps, trace_csv};
 use crate::report::{self, Page, Section};
 
 /// Most worker threads of `--threads` (10 000 threads hung the machine).
@@ -438,6 +438,14 @@ fn sweep_run(a: &RunArgs) -> Result<()> {
     }
     part.seek(SeekFrom::End(0))
         .with_context(|| format!("cannot write {part_name}"))?;
+    // This sweep holds the partial file now: the temporary files that a
+    // killed run left mid-write (a `.sweep.html.tmp-PID-N`, a figure, a
+    // trace) go, those of dead processes only.
+    for dir in [a.out.clone(), a.out.join("figures"), traces_dir.clone()] {
+        if dir.is_dir() {
+            remove_stale_temps(&dir)?;
+        }
+    }
     let mut done = vec![false; range.len()];
     for r in &finished {
         done[r.index - range.start] = true;
@@ -1206,6 +1214,20 @@ fn merge(m: &MergeArgs) -> Result<()> {
         }
         let file = File::open(f).with_context(|| format!("cannot read {name}"))?;
         inputs.push((name, Box::new(BufReader::new(file))));
+    }
+    // The merge writes --out before it has read every input to its end:
+    // an input named as --out (by another spelling, or a link) would be
+    // replaced by the merge of its own rows with the others'.
+    if let Ok(out) = m.out.canonicalize() {
+        for f in &m.files {
+            if f.canonicalize().is_ok_and(|c| c == out) {
+                bail!(
+                    "sweep merge: --out {} is one of the input files ({}); name a new file",
+                    m.out.display(),
+                    f.display()
+                );
+            }
+        }
     }
     if let Some(dir) = m.out.parent() {
         ensure_dir(dir)?;

@@ -84,9 +84,12 @@ impl PidFeedforward {
         let c = d.coefficients();
         (0..n)
             .map(|i| {
-                c[i].g_v * r.thetaddot[i]
-                    + c[i].l_v * r.thetadot[i]
-                    + c[i].s_v * r.states[i].b(acc) * t_ref[i]
+                // `B` of the controller's own drum at theta_ref (on the
+                // reference's arc): a drum-radius error reaches it.
+                let b = d.kin.winches[i]
+                    .eval_on_arc_near(r.theta[i], r.states[i].arc, &r.states[i])
+                    .b(acc);
+                c[i].g_v * r.thetaddot[i] + c[i].l_v * r.thetadot[i] + c[i].s_v * b * t_ref[i]
             })
             .collect()
     }

@@ -3,7 +3,7 @@
 //! time ([`TimedSpline`]).
 //!
 //! A first line that is not numeric is a header; empty lines and lines
-//! starting with `#` are skipped. Times must increase strictly, every value
+//! starting with `#` are skipped, and so is a UTF-8 byte-order mark. Times must increase strictly, every value
 //! must be finite, and at least two rows are needed. The orientation columns
 //! are checked and ignored: slerp interpolation is for 6-DOF platforms,
 //! which do not exist yet.
@@ -22,7 +22,10 @@ pub struct Poses {
 }
 
 /// Parse the CSV `text` of the file `name` (named in errors with the line).
+/// A UTF-8 byte-order mark at the start (written by some spreadsheet
+/// exports) is not part of the first field.
 pub fn parse_csv(text: &str, name: &str) -> Result<Poses, TrajectoryError> {
+    let text = text.strip_prefix('\u{feff}').unwrap_or(text);
     let err = |line: usize, reason: String| TrajectoryError::File {
         path: name.to_string(),
         line,
@@ -215,5 +218,27 @@ impl Trajectory for TimedSpline {
         }
         let t = knots[k] + (knots[k + 1] - knots[k]) * (target - c0) / (c1 - c0);
         self.spline.eval(t)[0]
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    //! Regression: a headerless file that starts with a UTF-8 byte-order
+    //! mark lost its first row (the BOM made it a "header").
+    use super::*;
+
+    #[test]
+    fn a_byte_order_mark_does_not_drop_the_first_row() {
+        let plain = "0,0,0,0\n1,0.1,0,0\n2,0.2,0,0\n";
+        let with_bom = format!("\u{feff}{plain}");
+        let a = parse_csv(plain, "plain.csv").unwrap();
+        let b = parse_csv(&with_bom, "bom.csv").unwrap();
+        assert_eq!(b.times, vec![0.0, 1.0, 2.0]);
+        assert_eq!(a, b);
+        let spline = TimedSpline::new(&b).unwrap();
+        assert_eq!(spline.duration(), 2.0);
+        // A header after the mark is still a header.
+        let header = format!("\u{feff}t,x,y,z\n{plain}");
+        assert_eq!(parse_csv(&header, "h.csv").unwrap(), a);
     }
 }
