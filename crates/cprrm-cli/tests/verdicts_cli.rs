@@ -66,11 +66,12 @@ fn sweep_merge_refuses_to_overwrite_one_of_its_inputs() {
     let dir = scratch("merge-out");
     let out = dir.join("shards");
     for shard in ["1/2", "2/2"] {
+        let sc = dir.join("ok.toml");
         let (code, _, err) = run(&[
             "sweep",
             "-q",
             "--scenario",
-            s(&dir.join("ok.toml")),
+            s(&sc),
             "--out",
             s(&out),
             "--vary",
@@ -112,11 +113,12 @@ fn a_resumed_sweep_removes_the_temporary_files_of_killed_runs() {
     //! A killed sweep's `.sweep.html.tmp-PID-N` survived the resumed run.
     let dir = scratch("stale-temps");
     let out = dir.join("out");
+    let sc = dir.join("ok.toml");
     let args = [
         "sweep",
         "-q",
         "--scenario",
-        s(&dir.join("ok.toml")),
+        s(&sc),
         "--out",
         s(&out),
         "--vary",
@@ -142,4 +144,121 @@ fn a_resumed_sweep_removes_the_temporary_files_of_killed_runs() {
         assert!(!f.exists(), "{} survived the resumed run", f.display());
     }
     assert!(live.exists(), "a live process's file is not ours to remove");
+}
+
+#[test]
+fn simulate_prints_exactly_what_check_prints() {
+    //! `simulate` sampled its check every 10 ms, `cprrm check` every 1 ms,
+    //! and the two gave different stretch ends.
+    let dir = scratch("one-check");
+    for preset in [&["--preset", "camera4"][..], &["--preset", "paper"][..]] {
+        let sets = [
+            "--set",
+            "simulation.duration_s=1.5",
+            "--set",
+            "tension.min_n=3",
+            "--set",
+            "tension.max_n=10",
+        ];
+        let (code, check, err) = run(&[&["check"][..], preset, &sets].concat());
+        assert_eq!(code, 0, "{err}");
+        assert!(
+            check.starts_with("check (ideal inverse dynamics of the reference): "),
+            "{check}"
+        );
+        assert!(check.contains("stretch"), "the limits are broken: {check}");
+        let out = dir.join("run");
+        let (code, sim, err) = run(&[
+            &["simulate", "--no-figures", "--out", s(&out)][..],
+            preset,
+            &sets,
+        ]
+        .concat());
+        assert_eq!(code, 0, "{err}");
+        let at = sim.find("check (").expect("simulate prints the check");
+        let end = sim.rfind("wrote ").expect("and where it wrote");
+        assert_eq!(&sim[at..end], check, "to the character");
+    }
+}
+
+#[test]
+fn the_exit_status_follows_the_verdict_when_asked() {
+    let dir = scratch("exit-status");
+    let sc = dir.join("ok.toml");
+    let out = dir.join("out");
+    let base = [
+        "simulate",
+        "-q",
+        "--no-figures",
+        "--scenario",
+        s(&sc),
+        "--out",
+        s(&out),
+    ];
+    let (code, _, err) = run(&[&base[..], &["--exit-status-from-verdict"]].concat());
+    assert_eq!(code, 0, "an ok run: {err}");
+    // A 50 N minimum tension: a warning (3), without the option 0.
+    let low = ["--set", "tension.min_n=50"];
+    let (code, _, _) = run(&[&base[..], &low[..]].concat());
+    assert_eq!(code, 0);
+    let (code, _, err) = run(&[&base[..], &low[..], &["--exit-status-from-verdict"]].concat());
+    assert_eq!(code, 3, "{err}");
+    assert!(err.is_empty(), "the summary says why, no error line: {err}");
+    // --strict makes it fail (4), and so does a run stopped mid-path.
+    let (code, _, _) = run(&[
+        &base[..],
+        &low[..],
+        &["--strict", "--exit-status-from-verdict"],
+    ]
+    .concat());
+    assert_eq!(code, 4);
+    let json: serde_json::Value =
+        serde_json::from_str(&fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(json["verdict"], "failed");
+    let f = &json["findings"][0];
+    assert_eq!(f["kind"], "tension_below_min");
+    assert_eq!(f["severity"], "fail");
+    assert!(f["cables"].as_array().is_some_and(|c| !c.is_empty()));
+    assert!(f["intervals"][0]["t_start_s"].is_number());
+    assert!(f["worst"].as_f64().unwrap() < 50.0);
+    let (code, _, _) = run(&[
+        &base[..],
+        &[
+            "--set",
+            "simulation.duration_s=0.2",
+            "--exit-status-from-verdict",
+        ],
+    ]
+    .concat());
+    assert_eq!(code, 4);
+}
+
+#[test]
+fn the_rig_with_3_to_10_n_limits_names_the_cables_and_the_limits() {
+    let dir = scratch("rig");
+    let (code, text, err) = run(&[
+        "simulate",
+        "--preset",
+        "camera4",
+        "--no-figures",
+        "--out",
+        s(&dir.join("out")),
+        "--set",
+        "tension.min_n=3",
+        "--set",
+        "tension.max_n=10",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    assert!(text.contains("verdict: WARNINGS"), "{text}");
+    assert!(
+        text.contains("- warn: cable ")
+            && (text.contains("3 N minimum (tension.min_n)")
+                || text.contains("10 N maximum (tension.max_n)")),
+        "{text}"
+    );
+    // A bad severity is one line naming the key.
+    let (code, _, err) = run(&["check", "--set", "verdict.speed=loud"]);
+    assert_eq!(code, 1);
+    assert_eq!(err.trim().lines().count(), 1, "{err}");
+    assert!(err.contains("verdict.speed"), "{err}");
 }
