@@ -616,6 +616,10 @@ pub struct ControllerModelSection {
     /// (table `i` for cable `i`; the robot must have `[[cable]]` tables).
     #[serde(skip_serializing_if = "Vec::is_empty")]
     pub cable: Vec<toml::Table>,
+    /// `[[controller.model.winch]]`: keys of the `[[winch]]` tables, one
+    /// table per winch table of the scenario (`r0_m`, ...).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub winch: Vec<toml::Table>,
     /// Scale of each drum's bare radius `r0` [-], > 0 (one value or one per
     /// cable; default 1): the controller believes `r0` times this.
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -2862,6 +2866,25 @@ impl Scenario {
                 }
             }
         }
+        if !m.winch.is_empty() {
+            if m.winch.len() != self.winch.len() {
+                return Err(invalid(
+                    "controller.model.winch",
+                    format!(
+                        "has {} tables, but the scenario has {} [[winch]] tables: give one per winch table",
+                        m.winch.len(),
+                        self.winch.len()
+                    ),
+                ));
+            }
+            if let Some(toml::Value::Array(items)) = root.get_mut("winch") {
+                for (item, over) in items.iter_mut().zip(&m.winch) {
+                    if let Some(t) = item.as_table_mut() {
+                        merge_table(t, over);
+                    }
+                }
+            }
+        }
         let mut sc: Scenario =
             toml::Value::Table(root)
                 .try_into()
@@ -2895,6 +2918,112 @@ impl Scenario {
             }
         }
         Ok(sc)
+    }
+
+    /// For a robustness study (`cprrm sweep --plant-only`): hold what the
+    /// controller believes of the plant key `key` (as for
+    /// [`Scenario::set`]: `carrier.mass_kg`, `winch.r0_m`,
+    /// `cable[2].motor.resistance_ohm`, ...) at this scenario's value, by
+    /// writing that value into `[controller.model]`, so that setting `key`
+    /// afterwards changes the plant only. Returns `false`, changing
+    /// nothing, when `key` is not a plant key (`controller.kp`,
+    /// `trajectory.*`, ...).
+    ///
+    /// # Errors
+    /// If the key's value is not written in this scenario (an optional key
+    /// left at its default: give it with `--set`).
+    pub fn hold_controller_model(&mut self, key: &str) -> Result<bool, ScenarioError> {
+        let path = KeyPath::parse(key)?;
+        let root = toml::Table::try_from(&*self)
+            .map_err(|e| invalid(key, format!("cannot be held: {e}")))?;
+        fn value_at(t: &toml::Table, rest: &[String]) -> Option<toml::Value> {
+            let (last, head) = rest.split_last()?;
+            let mut t = t;
+            for k in head {
+                t = t.get(k)?.as_table()?;
+            }
+            t.get(last).cloned()
+        }
+        fn put(t: &mut toml::Table, rest: &[String], v: toml::Value) {
+            let Some((last, head)) = rest.split_last() else {
+                return;
+            };
+            let mut t = t;
+            for k in head {
+                let entry = t
+                    .entry(k.clone())
+                    .or_insert_with(|| toml::Value::Table(toml::Table::new()));
+                let Some(next) = entry.as_table_mut() else {
+                    return;
+                };
+                t = next;
+            }
+            t.insert(last.clone(), v);
+        }
+        let missing = || {
+            invalid(
+                key,
+                "cannot be held for the controller: the scenario does not give its value (give it with --set)",
+            )
+        };
+        if path.rest.is_empty() {
+            return Ok(false);
+        }
+        let m = &mut self.controller.model;
+        match path.head.as_str() {
+            "carrier" | "platform" | "motor" | "gear" => {
+                let section = root
+                    .get(&path.head)
+                    .and_then(toml::Value::as_table)
+                    .ok_or_else(missing)?;
+                let v = value_at(section, &path.rest).ok_or_else(missing)?;
+                let slot = match path.head.as_str() {
+                    "carrier" => &mut m.carrier,
+                    "platform" => &mut m.platform,
+                    "motor" => &mut m.motor,
+                    _ => &mut m.gear,
+                };
+                put(slot.get_or_insert_with(toml::Table::new), &path.rest, v);
+                Ok(true)
+            }
+            "model" if path.rest[0] == "elastic" && path.rest.len() > 1 => {
+                let rest = &path.rest[1..];
+                let section = root
+                    .get("model")
+                    .and_then(|t| t.get("elastic"))
+                    .and_then(toml::Value::as_table)
+                    .ok_or_else(missing)?;
+                let v = value_at(section, rest).ok_or_else(missing)?;
+                put(m.elastic.get_or_insert_with(toml::Table::new), rest, v);
+                Ok(true)
+            }
+            "winch" | "cable" => {
+                let items = root
+                    .get(&path.head)
+                    .and_then(toml::Value::as_array)
+                    .ok_or_else(missing)?;
+                let tables = if path.head == "winch" {
+                    &mut m.winch
+                } else {
+                    &mut m.cable
+                };
+                if tables.is_empty() {
+                    *tables = vec![toml::Table::new(); items.len()];
+                }
+                let targets: Vec<usize> = match path.index {
+                    None => (0..items.len()).collect(),
+                    Some(i) if (1..=items.len()).contains(&i) => vec![i - 1],
+                    Some(_) => return Err(missing()),
+                };
+                for i in targets {
+                    let t = items[i].as_table().ok_or_else(missing)?;
+                    let v = value_at(t, &path.rest).ok_or_else(missing)?;
+                    put(&mut tables[i], &path.rest, v);
+                }
+                Ok(true)
+            }
+            _ => Ok(false),
+        }
     }
 
     /// The controller's model (`[controller.model]`): the plant's

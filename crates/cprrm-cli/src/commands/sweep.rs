@@ -196,6 +196,16 @@ pub struct RunArgs {
     /// stderr).
     #[arg(long, short)]
     pub quiet: bool,
+    /// A robustness study: the controller's model stays at the base
+    /// scenario while the plant varies. Each --vary key of the plant
+    /// (`carrier.*`, `platform.*`, `motor.*`, `gear.*`, `winch.*`,
+    /// `cable[i].*`, `model.elastic.*`) is held at its base value in
+    /// `[controller.model]`. Prints, per controller (the `controller.kind`
+    /// axis, if any), the worst and the median tracking error and the share
+    /// of runs that pass the verdict (not `failed`); writes robustness.csv
+    /// and figures/robustness.
+    #[arg(long)]
+    pub plant_only: bool,
 }
 
 /// Options of `cprrm sweep merge`.
@@ -352,7 +362,23 @@ fn sweep_run(a: &RunArgs) -> Result<()> {
         .map(|t| Axis::parse(t))
         .collect::<Result<Vec<_>, _>>()
         .map_err(|e| usage(format!("--vary: {e}")))?;
-    let base = load_base(a.scenario.as_deref(), &a.set)?;
+    let mut base = load_base(a.scenario.as_deref(), &a.set)?;
+    if a.plant_only {
+        let mut held = 0;
+        for axis in &axes {
+            if base
+                .hold_controller_model(&axis.key)
+                .map_err(|e| usage(format!("--plant-only: {e}")))?
+            {
+                held += 1;
+            }
+        }
+        if held == 0 {
+            return Err(usage(
+                "--plant-only: no --vary key is of the plant (carrier.*, platform.*, motor.*, gear.*, winch.*, cable[i].*, model.elastic.*)",
+            ));
+        }
+    }
     let plan = Plan::new(&base, axes).map_err(|e| usage(format!("--vary: {e}")))?;
     let range = match a.shard {
         Some(s) => plan.shard(s),
@@ -544,9 +570,24 @@ fn sweep_run(a: &RunArgs) -> Result<()> {
         );
     }
     let mut wrote = vec![csv_path.display().to_string()];
+    let groups = if a.plant_only {
+        let groups = robustness(&plan, &rows);
+        let (table, csv) = robustness_table(&groups);
+        text.push_str(&table);
+        let path = a.out.join("robustness.csv");
+        crate::output::atomic_write(&path, csv.as_bytes())?;
+        wrote.push(path.display().to_string());
+        groups
+    } else {
+        Vec::new()
+    };
     if a.shard.is_none() {
         let fig_dir = a.out.join("figures");
-        let (figs, notes) = pool.install(|| sweep_figures(&fig_dir, &base, &plan, &rows))?;
+        let (mut figs, notes) = pool.install(|| sweep_figures(&fig_dir, &base, &plan, &rows))?;
+        if !groups.is_empty() && groups.iter().any(|g| !g.errors_m.is_empty()) {
+            ensure_dir(&fig_dir)?;
+            figs.push(robustness_figure(&fig_dir, &groups)?);
+        }
         let html = a.out.join("sweep.html");
         write_html(&html, &base, &plan, &rows, &text, &figs, &notes)?;
         wrote.push(html.display().to_string());
@@ -1314,6 +1355,124 @@ fn print_stdout(text: &str) -> Result<()> {
         Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => Ok(()),
         other => other.context("cannot write to stdout"),
     }
+}
+
+/// One controller's share of a robustness study (`--plant-only`).
+struct Robustness {
+    /// The controller (`controller.kind`), or `all` without that axis.
+    controller: String,
+    /// The runs' largest tracking errors \[m\], sorted (runs that never
+    /// started are left out; they count against `passed`).
+    errors_m: Vec<f64>,
+    /// Runs whose verdict is not `failed`.
+    passed: usize,
+    /// All runs.
+    runs: usize,
+}
+
+/// The robustness of each controller over the plant variants of `rows`:
+/// grouped by the `controller.kind` axis when the sweep has one.
+fn robustness(plan: &Plan, rows: &[Row]) -> Vec<Robustness> {
+    let axis = plan
+        .axes
+        .iter()
+        .position(|a| sweep::canonical_key(&a.key) == "controller.kind");
+    let mut groups: Vec<Robustness> = Vec::new();
+    for r in rows {
+        let name = axis.map_or_else(
+            || "all".to_string(),
+            |k| r.values[k].trim_matches('"').to_string(),
+        );
+        let g = match groups.iter().position(|g| g.controller == name) {
+            Some(i) => &mut groups[i],
+            None => {
+                groups.push(Robustness {
+                    controller: name,
+                    errors_m: Vec::new(),
+                    passed: 0,
+                    runs: 0,
+                });
+                groups.last_mut().expect("pushed")
+            }
+        };
+        g.runs += 1;
+        if r.verdict() != Verdict::Failed {
+            g.passed += 1;
+        }
+        if let Some(m) = &r.metrics {
+            if m.max_position_error_m.is_finite() {
+                g.errors_m.push(m.max_position_error_m);
+            }
+        }
+    }
+    for g in &mut groups {
+        g.errors_m.sort_by(f64::total_cmp);
+    }
+    groups
+}
+
+/// The median of sorted values (NaN for none).
+fn median(sorted: &[f64]) -> f64 {
+    match sorted.len() {
+        0 => f64::NAN,
+        n if n % 2 == 1 => sorted[n / 2],
+        n => 0.5 * (sorted[n / 2 - 1] + sorted[n / 2]),
+    }
+}
+
+/// The robustness table as text and as CSV (errors in mm).
+fn robustness_table(groups: &[Robustness]) -> (String, String) {
+    let mut text = String::from(
+        "robustness (the controller's model held at the base scenario, the plant varied):\n",
+    );
+    let mut csv =
+        String::from("controller,runs,passed,pass_share,worst_error_mm,median_error_mm\n");
+    for g in groups {
+        let worst = g.errors_m.last().copied().unwrap_or(f64::NAN) * 1e3;
+        let med = median(&g.errors_m) * 1e3;
+        let share = g.passed as f64 / g.runs.max(1) as f64;
+        let _ = writeln!(
+            text,
+            "  {}: {} runs, worst max |p_ref - p| {worst:.4} mm, median {med:.4} mm, {} pass the verdict ({:.0} %)",
+            g.controller,
+            g.runs,
+            g.passed,
+            100.0 * share
+        );
+        let _ = writeln!(
+            csv,
+            "{},{},{},{share},{worst},{med}",
+            g.controller, g.runs, g.passed
+        );
+    }
+    (text, csv)
+}
+
+/// The robustness figure: each controller's tracking errors sorted, against
+/// the share of plant variants at or below them.
+fn robustness_figure(dir: &Path, groups: &[Robustness]) -> Result<Figure> {
+    let series: Vec<(String, Vec<(f64, f64)>)> = groups
+        .iter()
+        .map(|g| {
+            let n = g.errors_m.len();
+            (
+                g.controller.clone(),
+                g.errors_m
+                    .iter()
+                    .enumerate()
+                    .map(|(i, e)| ((i + 1) as f64 / n as f64 * 100.0, e * 1e3))
+                    .collect(),
+            )
+        })
+        .collect();
+    figures::line_plot(
+        dir,
+        "robustness",
+        "Tracking error over the plant variants (controller's model fixed)",
+        "plant variants at or below [%]",
+        "max |p_ref - p| [mm]",
+        &series,
+    )
 }
 
 #[cfg(test)]
