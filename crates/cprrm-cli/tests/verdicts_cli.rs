@@ -262,3 +262,78 @@ fn the_rig_with_3_to_10_n_limits_names_the_cables_and_the_limits() {
     assert_eq!(err.trim().lines().count(), 1, "{err}");
     assert!(err.contains("verdict.speed"), "{err}");
 }
+
+#[test]
+fn a_plant_only_sweep_reports_each_controller_s_robustness() {
+    let dir = scratch("plant-only");
+    let sc = dir.join("ok.toml");
+    let out = dir.join("rob");
+    let (code, text, err) = run(&[
+        "sweep",
+        "--scenario",
+        s(&sc),
+        "--out",
+        s(&out),
+        "--plant-only",
+        "--vary",
+        "controller.kind=pid,pid-feedforward",
+        "--vary",
+        "carrier.mass_kg=0.25:0.4:3",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    assert!(
+        text.contains("robustness (the controller's model held at the base scenario"),
+        "{text}"
+    );
+    for c in [
+        "  pid: 3 runs, worst max |p_ref - p| ",
+        "  pid-feedforward: 3 runs",
+    ] {
+        assert!(text.contains(c), "{text}");
+    }
+    let csv = fs::read_to_string(out.join("robustness.csv")).unwrap();
+    assert_eq!(csv.lines().count(), 3, "{csv}");
+    assert!(out.join("figures/robustness.svg").is_file());
+    // The feedforward believes the base mass: its error grows with the
+    // plant's mass error, unlike a sweep where the controller knows it.
+    let knows = dir.join("knows");
+    let (code, _, err) = run(&[
+        "sweep",
+        "-q",
+        "--scenario",
+        s(&sc),
+        "--out",
+        s(&knows),
+        "--vary",
+        "controller.kind=pid-feedforward",
+        "--vary",
+        "carrier.mass_kg=0.25:0.4:3",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    assert_ne!(
+        fs::read_to_string(knows.join("sweep.csv"))
+            .unwrap()
+            .lines()
+            .nth(2),
+        fs::read_to_string(out.join("sweep.csv"))
+            .unwrap()
+            .lines()
+            .nth(5),
+        "the held model changes the run at mass 0.25"
+    );
+    let (code, _, err) = run(&[
+        "sweep",
+        "--scenario",
+        s(&sc),
+        "--out",
+        s(&dir.join("none")),
+        "--plant-only",
+        "--vary",
+        "controller.kp=60:80:2",
+    ]);
+    assert_eq!(code, 2, "{err}");
+    assert!(
+        err.contains("--plant-only: no --vary key is of the plant"),
+        "{err}"
+    );
+}

@@ -398,3 +398,36 @@ fn the_controller_s_model_is_the_plant_unless_overridden() {
         "{e}"
     );
 }
+
+#[test]
+fn holding_the_controller_s_model_leaves_it_at_the_base_while_the_plant_varies() {
+    let mut sc = with(camera4(), &[("controller.kind", "pid-feedforward")]);
+    assert!(sc.hold_controller_model("carrier.mass_kg").unwrap());
+    assert!(sc.hold_controller_model("winch.r0_m").unwrap());
+    assert!(sc.hold_controller_model("motor.resistance_ohm").unwrap());
+    assert!(
+        !sc.hold_controller_model("controller.kp").unwrap(),
+        "not a plant key"
+    );
+    assert!(!sc.hold_controller_model("trajectory.ramp_s").unwrap());
+    let base = sc.build().unwrap();
+    let sc = with(
+        sc,
+        &[
+            ("carrier.mass_kg", "0.6"),
+            ("winch.r0_m", "0.017"),
+            ("motor.resistance_ohm", "1.7"),
+        ],
+    );
+    let m = sc.build().unwrap();
+    assert_eq!(m.dynamics.carrier.mass_kg, 0.6);
+    assert_eq!(m.controller_dynamics.carrier, base.dynamics.carrier);
+    assert_eq!(m.dynamics.drives[0].motor.resistance_ohm, 1.7);
+    assert_eq!(
+        m.controller_dynamics.drives[0].motor.resistance_ohm,
+        base.dynamics.drives[0].motor.resistance_ohm
+    );
+    let r = |d: &cprrm::dynamics::Dynamics| d.kin.winches[0].eval(0.0).unwrap().r;
+    assert_eq!(r(&m.controller_dynamics), r(&base.dynamics));
+    assert_ne!(r(&m.dynamics), r(&base.dynamics));
+}
