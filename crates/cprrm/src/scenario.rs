@@ -568,9 +568,9 @@ pub struct ControllerSection {
     /// the measured angles).
     #[serde(skip_serializing_if = "is_zero")]
     pub rate_noise_rad_per_s: f64,
-    /// Sampled data: standard deviation of the current sensor's noise \[A\],
-    /// >= 0 (default 0). No built-in controller reads the motor current, so
-    /// a value > 0 is refused rather than ignored.
+    /// Sampled data: standard deviation of the current sensor's noise
+    /// \[A\], at least 0 (default 0). No built-in controller reads the motor
+    /// current, so a positive value is refused rather than ignored.
     #[serde(skip_serializing_if = "is_zero")]
     pub current_noise_a: f64,
     /// Sampled data: constant offset of each angle sensor \[rad\], one value
