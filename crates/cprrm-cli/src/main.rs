@@ -350,6 +350,12 @@ fn run_with_bar(model: &sim::Model, label: &str) -> RunOutput {
 fn simulate(args: &SimulateArgs) -> Result<()> {
     let (sc, text) = args.scenario.load()?;
     if sc.robot.pattern == cprrm::scenario::PatternKind::R3T3 {
+        if let Some(key) = sc.verdict_or_controller_model_key() {
+            bail!("{key} is not read by the 3R3T closed loop yet (3T only); remove it for a 3R3T robot");
+        }
+        if args.exit_status_from_verdict {
+            bail!("--exit-status-from-verdict is not supported for 3R3T robots yet (3T only)");
+        }
         return commands::platform_simulate::run(&sc, &args.out, args.quiet, !args.no_figures);
     }
     let model = sc.build()?;

@@ -3026,6 +3026,27 @@ impl Scenario {
         }
     }
 
+    /// The first key of issue 18's (`[verdict]`, `[controller.model]`,
+    /// the sensor noise) that this scenario gives, if any: the 6-DOF
+    /// closed loop does not read them yet, so a 3R3T run refuses them
+    /// rather than ignore them.
+    pub fn verdict_or_controller_model_key(&self) -> Option<&'static str> {
+        let c = &self.controller;
+        if self.verdict != crate::sim::Severities::default() {
+            Some("verdict")
+        } else if !c.model.is_empty() {
+            Some("controller.model")
+        } else if c.angle_noise_rad != 0.0 {
+            Some("controller.angle_noise_rad")
+        } else if c.rate_noise_rad_per_s != 0.0 {
+            Some("controller.rate_noise_rad_per_s")
+        } else if !c.encoder_offset_rad.is_zero() {
+            Some("controller.encoder_offset_rad")
+        } else {
+            None
+        }
+    }
+
     /// The controller's model (`[controller.model]`): the plant's
     /// `dynamics` when no key is given, else the dynamics of
     /// [`Scenario::controller_scenario`], checked as any scenario is, with
