@@ -3719,7 +3719,7 @@ mod tests {
         );
         assert_eq!(
             err("controller.kq", "1"),
-            "controller.kq is not a scenario key (unknown field `kq`, expected one of `kind`, `kp`, `ki`, `kd`, `u_max_v`, `kp_task_per_s2`, `kd_task_per_s`, `ki_task_per_s3`, `tension_method`, `period_s`, `encoder_counts_per_turn`, `voltage_resolution_v`, `delay`)"
+            "controller.kq is not a scenario key (unknown field `kq`, expected one of `kind`, `kp`, `ki`, `kd`, `u_max_v`, `kp_task_per_s2`, `kd_task_per_s`, `ki_task_per_s3`, `tension_method`, `period_s`, `encoder_counts_per_turn`, `voltage_resolution_v`, `delay`, `angle_noise_rad`, `rate_noise_rad_per_s`, `current_noise_a`, `encoder_offset_rad`, `model`)"
         );
         assert!(err("controler.kp", "1")
             .starts_with("controler.kp is not a scenario key (unknown field `controler`"));
