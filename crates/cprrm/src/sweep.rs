@@ -2012,7 +2012,8 @@ mod tests {
         let base = short_base();
         let out = sim::run(&base.build().unwrap());
         let mut s = out.summary.clone();
-        assert_eq!(s.verdict, Verdict::Warnings, "stops mid-path: {s:?}");
+        // Stopped mid-path: a failure by default (issue 18's `[verdict]`).
+        assert_eq!(s.verdict, Verdict::Failed, "stops mid-path: {s:?}");
         s.max_abs_voltage_v[1] = f64::INFINITY;
         s.min_tension_n[0] = f64::NAN;
         let m = Metrics::from_summary(&s);
