@@ -302,7 +302,7 @@ fn bad_overrides_name_the_option_and_the_allowed_values() {
     assert_eq!(
         refuse(&["--set", "controller.kq=1"]),
         "--set controller.kq=1: controller.kq is not a scenario key \
-         (unknown field `kq`, expected one of `kind`, `kp`, `ki`, `kd`, `u_max_v`, `kp_task_per_s2`, `kd_task_per_s`, `ki_task_per_s3`, `tension_method`, `period_s`, `encoder_counts_per_turn`, `voltage_resolution_v`, `delay`)"
+         (unknown field `kq`, expected one of `kind`, `kp`, `ki`, `kd`, `u_max_v`, `kp_task_per_s2`, `kd_task_per_s`, `ki_task_per_s3`, `tension_method`, `period_s`, `encoder_counts_per_turn`, `voltage_resolution_v`, `delay`, `angle_noise_rad`, `rate_noise_rad_per_s`, `current_noise_a`, `encoder_offset_rad`, `model`)"
     );
     assert_eq!(
         refuse(&["--set", "winch[4].r0_m=0.01"]),
@@ -351,11 +351,11 @@ fn winch_option_errors_name_the_option() {
     );
     assert_eq!(
         refuse(&["--winch", "4"]),
-        "--winch must be 1, 2 or 3, got 4"
+        "--winch must be 1 to 3 (the robot's 3 cables, one winch each), got 4"
     );
     assert_eq!(
         refuse(&["--winch", "0"]),
-        "--winch must be 1, 2 or 3, got 0"
+        "--winch must be 1 to 3 (the robot's 3 cables, one winch each), got 0"
     );
     assert_eq!(refuse(&["--points", "1"]), "--points must be >= 2, got 1");
     let msg = refuse(&["--to", "1000"]);

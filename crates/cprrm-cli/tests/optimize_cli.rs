@@ -21,11 +21,14 @@ fn cprrm() -> Command {
 /// The gains problem on 0.3 s of the paper case: the paper's negative T3
 /// (a finding of the rigid model on this reference, whatever the gains)
 /// makes every run `warnings`, so warnings are accepted and the clamp is
-/// excluded by a constraint instead.
-const GAINS: [&str; 12] = [
+/// excluded by a constraint instead. A 0.3 s run stops before the motion
+/// ends, which fails by default: here it only warns.
+const GAINS: [&str; 14] = [
     "optimize",
     "--set",
     "simulation.duration_s=0.3",
+    "--set",
+    "verdict.stopped_mid_path=warn",
     "--vary",
     "controller.kp=20:300",
     "--vary",

@@ -166,6 +166,9 @@ fn simulate_ipanema1_writes_orientation_columns() {
             "ipanema1",
             "--set",
             "simulation.duration_s=0.5",
+            // The first 0.5 s of the motion: stopping there is no finding.
+            "--set",
+            "verdict.stopped_mid_path=ignore",
             "-q",
             "--out",
         ])

@@ -14,6 +14,9 @@ name = \"sweep-test\"
 [[winch]]
 [simulation]
 duration_s = 0.5
+# 0.5 s of the 6.3 s motion: stopping there warns instead of failing.
+[verdict]
+stopped_mid_path = \"warn\"
 ";
 
 /// A fresh scratch directory holding the short scenario as `short.toml`.

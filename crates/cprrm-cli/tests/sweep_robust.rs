@@ -116,11 +116,17 @@ fn a_clamped_motor_is_a_warning_and_never_the_best_run() {
         .collect();
     assert_eq!(verdicts[0], "ok", "the gentle motion is ok:\n{csv}");
     assert_eq!(clamped[0], 0.0);
-    // The fast, abrupt motion sits on the clamp: a warning with its reason.
-    assert_eq!(verdicts[3], "warnings", "{csv}");
-    assert!(clamped[3] > 0.0, "{csv}");
+    // The fast motions sit on the clamp: a warning with its reason; the
+    // abrupt one also loses its tracking (19.7 mm), which fails.
+    assert_eq!(verdicts[2], "warnings", "{csv}");
+    assert!(clamped[2] > 0.0 && clamped[3] > 0.0, "{csv}");
+    assert_eq!(verdicts[3], "failed", "{csv}");
     let last = csv.lines().last().unwrap();
-    assert!(last.contains("on the voltage clamp for"), "{last}");
+    assert!(
+        last.contains("warn: motor 1 on the voltage clamp for"),
+        "{last}"
+    );
+    assert!(last.contains("fail: tracking lost"), "{last}");
     assert!(
         stdout.contains("best by max |p_ref - p| (of the 1 ok runs): run 0 ("),
         "{stdout}"
@@ -135,6 +141,10 @@ fn a_clamped_motor_is_a_warning_and_never_the_best_run() {
         s(&dir.join("all-clamped")),
         "--set",
         "trajectory.ramp_s=0.001",
+        // Both lose their tracking: judged a warning here, to see the
+        // ranking of runs that all warn.
+        "--set",
+        "verdict.tracking_lost=warn",
         "--vary",
         "trajectory.v_max_m_per_s=10,20",
     ]);

@@ -1503,12 +1503,18 @@ mod tests {
     fn short_paper() -> Scenario {
         let mut s = Scenario::paper();
         s.set("simulation.duration_s", "0.3").unwrap();
+        // A cheap run: the first 0.3 s of the motion, so stopping before
+        // its end only warns.
+        s.set("verdict.stopped_mid_path", "warn").unwrap();
         s
     }
 
     fn short_camera4() -> Scenario {
         let mut s = Scenario::preset("camera4").unwrap().0;
         s.set("simulation.duration_s", "0.3").unwrap();
+        // A cheap run: the first 0.3 s of the motion, so stopping before
+        // its end only warns.
+        s.set("verdict.stopped_mid_path", "warn").unwrap();
         s
     }
 
