@@ -351,8 +351,17 @@ fn simulate(args: &SimulateArgs) -> Result<()> {
     let lock = OutDirLock::acquire(&args.out)?;
     let out = run_with_bar(&model, &sc.name);
     // At the output interval, as `cprrm check` samples by default: the two
-    // print the same text.
-    let checked = reference_check(&sc, &model, model.dt_out_s)?;
+    // print the same text. A run stopped by an error is checked up to the
+    // time it reached (the sample count says so): a run refused at t = 0
+    // (a trace too large for memory) is not made to wait for a check of
+    // its whole duration.
+    let checked = if out.error.is_some() && out.summary.t_reached_s < model.t_end_s {
+        let mut reached = model.clone();
+        reached.t_end_s = out.summary.t_reached_s.max(model.dt_out_s);
+        reference_check(&sc, &reached, model.dt_out_s)?
+    } else {
+        reference_check(&sc, &model, model.dt_out_s)?
+    };
     let words = format!("{}\n{checked}\n", out.summary);
     write_run_outputs(
         &args.out,
@@ -668,7 +677,11 @@ fn compare(args: &CompareArgs) -> Result<()> {
             })
             .collect();
         let figs = figures::write_run_figures(&dir, &runs, &sketch)?;
-        let columns: Vec<String> = [
+        // A platform's runs also report the orientation error.
+        let platform = outs
+            .iter()
+            .any(|(_, _, o)| o.summary.max_orientation_error_rad.is_some());
+        let mut columns: Vec<String> = [
             "variant",
             "completed",
             "verdict",
@@ -685,6 +698,9 @@ fn compare(args: &CompareArgs) -> Result<()> {
         .iter()
         .map(|s| s.to_string())
         .collect();
+        if platform {
+            columns.insert(4, "max orientation err [mrad]".into());
+        }
         let mut rows = Vec::new();
         let mut text = String::new();
         for (label, _, o) in &outs {
@@ -696,7 +712,11 @@ fn compare(args: &CompareArgs) -> Result<()> {
                 .copied()
                 .fold(f64::INFINITY, f64::min);
             let jump = max_radius_jump(&o.trace);
-            rows.push(vec![
+            let orient = s
+                .max_orientation_error_rad
+                .map(|e| format!(", max orientation err {:.4} mrad", e * 1e3))
+                .unwrap_or_default();
+            let mut row = vec![
                 label.clone(),
                 s.completed.to_string(),
                 s.verdict.as_str().to_string(),
@@ -709,10 +729,19 @@ fn compare(args: &CompareArgs) -> Result<()> {
                 format!("{jump:e}"),
                 s.error.clone().unwrap_or_default(),
                 s.verdict_reasons.join("; "),
-            ]);
+            ];
+            if platform {
+                row.insert(
+                    4,
+                    s.max_orientation_error_rad
+                        .map(|e| format!("{:.4}", e * 1e3))
+                        .unwrap_or_default(),
+                );
+            }
+            rows.push(row);
             let _ = writeln!(
                 text,
-                "{group}/{label}: {}, max |p err| {:.4} mm, max |u| {umax:.3} V, min T {tmin:.4} N, largest step in R between samples {jump:.5} m{}",
+                "{group}/{label}: {}, max |p err| {:.4} mm{orient}, max |u| {umax:.3} V, min T {tmin:.4} N, largest step in R between samples {jump:.5} m{}",
                 s.verdict.as_str(),
                 s.max_position_error_m * 1e3,
                 s.error.as_ref().map(|e| format!(", stopped: {e}")).unwrap_or_default()

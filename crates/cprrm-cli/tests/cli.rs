@@ -973,7 +973,7 @@ fn a_trace_too_large_for_memory_is_a_clean_error() {
     let dir = Scratch::new("huge-trace");
     let bin = assert_cmd::cargo::cargo_bin("cprrm");
     let script = format!(
-        "ulimit -v 2000000; exec '{}' simulate --no-figures --quiet --out '{}' \
+        "ulimit -v 700000; exec '{}' simulate --no-figures --quiet --out '{}' \
          --set simulation.duration_s=2e4 --set simulation.output_interval_s=1e-4 \
          --set simulation.max_trace_mib=100000000",
         bin.display(),

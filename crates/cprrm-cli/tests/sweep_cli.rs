@@ -91,21 +91,21 @@ fn grid_writes_six_rows_heatmaps_and_a_page_and_shards_merge_back() {
 
     let csv = read(dir.join("all/sweep.csv"));
     let lines: Vec<&str> = csv.lines().collect();
-    assert_eq!(lines.len(), 8, "identity, header and 6 rows:\n{csv}");
-    assert!(
-        lines[0].starts_with("# cprrm sweep version="),
-        "{}",
-        lines[0]
-    );
-    assert!(lines[0].ends_with(" runs=6"), "{}", lines[0]);
+    // A plain CSV (header first, as pandas.read_csv expects); the identity
+    // is in the sidecar.
+    assert_eq!(lines.len(), 7, "header and 6 rows:\n{csv}");
+    assert!(lines[0].starts_with("index,controller.kp,"), "{}", lines[0]);
+    let side: serde_json::Value = serde_json::from_str(&read(dir.join("all/sweep.json"))).unwrap();
+    assert_eq!(side["format"], "cprrm sweep");
+    assert_eq!(side["runs"], 6);
     assert_eq!(
-        lines[1],
+        lines[0],
         "index,controller.kp,controller.kd,completed,verdict,t_reached_s,max_position_error_m,\
          max_theta_error_rad,max_abs_voltage_v,time_saturated_s,min_tension_n,\
          time_negative_or_slack_s,region_switches,rhs_evals,verdict_reasons,error"
     );
     // Row-major, the last axis fastest.
-    let points: Vec<String> = lines[2..]
+    let points: Vec<String> = lines[1..]
         .iter()
         .map(|l| l.split(',').take(4).collect::<Vec<_>>().join(","))
         .collect();
@@ -148,10 +148,16 @@ fn grid_writes_six_rows_heatmaps_and_a_page_and_shards_merge_back() {
     );
     let shard1 = dir.join("shards/sweep.shard-1-of-2.csv");
     let shard2 = dir.join("shards/sweep.shard-2-of-2.csv");
-    assert_eq!(read(&shard1).lines().count(), 5);
+    assert_eq!(read(&shard1).lines().count(), 4);
     let merged = dir.join("merged/all.csv");
     let renamed = dir.join("shards/first.csv");
     fs::copy(&shard1, &renamed).unwrap();
+    // A renamed shard takes its sidecar along.
+    fs::copy(
+        dir.join("shards/sweep.shard-1-of-2.json"),
+        dir.join("shards/first.json"),
+    )
+    .unwrap();
     cprrm()
         .args(["sweep", "merge"])
         .arg(&shard2)
@@ -161,6 +167,11 @@ fn grid_writes_six_rows_heatmaps_and_a_page_and_shards_merge_back() {
         .assert()
         .success();
     assert_eq!(read(&merged), csv);
+    assert_eq!(
+        read(dir.join("merged/all.json")),
+        read(dir.join("all/sweep.json")),
+        "the merge writes the whole sweep's sidecar"
+    );
 
     // The merged CSV draws the unsharded sweep's figures and page.
     let out = cprrm()
@@ -263,17 +274,17 @@ fn a_failing_value_is_a_row_not_an_abort() {
     );
     let csv = read(dir.join("out/sweep.csv"));
     let lines: Vec<&str> = csv.lines().collect();
-    assert_eq!(lines.len(), 4, "{csv}");
+    assert_eq!(lines.len(), 3, "{csv}");
     assert_eq!(
-        lines[2],
+        lines[1],
         "0,-1,false,failed,,,,,,,,,,\"controller.kp must be > 0, got -1\",\"controller.kp must be > 0, got -1\""
     );
     assert!(
-        lines[3].starts_with("1,60,true,warnings,0.5,"),
+        lines[2].starts_with("1,60,true,warnings,0.5,"),
         "{}",
-        lines[3]
+        lines[2]
     );
-    assert!(lines[3].ends_with(','), "no error: {}", lines[3]);
+    assert!(lines[2].ends_with(','), "no error: {}", lines[2]);
     // The good run's trace is kept, with the columns of `cprrm simulate`.
     let trace = read(dir.join("out/traces/run-1.csv"));
     assert!(trace.starts_with("t,x,y,z,"), "{}", &trace[..40]);

@@ -78,7 +78,8 @@ fn fails(args: &[&str], code: i32) -> String {
 
 /// The cells of column `name` of a sweep CSV.
 fn column(csv: &str, name: &str) -> Vec<String> {
-    let mut lines = csv.lines().skip(1);
+    // A plain CSV: the header is the first line.
+    let mut lines = csv.lines();
     let header: Vec<&str> = lines.next().unwrap().split(',').collect();
     let k = header.iter().position(|h| *h == name).unwrap();
     lines
@@ -181,7 +182,7 @@ fn no_nan_or_inf_in_sweep_csv() {
     ]);
     assert_ne!(o.status.code(), Some(101));
     let csv = read(out.join("sweep.csv"));
-    let header: Vec<&str> = csv.lines().nth(1).unwrap().split(',').collect();
+    let header: Vec<&str> = csv.lines().next().unwrap().split(',').collect();
     for name in &header[3..header.len() - 2] {
         for cell in column(&csv, name) {
             let l = cell.to_lowercase();
@@ -520,15 +521,6 @@ fn merge_refuses_shards_of_another_sweep_and_every_corruption() {
             l.swap(3, 4);
             (l.join("\n") + "\n").into()
         }),
-        ("no identity".into(), lines[1..].join("\n").into()),
-        (
-            "bad identity".into(),
-            text.replacen("runs=20", "runs=0", 1).into(),
-        ),
-        (
-            "edited identity".into(),
-            text.replacen("runs=20", "runs=21", 1).into(),
-        ),
         (
             "bad header".into(),
             text.replacen("verdict,", "verdikt,", 1).into(),
@@ -555,6 +547,38 @@ fn merge_refuses_shards_of_another_sweep_and_every_corruption() {
         cases.push((format!("byte {at} flipped"), b));
     }
     let bad = dir.join("sweep.shard-2-of-2.csv");
+    let bad_side = dir.join("sweep.shard-2-of-2.json");
+    let side = read(sh.join("sweep.shard-2-of-2.json"));
+    assert!(side.contains("\"runs\": 20"), "{side}");
+    // The identity is in the sidecar: a missing, bad or edited one is
+    // refused, naming the file.
+    fs::write(&bad, &text).unwrap();
+    for (what, sidecar) in [
+        ("no identity", None),
+        (
+            "bad identity",
+            Some(side.replacen("\"runs\": 20", "\"runs\": 0", 1)),
+        ),
+        (
+            "edited identity",
+            Some(side.replacen("\"runs\": 20", "\"runs\": 21", 1)),
+        ),
+        (
+            "foreign sidecar",
+            Some("{\"format\": \"wirex\"}".to_string()),
+        ),
+    ] {
+        let _ = fs::remove_file(&bad_side);
+        if let Some(t) = &sidecar {
+            fs::write(&bad_side, t).unwrap();
+        }
+        let o = run(&["sweep", "merge", s(&s1), s(&bad), "--out", s(&merged)]);
+        let err = String::from_utf8_lossy(&o.stderr).into_owned();
+        assert_eq!(o.status.code(), Some(1), "{what}: {err}");
+        assert_eq!(err.trim_end().lines().count(), 1, "{what}: {err}");
+        assert!(err.contains("sweep merge: "), "{what}: {err}");
+    }
+    fs::write(&bad_side, &side).unwrap();
     let mut refused = 0;
     for (what, bytes) in &cases {
         fs::write(&bad, bytes).unwrap();

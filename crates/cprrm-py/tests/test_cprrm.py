@@ -5,6 +5,7 @@ one on PATH; without either they are skipped (the trace is then still
 compared with the library's own trace.csv writer, `Result.to_csv`).
 """
 
+import json
 import os
 import shutil
 import subprocess
@@ -25,9 +26,11 @@ def cli():
 
 
 def short(s):
-    """A scenario of the paper, 0.3 s long."""
+    """A scenario of the paper, 0.3 s long: the start of the motion, so
+    stopping before its end only warns."""
     s = s.copy()
     s.set("simulation.duration_s", 0.3)
+    s.set("verdict.stopped_mid_path", "warn")
     return s
 
 
@@ -435,3 +438,30 @@ def test_dask_sweep_and_optimize_match_the_local_runs():
         else:
             assert opt_remote["history"][k] == v, k
     assert opt_remote["best"] == opt_local["best"]
+
+
+def test_sweep_csv_is_a_plain_csv_that_pandas_reads_without_options(tmp_path):
+    """sweep.csv has its header on the first line; the identity is in the
+    sidecar sweep.json."""
+    pd = pytest.importorskip("pandas")
+    exe = cli()
+    scenario = tmp_path / "short.toml"
+    scenario.write_text(
+        '[[winch]]\n[[winch]]\n[[winch]]\n[simulation]\nduration_s = 0.3\n'
+        '[verdict]\nstopped_mid_path = "warn"\n'
+    )
+    out = tmp_path / "sw"
+    subprocess.run(
+        [exe, "sweep", "-q", "--scenario", str(scenario), "--out", str(out),
+         "--vary", "controller.kp=40,80"],
+        check=True,
+    )
+    table = pd.read_csv(out / "sweep.csv")
+    assert list(table["index"]) == [0, 1]
+    assert list(table["controller.kp"]) == [40, 80]
+    assert set(table["verdict"]) <= {"ok", "warnings"}
+    assert (table["max_position_error_m"] > 0).all()
+
+
+    side = json.loads((out / "sweep.json").read_text())
+    assert side["format"] == "cprrm sweep" and side["runs"] == 2

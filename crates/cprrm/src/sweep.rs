@@ -81,8 +81,49 @@ pub const METRIC_COLUMNS: [&str; 13] = [
     "error",
 ];
 
-/// The first line of every sweep CSV file: the sweep's identity.
+/// The first line of a partial sweep file (and the stream form that
+/// [`SweepReader`] reads): the sweep's identity. A finished `sweep.csv` is
+/// a plain CSV whose identity is in its sidecar, [`sidecar_path`].
 const IDENTITY_PREFIX: &str = "# cprrm sweep";
+
+/// The sidecar of a sweep CSV, holding its identity as JSON
+/// (`sweep.csv` -> `sweep.json`, `sweep.shard-1-of-2.csv` ->
+/// `sweep.shard-1-of-2.json`).
+pub fn sidecar_path(csv: &std::path::Path) -> std::path::PathBuf {
+    csv.with_extension("json")
+}
+
+/// A sweep file as [`SweepReader`] reads it: `reader` itself when it starts
+/// with an identity line (a partial file), else the identity of the
+/// sidecar at `sidecar` followed by `reader` (a finished, plain CSV).
+///
+/// # Errors
+/// [`SweepError::Merge`] naming the file when it has neither an identity
+/// line nor a readable, valid sidecar.
+pub fn identified_reader<'a>(
+    name: &str,
+    mut reader: Box<dyn BufRead + 'a>,
+    sidecar: &std::path::Path,
+) -> Result<Box<dyn BufRead + 'a>, SweepError> {
+    let head = reader
+        .fill_buf()
+        .map_err(|e| SweepError::Merge(format!("{name}: cannot read: {e}")))?;
+    if head.starts_with(IDENTITY_PREFIX.as_bytes()) {
+        return Ok(reader);
+    }
+    let side = sidecar.display();
+    let text = std::fs::read_to_string(sidecar).map_err(|e| {
+        SweepError::Merge(format!(
+            "{name}: no sweep identity: its sidecar {side} cannot be read ({e}); cprrm sweep writes it beside the CSV"
+        ))
+    })?;
+    let identity =
+        SweepIdentity::from_json(&text).map_err(|e| SweepError::Merge(format!("{side}: {e}")))?;
+    Ok(Box::new(std::io::Read::chain(
+        std::io::Cursor::new(identity.line().into_bytes()),
+        reader,
+    )))
+}
 
 /// Errors of sweep planning, sharding and merging. One line each; axis
 /// errors quote the axis text and name the key.
@@ -1088,6 +1129,48 @@ impl SweepIdentity {
         )
     }
 
+    /// The sidecar's JSON (with a final newline): `{"format": "cprrm
+    /// sweep", "version": "0.1.0", "scenario": "<16 hex>", "axes": "<16
+    /// hex>", "runs": 45}`.
+    pub fn to_json(&self) -> String {
+        let v = serde_json::json!({
+            "format": "cprrm sweep",
+            "version": self.version,
+            "scenario": format!("{:016x}", self.scenario),
+            "axes": format!("{:016x}", self.axes),
+            "runs": self.runs,
+        });
+        serde_json::to_string_pretty(&v).expect("a JSON object") + "\n"
+    }
+
+    /// Read a sidecar's JSON, as [`SweepIdentity::to_json`] writes it.
+    ///
+    /// # Errors
+    /// What is wrong with it, for a file message.
+    pub fn from_json(text: &str) -> Result<SweepIdentity, String> {
+        let v: serde_json::Value =
+            serde_json::from_str(text).map_err(|e| format!("not a sweep sidecar (JSON: {e})"))?;
+        if v.get("format").and_then(|f| f.as_str()) != Some("cprrm sweep") {
+            return Err("not a sweep sidecar: it needs \"format\": \"cprrm sweep\"".into());
+        }
+        let text = |k: &str| {
+            v.get(k)
+                .map(|x| match x {
+                    serde_json::Value::String(s) => s.clone(),
+                    other => other.to_string(),
+                })
+                .ok_or_else(|| format!("incomplete sweep sidecar: no \"{k}\""))
+        };
+        let line = format!(
+            "{IDENTITY_PREFIX} version={} scenario={} axes={} runs={}",
+            text("version")?,
+            text("scenario")?,
+            text("axes")?,
+            text("runs")?
+        );
+        Self::parse(&line)
+    }
+
     /// Read an identity line (without its newline).
     ///
     /// # Errors
@@ -1589,8 +1672,10 @@ pub struct Merged {
 }
 
 /// Merge sweep CSV files (the shards of one sweep, in any order) into one
-/// sorted by run number, written to `out` with the identity line and the
-/// header. `inputs` are `(name, reader)` pairs; names appear in errors.
+/// sorted by run number, written to `out` as a plain CSV (the header, then
+/// the rows; the sweep's identity, [`Merged::identity`], goes to the
+/// sidecar). `inputs` are `(name, reader)` pairs, each with its identity
+/// line first (see [`identified_reader`]); names appear in errors.
 ///
 /// Memory stays bounded whatever the files hold: each file is read a line
 /// at a time (lines of at most [`MAX_LINE_BYTES`]) and the files are merged
@@ -1647,7 +1732,6 @@ pub fn merge_streams<'a>(
         )));
     }
     let io = |e: std::io::Error| merr(format!("cannot write the merged CSV: {e}"));
-    out.write_all(identity.line().as_bytes()).map_err(io)?;
     out.write_all(readers[0].header.as_bytes()).map_err(io)?;
     out.write_all(b"\n").map_err(io)?;
     // The head row of each file: (run number, its line, the line number).
@@ -1799,6 +1883,7 @@ impl Plan {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use std::io::Read as _;
 
     fn axis(t: &str) -> Axis {
         Axis::parse(t).unwrap_or_else(|e| panic!("{t}: {e}"))
@@ -2018,6 +2103,53 @@ mod tests {
     }
 
     #[test]
+    fn the_sidecar_carries_the_identity_and_a_plain_csv_reads_through_it() {
+        let p = plan(&["controller.kp=40:120:3"]);
+        let rows = fake_rows(&p);
+        let id = SweepIdentity::new(&Scenario::paper(), &p);
+        assert_eq!(SweepIdentity::from_json(&id.to_json()).unwrap(), id);
+        let dir = std::env::temp_dir().join(format!("cprrm-sidecar-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let csv_path = dir.join("sweep.csv");
+        let side = sidecar_path(&csv_path);
+        assert_eq!(side, dir.join("sweep.json"));
+        let plain = csv(&p, &rows);
+        assert!(plain.starts_with("index,"), "the header is the first line");
+        // Without a sidecar, a plain CSV has no identity: refused by name.
+        let e = identified_reader("sweep.csv", Box::new(plain.as_bytes()), &side)
+            .err()
+            .unwrap()
+            .to_string();
+        assert!(
+            e.contains("sweep.csv: no sweep identity: its sidecar"),
+            "{e}"
+        );
+        std::fs::write(&side, id.to_json()).unwrap();
+        let mut text = String::new();
+        identified_reader("sweep.csv", Box::new(plain.as_bytes()), &side)
+            .unwrap()
+            .read_to_string(&mut text)
+            .unwrap();
+        assert_eq!(text, file(&p, &rows));
+        assert_eq!(parse_csv("sweep.csv", &text).unwrap().rows, rows);
+        // A partial file's identity line is read as it is.
+        let own = file(&p, &rows);
+        let mut back = String::new();
+        identified_reader("p", Box::new(own.as_bytes()), &dir.join("none.json"))
+            .unwrap()
+            .read_to_string(&mut back)
+            .unwrap();
+        assert_eq!(back, own);
+        // A foreign or edited sidecar is refused.
+        std::fs::write(&side, "{\"format\": \"other\"}").unwrap();
+        assert!(identified_reader("sweep.csv", Box::new(plain.as_bytes()), &side).is_err());
+        let edited = id.to_json().replace("\"runs\": 3", "\"runs\": 0");
+        std::fs::write(&side, edited).unwrap();
+        assert!(identified_reader("sweep.csv", Box::new(plain.as_bytes()), &side).is_err());
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
     fn csv_columns_and_quoting() {
         let p = plan(&["controller.kp=40,60", "model.formulation=exact,paper"]);
         assert_eq!(
@@ -2193,7 +2325,8 @@ mod tests {
     fn merged_shards_equal_the_unsharded_csv() {
         let p = plan(&["controller.kp=40:120:9", "controller.kd=0.3:1.5:5"]);
         let rows = fake_rows(&p);
-        let whole = file(&p, &rows);
+        // The merge is a plain CSV: its identity goes to the sidecar.
+        let whole = csv(&p, &rows);
         for n in 1..=7 {
             // Shards given in reverse order: the merge sorts.
             let shards: Vec<(String, String)> = (1..=n)

@@ -76,9 +76,9 @@ a value out of range (e.g. a negative gain) or a run that stops on an error
 (a singular torque map, leaving the box, a cable paid out past its wound
 length) is recorded in its row and does not stop the sweep.
 
-Output in --out: sweep.csv (its first line, `# cprrm sweep version=...
-scenario=... axes=... runs=...`, is the sweep's identity; pandas reads the
-file with read_csv(path, skiprows=1)); then one row per run: index, the axis values, then completed,
+Output in --out: sweep.csv, a plain CSV (pandas.read_csv reads it as it is)
+with the sweep's identity (cprrm version, scenario hash, axes hash, number of
+runs) beside it in sweep.json; one row per run: index, the axis values, then completed,
 verdict (ok, warnings or failed, as `cprrm simulate` judges the run),
 t_reached_s, max_position_error_m, max_theta_error_rad, max_abs_voltage_v,
 time_saturated_s (the longest a motor sat on the voltage clamp), min_tension_n,
@@ -117,8 +117,9 @@ if it had any, for the keys' checks and the page):
 
     cprrm sweep merge shards/sweep.shard-*-of-16.csv --out all.csv --figures all
 
-merge checks that every file is of the same sweep (the identity line: cprrm
-version, scenario hash, axes hash, number of runs), checks every cell of every
+merge checks that every file is of the same sweep (the identity in each
+file's sidecar .json: cprrm version, scenario hash, axes hash, number of
+runs), writes the merged file's sidecar, checks every cell of every
 row, sorts by run number, and refuses duplicate, missing or out-of-range runs,
 with one line naming the file and line. It reads a line at a time, so memory
 does not grow with the files.";
@@ -303,6 +304,7 @@ fn partial_path(csv_path: &Path) -> PathBuf {
 fn read_finished(
     name: &str,
     file: &File,
+    sidecar: &Path,
     identity: &SweepIdentity,
     plan: &Plan,
     range: &std::ops::Range<usize>,
@@ -314,8 +316,9 @@ fn read_finished(
     reader
         .seek(SeekFrom::Start(0))
         .with_context(|| format!("cannot read {name}"))?;
-    let mut r = SweepReader::new(name, Box::new(BufReader::new(reader)), torn_ok)
+    let reader = sweep::identified_reader(name, Box::new(BufReader::new(reader)), sidecar)
         .map_err(|e| anyhow!("--resume: {e}"))?;
+    let mut r = SweepReader::new(name, reader, torn_ok).map_err(|e| anyhow!("--resume: {e}"))?;
     let d = identity.differences(r.identity());
     if !d.is_empty() {
         bail!(
@@ -450,7 +453,9 @@ fn sweep_run(a: &RunArgs) -> Result<()> {
         );
     }
     if a.resume && part_len > 0 {
-        let (rows, whole, torn) = read_finished(&part_name, &part, &identity, &plan, &range, true)?;
+        let (rows, whole, torn) = read_finished(
+            &part_name, &part, &part_path, &identity, &plan, &range, true,
+        )?;
         if torn {
             // The last line was cut by the kill: drop it, its run runs again.
             part.set_len(whole)
@@ -462,7 +467,16 @@ fn sweep_run(a: &RunArgs) -> Result<()> {
         if a.resume && csv_path.is_file() {
             let name = csv_path.display().to_string();
             let f = File::open(&csv_path).with_context(|| format!("cannot read {name}"))?;
-            finished = read_finished(&name, &f, &identity, &plan, &range, false)?.0;
+            finished = read_finished(
+                &name,
+                &f,
+                &sweep::sidecar_path(&csv_path),
+                &identity,
+                &plan,
+                &range,
+                false,
+            )?
+            .0;
             resumed_from = Some(name);
         }
         let mut head = identity.line() + &sweep::csv_header(&plan);
@@ -551,6 +565,12 @@ fn sweep_run(a: &RunArgs) -> Result<()> {
     rows.extend(new_rows);
     rows.sort_unstable_by_key(|r| r.index);
 
+    // The identity goes to the sidecar, first: a plain sweep.csv (its
+    // header on the first line) is never without one.
+    atomic_write_with(&sweep::sidecar_path(&csv_path), "", |tmp| {
+        std::fs::write(tmp, identity.to_json())
+            .with_context(|| format!("cannot write temporary file {}", tmp.display()))
+    })?;
     atomic_write_with(&csv_path, "", |tmp| {
         let f = OpenOptions::new()
             .write(true)
@@ -558,7 +578,6 @@ fn sweep_run(a: &RunArgs) -> Result<()> {
             .open(tmp)
             .with_context(|| format!("cannot open temporary file {}", tmp.display()))?;
         let mut w = BufWriter::new(f);
-        w.write_all(identity.line().as_bytes())?;
         w.write_all(sweep::csv_header(&plan).as_bytes())?;
         for r in &rows {
             w.write_all(sweep::csv_row(r).as_bytes())?;
@@ -1265,7 +1284,13 @@ fn merge(m: &MergeArgs) -> Result<()> {
             bail!("sweep merge: {name} is a directory, not a sweep CSV");
         }
         let file = File::open(f).with_context(|| format!("cannot read {name}"))?;
-        inputs.push((name, Box::new(BufReader::new(file))));
+        let reader = sweep::identified_reader(
+            &name,
+            Box::new(BufReader::new(file)),
+            &sweep::sidecar_path(f),
+        )
+        .map_err(|e| anyhow!("sweep merge: {e}"))?;
+        inputs.push((name, reader));
     }
     // The merge writes --out before it has read every input to its end:
     // an input named as --out (by another spelling, or a link) would be
@@ -1309,6 +1334,10 @@ fn merge(m: &MergeArgs) -> Result<()> {
         }
     })?;
     let merged = merged.expect("the merge ran");
+    atomic_write_with(&sweep::sidecar_path(&m.out), "", |tmp| {
+        std::fs::write(tmp, merged.identity.to_json())
+            .with_context(|| format!("cannot write temporary file {}", tmp.display()))
+    })?;
     let mut text = format!(
         "merged {} file{}: {} runs -> {}\n",
         m.files.len(),
@@ -1335,8 +1364,8 @@ fn merge(m: &MergeArgs) -> Result<()> {
         let name = m.out.display().to_string();
         let merged_text =
             std::fs::read_to_string(&m.out).with_context(|| format!("cannot read {name}"))?;
-        let parsed =
-            sweep::parse_csv(&name, &merged_text).map_err(|e| anyhow!("sweep merge: {e}"))?;
+        let parsed = sweep::parse_csv(&name, &(merged.identity.line() + &merged_text))
+            .map_err(|e| anyhow!("sweep merge: {e}"))?;
         drop(merged_text);
         let plan = Plan::from_rows(&base, &parsed.keys, &parsed.rows)
             .map_err(|e| anyhow!("sweep merge --figures: {e}"))?;
