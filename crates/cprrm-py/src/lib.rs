@@ -1170,8 +1170,26 @@ fn workspace<'py>(
     let sc = &scenario.inner;
     let model = sc.build().map_err(value_error)?;
     let (limits, method) = feasibility(sc, model.n_cables(), method)?;
-    let spec = FeasibilitySpec::new(method, tension_limits(&limits)?);
-    let vol = detached(py, || ws::volume(&model, &spec, n))?.map_err(value_error)?;
+    let vol = if model.platform.is_some() {
+        // A 6-DOF platform at its scenario's orientation, under gravity, as
+        // `cprrm workspace` computes it.
+        let robot = sc.platform_robot().map_err(value_error)?;
+        let feas = cprrm::platform_workspace::PlatformFeasibility {
+            gravity: true,
+            ..cprrm::platform_workspace::PlatformFeasibility::zero_wrench(
+                method,
+                tension_limits(&limits)?,
+            )
+        };
+        let orientation = robot.pose0.orientation;
+        detached(py, || {
+            cprrm::platform_workspace::volume(&robot, &orientation, &feas, n)
+        })?
+        .map_err(value_error)?
+    } else {
+        let spec = FeasibilitySpec::new(method, tension_limits(&limits)?);
+        detached(py, || ws::volume(&model, &spec, n))?.map_err(value_error)?
+    };
     let d = to_py_json(py, &vol)?;
     d.set_item(
         "tension_limits_n",
@@ -1190,28 +1208,69 @@ fn workspace<'py>(
 /// limit; negative outside), `residual` [N] (equilibrium residual), and
 /// `winch_angles_rad` [rad] (inverse kinematics; None when a drum cannot
 /// reach the point, with the reason in `ik_error`).
+///
+/// For a 6-DOF platform (`3R3T`): `orientation` `(a, b, c)` [rad]
+/// (`R = Rx(a) Ry(b) Rz(c)`, default the identity) and the structure matrix
+/// is n x 6. `wrench`: the external wrench on the body instead of gravity's,
+/// `[fx, fy, fz]` [N] (3T) or `[fx, fy, fz, mx, my, mz]` [N, N m] (3R3T).
+/// `tension_limits`: `(lo, hi)` [N] for every cable instead of the
+/// scenario's.
 #[pyfunction]
-#[pyo3(signature = (scenario, position, method = None))]
+#[pyo3(signature = (scenario, position, method = None, orientation = None, wrench = None, tension_limits = None))]
 fn pose<'py>(
     py: Python<'py>,
     scenario: &PyScenario,
     position: [f64; 3],
     method: Option<&str>,
+    orientation: Option<[f64; 3]>,
+    wrench: Option<Vec<f64>>,
+    tension_limits: Option<(f64, f64)>,
 ) -> PyResult<Bound<'py, PyDict>> {
     let sc = &scenario.inner;
     let model = sc.build().map_err(value_error)?;
     let n = model.n_cables();
+    let platform = model.platform.is_some();
+    let k = if platform { 6 } else { 3 };
     let p = Vector3::from(position);
     if !position.iter().all(|v| v.is_finite()) || !model.dynamics.kin.geometry.contains(&p) {
         return Err(PyValueError::new_err(format!(
             "position {position:?} m is not inside the workspace box"
         )));
     }
-    let (limits, method) = feasibility(sc, n, method)?;
-    let limits = tension_limits(&limits)?;
+    if let Some(w) = &wrench {
+        if w.len() != k {
+            return Err(PyValueError::new_err(format!(
+                "wrench has {} values; this robot takes {k} ({})",
+                w.len(),
+                if platform {
+                    "fx, fy, fz [N], mx, my, mz [N m]"
+                } else {
+                    "fx, fy, fz [N]: a point mass takes no moment"
+                }
+            )));
+        }
+    }
+    if orientation.is_some() && !platform {
+        return Err(PyValueError::new_err(
+            "orientation needs a 6-DOF scenario (robot.pattern = \"3R3T\"); this one is a 3T point mass",
+        ));
+    }
+    let (mut limits, method) = feasibility(sc, n, method)?;
+    if let Some((lo, hi)) = tension_limits {
+        limits = vec![(lo, hi); n];
+    }
+    let limits = self::tension_limits(&limits)
+        .map_err(|e| PyValueError::new_err(format!("tension_limits: {e}")))?;
     // The same numbers as `cprrm pose`.
-    let s =
-        cprrm::statics::point_statics(&model, &p, None, &limits, &method).map_err(value_error)?;
+    let s = if platform {
+        let robot = sc.platform_robot().map_err(value_error)?;
+        let pose = cprrm::platform::Pose::from_angles(p, orientation.unwrap_or([0.0; 3]))
+            .map_err(|e| PyValueError::new_err(format!("orientation: {e}")))?;
+        cprrm::statics::platform_statics(&robot, &pose, wrench.as_deref(), &limits, &method)
+    } else {
+        cprrm::statics::point_statics(&model, &p, wrench.as_deref(), &limits, &method)
+    }
+    .map_err(value_error)?;
     let d = PyDict::new(py);
     d.set_item("position_m", PyArray1::from_slice(py, &position))?;
     d.set_item("lengths_m", PyArray1::from_slice(py, &s.lengths_m))?;

@@ -465,3 +465,57 @@ def test_sweep_csv_is_a_plain_csv_that_pandas_reads_without_options(tmp_path):
 
     side = json.loads((out / "sweep.json").read_text())
     assert side["format"] == "cprrm sweep" and side["runs"] == 2
+
+
+def short_platform():
+    """ipanema1 (8 cables, 6-DOF), its first 0.5 s."""
+    s = cprrm.Scenario.preset("ipanema1")
+    s.set("simulation.duration_s", 0.5)
+    s.set("verdict.stopped_mid_path", "ignore")
+    return s
+
+
+def test_a_6dof_platform_runs_through_simulate_and_sweep():
+    r = cprrm.simulate(short_platform())
+    t = r.trace
+    for name in ("a", "b", "c", "a_ref", "wx", "wz_ref", "T8", "theta8"):
+        assert name in t, name
+    assert r.units["a"] == "rad" and r.units["wx"] == "rad/s"
+    # Started in equilibrium and held within 10-720 N with the feedforward.
+    assert r.summary["verdict"] == "ok", r.summary["verdict_reasons"]
+    assert r.summary["max_orientation_error_rad"] < 1e-3
+    assert min(t["T1"].min(), t["T8"].min()) >= 10.0
+    cols = cprrm.sweep(short_platform(), vary={"controller.kind": ["pid", "pid-feedforward"]})
+    assert list(cols["verdict"]) == ["ok", "ok"]
+    # The PID alone lags; the feedforward does not.
+    err = cols["max_position_error_m"]
+    assert err[1] < err[0]
+    assert err[1] == r.summary["max_position_error_m"]
+
+
+def test_pose_of_a_platform_takes_orientation_wrench_and_limits():
+    s = cprrm.Scenario.preset("ipanema1")
+    p = cprrm.pose(s, position=[0.0, 0.0, 1.0])
+    a = np.asarray(p["structure_matrix"])
+    assert a.shape == (8, 6)
+    # The tensions hold the 25 kg platform: A^T T = m g e_z (no moment).
+    w = a.T @ np.asarray(p["tensions_n"])
+    np.testing.assert_allclose(w, [0, 0, 25.0 * 9.80665, 0, 0, 0], atol=1e-6)
+    turned = cprrm.pose(s, position=[0.0, 0.0, 1.0], orientation=[0.0, 0.0, 0.2])
+    assert not np.allclose(turned["lengths_m"], p["lengths_m"])
+    pushed = cprrm.pose(s, position=[0.0, 0.0, 1.0], wrench=[10.0, 0, 0, 0, 0, 0])
+    w = np.asarray(pushed["structure_matrix"]).T @ np.asarray(pushed["tensions_n"])
+    # The wrench replaces gravity's, as `cprrm pose --wrench`: A^T T = -w.
+    np.testing.assert_allclose(w, [-10.0, 0, 0, 0, 0, 0], atol=1e-6)
+    tight = cprrm.pose(s, position=[0.0, 0.0, 1.0], tension_limits=(1.0, 10.0))
+    assert tight["feasible"] is False
+    with pytest.raises(ValueError, match="wrench has 3 values"):
+        cprrm.pose(s, position=[0.0, 0.0, 1.0], wrench=[1.0, 0.0, 0.0])
+    with pytest.raises(ValueError, match="orientation needs a 6-DOF"):
+        cprrm.pose(cprrm.Scenario.preset("camera4"), position=[0.2, 0.15, -0.3], orientation=[0, 0, 0])
+
+
+def test_workspace_of_a_platform_is_a_share_of_its_box():
+    v = cprrm.workspace(cprrm.Scenario.preset("ipanema1"), n=4)
+    assert 0.0 < v["fraction"] <= 1.0
+    assert v["tension_limits_n"][0] == [10.0, 720.0]

@@ -1,7 +1,7 @@
 """Type stubs of cprrm (the Rust extension cprrm._cprrm)."""
 
 from os import PathLike
-from typing import Any, Callable, Dict, List, Mapping, Optional, Sequence, Union
+from typing import Any, Callable, Dict, List, Mapping, Optional, Sequence, Tuple, Union
 
 import numpy as np
 import numpy.typing as npt
@@ -109,9 +109,17 @@ def optimize(
     the same history as the local run."""
 
 def workspace(scenario: Scenario, n: int = 20, method: Optional[str] = None) -> Dict[str, Any]:
-    """The wrench-feasible volume [m^3] on ``n``^3 cells."""
+    """The wrench-feasible volume [m^3] on ``n``^3 cells (3T, and 3R3T at
+    the scenario's orientation)."""
 
 def pose(
-    scenario: Scenario, position: Sequence[float], method: Optional[str] = None
+    scenario: Scenario,
+    position: Sequence[float],
+    method: Optional[str] = None,
+    orientation: Optional[Sequence[float]] = None,
+    wrench: Optional[Sequence[float]] = None,
+    tension_limits: Optional[Tuple[float, float]] = None,
 ) -> Dict[str, Any]:
-    """Lengths, structure matrix, tensions, feasibility and winch angles at rest."""
+    """Lengths, structure matrix, tensions, feasibility and winch angles at
+    rest; ``orientation`` (a, b, c) [rad] for a 3R3T platform, ``wrench``
+    [N, N m] instead of gravity's (``A^T T = -wrench``), ``tension_limits`` (lo, hi) [N]."""
