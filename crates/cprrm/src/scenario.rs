@@ -70,6 +70,7 @@ pub const PRESETS: [(&str, &str); 3] = [
 /// (`3R3T`) platform robot (the file `scenarios/ipanema1.toml`).
 pub const IPANEMA1_TOML: &str = include_str!("../../../scenarios/ipanema1.toml");
 
+pub mod import;
 mod platform;
 pub mod reference;
 pub use platform::PlatformSection;
