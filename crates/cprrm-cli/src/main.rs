@@ -87,6 +87,9 @@ enum Command {
     /// The robot in motion: animation.html (the report's player) and an
     /// animated GIF, from a scenario or an earlier run's trace.csv.
     Animate(commands::animate::AnimateArgs),
+    /// Write a scenario TOML from a WireX `.wcrfx` robot file or a CASPR
+    /// model (bodies and cables XML), listing every value not mapped.
+    Import(commands::import::ImportArgs),
 }
 
 /// Options of `cprrm scenario`.
@@ -259,6 +262,7 @@ fn main() -> ExitCode {
         Some(Command::Pose(a)) => commands::pose::run(&a),
         Some(Command::Interference(a)) => commands::interference::run(&a),
         Some(Command::Animate(a)) => commands::animate::run(&a),
+        Some(Command::Import(a)) => commands::import::run(&a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -2,6 +2,7 @@
 //! tested and reused; `main.rs` only dispatches to them.
 
 pub mod animate;
+pub mod import;
 pub mod interference;
 pub mod optimize;
 pub mod platform_workspace;

@@ -473,7 +473,7 @@ pub fn wirex(text: &str, source_name: &str) -> Result<ImportedRobot, ImportError
     let f_max = match f_max {
         Some(v) => v,
         None => {
-            notes.push("no <winch><cable f_max> > 0 in the file: the largest tension is tension.max_n = 1000 N (chosen)".to_string());
+            notes.push("no <winch><cable f_max> > 0 in the file: the largest tension is tension.max_n = 1000 N".to_string());
             1000.0
         }
     };
@@ -852,13 +852,15 @@ pub fn caspr(
                     )
                 })?,
             None if sets.len() == 1 => sets[0],
-            None => return Err(cx.err(
-                root,
-                format!(
+            None => {
+                return Err(cx.err(
+                    root,
+                    format!(
                     "has {} <cable_set>s and no default_cable_set attribute saying which to import",
                     sets.len()
                 ),
-            )),
+                ))
+            }
         };
         cx.mark(chosen, "id");
         for s in &sets {
@@ -1033,7 +1035,7 @@ impl ImportedRobot {
                     hi[j] += flat_depth / 2.0;
                 }
                 self.notes.push(format!(
-                    "all anchors have the same {axis}: the box is given {} m in {axis}{} (chosen)",
+                    "all anchors have the same {axis}: the box is given {} m in {axis}{}",
                     fmt(flat_depth),
                     if j == 2 {
                         ", below the anchors"
@@ -1070,7 +1072,7 @@ impl ImportedRobot {
         let capacity = turns * 2.0 * std::f64::consts::PI * r0;
         let wound = capacity / 2.0;
         self.notes.push(format!(
-            "one single-layer drum per cable (chosen): radius {} m{}, {} turns ({} m), {} m wound at the start",
+            "one single-layer drum per cable: radius {} m{}, {} turns ({} m), {} m wound at the start",
             fmt(r0),
             if self.drum_radius_m.is_some() { " (the file's r_drum)" } else { "" },
             turns,
@@ -1116,7 +1118,7 @@ impl ImportedRobot {
         let ratio = (t_max * r0 / torque_motor).ceil().max(1.0);
         sc.gear.ratio = ratio;
         self.notes.push(format!(
-            "the drive of every cable (chosen): the ipanema1 preset's {} V DC motor ({} N m at its rated {} A) with a {}:1 gear, so that {} N at the drum radius {} m is within the rated current",
+            "the drive of every cable: the ipanema1 preset's {} V DC motor ({} N m at its rated {} A) with a {}:1 gear, so that {} N at the drum radius {} m is within the rated current",
             fmt(motor.rated_voltage_v),
             fmt(torque_motor),
             fmt(motor.rated_current_a),
@@ -1175,7 +1177,7 @@ impl ImportedRobot {
         sc.trajectory.ramp_s = 1.0;
         sc.simulation.duration_s = (length / 0.1 + 2.0).ceil();
         self.notes.push(format!(
-            "the reference (chosen): a line from the box's centre {} m to {} m at 0.1 m/s, {} s simulated",
+            "the reference: a line from the box's centre {} m to {} m at 0.1 m/s, {} s simulated",
             fmt3(&start),
             fmt3(&end),
             fmt(sc.simulation.duration_s)
@@ -1211,7 +1213,8 @@ impl ImportedRobot {
             }
         }
         out.push('\n');
-        out.push_str(&sc.to_toml_string());
+        // Inline arrays (`[1.0, 2.0, 3.0]`), one key a line, as the presets.
+        out.push_str(&toml::to_string(&sc).expect("a scenario always serializes to TOML"));
         out
     }
 }
