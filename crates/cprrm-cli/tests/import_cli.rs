@@ -81,15 +81,15 @@ fn close(a: &Value, b: &Value, key: &str) {
 }
 
 #[test]
-fn frame8_in_both_formats_gives_the_hand_written_statics() {
-    let hand = fixture("frame8.toml");
-    let (wirex, stderr) = import(&[&fixture("frame8.wcrfx")], "frame8w.toml");
+fn rig8_in_both_formats_gives_the_hand_written_statics() {
+    let hand = fixture("rig8.toml");
+    let (wirex, stderr) = import(&[&fixture("rig8.wcrfx")], "rig8w.toml");
     assert!(stderr.contains("not mapped (17)"), "{stderr}");
     assert!(wirex.contains("# - models/robot/platform@swing_angle = \"45.000000\""));
     // The CASPR bodies file finds its cables file beside it.
-    let (caspr, _) = import(&[&fixture("frame8_bodies.xml")], "frame8c.toml");
-    let w = tmp("frame8w.toml").display().to_string();
-    let c = tmp("frame8c.toml").display().to_string();
+    let (caspr, _) = import(&[&fixture("rig8_bodies.xml")], "rig8c.toml");
+    let w = tmp("rig8w.toml").display().to_string();
+    let c = tmp("rig8c.toml").display().to_string();
     for (p, o) in [("0,0,0.9", "0,0,0"), ("0.4,-0.3,1.2", "0.05,-0.1,0.2")] {
         let h = pose(&hand, p, Some(o));
         for file in [&w, &c] {
@@ -142,7 +142,7 @@ fn refused(args: &[&str]) -> String {
 #[test]
 fn bad_files_are_refused_in_one_line() {
     let bad = tmp("bad.wcrfx");
-    let text = std::fs::read_to_string(fixture("frame8.wcrfx"))
+    let text = std::fs::read_to_string(fixture("rig8.wcrfx"))
         .unwrap()
         .replace("mass=\"12.000000\"", "mass=\"heavy\"");
     std::fs::write(&bad, text).unwrap();
@@ -160,13 +160,13 @@ fn bad_files_are_refused_in_one_line() {
         "{e}"
     );
     let e = refused(&[
-        &fixture("frame8.wcrfx"),
+        &fixture("rig8.wcrfx"),
         "--cables",
-        &fixture("frame8_cables.xml"),
+        &fixture("rig8_cables.xml"),
     ]);
     assert!(e.contains("is a WireX robot file"), "{e}");
     let lone = tmp("lone_bodies.xml");
-    std::fs::copy(fixture("frame8_bodies.xml"), &lone).unwrap();
+    std::fs::copy(fixture("rig8_bodies.xml"), &lone).unwrap();
     let e = refused(&[&lone.display().to_string()]);
     assert!(
         e.contains("give the model's cables file with --cables FILE"),

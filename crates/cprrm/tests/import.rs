@@ -65,8 +65,8 @@ fn assert_same(a: &PoseStatics, b: &PoseStatics, what: &str) {
 }
 
 #[test]
-fn frame8_from_wirex_and_caspr_matches_the_hand_written_toml() {
-    let hand = Scenario::from_file(format!("{DIR}/frame8.toml"))
+fn rig8_from_wirex_and_caspr_matches_the_hand_written_toml() {
+    let hand = Scenario::from_file(format!("{DIR}/rig8.toml"))
         .unwrap()
         .platform_robot()
         .unwrap();
@@ -75,7 +75,7 @@ fn frame8_from_wirex_and_caspr_matches_the_hand_written_toml() {
         ([0.4, -0.3, 1.2], [0.05, -0.1, 0.2]),
         ([-0.8, 0.5, 0.4], [-0.2, 0.1, 0.0]),
     ];
-    for (what, r) in [("wirex", wirex("frame8.wcrfx")), ("caspr", caspr("frame8"))] {
+    for (what, r) in [("wirex", wirex("rig8.wcrfx")), ("caspr", caspr("rig8"))] {
         assert_eq!(r.cables.len(), 8);
         let robot = reload(r).platform_robot().unwrap();
         assert_eq!(robot.platform.mass_kg(), 12.0, "{what}");
@@ -151,7 +151,7 @@ fn hang4_point_mass_from_wirex_and_caspr_matches_the_hand_written_toml() {
 
 #[test]
 fn the_import_lists_what_it_did_not_map() {
-    let w = wirex("frame8.wcrfx");
+    let w = wirex("rig8.wcrfx");
     let all = w.unmapped.join("\n");
     for v in [
         "base@radius = \"0.040000\" (8 elements)",
@@ -165,14 +165,14 @@ fn the_import_lists_what_it_did_not_map() {
     for mapped in ["@mass", "@f_max", "@minimum_load", "@r_drum", "/base@x"] {
         assert!(!all.contains(mapped), "{mapped} is mapped:\n{all}");
     }
-    let c = caspr("frame8");
+    let c = caspr("rig8");
     let all = c.unmapped.join("\n");
     for v in ["display_range", "end_location", "cable_set id=\"spare\""] {
         assert!(all.contains(v), "{v} missing:\n{all}");
     }
     let mut c = c;
     let text = c.to_toml();
-    assert!(text.starts_with("# cprrm scenario - frame8\n"));
+    assert!(text.starts_with("# cprrm scenario - rig8\n"));
     assert!(
         text.contains("# - links@display_range = \"-2 2 -2 2 0 2\""),
         "{text}"
@@ -181,7 +181,7 @@ fn the_import_lists_what_it_did_not_map() {
 
 #[test]
 fn bad_files_are_refused_with_the_element_and_line() {
-    let frame8 = read("frame8.wcrfx");
+    let rig8 = read("rig8.wcrfx");
     // A foreign file.
     let e = import::wirex("<svg>\n</svg>", "x.svg")
         .unwrap_err()
@@ -194,29 +194,29 @@ fn bad_files_are_refused_with_the_element_and_line() {
     let e = import::wirex("models", "x").unwrap_err().to_string();
     assert!(e.starts_with("x: not well-formed XML"), "{e}");
     // A missing attribute (line 7: chain 1's base).
-    let bad = frame8.replacen(" z=\"1.800000\"", "", 1);
+    let bad = rig8.replacen(" z=\"1.800000\"", "", 1);
     let e = import::wirex(&bad, "f.wcrfx").unwrap_err().to_string();
     assert_eq!(
         e,
         "f.wcrfx:7:9: <base>: has no attribute z (z in m); it is required"
     );
     // A non-numeric value.
-    let bad = frame8.replace("mass=\"12.000000\"", "mass=\"twelve\"");
+    let bad = rig8.replace("mass=\"12.000000\"", "mass=\"twelve\"");
     let e = import::wirex(&bad, "f.wcrfx").unwrap_err().to_string();
     assert!(
         e.contains("<platform>: attribute mass must be a number, got \"twelve\""),
         "{e}"
     );
     // A planar robot.
-    let bad = frame8.replace("motionpattern=\"3R3T\"", "motionpattern=\"1R2T\"");
+    let bad = rig8.replace("motionpattern=\"3R3T\"", "motionpattern=\"1R2T\"");
     let e = import::wirex(&bad, "f.wcrfx").unwrap_err().to_string();
     assert!(
         e.starts_with("f.wcrfx:4:3: <robot>: motionpattern = \"1R2T\""),
         "{e}"
     );
     // CASPR: a bad location.
-    let b = read("frame8_bodies.xml");
-    let c = read("frame8_cables.xml").replacen("-1.5 1.2 1.8", "-1.5 x 1.8", 1);
+    let b = read("rig8_bodies.xml");
+    let c = read("rig8_cables.xml").replacen("-1.5 1.2 1.8", "-1.5 x 1.8", 1);
     let e = import::caspr(&b, "b.xml", &c, "c.xml")
         .unwrap_err()
         .to_string();
