@@ -62,6 +62,7 @@ pub mod geometry;
 pub mod integrate;
 pub mod interference;
 pub mod kinematics;
+pub mod metrics;
 pub mod optimize;
 pub mod platform;
 pub mod platform_workspace;

@@ -90,6 +90,61 @@ pub fn is_feasible(
     Ok(true)
 }
 
+/// The metrics `which` ([`crate::metrics`]) at `pose`: the capacity
+/// margin of every wrench of `feas` (the least), and the tension factor and
+/// stiffness of the distribution of the first one; `ea_n` \[N\] is the
+/// cables' axial stiffness `EA`.
+///
+/// Errors: as [`is_feasible`], or a metric's.
+pub fn pose_metrics(
+    robot: &PlatformRobot,
+    pose: &Pose,
+    feas: &PlatformFeasibility,
+    which: &[crate::metrics::Metric],
+    ea_n: f64,
+) -> Result<crate::metrics::PoseMetrics, WorkspaceError> {
+    use crate::metrics::Metric;
+    let geometry = &robot.kin.geometry;
+    let a = platform::jacobian(geometry, pose);
+    let g = if feas.gravity {
+        robot.gravity_wrench(pose)
+    } else {
+        Twist::zeros()
+    };
+    let wrenches: Vec<Twist> = if feas.wrenches.is_empty() {
+        vec![-g]
+    } else {
+        feas.wrenches.iter().map(|w| -(w + g)).collect()
+    };
+    let d = match tension::distribute_or_fallback(&a, &wrenches[0], &feas.limits, &feas.method) {
+        Ok(d) => Some(d),
+        Err(TensionError::RankDeficient { .. } | TensionError::Singular { .. }) => None,
+        Err(e) => return Err(e.into()),
+    };
+    let tensions: Vec<f64> = d.as_ref().map_or_else(
+        || vec![0.0; a.nrows()],
+        |d| d.tensions.iter().copied().collect(),
+    );
+    let mut m = crate::metrics::evaluate(
+        which,
+        &a,
+        &wrenches,
+        &tensions,
+        &feas.limits,
+        geometry,
+        pose,
+        ea_n,
+    )?;
+    if d.is_none() {
+        for (metric, v) in &mut m.values {
+            if !matches!(metric, Metric::CapacityMargin | Metric::ConditionNumber) {
+                *v = None;
+            }
+        }
+    }
+    Ok(m)
+}
+
 /// The orientations a position must be feasible at (WireX's orientation
 /// workspaces).
 #[derive(Debug, Clone, PartialEq)]

@@ -81,6 +81,9 @@ pub enum WorkspaceError {
     /// cables, limits not one per cable, or a solver failure).
     #[error(transparent)]
     Tension(#[from] TensionError),
+    /// A workspace metric failed ([`crate::metrics`]).
+    #[error(transparent)]
+    Metric(#[from] crate::metrics::MetricError),
     /// A setting of the hull method is out of range.
     #[error("{key} = {value}: {why}")]
     HullSetting {
@@ -553,6 +556,60 @@ pub fn evaluate_with(
         voltage_margin_v,
         holdable: feasible && voltage_margin_v.is_some_and(|m| m >= 0.0),
     })
+}
+
+/// The metrics `which` ([`crate::metrics`]) at the carrier position `p`
+/// \[m\]: the capacity margin of the gravity wrench and of every extra
+/// wrench of `feas` (the least), and the tension factor and stiffness of
+/// the distribution of `feas` for gravity; `ea_n` \[N\] is the cables'
+/// axial stiffness `EA`.
+///
+/// Errors: as [`evaluate_with`], or a metric's ([`crate::metrics::evaluate`]).
+pub fn point_metrics(
+    model: &Model,
+    p: &Vector3<f64>,
+    feas: &FeasibilitySpec,
+    which: &[crate::metrics::Metric],
+    ea_n: f64,
+) -> Result<crate::metrics::PoseMetrics, WorkspaceError> {
+    let geometry = &model.dynamics.kin.geometry;
+    let a = geometry.jacobian(p);
+    let w = gravity_force(model);
+    let d = match distribute(&a, &w, feas) {
+        Ok(d) => Some(d),
+        Err(TensionError::RankDeficient { .. } | TensionError::Singular { .. }) => None,
+        Err(e) => return Err(e.into()),
+    };
+    let tensions: Vec<f64> = d.as_ref().map_or_else(
+        || vec![0.0; a.nrows()],
+        |d| d.tensions.iter().copied().collect(),
+    );
+    let wrenches: Vec<Vector3<f64>> = std::iter::once(w)
+        .chain(feas.extra_wrenches.iter().map(|e| w + e))
+        .collect();
+    let pose = crate::platform::Pose::new(*p, nalgebra::UnitQuaternion::identity());
+    let mut m = crate::metrics::evaluate(
+        which,
+        &a,
+        &wrenches,
+        &tensions,
+        &feas.limits,
+        geometry,
+        &pose,
+        ea_n,
+    )?;
+    if d.is_none() {
+        // No distribution at a singular A: no tension factor, no stiffness.
+        for (metric, v) in &mut m.values {
+            if !matches!(
+                metric,
+                crate::metrics::Metric::CapacityMargin | crate::metrics::Metric::ConditionNumber
+            ) {
+                *v = None;
+            }
+        }
+    }
+    Ok(m)
 }
 
 /// Cell-centre coordinates of `n` cells over `[lo, lo + len]`.
