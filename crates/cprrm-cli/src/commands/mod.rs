@@ -10,3 +10,4 @@ pub mod pose;
 pub mod scenario;
 pub mod sweep;
 pub mod workspace;
+pub mod workspace_metrics;

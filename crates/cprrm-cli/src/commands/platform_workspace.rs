@@ -80,6 +80,8 @@ pub fn run(args: &WorkspaceArgs, sc: &Scenario) -> Result<()> {
     if args.dynamic {
         bail!("--dynamic is not available for 3R3T scenarios yet (no 6-DOF inverse dynamics)");
     }
+    let metrics = super::workspace_metrics::parse(&args.metric, 6)?;
+    let grid_spec = super::workspace::parse_resolution(&args.resolution)?;
     let robot = sc.platform_robot()?;
     let n = robot.n_cables();
     let limits = match &args.tension_limits {
@@ -144,6 +146,58 @@ pub fn run(args: &WorkspaceArgs, sc: &Scenario) -> Result<()> {
         path.push((f, pw::is_feasible_for(&robot, &p, &set, &feas)?));
     }
     let infeasible = path.iter().filter(|(_, ok)| !ok).count();
+
+    // --metric: the grid at the base orientation, and the path.
+    let metric_files = if metrics.is_empty() {
+        None
+    } else {
+        let ea_n = sc.model.elastic.ea_n;
+        let g = &robot.kin.geometry;
+        let (lo, ext) = (g.lower(), g.extent());
+        let axis = |lo: f64, len: f64, m: usize| -> Vec<f64> {
+            (0..m)
+                .map(|i| lo + (i as f64 + 0.5) * len / m as f64)
+                .collect()
+        };
+        let (xs, ys, zs) = (
+            axis(lo.x, ext.x, grid_spec.nx),
+            axis(lo.y, ext.y, grid_spec.ny),
+            axis(lo.z, ext.z, grid_spec.nz),
+        );
+        let mut points = Vec::with_capacity(xs.len() * ys.len() * zs.len());
+        for &z in &zs {
+            for &y in &ys {
+                for &x in &xs {
+                    points.push([x, y, z]);
+                }
+            }
+        }
+        let eval = |p: &[f64; 3]| -> Result<(bool, cprrm::metrics::PoseMetrics)> {
+            let pos = nalgebra::Vector3::from(*p);
+            let ok = pw::is_feasible_for(&robot, &pos, &set, &feas)?;
+            let m = pw::pose_metrics(&robot, &platform::Pose::new(pos, q), &feas, &metrics, ea_n)?;
+            Ok((ok, m))
+        };
+        use rayon::prelude::*;
+        let grid: Vec<(bool, cprrm::metrics::PoseMetrics)> = points
+            .par_iter()
+            .map(eval)
+            .collect::<Result<_>>()
+            .context("--metric")?;
+        let line: Vec<[f64; 3]> = path
+            .iter()
+            .map(|(f, _)| {
+                let p = start.lerp(&robot.pose_end.position_m, *f);
+                [p.x, p.y, p.z]
+            })
+            .collect();
+        let along: Vec<(bool, cprrm::metrics::PoseMetrics)> = line
+            .par_iter()
+            .map(eval)
+            .collect::<Result<_>>()
+            .context("--metric")?;
+        Some((points, grid, line, along))
+    };
 
     let wrench = if feas.gravity { "gravity" } else { "zero" };
     let mut text = String::new();
@@ -247,7 +301,47 @@ pub fn run(args: &WorkspaceArgs, sc: &Scenario) -> Result<()> {
             "infeasible_samples": infeasible,
         },
     });
+    let mut summary = summary;
     ensure_dir(&args.out)?;
+    if let Some((points, grid, line, along)) = &metric_files {
+        use super::workspace_metrics as wm;
+        let cols = wm::header(&metrics);
+        let mut csv = format!("x,y,z,feasible{cols}\n");
+        for (p, (ok, m)) in points.iter().zip(grid) {
+            let _ = write!(csv, "{},{},{},{ok}", p[0], p[1], p[2]);
+            wm::push_row(&mut csv, m);
+            csv.push('\n');
+        }
+        atomic_write(&args.out.join("grid.csv"), csv.as_bytes())?;
+        let mut csv = format!("f,x,y,z,feasible{cols}\n");
+        for ((p, (ok, m)), (f, _)) in line.iter().zip(along).zip(&path) {
+            let _ = write!(csv, "{f},{},{},{},{ok}", p[0], p[1], p[2]);
+            wm::push_row(&mut csv, m);
+            csv.push('\n');
+        }
+        atomic_write(&args.out.join("path.csv"), csv.as_bytes())?;
+        let values: Vec<cprrm::metrics::PoseMetrics> = grid.iter().map(|g| g.1.clone()).collect();
+        let keep: Vec<bool> = grid.iter().map(|g| g.0).collect();
+        let grid_stats = wm::summary(&metrics, 6, &values, points, &keep);
+        let values: Vec<cprrm::metrics::PoseMetrics> = along.iter().map(|g| g.1.clone()).collect();
+        let path_stats = wm::summary(&metrics, 6, &values, line, &vec![true; line.len()]);
+        let feasible = keep.iter().filter(|k| **k).count();
+        let _ = writeln!(
+            text,
+            "metrics (--metric) at orientation ({}, {}, {}) rad on the {} x {} x {} grid ({feasible} of {} points feasible), over the feasible points:",
+            angles[0], angles[1], angles[2], grid_spec.nx, grid_spec.ny, grid_spec.nz, points.len()
+        );
+        wm::words(&mut text, "feasible grid points", &grid_stats);
+        let _ = writeln!(text, "metrics along the path:");
+        wm::words(&mut text, "path samples", &path_stats);
+        summary["metrics"] = json!({
+            "names": metrics.iter().map(|m| m.column()).collect::<Vec<_>>(),
+            "grid": { "nx": grid_spec.nx, "ny": grid_spec.ny, "nz": grid_spec.nz, "points": points.len(), "feasible_points": feasible, "placement": "cell centres" },
+            "grid_feasible": grid_stats,
+            "path": path_stats,
+            "files": ["grid.csv", "path.csv"],
+        });
+    }
     let json_text = serde_json::to_string_pretty(&summary)? + "\n";
     atomic_write(&args.out.join("workspace.json"), json_text.as_bytes())?;
     if !args.quiet {

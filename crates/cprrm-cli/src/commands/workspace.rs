@@ -11,6 +11,7 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{anyhow, bail, Context, Result};
 use clap::Args;
+use cprrm::metrics::{Metric, PoseMetrics};
 use cprrm::scenario::{Scenario, PAPER_TOML};
 use cprrm::sim::Model;
 use cprrm::tension::{Method, TensionLimits};
@@ -18,6 +19,7 @@ use cprrm::workspace::{
     self, Axis, FeasibilitySpec, Field, GridSpec, PathReport, PathSample, PathStretch,
     WorkspaceMap, WorkspaceVolume,
 };
+use nalgebra::Vector3;
 use rayon::prelude::*;
 use serde_json::{json, Value};
 
@@ -104,11 +106,17 @@ distance travelled over the path length):
                     the hold-voltage margin at the start height; the minimum
                     tension along the path
   workspace.html    the summary, the stretches and the figures in one page
+  with --metric     the metric columns at the end of grid.csv and path.csv
+                    (capacity_margin [N], tension_factor, condition_number,
+                    stiffness_translational_n_per_m; empty where a value
+                    does not exist) and workspace.json's `metrics` (min,
+                    max, mean over the feasible grid points and the path)
 
 Examples:
     cprrm workspace
     cprrm workspace --resolution 81,71,41 --dynamic
-    cprrm workspace --set carrier.mass_kg=0.5 --out heavy/";
+    cprrm workspace --set carrier.mass_kg=0.5 --out heavy/
+    cprrm workspace --preset camera4 --metric all";
 
 /// Options of `cprrm workspace`.
 // The field docs are clap's help text: `[N]`, `[kg]` are units, not links.
@@ -203,6 +211,15 @@ pub struct WorkspaceArgs {
     /// 256 [default: the machine's cores].
     #[arg(long, value_name = "N")]
     pub threads: Option<usize>,
+    /// Per-point metrics, added as columns of grid.csv and path.csv and
+    /// summarised in workspace.json: `capacity-margin` (distance of the
+    /// required wrench to the boundary of the available wrench set),
+    /// `tension-factor` (min T / max T), `condition-number` (of A),
+    /// `stiffness-translational` [N/m], `stiffness-rotational` [N m/rad]
+    /// (3R3T), or `all`; repeatable or comma-separated. 3R3T: grid.csv on
+    /// the --resolution grid at the fixed orientation.
+    #[arg(long = "metric", value_name = "NAME")]
+    pub metric: Vec<String>,
 }
 
 /// Parse `--hull-center X,Y,Z` [m].
@@ -359,6 +376,7 @@ pub fn run_here(args: &WorkspaceArgs) -> Result<()> {
              scenario (robot.pattern = \"3R3T\")"
         );
     }
+    let metrics = super::workspace_metrics::parse(&args.metric, 3)?;
     let model = scenario.build()?;
     let feas = feasibility(args, &scenario)?;
 
@@ -385,6 +403,20 @@ pub fn run_here(args: &WorkspaceArgs) -> Result<()> {
     } else {
         None
     };
+    let ea_n = scenario.model.elastic.ea_n;
+    let metrics_at = |points: Vec<[f64; 3]>| -> Result<Option<Vec<PoseMetrics>>> {
+        if metrics.is_empty() {
+            return Ok(None);
+        }
+        let v = points
+            .par_iter()
+            .map(|p| workspace::point_metrics(&model, &Vector3::from(*p), &feas, &metrics, ea_n))
+            .collect::<Result<Vec<_>, _>>()
+            .context("--metric")?;
+        Ok(Some(v))
+    };
+    let grid_metrics = metrics_at(wmap.points.iter().map(|r| r.p).collect())?;
+    let path_metrics = metrics_at(stat.samples.iter().map(|r| r.p).collect())?;
     // The path's first sample is the start: its tensions are the map's and
     // `cprrm pose --method`'s at that point (one distribution, `feas`).
     let start_tensions = stat.samples[0].tensions.clone();
@@ -392,12 +424,20 @@ pub fn run_here(args: &WorkspaceArgs) -> Result<()> {
     // Held while the files are written, so that they all come from this run.
     let _lock = OutDirLock::acquire(&args.out)?;
     let dir = args.out.as_path();
-    atomic_write(&dir.join("grid.csv"), grid_csv(&wmap).as_bytes())?;
-    atomic_write(&dir.join("path.csv"), path_csv(&stat.samples).as_bytes())?;
+    let grid_extra = grid_metrics.as_deref().map(|v| (&metrics[..], v));
+    let path_extra = path_metrics.as_deref().map(|v| (&metrics[..], v));
+    atomic_write(
+        &dir.join("grid.csv"),
+        grid_csv(&wmap, grid_extra).as_bytes(),
+    )?;
+    atomic_write(
+        &dir.join("path.csv"),
+        path_csv(&stat.samples, path_extra).as_bytes(),
+    )?;
     if let Some(d) = &dynm {
         atomic_write(
             &dir.join("path_dynamic.csv"),
-            path_csv(&d.samples).as_bytes(),
+            path_csv(&d.samples, None).as_bytes(),
         )?;
     }
 
@@ -421,6 +461,23 @@ pub fn run_here(args: &WorkspaceArgs) -> Result<()> {
         &figures,
         dir,
     );
+    if let (Some(g), Some(pm)) = (&grid_metrics, &path_metrics) {
+        use super::workspace_metrics as wm;
+        let points: Vec<[f64; 3]> = wmap.points.iter().map(|r| r.p).collect();
+        let feasible: Vec<bool> = wmap.points.iter().map(|r| r.feasible).collect();
+        let grid_stats = wm::summary(&metrics, 3, g, &points, &feasible);
+        let path_points: Vec<[f64; 3]> = stat.samples.iter().map(|r| r.p).collect();
+        let path_stats = wm::summary(&metrics, 3, pm, &path_points, &vec![true; pm.len()]);
+        let _ = writeln!(text, "metrics (--metric) over the feasible grid points:");
+        wm::words(&mut text, "feasible grid points", &grid_stats);
+        let _ = writeln!(text, "metrics along the path:");
+        wm::words(&mut text, "path samples", &path_stats);
+        summary["metrics"] = json!({
+            "names": metrics.iter().map(|m| m.column()).collect::<Vec<_>>(),
+            "grid_feasible": grid_stats,
+            "path": path_stats,
+        });
+    }
     match &hull {
         Some((h, secs)) => {
             let _ = writeln!(text, "{}", hull_words(h, *secs));
@@ -476,7 +533,7 @@ pub fn run_here(args: &WorkspaceArgs) -> Result<()> {
 
 /// Parse `--resolution`: `N` or `NX,NY,NZ`, each >= 2, at most
 /// [`MAX_POINTS`] points.
-fn parse_resolution(s: &str) -> Result<GridSpec> {
+pub(crate) fn parse_resolution(s: &str) -> Result<GridSpec> {
     let parts: Vec<&str> = s.split(',').map(str::trim).collect();
     let bad = || anyhow!("--resolution expects N or NX,NY,NZ (integers >= 2), got `{s}`");
     let values: Vec<usize> = parts
@@ -607,12 +664,18 @@ fn push_opt(line: &mut String, v: Option<f64>) {
     }
 }
 
-fn grid_csv(w: &WorkspaceMap) -> String {
+/// Metric columns appended to a CSV: the metrics and one value set per row.
+type Extra<'a> = Option<(&'a [Metric], &'a [PoseMetrics])>;
+
+fn grid_csv(w: &WorkspaceMap, extra: Extra) -> String {
     let mut s = String::with_capacity(160 * (w.points.len() + 1));
     let n = w.points.first().map_or(3, |r| r.tensions.len());
     s.push_str(&grid_header(n));
+    if let Some((ms, _)) = extra {
+        s.push_str(&super::workspace_metrics::header(ms));
+    }
     s.push('\n');
-    for r in &w.points {
+    for (row, r) in w.points.iter().enumerate() {
         let [x, y, z] = r.p;
         let _ = write!(s, "{x},{y},{z}");
         for t in &r.tensions {
@@ -623,17 +686,24 @@ fn grid_csv(w: &WorkspaceMap) -> String {
             push_opt(&mut s, r.hold_voltage_v.as_ref().map(|u| u[i]));
         }
         push_opt(&mut s, r.voltage_margin_v);
-        let _ = writeln!(s, ",{}", r.holdable);
+        let _ = write!(s, ",{}", r.holdable);
+        if let Some((_, v)) = extra {
+            super::workspace_metrics::push_row(&mut s, &v[row]);
+        }
+        s.push('\n');
     }
     s
 }
 
-fn path_csv(samples: &[PathSample]) -> String {
+fn path_csv(samples: &[PathSample], extra: Extra) -> String {
     let mut s = String::with_capacity(200 * (samples.len() + 1));
     let n = samples.first().map_or(3, |r| r.tensions.len());
     s.push_str(&path_header(n));
+    if let Some((ms, _)) = extra {
+        s.push_str(&super::workspace_metrics::header(ms));
+    }
     s.push('\n');
-    for r in samples {
+    for (row, r) in samples.iter().enumerate() {
         let [x, y, z] = r.p;
         let _ = write!(s, "{},{},{x},{y},{z}", r.f, r.t);
         for t in &r.tensions {
@@ -642,6 +712,9 @@ fn path_csv(samples: &[PathSample]) -> String {
         let _ = write!(s, ",{},{}", r.min_tension_n, r.feasible);
         for i in 0..n {
             push_opt(&mut s, r.voltage.as_ref().map(|u| u[i]));
+        }
+        if let Some((_, v)) = extra {
+            super::workspace_metrics::push_row(&mut s, &v[row]);
         }
         s.push('\n');
     }
