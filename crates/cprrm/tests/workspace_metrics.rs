@@ -130,3 +130,20 @@ fn platform_capacity_margin_vanishes_on_the_bisected_boundary() {
     assert!(checked >= 15, "only {checked} closed rays");
     assert!(worst < 1e-6, "capacity margin {worst} on the boundary");
 }
+
+#[test]
+fn ipanema1_condition_number_at_the_centre_is_the_hand_derived_194_over_3() {
+    // At (0, 0, 1) every cable runs along (sx 1.94, sy 1.44, sz 1) / L from
+    // its attachment (sx 0.06, sy 0.06, 0): the moment rows are
+    // (0.06 sy sz, -0.06 sx sz, -0.03 sx sy) / L and every cross sum
+    // cancels over the 8 sign patterns, so A^T A = 8 / L^2 diag(1.94^2,
+    // 1.44^2, 1, 0.06^2, 0.06^2, 0.03^2): cond A = 1.94 / 0.03.
+    let (sc, _) = Scenario::preset("ipanema1").unwrap();
+    let robot = sc.platform_robot().unwrap();
+    let feas =
+        PlatformFeasibility::gravity(Method::parse("optimal").unwrap(), robot.limits.clone());
+    let pose = Pose::new(Vector3::new(0.0, 0.0, 1.0), UnitQuaternion::identity());
+    let m = pw::pose_metrics(&robot, &pose, &feas, &[Metric::ConditionNumber], 2e5).unwrap();
+    let c = m.values[0].1.unwrap();
+    assert!((c - 1.94 / 0.03).abs() < 1e-9, "{c}");
+}
