@@ -937,10 +937,15 @@ pub fn caspr(
             let l = cx.child(a, "link", "0 for the frame, 1 for the body")?;
             let link_num = cx.text_number(l, "the link number")?;
             let loc = cx.text_vec3(cx.child(a, "location", "x y z in m")?, "x y z in m")?;
-            match link_num {
-                v if v == 0.0 => anchor = Some(loc),
-                v if v == 1.0 => attachment = Some(loc),
-                v => return Err(cx.err(l, format!("link must be 0 (frame) or 1 (body), got {v}"))),
+            if link_num == 0.0 {
+                anchor = Some(loc);
+            } else if link_num == 1.0 {
+                attachment = Some(loc);
+            } else {
+                return Err(cx.err(
+                    l,
+                    format!("link must be 0 (frame) or 1 (body), got {link_num}"),
+                ));
             }
         }
         let (Some(anchor_m), Some(mut attachment_m)) = (anchor, attachment) else {
