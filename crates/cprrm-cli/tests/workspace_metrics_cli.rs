@@ -188,3 +188,60 @@ fn bad_metric_names_are_refused_in_one_line() {
         assert!(e.contains(want), "{e}");
     }
 }
+
+fn volume(args: &[&str], name: &str) -> f64 {
+    let dir = out_dir(name);
+    let mut all = vec![
+        "--preset",
+        "camera4",
+        "--resolution",
+        "5",
+        "--volume-resolution",
+        "6",
+        "--samples",
+        "11",
+        "-q",
+    ];
+    all.extend_from_slice(args);
+    run(&all, &dir);
+    let j: Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("workspace.json")).unwrap())
+            .unwrap();
+    j["volume_m3"].as_f64().unwrap()
+}
+
+#[test]
+fn acceleration_bound_and_wrench_vertices_shrink_the_volume() {
+    let still = volume(&[], "still");
+    assert!(still > 0.0);
+    assert_eq!(volume(&["--acceleration-bound", "0"], "a0"), still);
+    let moving = volume(&["--acceleration-bound", "3"], "a3");
+    assert!(moving < 0.95 * still && moving > 0.0, "{moving} vs {still}");
+    // A sideways push of 1 N on the carrier, both ways.
+    let pushed = volume(
+        &["--wrench-vertex", "1,0,0", "--wrench-vertex", "-1,0,0"],
+        "push",
+    );
+    assert!(pushed < still, "{pushed} vs {still}");
+    for (args, want) in [
+        (
+            vec!["--acceleration-bound", "-1"],
+            "--acceleration-bound must be finite and >= 0 m/s^2, got -1",
+        ),
+        (
+            vec!["--wrench-vertex", "1,2"],
+            "--wrench-vertex expects 3 finite numbers FX,FY,FZ [N] for this 3T robot, got `1,2`",
+        ),
+    ] {
+        let o = cprrm()
+            .args(["workspace", "--preset", "camera4"])
+            .args(&args)
+            .arg("--out")
+            .arg(out_dir("bad2"))
+            .output()
+            .unwrap();
+        assert!(!o.status.success());
+        let e = String::from_utf8_lossy(&o.stderr).trim().to_string();
+        assert_eq!(e, format!("error: {want}"));
+    }
+}

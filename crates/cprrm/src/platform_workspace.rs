@@ -45,6 +45,66 @@ impl PlatformFeasibility {
         }
     }
 
+    /// The test of a set of external wrench vertices `external` \[N, N m\]
+    /// (about the reference point; none: `{0}`) and of bounded translational
+    /// accelerations `|a_x|, |a_y|, |a_z| <= a_max` \[m/s^2\] at the constant
+    /// orientation `q` with zero angular velocity (none: `{0}`): every
+    /// `w_j + w_a`, with the d'Alembert wrench of each corner `a_c`,
+    /// `w_a = -[m a_c; (R c) x m a_c]` (`c` the centre of mass), must be
+    /// balanced together with gravity (if set). With neither, `self` is
+    /// unchanged.
+    pub fn with_wrench_set(
+        mut self,
+        external: &[Twist],
+        body: &platform::Platform,
+        q: &UnitQuaternion<f64>,
+        a_max_m_per_s2: Option<f64>,
+    ) -> Self {
+        let accel: Vec<Twist> = match a_max_m_per_s2 {
+            Some(a) if a > 0.0 => {
+                let lever = q * body.com_m();
+                crate::workspace::FeasibilitySpec::box_corners(
+                    Vector3::repeat(-a),
+                    Vector3::repeat(a),
+                )
+                .into_iter()
+                .map(|ac| {
+                    let f = -body.mass_kg() * ac;
+                    let m = lever.cross(&f);
+                    Twist::new(f.x, f.y, f.z, m.x, m.y, m.z)
+                })
+                .collect()
+            }
+            _ => Vec::new(),
+        };
+        if external.is_empty() && accel.is_empty() {
+            return self;
+        }
+        let external: Vec<Twist> = if external.is_empty() {
+            vec![Twist::zeros()]
+        } else {
+            external.to_vec()
+        };
+        let accel = if accel.is_empty() {
+            vec![Twist::zeros()]
+        } else {
+            accel
+        };
+        let base = if self.wrenches.is_empty() {
+            vec![Twist::zeros()]
+        } else {
+            std::mem::take(&mut self.wrenches)
+        };
+        for b in &base {
+            for w in &external {
+                for a in &accel {
+                    self.wrenches.push(b + w + a);
+                }
+            }
+        }
+        self
+    }
+
     /// Gravity only.
     pub fn gravity(method: Method, limits: TensionLimits) -> Self {
         Self {

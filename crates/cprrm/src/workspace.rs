@@ -164,6 +164,44 @@ impl FeasibilitySpec {
         Self::new(method, limits)
     }
 
+    /// The test of a set of external wrenches and of bounded accelerations
+    /// (a dynamic-feasible workspace): for every vertex `w_j` \[N\] of
+    /// `external_n` (forces on the carrier from outside; none: `{0}`) and
+    /// every corner `a_c` of the box `|a_x|, |a_y|, |a_z| <= a_max` \[m/s^2\]
+    /// (none: `{0}`), the cables must supply `W_g - w_j + m a_c` (d'Alembert:
+    /// `-A^T T = m (a + g e_z) - w`), the Minkowski sum of the two vertex
+    /// sets added to [`FeasibilitySpec::extra_wrenches`]. The feasible set
+    /// of wrenches is convex, so the vertices stand for the whole polytope.
+    /// With neither, `self` is unchanged.
+    pub fn with_wrench_set(
+        mut self,
+        external_n: &[Vector3<f64>],
+        mass_kg: f64,
+        a_max_m_per_s2: Option<f64>,
+    ) -> Self {
+        let accel: Vec<Vector3<f64>> = match a_max_m_per_s2 {
+            Some(a) if a > 0.0 => {
+                let m = mass_kg * a;
+                Self::box_corners(Vector3::repeat(-m), Vector3::repeat(m))
+            }
+            _ => vec![Vector3::zeros()],
+        };
+        let external: Vec<Vector3<f64>> = if external_n.is_empty() {
+            vec![Vector3::zeros()]
+        } else {
+            external_n.to_vec()
+        };
+        if external.len() == 1 && accel.len() == 1 && external[0] == accel[0] {
+            return self;
+        }
+        for w in &external {
+            for m_a in &accel {
+                self.extra_wrenches.push(m_a - w);
+            }
+        }
+        self
+    }
+
     /// The 8 corners \[N\] of the box of forces `lo ..= hi` (component-wise),
     /// in the order `x` fastest, then `y`, then `z`.
     pub fn box_corners(lo: Vector3<f64>, hi: Vector3<f64>) -> Vec<Vector3<f64>> {

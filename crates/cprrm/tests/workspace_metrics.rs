@@ -147,3 +147,85 @@ fn ipanema1_condition_number_at_the_centre_is_the_hand_derived_194_over_3() {
     let c = m.values[0].1.unwrap();
     assert!((c - 1.94 / 0.03).abs() < 1e-9, "{c}");
 }
+
+#[test]
+fn acceleration_bound_shrinks_the_capacity_margin_by_m_a_to_sqrt3_m_a() {
+    // The corners m a_c of the acceleration box shift the required wrench
+    // by m a |n|_1 along each facet normal n (1 <= |n|_1 <= sqrt 3), and a
+    // point is dynamic-feasible exactly where that margin is positive.
+    let sc = Scenario::from_file(format!("{DIR}/hang4.toml")).unwrap();
+    let model = sc.build().unwrap();
+    let base = FeasibilitySpec::new(
+        Method::parse("optimal").unwrap(),
+        TensionLimits::uniform(4, 0.5, 30.0).unwrap(),
+    );
+    let a = 2.0;
+    let m_a = sc.carrier.mass_kg * a;
+    let dynamic = base
+        .clone()
+        .with_wrench_set(&[], sc.carrier.mass_kg, Some(a));
+    assert_eq!(dynamic.extra_wrenches.len(), 8);
+    assert_eq!(base.clone().with_wrench_set(&[], 0.6, Some(0.0)), base);
+    let which = [Metric::CapacityMargin];
+    let mut counts = [0, 0];
+    for ix in 0..6 {
+        for iz in 0..6 {
+            let p = Vector3::new(0.1 + 0.12 * ix as f64, 0.3, -0.05 - 0.14 * iz as f64);
+            let s0 = margin(&workspace::point_metrics(&model, &p, &base, &which, 1.0).unwrap());
+            let s = margin(&workspace::point_metrics(&model, &p, &dynamic, &which, 1.0).unwrap());
+            assert!(
+                s <= s0 - m_a + 1e-9 && s >= s0 - 3f64.sqrt() * m_a - 1e-9,
+                "{s0} -> {s}"
+            );
+            let ok = workspace::is_feasible(&model, &p, &dynamic).unwrap();
+            if s.abs() > 1e-6 {
+                assert_eq!(ok, s > 0.0, "at {p:?}");
+                counts[usize::from(ok)] += 1;
+            }
+        }
+    }
+    assert!(counts[0] > 0 && counts[1] > 0, "{counts:?}");
+}
+
+#[test]
+fn platform_wrench_vertex_moves_the_margin_by_at_most_its_norm() {
+    let sc = Scenario::from_file(format!("{DIR}/rig8.toml")).unwrap();
+    let robot = sc.platform_robot().unwrap();
+    let q = UnitQuaternion::identity();
+    let base =
+        PlatformFeasibility::gravity(Method::parse("optimal").unwrap(), robot.limits.clone());
+    let zero = base.clone().with_wrench_set(
+        &[cprrm::platform::Twist::zeros()],
+        &robot.platform,
+        &q,
+        None,
+    );
+    let w = cprrm::platform::Twist::new(0.0, 0.0, 0.0, 0.0, 0.0, 2.0);
+    let pushed = base
+        .clone()
+        .with_wrench_set(&[w], &robot.platform, &q, None);
+    let pose = Pose::new(Vector3::new(0.2, 0.1, 0.9), q);
+    let which = [Metric::CapacityMargin];
+    let s0 = margin(&pw::pose_metrics(&robot, &pose, &base, &which, 1.0).unwrap());
+    let sz = margin(&pw::pose_metrics(&robot, &pose, &zero, &which, 1.0).unwrap());
+    let s = margin(&pw::pose_metrics(&robot, &pose, &pushed, &which, 1.0).unwrap());
+    assert!((sz - s0).abs() < 1e-12, "{sz} vs {s0}");
+    // The margin is a distance: a wrench shift of |w| moves it by at most
+    // |w| (either way: here towards the set's centre).
+    assert!(
+        (s - s0).abs() > 1e-3 && (s - s0).abs() <= w.norm() + 1e-9,
+        "{s0} -> {s}"
+    );
+    // The acceleration box: 8 vertices, and the margin falls.
+    let dynamic = base.with_wrench_set(&[], &robot.platform, &q, Some(1.0));
+    assert_eq!(dynamic.wrenches.len(), 8);
+    let sd = margin(&pw::pose_metrics(&robot, &pose, &dynamic, &which, 1.0).unwrap());
+    // The box holds the zero acceleration, so the margin can only fall, by
+    // at most the largest corner wrench.
+    let largest = dynamic
+        .wrenches
+        .iter()
+        .map(|w| w.norm())
+        .fold(0.0, f64::max);
+    assert!(sd < s0 - 1e-3 && sd >= s0 - largest - 1e-9, "{s0} -> {sd}");
+}

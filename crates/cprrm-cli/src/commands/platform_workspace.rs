@@ -99,10 +99,6 @@ pub fn run(args: &WorkspaceArgs, sc: &Scenario) -> Result<()> {
     if method == Method::Unique && n != 6 {
         bail!("--method unique needs 6 cables for a 3R3T platform, the scenario has {n}");
     }
-    let feas = PlatformFeasibility {
-        gravity: !args.no_gravity,
-        ..PlatformFeasibility::zero_wrench(method, limits.clone())
-    };
     let angles = match &args.orientation {
         Some(o) => {
             let v: Vec<f64> = o
@@ -119,6 +115,22 @@ pub fn run(args: &WorkspaceArgs, sc: &Scenario) -> Result<()> {
     };
     let q = platform::rotation_from_angles(angles);
     let set = orientation_set(args, q)?;
+    let a_max = super::workspace::acceleration_bound(args)?;
+    if a_max.is_some_and(|a| a > 0.0)
+        && !matches!(set, OrientationSet::Constant(_))
+        && robot.platform.com_m().norm() > 0.0
+    {
+        bail!("--acceleration-bound with --orientation-mode {}: the inertial moment (R c) x m a depends on the orientation; use the constant mode, or a platform with its centre of mass at the reference point", set.kind());
+    }
+    let external: Vec<platform::Twist> = super::workspace::wrench_vertices(args, 6)?
+        .iter()
+        .map(|v| platform::Twist::from_column_slice(v))
+        .collect();
+    let feas = PlatformFeasibility {
+        gravity: !args.no_gravity,
+        ..PlatformFeasibility::zero_wrench(method, limits.clone())
+    }
+    .with_wrench_set(&external, &robot.platform, &q, a_max);
     let hull_mode = uses_hull(args)?;
     let started = std::time::Instant::now();
     let (vol, hull) = if hull_mode {

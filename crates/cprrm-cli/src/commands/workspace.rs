@@ -220,6 +220,60 @@ pub struct WorkspaceArgs {
     /// the --resolution grid at the fixed orientation.
     #[arg(long = "metric", value_name = "NAME")]
     pub metric: Vec<String>,
+    /// A vertex of the set of external wrenches on the carrier or platform,
+    /// `FX,FY,FZ` [N] (3T) or `FX,FY,FZ,MX,MY,MZ` [N, N m] about the
+    /// reference point (3R3T); repeatable. A point is feasible when gravity
+    /// plus every vertex is balanced (3T: and gravity alone); the feasible
+    /// wrenches are a convex set, so the vertices stand for their polytope.
+    #[arg(
+        long = "wrench-vertex",
+        value_name = "FX,FY,FZ[,MX,MY,MZ]",
+        allow_hyphen_values = true
+    )]
+    pub wrench_vertex: Vec<String>,
+    /// Dynamic feasibility: every translational acceleration with
+    /// |a_x|, |a_y|, |a_z| <= A [m/s^2] (the 8 corners; constant velocity
+    /// otherwise, no angular velocity) must be feasible, its d'Alembert
+    /// wrench -m a (3R3T: with the moment -(R c) x m a) added to each
+    /// wrench vertex.
+    #[arg(long, value_name = "A", allow_hyphen_values = true)]
+    pub acceleration_bound: Option<f64>,
+}
+
+/// `--wrench-vertex` values with `k` components each.
+pub(crate) fn wrench_vertices(args: &WorkspaceArgs, k: usize) -> Result<Vec<Vec<f64>>> {
+    let what = if k == 3 {
+        "FX,FY,FZ [N]"
+    } else {
+        "FX,FY,FZ,MX,MY,MZ [N, N m]"
+    };
+    args.wrench_vertex
+        .iter()
+        .map(|s| {
+            let v: Vec<f64> = s
+                .split(',')
+                .map(|x| x.trim().parse::<f64>())
+                .collect::<std::result::Result<_, _>>()
+                .map_err(|_| anyhow!("--wrench-vertex expects {what}, got `{s}`"))?;
+            if v.len() != k || v.iter().any(|x| !x.is_finite()) {
+                bail!(
+                    "--wrench-vertex expects {k} finite numbers {what} for this {} robot, got `{s}`",
+                    if k == 3 { "3T" } else { "3R3T" }
+                );
+            }
+            Ok(v)
+        })
+        .collect()
+}
+
+/// `--acceleration-bound`, checked.
+pub(crate) fn acceleration_bound(args: &WorkspaceArgs) -> Result<Option<f64>> {
+    match args.acceleration_bound {
+        Some(a) if !(a.is_finite() && a >= 0.0) => {
+            bail!("--acceleration-bound must be finite and >= 0 m/s^2, got {a}")
+        }
+        other => Ok(other),
+    }
 }
 
 /// Parse `--hull-center X,Y,Z` [m].
@@ -617,7 +671,15 @@ fn feasibility(args: &WorkspaceArgs, sc: &Scenario) -> Result<FeasibilitySpec> {
         limits.iter().map(|l| l.1).collect::<Vec<_>>().into(),
     )
     .map_err(|e| anyhow!("--tension-limits: {e}"))?;
-    Ok(FeasibilitySpec::new(method, limits))
+    let external: Vec<Vector3<f64>> = wrench_vertices(args, 3)?
+        .iter()
+        .map(|v| Vector3::new(v[0], v[1], v[2]))
+        .collect();
+    Ok(FeasibilitySpec::new(method, limits).with_wrench_set(
+        &external,
+        sc.carrier.mass_kg,
+        acceleration_bound(args)?,
+    ))
 }
 
 /// The scenario with the `--set` overrides, and its text for the report.
