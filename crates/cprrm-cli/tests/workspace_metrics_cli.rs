@@ -119,6 +119,21 @@ fn point_mass_metric_columns_agree_with_feasibility_and_pose() {
     let m = &j["metrics"]["grid_feasible"]["capacity_margin"];
     assert!(m["min"].as_f64().unwrap() >= 0.0, "{m}");
     assert_eq!(m["unit"], "N");
+    // One cross section with a colour bar per metric, in the page's figures.
+    let stems: Vec<&str> = j["figures"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|f| f["stem"].as_str().unwrap())
+        .collect();
+    for stem in [
+        "metric_capacity_margin_z_start",
+        "metric_condition_number_z_start",
+        "metric_tension_factor_z_start",
+    ] {
+        assert!(stems.contains(&stem), "{stems:?}");
+        assert!(dir.join(format!("{stem}.png")).is_file());
+    }
 }
 
 #[test]
@@ -161,6 +176,10 @@ fn platform_metrics_grid_and_path() {
         serde_json::from_str(&std::fs::read_to_string(dir.join("workspace.json")).unwrap())
             .unwrap();
     assert_eq!(j["metrics"]["names"].as_array().unwrap().len(), 5);
+    assert_eq!(j["metrics"]["figures"].as_array().unwrap().len(), 5);
+    assert!(dir
+        .join("metric_stiffness_rotational_nm_per_rad_z_start.svg")
+        .is_file());
 }
 
 #[test]

@@ -208,7 +208,7 @@ pub fn run(args: &WorkspaceArgs, sc: &Scenario) -> Result<()> {
             .map(eval)
             .collect::<Result<_>>()
             .context("--metric")?;
-        Some((points, grid, line, along))
+        Some((points, grid, line, along, xs, ys, zs))
     };
 
     let wrench = if feas.gravity { "gravity" } else { "zero" };
@@ -315,7 +315,7 @@ pub fn run(args: &WorkspaceArgs, sc: &Scenario) -> Result<()> {
     });
     let mut summary = summary;
     ensure_dir(&args.out)?;
-    if let Some((points, grid, line, along)) = &metric_files {
+    if let Some((points, grid, line, along, xs, ys, zs)) = &metric_files {
         use super::workspace_metrics as wm;
         let cols = wm::header(&metrics);
         let mut csv = format!("x,y,z,feasible{cols}\n");
@@ -333,6 +333,19 @@ pub fn run(args: &WorkspaceArgs, sc: &Scenario) -> Result<()> {
         }
         atomic_write(&args.out.join("path.csv"), csv.as_bytes())?;
         let values: Vec<cprrm::metrics::PoseMetrics> = grid.iter().map(|g| g.1.clone()).collect();
+        let feasible_at: Vec<bool> = grid.iter().map(|g| g.0).collect();
+        let figs = wm::figures(
+            &args.out,
+            &metrics,
+            6,
+            xs,
+            ys,
+            zs,
+            &values,
+            &feasible_at,
+            start.z,
+            line,
+        )?;
         let keep: Vec<bool> = grid.iter().map(|g| g.0).collect();
         let grid_stats = wm::summary(&metrics, 6, &values, points, &keep);
         let values: Vec<cprrm::metrics::PoseMetrics> = along.iter().map(|g| g.1.clone()).collect();
@@ -352,6 +365,12 @@ pub fn run(args: &WorkspaceArgs, sc: &Scenario) -> Result<()> {
             "grid_feasible": grid_stats,
             "path": path_stats,
             "files": ["grid.csv", "path.csv"],
+            "figures": figs.iter().map(|f| json!({
+                "stem": f.stem,
+                "title": f.title,
+                "svg": f.svg.file_name().map(|n| n.to_string_lossy().into_owned()),
+                "png": f.png.file_name().map(|n| n.to_string_lossy().into_owned()),
+            })).collect::<Vec<_>>(),
         });
     }
     let json_text = serde_json::to_string_pretty(&summary)? + "\n";

@@ -77,7 +77,9 @@ real one goes slack), and holdable when
 it is feasible, the drums reach it (inverse kinematics) and the hold voltages
 u_i = S_v,i M_i are within the rated voltage. The reference path is sampled
 evenly in time; the ends of every infeasible stretch (some T_i <= 0) are
-located by bisection to 1e-9 s. The wrench-feasible volume is computed on a
+located by bisection to 1e-9 s. --wrench-vertex and --acceleration-bound
+add a set of external wrenches and the d'Alembert wrenches of bounded
+accelerations: every vertex must be balanced too. The wrench-feasible volume is computed on a
 --volume-resolution grid with the boundary located by bisection along x, y
 and z (cprrm::workspace::volume). With --dynamic the path is checked again with the reference
 accelerations included, T = -A^-T m (pddot_ref + g e_z), together with the
@@ -109,14 +111,18 @@ distance travelled over the path length):
   with --metric     the metric columns at the end of grid.csv and path.csv
                     (capacity_margin [N], tension_factor, condition_number,
                     stiffness_translational_n_per_m; empty where a value
-                    does not exist) and workspace.json's `metrics` (min,
-                    max, mean over the feasible grid points and the path)
+                    does not exist), workspace.json's `metrics` (min,
+                    max, mean over the feasible grid points and the path),
+                    and metric_<column>_z_start.svg/.png: each metric on
+                    the plane of the path start with a colour bar (3R3T:
+                    the same files, with a metric grid.csv and path.csv)
 
 Examples:
     cprrm workspace
     cprrm workspace --resolution 81,71,41 --dynamic
     cprrm workspace --set carrier.mass_kg=0.5 --out heavy/
-    cprrm workspace --preset camera4 --metric all";
+    cprrm workspace --preset camera4 --metric all
+    cprrm workspace --preset camera4 --acceleration-bound 2 --wrench-vertex 1,0,0 --wrench-vertex -1,0,0";
 
 /// Options of `cprrm workspace`.
 // The field docs are clap's help text: `[N]`, `[kg]` are units, not links.
@@ -495,7 +501,22 @@ pub fn run_here(args: &WorkspaceArgs) -> Result<()> {
         )?;
     }
 
-    let figures = write_figures(dir, &model, &wmap, &stat, dynm.as_ref())?;
+    let mut figures = write_figures(dir, &model, &wmap, &stat, dynm.as_ref())?;
+    if let Some(g) = &grid_metrics {
+        let path3: Vec<[f64; 3]> = stat.samples.iter().map(|r| r.p).collect();
+        figures.extend(super::workspace_metrics::figures(
+            dir,
+            &metrics,
+            3,
+            &wmap.xs,
+            &wmap.ys,
+            &wmap.zs,
+            g,
+            &wmap.points.iter().map(|r| r.feasible).collect::<Vec<_>>(),
+            stat.samples[0].p[2],
+            &path3,
+        )?);
+    }
 
     let mut text = summary_text(
         &scenario,

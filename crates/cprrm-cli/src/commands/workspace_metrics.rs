@@ -136,6 +136,94 @@ pub fn words(out: &mut String, label: &str, stats: &Value) {
     }
 }
 
+/// The title of a metric's figure.
+fn title(m: Metric) -> &'static str {
+    match m {
+        Metric::CapacityMargin => "Capacity margin",
+        Metric::TensionFactor => "Tension factor min T / max T",
+        Metric::ConditionNumber => "Condition number of A",
+        Metric::StiffnessTranslational => "Smallest translational stiffness",
+        Metric::StiffnessRotational => "Smallest rotational stiffness",
+    }
+}
+
+/// One heatmap with a colour bar per metric, on the horizontal plane of the
+/// grid nearest `z_m` (the path's start height), with the path projected
+/// onto it: `metric_<column>_z_start.svg` and `.png` in `dir`. The grid is
+/// `xs` x `ys` x `zs` (cell centres) and `values[ix + nx (iy + ny iz)]`;
+/// cells without a value are grey. The capacity margin is drawn everywhere
+/// on the diverging scale (white: zero, the boundary); the others on
+/// viridis over the `feasible` points only (grey elsewhere: the
+/// distribution of an infeasible point says little).
+///
+/// # Errors
+/// A figure that cannot be written.
+#[allow(clippy::too_many_arguments)]
+pub fn figures(
+    dir: &std::path::Path,
+    ms: &[Metric],
+    k: usize,
+    xs: &[f64],
+    ys: &[f64],
+    zs: &[f64],
+    values: &[PoseMetrics],
+    feasible: &[bool],
+    z_m: f64,
+    path: &[[f64; 3]],
+) -> Result<Vec<crate::figures::Figure>> {
+    use crate::figures::{self, HeatmapScale};
+    let iz = (0..zs.len())
+        .min_by(|&a, &b| (zs[a] - z_m).abs().total_cmp(&(zs[b] - z_m).abs()))
+        .unwrap_or(0);
+    let (nx, ny) = (xs.len(), ys.len());
+    let overlay = vec![(
+        "path (projected)".to_string(),
+        path.iter().map(|p| (p[0], p[1])).collect::<Vec<_>>(),
+    )];
+    let mut out = Vec::with_capacity(ms.len());
+    for (j, &m) in ms.iter().enumerate() {
+        let grid: Vec<Vec<f64>> = (0..ny)
+            .map(|iy| {
+                (0..nx)
+                    .map(|ix| {
+                        let i = ix + nx * (iy + ny * iz);
+                        let shown = m == Metric::CapacityMargin || feasible[i];
+                        values[i].values[j].1.filter(|_| shown).unwrap_or(f64::NAN)
+                    })
+                    .collect()
+            })
+            .collect();
+        let scale = if m == Metric::CapacityMargin {
+            HeatmapScale::Diverging
+        } else {
+            HeatmapScale::Sequential
+        };
+        out.push(figures::heatmap(
+            dir,
+            &format!("metric_{}_z_start", m.column()),
+            &format!(
+                "{}{}, plane z = {:.3} m (path start height)",
+                title(m),
+                if m == Metric::CapacityMargin {
+                    ""
+                } else {
+                    " (feasible points)"
+                },
+                zs[iz]
+            ),
+            "x [m]",
+            "y [m]",
+            xs,
+            ys,
+            &grid,
+            &format!("{} [{}]", m.column(), unit(m, k)),
+            &overlay,
+            scale,
+        )?);
+    }
+    Ok(out)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
