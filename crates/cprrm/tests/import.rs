@@ -150,6 +150,18 @@ fn hang4_point_mass_from_wirex_and_caspr_matches_the_hand_written_toml() {
 }
 
 #[test]
+fn a_caspr_cables_file_with_its_dtd_reads_the_same() {
+    // CASPR's cables files declare the cable set's id in a DTD.
+    let c = read("rig8_cables.xml").replace(
+        "<cables default_cable_set",
+        "<!DOCTYPE cables [\n  <!ATTLIST cable_set id ID #REQUIRED>\n]>\n<cables default_cable_set",
+    );
+    let b = read("rig8_bodies.xml");
+    let with = import::caspr(&b, "b.xml", &c, "c.xml").unwrap();
+    assert_eq!(with.cables, caspr("rig8").cables);
+}
+
+#[test]
 fn the_import_lists_what_it_did_not_map() {
     let w = wirex("rig8.wcrfx");
     let all = w.unmapped.join("\n");

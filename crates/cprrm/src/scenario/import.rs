@@ -145,7 +145,12 @@ pub struct ImportedRobot {
 // ---------------------------------------------------------------------------
 
 fn parse<'a>(text: &'a str, source_name: &str) -> Result<Document<'a>, ImportError> {
-    Document::parse(text).map_err(|e| ImportError::Xml {
+    // CASPR's cables files open with a DTD (`<!ATTLIST cable_set id ID>`).
+    let options = roxmltree::ParsingOptions {
+        allow_dtd: true,
+        ..roxmltree::ParsingOptions::default()
+    };
+    Document::parse_with_options(text, options).map_err(|e| ImportError::Xml {
         source_name: source_name.to_string(),
         message: e.to_string(),
     })
