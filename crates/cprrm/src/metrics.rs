@@ -53,7 +53,7 @@ pub enum MetricError {
         /// `C(n, k - 1)`.
         subsets: u128,
     },
-    /// Limits not one per cable, or a Jacobian with a non-finite entry.
+    /// Limits not one per cable, or a non-finite wrench.
     #[error("{0}")]
     Input(String),
 }
@@ -148,10 +148,11 @@ fn binomial(n: usize, r: usize) -> u128 {
 /// `w_req` over the facets of the available wrench set (module docs).
 /// Positive inside the set (the Euclidean distance to its boundary), zero on
 /// it, negative outside. `None` when `A` has rank below `k` (the set is
-/// flat and has no interior).
+/// flat and has no interior) or a non-finite entry (a cable of zero
+/// length).
 ///
 /// # Errors
-/// Limits not one per cable, a non-finite `A` or wrench, or more than
+/// Limits not one per cable, a non-finite wrench, or more than
 /// [`MAX_FACET_SUBSETS`] subsets.
 pub fn capacity_margin<const K: usize>(
     a: &CableJacobian<K>,
@@ -165,10 +166,15 @@ pub fn capacity_margin<const K: usize>(
             limits.len()
         )));
     }
-    if a.iter().chain(w_req.iter()).any(|v| !v.is_finite()) {
-        return Err(MetricError::Input(
-            "the structure matrix or the wrench is not finite".to_string(),
-        ));
+    if a.iter().any(|v| !v.is_finite()) {
+        // A cable of zero length (the platform on an anchor): no set.
+        return Ok(None);
+    }
+    if w_req.iter().any(|v| !v.is_finite()) {
+        return Err(MetricError::Input(format!(
+            "the required wrench must be finite, got {:?}",
+            w_req.as_slice()
+        )));
     }
     if n < K {
         // Fewer cables than degrees of freedom: rank below k.
@@ -461,6 +467,23 @@ mod tests {
             .unwrap()
             .unwrap();
         assert!((out + 1.0).abs() < 1e-12, "{out}");
+    }
+
+    #[test]
+    fn a_carrier_on_an_anchor_has_no_values_rather_than_nan() {
+        // A zero-length cable: A has a NaN row; every metric is None.
+        let g = four_cables();
+        let p = Vector3::new(0.0, 0.0, 0.0);
+        let a = g.jacobian(&p);
+        let lim = TensionLimits::uniform(4, 0.0, 10.0).unwrap();
+        let w = [SVector::<f64, 3>::new(0.0, 0.0, 5.0)];
+        let pose = Pose::new(p, nalgebra::UnitQuaternion::identity());
+        let m = evaluate(&Metric::ALL, &a, &w, &[1.0; 4], &lim, &g, &pose, 100.0).unwrap();
+        for (metric, v) in &m.values {
+            assert!(v.is_none() || v.unwrap().is_finite(), "{metric:?}: {v:?}");
+        }
+        assert_eq!(m.values[0].1, None);
+        assert_eq!(m.values[2].1, None);
     }
 
     #[test]
