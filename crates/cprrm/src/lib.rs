@@ -63,6 +63,7 @@ pub mod integrate;
 pub mod interference;
 pub mod kinematics;
 pub mod noise;
+pub mod metrics;
 pub mod optimize;
 pub mod platform;
 pub mod platform_workspace;

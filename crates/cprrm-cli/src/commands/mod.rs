@@ -2,6 +2,7 @@
 //! tested and reused; `main.rs` only dispatches to them.
 
 pub mod animate;
+pub mod import;
 pub mod interference;
 pub mod optimize;
 pub mod platform_workspace;
@@ -9,3 +10,4 @@ pub mod pose;
 pub mod scenario;
 pub mod sweep;
 pub mod workspace;
+pub mod workspace_metrics;
