@@ -101,6 +101,24 @@ impl Kinematics {
         p0: &Vector3<f64>,
         wound0: &[f64],
     ) -> Result<(Self, CableVector), KinematicsError> {
+        let rho = geometry.rho(p0);
+        Self::calibrate_with_rho(geometry, winches, accounting, p0, &rho, wound0)
+    }
+
+    /// [`Kinematics::calibrate`] of a body whose reference point is at
+    /// `position` \[m\] and whose cables' free lengths there are `rho`
+    /// \[m\] (a point mass's, or a platform's at its pose).
+    ///
+    /// # Panics
+    /// As [`Kinematics::calibrate`].
+    pub fn calibrate_with_rho(
+        geometry: Geometry,
+        winches: Vec<Arc<dyn Winch>>,
+        accounting: Accounting,
+        position: &Vector3<f64>,
+        rho: &CableVector,
+        wound0: &[f64],
+    ) -> Result<(Self, CableVector), KinematicsError> {
         let n = geometry.n();
         assert_eq!(winches.len(), n, "one winch per cable");
         assert_eq!(wound0.len(), n, "one initial wound length per cable");
@@ -110,8 +128,7 @@ impl Kinematics {
             accounting,
             lengths: CableVector::zeros(n),
         };
-        kin.check_box(p0)?;
-        let rho = kin.geometry.rho(p0);
+        kin.check_box(position)?;
         let mut theta0 = CableVector::zeros(n);
         for i in 0..n {
             let th = kin.winches[i]

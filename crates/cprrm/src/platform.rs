@@ -531,29 +531,15 @@ pub fn calibrate(
     pose0: &Pose,
     wound0: &[f64],
 ) -> Result<(Kinematics, CableVector), PlatformError> {
-    let n = geometry.n();
-    assert_eq!(winches.len(), n, "one winch per cable");
-    assert_eq!(wound0.len(), n, "one initial wound length per cable");
     let rho0 = rho(&geometry, pose0);
-    let mut kin = Kinematics {
+    Ok(Kinematics::calibrate_with_rho(
         geometry,
         winches,
         accounting,
-        lengths: CableVector::zeros(n),
-    };
-    kin.check_box(&pose0.position_m)?;
-    let mut theta0 = CableVector::zeros(n);
-    for i in 0..n {
-        let th = kin.winches[i]
-            .theta_from_wound(wound0[i])
-            .map_err(|source| KinematicsError::Winch {
-                winch: i + 1,
-                source,
-            })?;
-        theta0[i] = th;
-        kin.lengths[i] = rho0[i] + kin.eval(i, th)?.taken_up(accounting);
-    }
-    Ok((kin, theta0))
+        &pose0.position_m,
+        &rho0,
+        wound0,
+    )?)
 }
 
 /// Winch angles \[rad\] at `pose`: per winch, `w_i + lw_i = L_i - rho_i`.

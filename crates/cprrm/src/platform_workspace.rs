@@ -163,7 +163,6 @@ pub fn pose_metrics(
     which: &[crate::metrics::Metric],
     ea_n: f64,
 ) -> Result<crate::metrics::PoseMetrics, WorkspaceError> {
-    use crate::metrics::Metric;
     let geometry = &robot.kin.geometry;
     let a = platform::jacobian(geometry, pose);
     let g = if feas.gravity {
@@ -176,33 +175,8 @@ pub fn pose_metrics(
     } else {
         feas.wrenches.iter().map(|w| -(w + g)).collect()
     };
-    let d = match tension::distribute_or_fallback(&a, &wrenches[0], &feas.limits, &feas.method) {
-        Ok(d) => Some(d),
-        Err(TensionError::RankDeficient { .. } | TensionError::Singular { .. }) => None,
-        Err(e) => return Err(e.into()),
-    };
-    let tensions: Vec<f64> = d.as_ref().map_or_else(
-        || vec![0.0; a.nrows()],
-        |d| d.tensions.iter().copied().collect(),
-    );
-    let mut m = crate::metrics::evaluate(
-        which,
-        &a,
-        &wrenches,
-        &tensions,
-        &feas.limits,
-        geometry,
-        pose,
-        ea_n,
-    )?;
-    if d.is_none() {
-        for (metric, v) in &mut m.values {
-            if !matches!(metric, Metric::CapacityMargin | Metric::ConditionNumber) {
-                *v = None;
-            }
-        }
-    }
-    Ok(m)
+    let d = tension::distribute_or_fallback(&a, &wrenches[0], &feas.limits, &feas.method);
+    workspace::metrics_at(which, &a, &wrenches, d, &feas.limits, geometry, pose, ea_n)
 }
 
 /// The orientations a position must be feasible at (WireX's orientation

@@ -8,7 +8,7 @@
 //! matrix `AT = -A` (Pott, WireX), i.e. they supply `W = -w`
 //! ([`crate::tension`]).
 
-use crate::geometry::DOF_3T;
+use crate::geometry::{CableVector, DOF_3T};
 use crate::platform::{self, PlatformError, PlatformRobot, Pose, Twist, DOF_3R3T};
 use crate::sim::Model;
 use crate::tension::{self, CableJacobian, Method, TensionError, TensionLimits};
@@ -111,24 +111,51 @@ fn wrench_of<const K: usize>(
     Ok(SVector::<f64, K>::from_column_slice(w))
 }
 
-fn finish<const K: usize>(
+/// The statics of a pose of a task space of dimension `K` (3T or 3R3T):
+/// the tension distribution of `w` through `a`, the structure matrix, its
+/// conditioning and the inverse kinematics `ik`, in one [`PoseStatics`].
+#[allow(clippy::too_many_arguments)]
+fn statics_of<const K: usize>(
+    position: &Vector3<f64>,
+    orientation_rad: Option<[f64; 3]>,
+    rho: &CableVector,
     a: &CableJacobian<K>,
     w: &SVector<f64, K>,
     limits: &TensionLimits,
     method: &Method,
-) -> Result<(tension::Distribution, Vec<Vec<f64>>, f64), StaticsError> {
+    ik: Result<CableVector, String>,
+) -> Result<PoseStatics, StaticsError> {
     // The cables supply W = -w.
     let d = tension::distribute_or_fallback(a, &(-w), limits, method)?;
     let rows = (0..a.nrows())
         .map(|i| (0..K).map(|c| -a[(i, c)]).collect())
         .collect();
     let s = a.clone().svd(false, false).singular_values;
-    let cond = if s.max() > 0.0 {
+    let conditioning = if s.max() > 0.0 {
         s.min() / s.max()
     } else {
         0.0
     };
-    Ok((d, rows, cond))
+    let (winch_angles_rad, ik_error) = match ik {
+        Ok(t) => (Some(t.iter().copied().collect()), None),
+        Err(e) => (None, Some(e)),
+    };
+    Ok(PoseStatics {
+        k: K,
+        position_m: (*position).into(),
+        orientation_rad,
+        wrench: w.iter().copied().collect(),
+        lengths_m: rho.iter().copied().collect(),
+        structure_matrix: rows,
+        tensions_n: d.tensions.iter().copied().collect(),
+        feasible: d.feasible,
+        margin_n: d.margin_n,
+        residual: d.residual,
+        method: d.method.as_str(),
+        conditioning,
+        winch_angles_rad,
+        ik_error,
+    })
 }
 
 /// The statics of a point mass (`3T`) at `p` \[m\] under the external force
@@ -155,27 +182,8 @@ pub fn point_statics(
         Vector3::new(0.0, 0.0, -c.mass_kg * c.gravity_m_per_s2),
     )?;
     let (rho, a) = g.rho_jacobian(p);
-    let (d, rows, conditioning) = finish(&a, &w, limits, method)?;
-    let (winch_angles_rad, ik_error) = match kin.ik(p) {
-        Ok(t) => (Some(t.iter().copied().collect()), None),
-        Err(e) => (None, Some(e.to_string())),
-    };
-    Ok(PoseStatics {
-        k: DOF_3T,
-        position_m: (*p).into(),
-        orientation_rad: None,
-        wrench: w.iter().copied().collect(),
-        lengths_m: rho.iter().copied().collect(),
-        structure_matrix: rows,
-        tensions_n: d.tensions.iter().copied().collect(),
-        feasible: d.feasible,
-        margin_n: d.margin_n,
-        residual: d.residual,
-        method: d.method.as_str(),
-        conditioning,
-        winch_angles_rad,
-        ik_error,
-    })
+    let ik = kin.ik(p).map_err(|e| e.to_string());
+    statics_of(p, None, &rho, &a, &w, limits, method, ik)
 }
 
 /// The statics of a 6-DOF platform at `pose` under the external wrench
@@ -199,27 +207,17 @@ pub fn platform_statics(
     }
     let w: Twist = wrench_of::<DOF_3R3T>(wrench, robot.gravity_wrench(pose))?;
     let (rho, a) = platform::rho_jacobian(g, pose);
-    let (d, rows, conditioning) = finish(&a, &w, limits, method)?;
-    let (winch_angles_rad, ik_error) = match platform::ik(&robot.kin, pose) {
-        Ok(t) => (Some(t.iter().copied().collect()), None),
-        Err(e) => (None, Some(e.to_string())),
-    };
-    Ok(PoseStatics {
-        k: DOF_3R3T,
-        position_m: p.into(),
-        orientation_rad: Some(pose.angles_rad()),
-        wrench: w.iter().copied().collect(),
-        lengths_m: rho.iter().copied().collect(),
-        structure_matrix: rows,
-        tensions_n: d.tensions.iter().copied().collect(),
-        feasible: d.feasible,
-        margin_n: d.margin_n,
-        residual: d.residual,
-        method: d.method.as_str(),
-        conditioning,
-        winch_angles_rad,
-        ik_error,
-    })
+    let ik = platform::ik(&robot.kin, pose).map_err(|e| e.to_string());
+    statics_of(
+        &p,
+        Some(pose.angles_rad()),
+        &rho,
+        &a,
+        &w,
+        limits,
+        method,
+        ik,
+    )
 }
 
 #[cfg(test)]

@@ -537,6 +537,44 @@ fn distribution_at(
 }
 
 /// [`tension::distribute_or_fallback`] with the method and limits of `feas`.
+/// The metrics ([`crate::metrics::evaluate`]) of a pose of a task space of
+/// dimension `K` with the tension distribution `d` of its required wrench;
+/// where `A` is singular there is no distribution, and only the metrics
+/// that need no tensions (capacity margin, condition number) are given.
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn metrics_at<const K: usize>(
+    which: &[crate::metrics::Metric],
+    a: &tension::CableJacobian<K>,
+    wrenches: &[nalgebra::SVector<f64, K>],
+    d: Result<tension::Distribution, TensionError>,
+    limits: &TensionLimits,
+    geometry: &crate::geometry::Geometry,
+    pose: &crate::platform::Pose,
+    ea_n: f64,
+) -> Result<crate::metrics::PoseMetrics, WorkspaceError> {
+    use crate::metrics::Metric;
+    let d = match d {
+        Ok(d) => Some(d),
+        Err(TensionError::RankDeficient { .. } | TensionError::Singular { .. }) => None,
+        Err(e) => return Err(e.into()),
+    };
+    let tensions: Vec<f64> = d.as_ref().map_or_else(
+        || vec![0.0; a.nrows()],
+        |d| d.tensions.iter().copied().collect(),
+    );
+    let mut m =
+        crate::metrics::evaluate(which, a, wrenches, &tensions, limits, geometry, pose, ea_n)?;
+    if d.is_none() {
+        // No distribution at a singular A: no tension factor, no stiffness.
+        for (metric, v) in &mut m.values {
+            if !matches!(metric, Metric::CapacityMargin | Metric::ConditionNumber) {
+                *v = None;
+            }
+        }
+    }
+    Ok(m)
+}
+
 fn distribute(
     a: &tension::CableJacobian<3>,
     w: &Vector3<f64>,
@@ -613,41 +651,20 @@ pub fn point_metrics(
     let geometry = &model.dynamics.kin.geometry;
     let a = geometry.jacobian(p);
     let w = gravity_force(model);
-    let d = match distribute(&a, &w, feas) {
-        Ok(d) => Some(d),
-        Err(TensionError::RankDeficient { .. } | TensionError::Singular { .. }) => None,
-        Err(e) => return Err(e.into()),
-    };
-    let tensions: Vec<f64> = d.as_ref().map_or_else(
-        || vec![0.0; a.nrows()],
-        |d| d.tensions.iter().copied().collect(),
-    );
     let wrenches: Vec<Vector3<f64>> = std::iter::once(w)
         .chain(feas.extra_wrenches.iter().map(|e| w + e))
         .collect();
     let pose = crate::platform::Pose::new(*p, nalgebra::UnitQuaternion::identity());
-    let mut m = crate::metrics::evaluate(
+    metrics_at(
         which,
         &a,
         &wrenches,
-        &tensions,
+        distribute(&a, &w, feas),
         &feas.limits,
         geometry,
         &pose,
         ea_n,
-    )?;
-    if d.is_none() {
-        // No distribution at a singular A: no tension factor, no stiffness.
-        for (metric, v) in &mut m.values {
-            if !matches!(
-                metric,
-                crate::metrics::Metric::CapacityMargin | crate::metrics::Metric::ConditionNumber
-            ) {
-                *v = None;
-            }
-        }
-    }
-    Ok(m)
+    )
 }
 
 /// Cell-centre coordinates of `n` cells over `[lo, lo + len]`.
