@@ -728,12 +728,6 @@ impl Problem {
                 "--workspace-resolution must be in 2..=200 cells per axis, got {workspace_resolution}"
             )));
         }
-        if base.robot.pattern == crate::scenario::PatternKind::R3T3 {
-            return Err(OptimizeError::Problem(format!(
-                "robot.pattern = \"3R3T\": the metrics {} need the 3T model here (6-DOF platforms are not optimised yet)",
-                objective.text()
-            )));
-        }
         let mut variables = variables;
         let mut seen: Vec<(VarKey, String)> = Vec::new();
         for v in &mut variables {
@@ -1236,14 +1230,34 @@ pub fn evaluate(problem: &Problem, index: usize, x: &[f64]) -> Evaluation {
         } else {
             Method::parse("optimal").expect("a method name")
         };
-        match tension_limits(&sc).and_then(|limits| {
-            workspace::volume(
-                &model,
-                &FeasibilitySpec::new(method, limits),
-                problem.workspace_resolution,
-            )
-            .map_err(|err| format!("workspace volume: {err}"))
-        }) {
+        let volume = |limits: crate::tension::TensionLimits| {
+            if model.platform.is_some() {
+                // A 6-DOF platform at its scenario's orientation, under
+                // gravity, as `cprrm workspace` computes it.
+                let robot = sc.platform_robot().map_err(|e| e.to_string())?;
+                let feas = crate::platform_workspace::PlatformFeasibility {
+                    gravity: true,
+                    ..crate::platform_workspace::PlatformFeasibility::zero_wrench(method, limits)
+                };
+                crate::platform_workspace::volume(
+                    &robot,
+                    &robot.pose0.orientation,
+                    &feas,
+                    problem.workspace_resolution,
+                )
+                .map_err(|e| e.to_string())
+            } else {
+                workspace::volume(
+                    &model,
+                    &FeasibilitySpec::new(method, limits),
+                    problem.workspace_resolution,
+                )
+                .map_err(|e| e.to_string())
+            }
+        };
+        match tension_limits(&sc)
+            .and_then(|limits| volume(limits).map_err(|err| format!("workspace volume: {err}")))
+        {
             Ok(v) => set(&mut e, Metric::WorkspaceVolume, v.volume_m3),
             Err(err) => errors.push(err),
         }
@@ -1628,6 +1642,41 @@ mod tests {
             current_value(&sc, "winch.layers").and_then(|v| v.as_integer()),
             Some(11)
         );
+    }
+
+    #[test]
+    fn a_6dof_platform_is_optimised_through_the_one_loop() {
+        let mut base = Scenario::preset("ipanema1").unwrap().0;
+        for (k, v) in [
+            ("simulation.duration_s", "0.5"),
+            ("verdict.stopped_mid_path", "warn"),
+            ("controller.kind", "pid"),
+        ] {
+            base.set(k, v).unwrap();
+        }
+        let p = problem_on(
+            base.clone(),
+            &["controller.kp=100:2000"],
+            "max_position_error_m",
+            &[],
+        )
+        .unwrap();
+        let soft = evaluate(&p, 0, &[100.0]);
+        let stiff = evaluate(&p, 1, &[2000.0]);
+        assert!(soft.error.is_none() && stiff.error.is_none(), "{soft:?}");
+        // The stiffer PID follows the platform's path more closely.
+        assert!(stiff.objective.unwrap() < soft.objective.unwrap());
+        // The robot metric of a platform: its wrench-feasible volume.
+        let p = problem_on(
+            base,
+            &["controller.kp=100:2000"],
+            "workspace_volume_m3",
+            &[],
+        )
+        .unwrap();
+        let v = evaluate(&p, 0, &[100.0]);
+        let vol = v.metrics[Metric::WorkspaceVolume.index()].unwrap();
+        assert!(vol > 0.0 && vol < 24.0, "{vol} m^3 of the 24 m^3 box");
     }
 
     #[test]
