@@ -1214,7 +1214,8 @@ fn workspace<'py>(
 /// is n x 6. `wrench`: the external wrench on the body instead of gravity's,
 /// `[fx, fy, fz]` [N] (3T) or `[fx, fy, fz, mx, my, mz]` [N, N m] (3R3T).
 /// `tension_limits`: `(lo, hi)` [N] for every cable instead of the
-/// scenario's.
+/// scenario's. The dict also holds `wrench` (the external wrench the cables
+/// balance, `A^T T = -wrench`) and `orientation_rad` (None for 3T).
 #[pyfunction]
 #[pyo3(signature = (scenario, position, method = None, orientation = None, wrench = None, tension_limits = None))]
 fn pose<'py>(
@@ -1284,6 +1285,8 @@ fn pose<'py>(
     d.set_item("margin_n", s.margin_n)?;
     d.set_item("residual", s.residual)?;
     d.set_item("method", s.method)?;
+    d.set_item("wrench", PyArray1::from_slice(py, &s.wrench))?;
+    d.set_item("orientation_rad", s.orientation_rad)?;
     match &s.winch_angles_rad {
         Some(theta) => d.set_item("winch_angles_rad", PyArray1::from_slice(py, theta))?,
         None => d.set_item("winch_angles_rad", py.None())?,

@@ -498,9 +498,11 @@ def test_pose_of_a_platform_takes_orientation_wrench_and_limits():
     p = cprrm.pose(s, position=[0.0, 0.0, 1.0])
     a = np.asarray(p["structure_matrix"])
     assert a.shape == (8, 6)
-    # The tensions hold the 25 kg platform: A^T T = m g e_z (no moment).
+    # The tensions hold the 25 kg platform (g = 9.81 m/s^2 in the preset):
+    # A^T T = m g e_z, no moment, and the wrench given back is gravity's.
     w = a.T @ np.asarray(p["tensions_n"])
-    np.testing.assert_allclose(w, [0, 0, 25.0 * 9.80665, 0, 0, 0], atol=1e-6)
+    np.testing.assert_allclose(w, [0, 0, 25.0 * 9.81, 0, 0, 0], atol=1e-6)
+    np.testing.assert_allclose(w, -np.asarray(p["wrench"]), atol=1e-6)
     turned = cprrm.pose(s, position=[0.0, 0.0, 1.0], orientation=[0.0, 0.0, 0.2])
     assert not np.allclose(turned["lengths_m"], p["lengths_m"])
     pushed = cprrm.pose(s, position=[0.0, 0.0, 1.0], wrench=[10.0, 0, 0, 0, 0, 0])

@@ -74,7 +74,9 @@ def test_the_stub_has_the_extensions_functions_and_classes():
 def test_every_function_has_the_extensions_parameters_and_defaults():
     functions, _ = stub_api()
     for name, node in functions.items():
-        assert normalise(ast_params(node)) == normalise(runtime_params(getattr(ext, name))), name
+        # The callable a user calls: the extension's, or the Python wrapper
+        # that takes its place (sweep and optimize, for their Dask client).
+        assert normalise(ast_params(node)) == normalise(runtime_params(getattr(cprrm, name))), name
 
 
 def test_every_class_has_the_extensions_methods_and_properties():
