@@ -460,6 +460,35 @@ u1,u2,u3,i1,i2,i3,M1,M2,M3,M1_ref,M2_ref,M3_ref,T1,T2,T3,\
 R1,R2,R3,dR1,dR2,dR3,lw1,lw2,lw3,dlw1,dlw2,dlw3,gamma1,gamma2,gamma3,\
 region1,region2,region3";
 
+/// Append `v` to `s` as trace.csv writes numbers: the shortest text that
+/// reads back to the same `f64`, in ryu's form (`0.001`, `1e-7`,
+/// `1.5e16`, `3.0`), -0.0 as `0.0`, and non-finite values (never produced by
+/// a completed sample) as `nan`, `inf` or `-inf`. Formatted by zmij, which
+/// prints ryu's text at about half its cost (the test
+/// `numbers_are_ryus_text` checks it bit pattern by bit pattern).
+pub fn push_number(s: &mut String, buf: &mut zmij::Buffer, v: f64) {
+    if v.is_finite() {
+        // `+ 0.0` turns -0.0 into 0.0.
+        let text = buf.format_finite(v + 0.0);
+        // zmij writes a positive exponent as `e+16`, ryu as `e16`; only
+        // magnitudes of 1e16 and more have one.
+        match (v.abs() >= 1e16).then(|| text.split_once("e+")).flatten() {
+            Some((mantissa, exponent)) => {
+                s.push_str(mantissa);
+                s.push('e');
+                s.push_str(exponent);
+            }
+            None => s.push_str(text),
+        }
+    } else if v.is_nan() {
+        s.push_str("nan");
+    } else if v > 0.0 {
+        s.push_str("inf");
+    } else {
+        s.push_str("-inf");
+    }
+}
+
 /// The trace as CSV text, with the library's columns
 /// ([`Trace::names`]: for a 3-cable point mass the [`TRACE_HEADER`]; a 6-DOF
 /// platform's has the orientation columns after `vc_ref`), SI units;
@@ -470,17 +499,8 @@ pub fn trace_csv(trace: &Trace) -> String {
     let header: Vec<String> = trace.names().into_iter().map(|(name, _)| name).collect();
     s.push_str(&header.join(","));
     s.push('\n');
-    let mut buf = ryu::Buffer::new();
-    // Shortest round-trip form (ryu), as std's `Display` gives, but faster;
-    // non-finite values (never produced by a completed sample) as `nan`/`inf`.
-    let mut num = |s: &mut String, v: f64| {
-        if v.is_finite() {
-            // `+ 0.0` turns -0.0 into 0.0.
-            s.push_str(buf.format_finite(v + 0.0));
-        } else {
-            s.push_str(&format!("{v}").to_lowercase());
-        }
-    };
+    let mut buf = zmij::Buffer::new();
+    let mut num = |s: &mut String, v: f64| push_number(s, &mut buf, v);
     for x in &trace.samples {
         num(&mut s, x.t);
         for arr in [&x.p, &x.p_ref, &x.v, &x.v_ref] {
@@ -544,6 +564,95 @@ pub(crate) fn scratch_dir(name: &str) -> PathBuf {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The text of trace.csv before zmij: ryu's, -0.0 as 0.0, non-finite
+    /// values as std prints them, in lower case.
+    fn ryu_text(v: f64) -> String {
+        if v.is_finite() {
+            ryu::Buffer::new().format_finite(v + 0.0).to_string()
+        } else {
+            format!("{v}").to_lowercase()
+        }
+    }
+
+    fn number(v: f64) -> String {
+        let mut s = String::new();
+        push_number(&mut s, &mut zmij::Buffer::new(), v);
+        s
+    }
+
+    #[test]
+    fn numbers_are_ryus_text() {
+        let mut special = vec![
+            0.0,
+            -0.0,
+            1.0,
+            -1.0,
+            0.1,
+            1e-7,
+            1e15,
+            1e16,
+            1e17,
+            9007199254740992.0,
+            9007199254740993.0,
+            123456789012345680.0,
+            f64::MAX,
+            f64::MIN,
+            f64::MIN_POSITIVE,
+            f64::EPSILON,
+            f64::from_bits(1),
+            f64::from_bits(0x000f_ffff_ffff_ffff),
+            f64::NAN,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+        ];
+        // Every power of ten and its neighbours, integers and halves.
+        for e in -324..=308 {
+            let p = format!("1e{e}").parse::<f64>().unwrap();
+            special.extend([
+                p,
+                -p,
+                f64::from_bits(p.to_bits() + 1),
+                f64::from_bits(p.to_bits().saturating_sub(1)),
+            ]);
+        }
+        for k in 0..2000i64 {
+            special.extend([
+                k as f64,
+                -(k as f64),
+                k as f64 + 0.5,
+                (k * 1_000_003) as f64 * 1e10,
+            ]);
+        }
+        // Random bit patterns (all exponents, subnormals included) and
+        // random values of the magnitudes a trace holds.
+        let mut x = 0x9e37_79b9_7f4a_7c15u64;
+        let mut next = || {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            x
+        };
+        for _ in 0..300_000 {
+            special.push(f64::from_bits(next()));
+            let m = (next() >> 11) as f64 / (1u64 << 53) as f64;
+            let e = (next() % 40) as i32 - 20;
+            special.push(m * 10f64.powi(e));
+            special.push(f64::from_bits(next() & 0x800f_ffff_ffff_ffff));
+        }
+        for v in special {
+            assert_eq!(number(v), ryu_text(v), "bits {:#018x}", v.to_bits());
+        }
+    }
+
+    proptest::proptest! {
+        #![proptest_config(proptest::prelude::ProptestConfig::with_cases(20_000))]
+        #[test]
+        fn any_bit_pattern_prints_ryus_text(bits in proptest::prelude::any::<u64>()) {
+            let v = f64::from_bits(bits);
+            proptest::prop_assert_eq!(number(v), ryu_text(v));
+        }
+    }
 
     fn entries(dir: &Path) -> Vec<String> {
         let mut v: Vec<String> = fs::read_dir(dir)
