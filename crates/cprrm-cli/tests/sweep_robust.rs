@@ -263,6 +263,42 @@ fn rows_are_bit_identical_across_threads_and_equal_to_simulate() {
             "run {i}"
         );
         assert_eq!(json["verdict"], column(&csv, "verdict")[i].as_str());
+        // The other summary figures of the row, to the bit as well (the
+        // per-winch ones reduced as the row reduces them).
+        let bits = |name: &str| column(&csv, name)[i].parse::<f64>().unwrap().to_bits();
+        let each = |name: &str| -> Vec<f64> {
+            json[name]
+                .as_array()
+                .unwrap()
+                .iter()
+                .map(|v| v.as_f64().unwrap())
+                .collect()
+        };
+        for name in ["t_reached_s", "time_negative_or_slack_s"] {
+            assert_eq!(
+                json[name].as_f64().unwrap().to_bits(),
+                bits(name),
+                "run {i}: {name}"
+            );
+        }
+        let theta = each("max_theta_error_rad").into_iter().fold(0.0, f64::max);
+        assert_eq!(theta.to_bits(), bits("max_theta_error_rad"), "run {i}");
+        let t_min = each("min_tension_n")
+            .into_iter()
+            .fold(f64::INFINITY, f64::min);
+        assert_eq!(t_min.to_bits(), bits("min_tension_n"), "run {i}");
+        let sat = each("time_saturated_s").into_iter().fold(0.0, f64::max);
+        assert_eq!(sat.to_bits(), bits("time_saturated_s"), "run {i}");
+        assert_eq!(
+            json["region_switches"].as_u64().unwrap().to_string(),
+            column(&csv, "region_switches")[i],
+            "run {i}"
+        );
+        assert_eq!(
+            json["stats"]["rhs_evals"].as_u64().unwrap().to_string(),
+            column(&csv, "rhs_evals")[i],
+            "run {i}"
+        );
     }
     fs::remove_dir_all(&dir).unwrap();
 }

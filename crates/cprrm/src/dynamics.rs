@@ -253,6 +253,19 @@ pub struct ElasticEval<const K: usize> {
     pub stretch: CableVector,
 }
 
+/// The per-cable outputs of [`Dynamics::elastic_into`], each of `n` entries.
+#[derive(Debug)]
+pub struct ElasticOut<'a> {
+    /// Cable tensions \[N\] (>= 0).
+    pub tension: &'a mut [f64],
+    /// Cable stretch `rho + w + lw - L` \[m\].
+    pub stretch: &'a mut [f64],
+    /// Load torques `M_M = B T` [N m].
+    pub m_m: &'a mut [f64],
+    /// Winch accelerations [rad/s^2].
+    pub thetaddot: &'a mut [f64],
+}
+
 /// Result of the rigid-cable dynamics in carrier coordinates at one instant
 /// (any `n >= K`, `model.md` section 9), for a task space of dimension `K`.
 #[derive(Debug, Clone, PartialEq)]
@@ -493,31 +506,79 @@ impl Dynamics {
         thetadot: &[f64],
         u: &[f64],
     ) -> ElasticEval<K> {
-        let acc = self.kin.accounting;
         let n = self.kin.n();
-        let ap = a * xdot;
         let mut tension = CableVector::zeros(n);
         let mut stretch = CableVector::zeros(n);
         let mut m_m = CableVector::zeros(n);
         let mut thetaddot = CableVector::zeros(n);
-        for i in 0..n {
-            let l = unstretched[i];
-            let k = cable.ea_n / l;
-            let b = st[i].b(acc);
-            stretch[i] = rho[i] + st[i].taken_up(acc) - l;
-            let rate = ap[i] + b * thetadot[i];
-            tension[i] = (k * stretch[i] + cable.damping_time_s * k * rate).max(0.0);
-            m_m[i] = b * tension[i];
-            let c = &self.coeffs[i];
-            thetaddot[i] = (u[i] - c.l_v * thetadot[i] - c.s_v * m_m[i]) / c.g_v;
-        }
+        let force = self.elastic_into(
+            cable,
+            unstretched,
+            rho.as_slice(),
+            a,
+            xdot,
+            st,
+            thetadot,
+            u,
+            ElasticOut {
+                tension: tension.as_mut_slice(),
+                stretch: stretch.as_mut_slice(),
+                m_m: m_m.as_mut_slice(),
+                thetaddot: thetaddot.as_mut_slice(),
+            },
+        );
         ElasticEval {
-            force: -(a.transpose() * &tension),
+            force,
             thetaddot,
             m_m,
             tension,
             stretch,
         }
+    }
+
+    /// [`Dynamics::elastic`] into the caller's buffers (the closed loop's
+    /// right-hand side allocates nothing); returns the cables' wrench on the
+    /// body `-A^T T` \[N, N m\]. The same numbers, to the bit: the sums run
+    /// in the order of nalgebra's products that [`Dynamics::elastic`] used.
+    #[allow(clippy::too_many_arguments)]
+    pub fn elastic_into<const K: usize>(
+        &self,
+        cable: &ElasticCable,
+        unstretched: &[f64],
+        rho: &[f64],
+        a: &CableJacobian<K>,
+        xdot: &SVector<f64, K>,
+        st: &[WinchState],
+        thetadot: &[f64],
+        u: &[f64],
+        out: ElasticOut<'_>,
+    ) -> SVector<f64, K> {
+        let acc = self.kin.accounting;
+        let n = self.kin.n();
+        for i in 0..n {
+            // `(A xdot)_i`, summed over the columns in order as `A * xdot`.
+            let mut ap = xdot[0] * a[(i, 0)];
+            for c in 1..K {
+                ap += xdot[c] * a[(i, c)];
+            }
+            let l = unstretched[i];
+            let k = cable.ea_n / l;
+            let b = st[i].b(acc);
+            out.stretch[i] = rho[i] + st[i].taken_up(acc) - l;
+            let rate = ap + b * thetadot[i];
+            out.tension[i] = (k * out.stretch[i] + cable.damping_time_s * k * rate).max(0.0);
+            out.m_m[i] = b * out.tension[i];
+            let c = &self.coeffs[i];
+            out.thetaddot[i] = (u[i] - c.l_v * thetadot[i] - c.s_v * out.m_m[i]) / c.g_v;
+        }
+        // `-(A^T T)`, summed over the cables in order as `A^T * T`.
+        SVector::<f64, K>::from_fn(|c, _| {
+            let mut f = out.tension[0] * a[(0, c)];
+            for j in 1..n {
+                f += out.tension[j] * a[(j, c)];
+            }
+            -f
+        })
     }
 
     /// Rigid-cable dynamics in carrier coordinates, any `n >= K`, for a

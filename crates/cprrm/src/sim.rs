@@ -22,7 +22,7 @@ use crate::actuator::Drive;
 use crate::control::{
     ControlContext, ControlOutput, Controller, ElasticContext, ReferencePoint, SampledData,
 };
-use crate::dynamics::{CableModel, Dynamics, DynamicsError, ElasticCable, Formulation};
+use crate::dynamics::{CableModel, Dynamics, DynamicsError, ElasticCable, ElasticOut, Formulation};
 use crate::geometry::{CableJacobian, CableVector, DOF_3T};
 use crate::integrate::{
     integrate_with_stats, output_times, Direction, EventAction, HybridSystem, IntegrateError,
@@ -2646,10 +2646,12 @@ struct ClosedLoop<'m, S: TaskSpace<K>, const K: usize> {
     ev: Eval<K>,
     /// Sampled-data state (`None`: continuous time).
     sampled: Option<Sampled>,
-    /// Buffers of the carrier plant: `rho`, `A`, `Adot xdot`.
+    /// Buffers of the carrier and elastic plants: `rho`, `A`, `Adot xdot`,
+    /// and the elastic cables' stretch.
     rho: CableVector,
     a: CableJacobian<K>,
     adot: CableVector,
+    stretch: Vec<f64>,
     switches: Vec<(usize, RegionSwitch)>,
     layer_changes: Vec<(usize, LayerChange)>,
     /// Per winch: the junction crossed last, how often in a row, and the
@@ -2957,18 +2959,24 @@ impl<S: TaskSpace<K>, const K: usize> ClosedLoop<'_, S, K> {
             Plant::Elastic(cable) => {
                 let (pose, xdot) = S::read(&y[2 * n..]);
                 dynamics.kin.check_box(&pose.position_m)?;
-                let (rho, a) = S::rho_jacobian(&dynamics.kin.geometry, &pose);
-                let ev = dynamics.elastic(
+                S::rho_jacobian_into(&dynamics.kin.geometry, &pose, &mut self.rho, &mut self.a);
+                let force = dynamics.elastic_into(
                     &cable,
                     &self.unstretched,
-                    &rho,
-                    &a,
+                    self.rho.as_slice(),
+                    &self.a,
                     &xdot,
                     &self.st,
                     &y[n..2 * n],
                     u,
+                    ElasticOut {
+                        tension: &mut self.ev.tension,
+                        stretch: &mut self.stretch,
+                        m_m: &mut self.ev.m_m,
+                        thetaddot: &mut self.ev.thetaddot,
+                    },
                 );
-                let xddot = self.body.acceleration(&pose, &xdot, &ev.force).ok_or(
+                let xddot = self.body.acceleration(&pose, &xdot, &force).ok_or(
                     DynamicsError::Singular {
                         what: "platform mass matrix",
                         t,
@@ -2978,11 +2986,8 @@ impl<S: TaskSpace<K>, const K: usize> ClosedLoop<'_, S, K> {
                 out.pose = pose;
                 out.xdot = xdot;
                 out.xddot = xddot;
-                out.thetaddot.copy_from_slice(ev.thetaddot.as_slice());
-                out.m_m.copy_from_slice(ev.m_m.as_slice());
-                out.tension.copy_from_slice(ev.tension.as_slice());
                 out.cond = 1.0;
-                out.residual = ev.stretch.amax();
+                out.residual = self.stretch.iter().fold(0.0, |m: f64, s| m.max(s.abs()));
             }
         }
         self.ev.r = r;
@@ -4009,6 +4014,7 @@ fn new_system<S: TaskSpace<K>, const K: usize>(
         rho: CableVector::zeros(n),
         a: CableJacobian::<K>::zeros(n),
         adot: CableVector::zeros(n),
+        stretch: vec![0.0; n],
         switches: Vec::new(),
         layer_changes: Vec::new(),
         crossings: vec![(usize::MAX, 0, 0.0); n],

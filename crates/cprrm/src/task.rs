@@ -145,6 +145,19 @@ pub trait TaskSpace<const K: usize>: Send + Sync {
     /// `rho(x)` and `A(x)` at `pose`.
     fn rho_jacobian(geometry: &Geometry, pose: &Pose) -> (CableVector, CableJacobian<K>);
 
+    /// [`TaskSpace::rho_jacobian`] into the buffers, the same numbers; the
+    /// default copies from it, a point mass allocates nothing.
+    fn rho_jacobian_into(
+        geometry: &Geometry,
+        pose: &Pose,
+        rho: &mut CableVector,
+        a: &mut CableJacobian<K>,
+    ) {
+        let (r, j) = Self::rho_jacobian(geometry, pose);
+        rho.copy_from(&r);
+        a.copy_from(&j);
+    }
+
     /// The mass matrix `M` \[kg, kg m\] and the wrench `w_g - c` \[N, N m\]
     /// (gravity less the velocity terms) at `pose` with twist `xdot`.
     fn mass_and_free_wrench(
@@ -236,6 +249,15 @@ impl TaskSpace<DOF_3T> for PointMass {
 
     fn rho_jacobian(geometry: &Geometry, pose: &Pose) -> (CableVector, CableJacobian<DOF_3T>) {
         geometry.rho_jacobian(&pose.position_m)
+    }
+
+    fn rho_jacobian_into(
+        geometry: &Geometry,
+        pose: &Pose,
+        rho: &mut CableVector,
+        a: &mut CableJacobian<DOF_3T>,
+    ) {
+        geometry.rho_jacobian_into(&pose.position_m, rho, a);
     }
 
     fn mass_and_free_wrench(
