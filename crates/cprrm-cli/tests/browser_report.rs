@@ -259,7 +259,16 @@ fn animate_page_turns_the_platform_with_the_trace() {
     let Some(chrome) = chromium() else { return };
     let dir = tmp_dir("ipanema1");
     let run = dir.join("run");
-    let common = ["--preset", "ipanema1", "--set", "simulation.duration_s=1"];
+    // A turn along the path (slerp to c = 0.2 rad): the feedforward holds
+    // a constant orientation to 1e-7 rad, which would test nothing of R.
+    let common = [
+        "--preset",
+        "ipanema1",
+        "--set",
+        "simulation.duration_s=1",
+        "--set",
+        "platform.orientation_end_rad=[0.05,-0.03,0.2]",
+    ];
     let status = Command::cargo_bin("cprrm")
         .unwrap()
         .args(["simulate", "--quiet", "--no-figures"])
