@@ -1,0 +1,290 @@
+//! Running reductions over the samples and step ends: the summary without a
+//! trace.
+
+use super::*;
+use crate::actuator::Drive;
+
+/// Running reductions over the samples and the ends of accepted steps
+/// between them (the summary without a trace). Points come in time order.
+#[derive(Debug, Clone)]
+pub(super) struct Reducer {
+    pub(super) max_pos_err: f64,
+    /// Largest angle of `R_ref R^T` \[rad\] (platforms).
+    pub(super) max_orient_err: f64,
+    /// The angle above which tracking is lost \[rad\] (infinite for a
+    /// point mass).
+    pub(super) orient_limit: f64,
+    /// `|p_ref - p|` above which tracking is lost \[m\].
+    pub(super) tracking_limit: f64,
+    pub(super) tracking_lost_at: Option<f64>,
+    pub(super) max_i: Vec<f64>,
+    pub(super) max_pos_err_xyz: [f64; 3],
+    pub(super) max_theta_err: Vec<f64>,
+    pub(super) max_u: Vec<f64>,
+    pub(super) min_t: Vec<f64>,
+    pub(super) max_cond: f64,
+    pub(super) max_residual: f64,
+    pub(super) open: Vec<Option<TensionInterval>>,
+    pub(super) intervals: Vec<TensionInterval>,
+    pub(super) any_bad_since: Option<f64>,
+    pub(super) bad_time: f64,
+    pub(super) last_t: f64,
+    pub(super) gap_open: Vec<Option<ReferenceGap>>,
+    pub(super) gaps: Vec<ReferenceGap>,
+    pub(super) sat_open: Vec<Option<SaturationInterval>>,
+    pub(super) saturation: Vec<SaturationInterval>,
+    pub(super) time_saturated: Vec<f64>,
+    /// Time \[s\] of the previous sample (NaN before the first).
+    pub(super) prev_t: f64,
+    /// Findings against the scenario's limits and ratings.
+    pub(super) limits: Vec<(f64, f64)>,
+    pub(super) rated_current: Vec<f64>,
+    pub(super) rated_speed: Vec<f64>,
+    pub(super) max_t: Vec<f64>,
+    pub(super) max_speed: Vec<f64>,
+    pub(super) below_min: Exceedances,
+    pub(super) above_max: Exceedances,
+    pub(super) over_current: Exceedances,
+    pub(super) over_speed: Exceedances,
+    pub(super) lost: Exceedances,
+    /// `int i^2 dt` per motor \[A^2 s\], the last `i^2`, and the first time.
+    pub(super) i2_int: Vec<f64>,
+    pub(super) last_i2: Vec<f64>,
+    pub(super) t_first: f64,
+}
+
+impl Reducer {
+    pub(super) fn new(n: usize, tracking_limit: f64, orient_limit: f64) -> Self {
+        Self {
+            max_pos_err: 0.0,
+            max_orient_err: 0.0,
+            orient_limit,
+            tracking_limit,
+            tracking_lost_at: None,
+            max_i: vec![0.0; n],
+            max_pos_err_xyz: [0.0; 3],
+            max_theta_err: vec![0.0; n],
+            max_u: vec![0.0; n],
+            min_t: vec![f64::INFINITY; n],
+            max_cond: 1.0,
+            max_residual: 0.0,
+            open: vec![None; n],
+            intervals: Vec::new(),
+            any_bad_since: None,
+            bad_time: 0.0,
+            last_t: 0.0,
+            gap_open: vec![None; n],
+            gaps: Vec::new(),
+            sat_open: vec![None; n],
+            saturation: Vec::new(),
+            time_saturated: vec![0.0; n],
+            prev_t: f64::NAN,
+            limits: vec![(0.0, f64::INFINITY); n],
+            rated_current: vec![f64::INFINITY; n],
+            rated_speed: vec![f64::INFINITY; n],
+            max_t: vec![f64::NEG_INFINITY; n],
+            max_speed: vec![0.0; n],
+            below_min: Exceedances::new(n),
+            above_max: Exceedances::new(n),
+            over_current: Exceedances::new(n),
+            over_speed: Exceedances::new(n),
+            lost: Exceedances::new(1),
+            i2_int: vec![0.0; n],
+            last_i2: vec![0.0; n],
+            t_first: f64::NAN,
+        }
+    }
+
+    /// The reductions of a run of `model`, judged against its tension
+    /// limits and its motors' ratings.
+    pub(super) fn for_model(model: &Model) -> Self {
+        let n = model.n_cables();
+        let orient_limit = model
+            .platform
+            .as_ref()
+            .map_or(f64::INFINITY, |pb| pb.tracking_limit_rad);
+        let mut r = Self::new(n, model.tracking_limit_m, orient_limit);
+        if model.tension_limits_n.len() == n {
+            r.limits.clone_from(&model.tension_limits_n);
+        }
+        let drives = &model.dynamics.drives;
+        r.rated_current = drives.iter().map(|d| d.motor.rated_current_a).collect();
+        r.rated_speed = drives
+            .iter()
+            .map(|d| d.motor.rated_speed_rad_per_s)
+            .collect();
+        r
+    }
+
+    /// Fold in the closed loop `ev` at `t`: an output sample
+    /// (`with_theta`), or the end of an accepted step, whose winch angles
+    /// `ev.theta` may have been overwritten since by the event functions.
+    // Several arrays indexed by cable: range loops read clearest.
+    #[allow(clippy::needless_range_loop)]
+    pub(super) fn fold<const K: usize>(
+        &mut self,
+        t: f64,
+        ev: &Eval<K>,
+        elastic: bool,
+        drives: &[Drive],
+        with_theta: bool,
+    ) {
+        let dp = ev.r.p - ev.pose.position_m;
+        let err = dp.norm();
+        self.max_pos_err = self.max_pos_err.max(err);
+        self.max_orient_err = self.max_orient_err.max(ev.orientation_error);
+        let lost = err > self.tracking_limit || ev.orientation_error > self.orient_limit;
+        if self.tracking_lost_at.is_none() && lost {
+            self.tracking_lost_at = Some(t);
+        }
+        self.lost.push(0, t, lost, err, false);
+        if self.t_first.is_nan() {
+            self.t_first = t;
+        }
+        let dt_i2 = if self.prev_t.is_nan() {
+            0.0
+        } else {
+            t - self.prev_t
+        };
+        for i in 0..3 {
+            self.max_pos_err_xyz[i] = self.max_pos_err_xyz[i].max(dp[i].abs());
+        }
+        for i in 0..ev.tension.len() {
+            if with_theta {
+                self.max_theta_err[i] =
+                    self.max_theta_err[i].max((ev.theta_ref[i] - ev.theta[i]).abs());
+            }
+            self.max_u[i] = self.max_u[i].max(ev.ctrl.u[i].abs());
+            let current = drives[i].current(ev.ctrl.u[i], ev.thetadot[i]);
+            self.max_i[i] = self.max_i[i].max(current.abs());
+            self.min_t[i] = self.min_t[i].min(ev.tension[i]);
+            self.max_t[i] = self.max_t[i].max(ev.tension[i]);
+            let (lo, hi) = self.limits[i];
+            let tension = ev.tension[i];
+            let low = if elastic && lo <= 0.0 {
+                tension <= 0.0
+            } else {
+                tension < lo
+            };
+            self.below_min.push(i, t, low, tension, true);
+            self.above_max.push(i, t, tension > hi, tension, false);
+            let i_abs = current.abs();
+            let over = i_abs > self.rated_current[i];
+            self.over_current.push(i, t, over, i_abs, false);
+            let speed = (drives[i].gear.ratio * ev.thetadot[i]).abs();
+            self.max_speed[i] = self.max_speed[i].max(speed);
+            let fast = speed > self.rated_speed[i];
+            self.over_speed.push(i, t, fast, speed, false);
+            let i2 = current * current;
+            self.i2_int[i] += 0.5 * (self.last_i2[i] + i2) * dt_i2;
+            self.last_i2[i] = i2;
+            let bad = if elastic {
+                ev.tension[i] <= 0.0
+            } else {
+                ev.tension[i] < 0.0
+            };
+            match (&mut self.open[i], bad) {
+                (Some(iv), true) => {
+                    iv.t_end_s = t;
+                    iv.min_tension_n = iv.min_tension_n.min(ev.tension[i]);
+                }
+                (None, true) => {
+                    self.open[i] = Some(TensionInterval {
+                        cable: i + 1,
+                        t_start_s: t,
+                        t_end_s: t,
+                        min_tension_n: ev.tension[i],
+                    })
+                }
+                (Some(_), false) => self.intervals.push(self.open[i].take().expect("open")),
+                (None, false) => {}
+            }
+        }
+        let dt = if self.prev_t.is_nan() {
+            0.0
+        } else {
+            t - self.prev_t
+        };
+        self.prev_t = t;
+        for i in 0..ev.ctrl.saturated.len() {
+            let sat = ev.ctrl.saturated[i];
+            if sat {
+                self.time_saturated[i] += dt;
+            }
+            match (&mut self.sat_open[i], sat) {
+                (Some(iv), true) => iv.t_end_s = t,
+                (None, true) => {
+                    self.sat_open[i] = Some(SaturationInterval {
+                        motor: i + 1,
+                        t_start_s: t,
+                        t_end_s: t,
+                    })
+                }
+                (Some(_), false) => self.saturation.push(self.sat_open[i].take().expect("open")),
+                (None, false) => {}
+            }
+        }
+        let any_bad = self.open.iter().any(Option::is_some);
+        match (self.any_bad_since, any_bad) {
+            (None, true) => self.any_bad_since = Some(t),
+            (Some(t0), false) => {
+                self.bad_time += self.last_t - t0;
+                self.any_bad_since = None;
+            }
+            _ => {}
+        }
+        self.last_t = t;
+        self.max_cond = self.max_cond.max(ev.cond);
+        self.max_residual = self.max_residual.max(ev.residual);
+    }
+
+    /// Fold in which winches' references lie in a jump at sample `t`.
+    pub(super) fn push_gaps(&mut self, t: f64, gap: &[bool], theta_ref: &[f64]) {
+        for (i, &in_gap) in gap.iter().enumerate() {
+            match (&mut self.gap_open[i], in_gap) {
+                (Some(g), true) => g.t_end_s = t,
+                (None, true) => {
+                    self.gap_open[i] = Some(ReferenceGap {
+                        winch: i + 1,
+                        t_start_s: t,
+                        t_end_s: t,
+                        theta_rad: theta_ref[i],
+                    })
+                }
+                (Some(_), false) => self.gaps.push(self.gap_open[i].take().expect("open")),
+                (None, false) => {}
+            }
+        }
+    }
+
+    pub(super) fn finish(mut self) -> Self {
+        for g in self.gap_open.iter_mut().filter_map(Option::take) {
+            self.gaps.push(g);
+        }
+        self.gaps.sort_by(|a, b| {
+            a.t_start_s
+                .total_cmp(&b.t_start_s)
+                .then(a.winch.cmp(&b.winch))
+        });
+        for iv in self.open.iter_mut().filter_map(Option::take) {
+            self.intervals.push(iv);
+        }
+        for iv in self.sat_open.iter_mut().filter_map(Option::take) {
+            self.saturation.push(iv);
+        }
+        self.saturation.sort_by(|a, b| {
+            a.t_start_s
+                .total_cmp(&b.t_start_s)
+                .then(a.motor.cmp(&b.motor))
+        });
+        if let Some(t0) = self.any_bad_since.take() {
+            self.bad_time += self.last_t - t0;
+        }
+        self.intervals.sort_by(|a, b| {
+            a.t_start_s
+                .total_cmp(&b.t_start_s)
+                .then(a.cable.cmp(&b.cable))
+        });
+        self
+    }
+}
