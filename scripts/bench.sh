@@ -32,7 +32,7 @@ while [ $# -gt 0 ]; do
 done
 
 if [ "$build" = 1 ]; then
-    cargo build --release -p cprrm-cli -p cprrm --example paper_case >&2
+    cargo build --release -p cprrm-cli -p cprrm-scenario --example paper_case >&2
 fi
 
 tmp=$(mktemp -d)
@@ -63,6 +63,6 @@ if [ "$ipanema" = 1 ]; then
 fi
 
 if [ "$criterion" = 1 ]; then
-    cargo bench -p cprrm --bench sim -- --noplot sim/paper_case 2>/dev/null \
+    cargo bench -p cprrm-scenario --bench sim -- --noplot sim/paper_case 2>/dev/null \
         | grep -A1 -E '^sim/paper_case' | sed -n 's/^.*time: *\[\([^]]*\)\].*/criterion sim\/paper_case: [\1] (low, estimate, high)/p'
 fi

@@ -138,7 +138,7 @@ fn main() -> Result<()> {
 
     // The report of a real run (the paper's case): verdict, key numbers,
     // timelines; with the synthetic figures.
-    let model = cprrm::scenario::Scenario::paper().build()?;
+    let model = cprrm_scenario::Scenario::paper().build()?;
     let run = cprrm::sim::run(&model);
     let toml = "# synthetic figures, the paper's summary\nname = \"demo <synthetic>\"\n";
     let words = run.summary.to_string();

@@ -5,11 +5,11 @@
 
 use anyhow::{bail, Context, Result};
 use clap::{Args, Parser, Subcommand};
-use cprrm::scenario::{format_number, ControllerKind, Scenario};
 use cprrm::sim::{self, RunOutput, Trace};
 use cprrm_cli::figures::{self, RobotSketch, Run};
 use cprrm_cli::output::{atomic_write, emit, trace_csv, OutDirLock};
 use cprrm_cli::{commands, report};
+use cprrm_scenario::{format_number, ControllerKind, Scenario};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;

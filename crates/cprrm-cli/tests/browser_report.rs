@@ -12,7 +12,7 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 
 use assert_cmd::cargo::CommandCargoExt;
-use cprrm::scenario::Scenario;
+use cprrm_scenario::Scenario;
 use nalgebra::Vector3;
 
 /// The browser, or `None` (with the reason printed) when the test is to be

@@ -8,7 +8,7 @@
 //! no arguments); everything else is short or skips the figures.
 
 use assert_cmd::Command;
-use cprrm::scenario::Scenario;
+use cprrm_scenario::Scenario;
 use std::fs;
 use std::path::{Path, PathBuf};
 use std::process::Output;

@@ -89,11 +89,10 @@ fn every_command_of_the_guide_runs() {
     }
     // The worked examples are the robots the guide describes.
     for (file, n, pattern) in [("studio4.toml", 4, "3T"), ("frame8.toml", 8, "3R3T")] {
-        let sc =
-            cprrm::scenario::Scenario::from_file(dir.join("docs/examples").join(file)).unwrap();
+        let sc = cprrm_scenario::Scenario::from_file(dir.join("docs/examples").join(file)).unwrap();
         assert_eq!(sc.n_cables(), n, "{file}");
         assert_eq!(
-            matches!(sc.robot.pattern, cprrm::scenario::PatternKind::R3T3),
+            matches!(sc.robot.pattern, cprrm_scenario::PatternKind::R3T3),
             pattern == "3R3T",
             "{file}"
         );

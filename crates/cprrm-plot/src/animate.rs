@@ -27,7 +27,7 @@ use std::fmt::Write as _;
 
 use anyhow::{anyhow, bail, Context, Result};
 use cprrm::geometry::Geometry;
-use cprrm::scenario::{PatternKind, Scenario};
+use cprrm_scenario::{PatternKind, Scenario};
 use nalgebra::{Matrix3, Vector3};
 use plotters::prelude::*;
 

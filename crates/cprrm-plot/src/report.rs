@@ -841,7 +841,7 @@ mod tests {
 
     /// The paper's case, run once for the report tests.
     fn paper_summary() -> Summary {
-        let model = cprrm::scenario::Scenario::paper().build().unwrap();
+        let model = cprrm_scenario::Scenario::paper().build().unwrap();
         cprrm::sim::run(&model).summary
     }
 

@@ -8,7 +8,7 @@
 //! another one than the project's x86-64 glibc they may differ in the last
 //! digit, and this test says so rather than that the model changed.
 
-use cprrm::scenario::Scenario;
+use cprrm_scenario::Scenario;
 
 /// FNV-1a, 64 bit: a stable hash without a dependency.
 fn fnv1a(bytes: &[u8]) -> u64 {

@@ -25,13 +25,13 @@ use std::sync::{Arc, Mutex};
 use std::time::Instant;
 
 use cprrm::control::{ControlContext, ControlOutput, Controller};
-use cprrm::optimize as opt;
-use cprrm::scenario::Scenario;
 use cprrm::sim::{self, Column, ColumnRecorder, ColumnValues, Observer, RunOutput, Summary, Trace};
-use cprrm::sweep::{Axis, Plan, METRIC_COLUMNS};
 use cprrm::tension::{self, Method, TensionLimits};
 use cprrm::workspace::{self as ws, FeasibilitySpec};
 use cprrm_plot::figures::{self, Format, RobotSketch, Run};
+use cprrm_scenario::optimize as opt;
+use cprrm_scenario::sweep::{Axis, Plan, METRIC_COLUMNS};
+use cprrm_scenario::Scenario;
 use nalgebra::{DVector, Vector3};
 use numpy::{PyArray1, PyArray2, PyFixedUnicode, PyReadonlyArray1};
 use pyo3::create_exception;
@@ -739,23 +739,26 @@ fn sweep<'py>(
     }
     let rows = {
         let plan = &plan;
-        detached(py, move || -> Result<Vec<cprrm::sweep::Row>, String> {
-            let all: Vec<usize> = indices.unwrap_or_else(|| (0..plan.total).collect());
-            let go = || {
-                cprrm::sweep::run_sweep(base, plan, &all, false, &|_| {})
-                    .into_iter()
-                    .map(|(row, _)| row)
-                    .collect::<Vec<_>>()
-            };
-            match threads {
-                None => Ok(go()),
-                Some(t) => rayon::ThreadPoolBuilder::new()
-                    .num_threads(t)
-                    .build()
-                    .map(|pool| pool.install(go))
-                    .map_err(|e| e.to_string()),
-            }
-        })?
+        detached(
+            py,
+            move || -> Result<Vec<cprrm_scenario::sweep::Row>, String> {
+                let all: Vec<usize> = indices.unwrap_or_else(|| (0..plan.total).collect());
+                let go = || {
+                    cprrm_scenario::sweep::run_sweep(base, plan, &all, false, &|_| {})
+                        .into_iter()
+                        .map(|(row, _)| row)
+                        .collect::<Vec<_>>()
+                };
+                match threads {
+                    None => Ok(go()),
+                    Some(t) => rayon::ThreadPoolBuilder::new()
+                        .num_threads(t)
+                        .build()
+                        .map(|pool| pool.install(go))
+                        .map_err(|e| e.to_string()),
+                }
+            },
+        )?
         .map_err(PyRuntimeError::new_err)?
     };
     let out = PyDict::new(py);
@@ -767,7 +770,7 @@ fn sweep<'py>(
         }
         out.set_item(&axis.key, col)?;
     }
-    let metric = |f: &dyn Fn(&cprrm::sweep::Metrics) -> f64| -> Vec<f64> {
+    let metric = |f: &dyn Fn(&cprrm_scenario::sweep::Metrics) -> f64| -> Vec<f64> {
         rows.iter()
             .map(|r| r.metrics.as_ref().map_or(f64::NAN, f))
             .collect()

@@ -22,36 +22,16 @@
 //! | [`integrate`] | RK4 and adaptive Dormand-Prince 5(4) with dense output and events |
 //! | [`task`] | the task space: point mass (3T) or rigid body (3R3T), the one place that knows the motion pattern |
 //! | [`sim`] | the one closed loop for every robot, its [`sim::Trace`] and [`sim::Summary`] |
-//! | [`scenario`] | the TOML schema, its validation and the embedded paper case study |
 //! | [`check`] | a reference against the tension limits and the motor ratings, from the inverse dynamics |
 //! | [`platform_workspace`] | the 6-DOF wrench-feasible workspace: volume at a fixed orientation, angle ranges at a position |
 //! | [`workspace`] | static and dynamic feasibility maps of the box and the path |
-//! | [`sweep`] | parameter sweeps over scenario keys, in parallel |
 //!
-//! ## The whole pipeline in one example
+//! ## Files, presets and design loops
 //!
-//! ```
-//! use cprrm::scenario::Scenario;
-//! use cprrm::winch::Region;
-//!
-//! // The paper's Section 4 case study, from the embedded scenario.
-//! let model = Scenario::paper().build()?;
-//! let out = cprrm::sim::run(&model);
-//! assert!(out.error.is_none());
-//!
-//! let s = &out.summary;
-//! // The motors stay well inside their 12 V rating ...
-//! assert!(s.max_abs_voltage_v.iter().all(|u| *u < 12.0));
-//! // ... winch 1 starts on the 0.018 m layer, in `con`, and leaves it ~0.8 s in ...
-//! assert_eq!(s.regions[0].initial_region, Region::Con);
-//! assert!((s.regions[0].switches[0].t_s - 0.8).abs() < 0.05);
-//! // ... and the rigid model lets cable 3 push over the first part of the path.
-//! assert!(s.tension_intervals.iter().any(|iv| iv.cable == 3 && iv.min_tension_n < 0.0));
-//!
-//! // The 1 ms trace holds every signal of the paper's figures 3-16.
-//! assert_eq!(out.trace.samples.len(), 6301);
-//! # Ok::<(), Box<dyn std::error::Error>>(())
-//! ```
+//! This crate reads and writes no files. The TOML scenarios that build a
+//! [`sim::Model`], the presets, the key paths, robot-file import, sweeps and
+//! the optimiser (with their CSV files) are the crate `cprrm-scenario`, whose
+//! front page runs the whole pipeline in one example.
 #![warn(missing_docs)]
 
 pub mod actuator;
@@ -64,13 +44,10 @@ pub mod interference;
 pub mod kinematics;
 pub mod metrics;
 pub mod noise;
-pub mod optimize;
 pub mod platform;
 pub mod platform_workspace;
-pub mod scenario;
 pub mod sim;
 pub mod statics;
-pub mod sweep;
 pub mod task;
 pub mod tension;
 pub mod trajectory;

@@ -9,8 +9,8 @@ use std::path::PathBuf;
 
 use anyhow::{bail, Context, Result};
 use clap::Args;
-use cprrm::scenario::Scenario;
 use cprrm_plot::animate::{Animation, Motion, Robot, View};
+use cprrm_scenario::Scenario;
 
 use crate::output::{atomic_write, ensure_dir, OutDirLock};
 

@@ -1,14 +1,14 @@
 //! `cprrm import`: a WireX `.wcrfx` robot file or a CASPR model (bodies and
 //! cables XML) as a cprrm scenario TOML. The conversion is
-//! [`cprrm::scenario::import`]; this module finds the files, writes the
+//! [`cprrm_scenario::import`]; this module finds the files, writes the
 //! TOML and prints what was not mapped.
 
 use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Context, Result};
 use clap::Args;
-use cprrm::scenario::import::{self, Format, ImportedRobot};
-use cprrm::scenario::{PatternKind, Scenario};
+use cprrm_scenario::import::{self, Format, ImportedRobot};
+use cprrm_scenario::{PatternKind, Scenario};
 
 const LONG_ABOUT: &str = "\
 Write a cprrm scenario (TOML) from another tool's robot file:

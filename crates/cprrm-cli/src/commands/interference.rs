@@ -11,7 +11,7 @@ use std::path::PathBuf;
 use anyhow::{bail, Context, Result};
 use clap::Args;
 use cprrm::interference::{self, PathInterference};
-use cprrm::scenario::Scenario;
+use cprrm_scenario::Scenario;
 use serde_json::json;
 
 use crate::output::{atomic_write, ensure_dir};

@@ -1,7 +1,7 @@
 //! `cprrm optimize`: choose scenario values by CMA-ES with IPOP restarts
 //! against a metric, under constraints, resumably.
 //!
-//! The search and its numbers come from [`cprrm::optimize`]; this module
+//! The search and its numbers come from [`cprrm_scenario::optimize`]; this module
 //! adds the command line, the progress bar and the files: `history.csv`
 //! (plain CSV, one row per evaluation) with its identity in
 //! `optimize.json`, `best.toml`, `convergence.svg/png`, the start and best
@@ -15,11 +15,11 @@ use std::time::{Duration, Instant};
 
 use anyhow::{anyhow, bail, Context, Result};
 use clap::Args;
-use cprrm::optimize::{
+use cprrm::sim::{self, Verdict};
+use cprrm_scenario::optimize::{
     self, Constraint, Ending, Evaluation, Metric, Objective, Problem, Sense, Settings, Variable,
 };
-use cprrm::scenario::Scenario;
-use cprrm::sim::{self, Verdict};
+use cprrm_scenario::Scenario;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 
 use super::sweep::{load_base_or_preset, print_stdout, usage, MAX_THREADS};
@@ -784,7 +784,7 @@ fn write_figures(
         let record = |e: &Evaluation| -> Result<(sim::Trace, RobotSketch)> {
             let model = problem.scenario_at(&e.x)?.build()?;
             let (_, trace) =
-                cprrm::sweep::run_model(e.index, e.values.clone(), &model, true, &mut ());
+                cprrm_scenario::sweep::run_model(e.index, e.values.clone(), &model, true, &mut ());
             Ok((trace.unwrap_or_default(), RobotSketch::of(&model)))
         };
         let (t0, _) = record(start)?;

@@ -7,8 +7,8 @@ use std::fmt::Write as _;
 use anyhow::{anyhow, bail, Context, Result};
 use cprrm::platform;
 use cprrm::platform_workspace::{self as pw, OrientationSet, PlatformFeasibility};
-use cprrm::scenario::Scenario;
 use cprrm::tension::{Method, TensionLimits};
+use cprrm_scenario::Scenario;
 use serde_json::json;
 
 use super::workspace::{

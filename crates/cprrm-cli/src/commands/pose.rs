@@ -9,9 +9,9 @@ use std::path::PathBuf;
 use anyhow::{anyhow, bail, Context, Result};
 use clap::Args;
 use cprrm::platform::Pose;
-use cprrm::scenario::{PatternKind, Scenario};
 use cprrm::statics::{self, PoseStatics};
 use cprrm::tension::{Method, TensionLimits};
+use cprrm_scenario::{PatternKind, Scenario};
 use nalgebra::Vector3;
 use serde_json::json;
 

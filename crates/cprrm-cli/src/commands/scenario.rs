@@ -3,7 +3,7 @@
 
 use anyhow::Result;
 use clap::Args;
-use cprrm::scenario::reference;
+use cprrm_scenario::reference;
 
 const LONG_ABOUT: &str = "\
 Print a scenario as commented TOML, to start a design from:
@@ -52,7 +52,7 @@ pub fn run(args: &ScenarioCmdArgs) -> Result<()> {
     let text = if args.reference {
         reference::markdown()
     } else if args.list {
-        cprrm::scenario::PRESETS
+        cprrm_scenario::PRESETS
             .iter()
             .map(|(n, _)| format!("{n}\n"))
             .collect()

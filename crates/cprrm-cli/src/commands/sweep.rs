@@ -1,7 +1,7 @@
 //! `cprrm sweep`: run a scenario over a grid of parameter values in
 //! parallel, and `cprrm sweep merge`: join the CSV files of a sharded sweep.
 //!
-//! The numbers come from [`cprrm::sweep`]; this module adds the command
+//! The numbers come from [`cprrm_scenario::sweep`]; this module adds the command
 //! line, the progress bar, the files (CSV, traces, figures, HTML page) and
 //! the printed summary.
 
@@ -14,9 +14,9 @@ use std::time::Instant;
 
 use anyhow::{anyhow, bail, Context, Result};
 use clap::{Args, Subcommand};
-use cprrm::scenario::Scenario;
 use cprrm::sim::Verdict;
-use cprrm::sweep::{self, Axis, Metrics, Plan, Row, Shard, SweepIdentity, SweepReader};
+use cprrm_scenario::sweep::{self, Axis, Metrics, Plan, Row, Shard, SweepIdentity, SweepReader};
+use cprrm_scenario::Scenario;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use rayon::prelude::*;
 

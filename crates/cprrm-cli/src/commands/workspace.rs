@@ -12,13 +12,13 @@ use std::path::{Path, PathBuf};
 use anyhow::{anyhow, bail, Context, Result};
 use clap::Args;
 use cprrm::metrics::{Metric, PoseMetrics};
-use cprrm::scenario::{Scenario, PAPER_TOML};
 use cprrm::sim::Model;
 use cprrm::tension::{Method, TensionLimits};
 use cprrm::workspace::{
     self, Axis, FeasibilitySpec, Field, GridSpec, PathReport, PathSample, PathStretch,
     WorkspaceMap, WorkspaceVolume,
 };
+use cprrm_scenario::{Scenario, PAPER_TOML};
 use nalgebra::Vector3;
 use rayon::prelude::*;
 use serde_json::{json, Value};
@@ -423,7 +423,7 @@ pub fn run_here(args: &WorkspaceArgs) -> Result<()> {
     }
     let hull_mode = uses_hull(args)?;
     let (scenario, scenario_text) = load_scenario(args)?;
-    if scenario.robot.pattern == cprrm::scenario::PatternKind::R3T3 {
+    if scenario.robot.pattern == cprrm_scenario::PatternKind::R3T3 {
         return super::platform_workspace::run(args, &scenario);
     }
     if args.orientation.is_some()
