@@ -9,7 +9,7 @@ use std::path::PathBuf;
 
 const FIXTURES: &str = concat!(
     env!("CARGO_MANIFEST_DIR"),
-    "/../cprrm/tests/fixtures/import"
+    "/../cprrm-scenario/tests/fixtures/import"
 );
 
 fn cprrm() -> Command {

@@ -9,7 +9,7 @@ use std::path::{Path, PathBuf};
 
 const RIG8: &str = concat!(
     env!("CARGO_MANIFEST_DIR"),
-    "/../cprrm/tests/fixtures/import/rig8.toml"
+    "/../cprrm-scenario/tests/fixtures/import/rig8.toml"
 );
 
 fn cprrm() -> Command {
