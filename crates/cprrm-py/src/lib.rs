@@ -24,8 +24,10 @@ use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::Instant;
 
-use cprrm::control::{ControlContext, ControlOutput, Controller};
+use cprrm::control::{self as ctl, ControlContext, ControlOutput, Controller};
+use cprrm::geometry::CableJacobian;
 use cprrm::sim::{self, Column, ColumnRecorder, ColumnValues, Observer, RunOutput, Summary, Trace};
+use cprrm::task::{PointMass, RigidBody};
 use cprrm::tension::{self, Method, TensionLimits};
 use cprrm::workspace::{self as ws, FeasibilitySpec};
 use cprrm_plot::figures::{self, Format, RobotSketch, Run};
@@ -488,15 +490,147 @@ struct PyController {
     func: Py<PyAny>,
     abort: Arc<Abort>,
     calls: AtomicU64,
+    /// The scenario's tension limits, for `measured["distribute"]`.
+    limits: TensionLimits,
+    /// The scenario's `controller.tension_method` (`unique` for a square
+    /// structure matrix), for `measured["distribute"]`.
+    method: Method,
+}
+
+/// The structure matrix of one estimate, in its task space's dimension.
+#[derive(Clone)]
+enum Jacobian {
+    Point(CableJacobian<3>),
+    Platform(CableJacobian<6>),
+}
+
+/// `measured["distribute"]`: `distribute(w) -> tensions`, the tension
+/// distribution of the wrench `w` the cables must exert on the carrier
+/// ([N] for a point mass, [N, N, N, N m, N m, N m] for a platform) at the
+/// estimated pose, with the scenario's method and limits.
+#[pyclass(name = "Distribute", module = "cprrm", frozen)]
+struct PyDistribute {
+    a: Jacobian,
+    limits: TensionLimits,
+    method: Method,
+}
+
+#[pymethods]
+impl PyDistribute {
+    /// Tensions [N], one per cable, with `structure_matrix.T @ T = w`
+    /// within the limits; ValueError naming the reason where no such
+    /// tensions exist (outside the wrench-feasible set, or a singular
+    /// structure matrix).
+    fn __call__<'py>(&self, py: Python<'py>, w: Vec<f64>) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let k = match &self.a {
+            Jacobian::Point(_) => 3,
+            Jacobian::Platform(_) => 6,
+        };
+        if w.len() != k || w.iter().any(|x| !x.is_finite()) {
+            return Err(PyValueError::new_err(format!(
+                "the wrench must be {k} finite values (N{}), got {w:?}",
+                if k == 6 { " and N m" } else { "" }
+            )));
+        }
+        // The library's A is d rho / dx: the cables' wrench is -A^T T = w.
+        let d = match &self.a {
+            Jacobian::Point(a) => tension::distribute(
+                a,
+                &nalgebra::SVector::<f64, 3>::from_column_slice(&w),
+                &self.limits,
+                &self.method,
+            ),
+            Jacobian::Platform(a) => tension::distribute(
+                a,
+                &nalgebra::SVector::<f64, 6>::from_column_slice(&w),
+                &self.limits,
+                &self.method,
+            ),
+        }
+        .map_err(value_error)?;
+        if !d.feasible {
+            return Err(PyValueError::new_err(format!(
+                "the wrench {w:?} is not feasible within the tension limits at the estimated pose (tension margin {:.6} N)",
+                d.margin_n
+            )));
+        }
+        Ok(PyArray1::from_slice(py, d.tensions.as_slice()))
+    }
+}
+
+/// Rows of `-a` (the structure matrix, cables' wrench `= S^T T`) as lists.
+fn structure_rows<const K: usize>(a: &CableJacobian<K>) -> Vec<Vec<f64>> {
+    (0..a.nrows())
+        .map(|i| (0..K).map(|j| -a[(i, j)]).collect())
+        .collect()
 }
 
 impl PyController {
+    /// `measured`'s estimate entries: the pose and twist by forward
+    /// kinematics of the measured angles, the structure matrix there and
+    /// the tension distribution (`cprrm::control::estimate`, as computed
+    /// torque uses them).
+    fn estimate_into(
+        &self,
+        py: Python<'_>,
+        ctx: &ControlContext,
+        measured: &Bound<'_, PyDict>,
+    ) -> PyResult<()> {
+        let (pose, xdot, rows, a) = match ctx.platform {
+            None => {
+                let e = ctl::estimate::<PointMass, 3>(ctx);
+                let rows = structure_rows(&e.structure_matrix);
+                (
+                    e.pose,
+                    e.xdot.as_slice().to_vec(),
+                    rows,
+                    Jacobian::Point(e.structure_matrix),
+                )
+            }
+            Some(_) => {
+                let e = ctl::estimate::<RigidBody, 6>(ctx);
+                let rows = structure_rows(&e.structure_matrix);
+                (
+                    e.pose,
+                    e.xdot.as_slice().to_vec(),
+                    rows,
+                    Jacobian::Platform(e.structure_matrix),
+                )
+            }
+        };
+        measured.set_item("p", PyArray1::from_slice(py, pose.position_m.as_slice()))?;
+        measured.set_item("pdot", PyArray1::from_slice(py, &xdot[..3]))?;
+        if xdot.len() == 6 {
+            measured.set_item("orientation", PyArray1::from_slice(py, &pose.angles_rad()))?;
+            measured.set_item("omega", PyArray1::from_slice(py, &xdot[3..]))?;
+        }
+        measured.set_item(
+            "structure_matrix",
+            PyArray2::from_vec2(py, &rows).map_err(|e| PyRuntimeError::new_err(e.to_string()))?,
+        )?;
+        let n = ctx.theta.len();
+        let method = ctl::method_for(n, xdot.len(), &self.method);
+        measured.set_item(
+            "distribute",
+            Py::new(
+                py,
+                PyDistribute {
+                    a,
+                    limits: self.limits.clone(),
+                    method,
+                },
+            )?,
+        )?;
+        Ok(())
+    }
+
     fn call(&self, ctx: &ControlContext, out: &mut ControlOutput) -> PyResult<()> {
         Python::attach(|py| {
             let n = ctx.theta.len();
             let measured = PyDict::new(py);
             measured.set_item("theta", PyArray1::from_slice(py, ctx.theta))?;
             measured.set_item("thetadot", PyArray1::from_slice(py, ctx.thetadot))?;
+            self.estimate_into(py, ctx, &measured)?;
             let r = &ctx.reference;
             let reference = PyDict::new(py);
             reference.set_item("p", PyArray1::from_slice(py, r.p.as_slice()))?;
@@ -578,7 +712,15 @@ impl Observer for Watch {
 /// With `controller`, a function `f(t, measured, reference) -> voltages`
 /// replaces the scenario's controller: `t` [s]; `measured` a dict with
 /// `theta` [rad] and `thetadot` [rad/s] (numpy arrays, one value per
-/// cable); `reference` a dict with `p` [m], `pdot` [m/s], `pddot` [m/s^2]
+/// cable), and what the controller can estimate from them: `p` [m] and
+/// `pdot` [m/s] (forward kinematics of the measured angles, least squares
+/// for more cables than degrees of freedom), for a 6-DOF platform also
+/// `orientation` (a, b, c) [rad] (R = Rx(a) Ry(b) Rz(c)) and `omega`
+/// [rad/s] (world frame), `structure_matrix` (n x 3 or n x 6: the cables'
+/// wrench on the carrier is `structure_matrix.T @ T`) at that pose, and
+/// `distribute`, a function `distribute(w) -> T` that shares the wrench
+/// `w` the cables must exert out as tensions [N] within the scenario's
+/// limits by its `controller.tension_method`; `reference` a dict with `p` [m], `pdot` [m/s], `pddot` [m/s^2]
 /// (3 each) and `theta` [rad], `thetadot` [rad/s], `thetaddot` [rad/s^2]
 /// (per cable); it returns the motor voltages [V], one per cable (not
 /// clamped: clamp them yourself). It runs as a sampled-data controller at
@@ -611,10 +753,17 @@ fn simulate(
                     "a Python controller runs as a sampled-data controller: set controller.period_s (e.g. s.set(\"controller.period_s\", 0.001))",
                 ));
             }
+            let limits = sc.tension_limits().map_err(value_error)?;
             let c = Arc::new(PyController {
                 func: f,
                 abort: abort.clone(),
                 calls: AtomicU64::new(0),
+                limits: TensionLimits::new(
+                    limits.iter().map(|l| l.0).collect::<Vec<_>>().into(),
+                    limits.iter().map(|l| l.1).collect::<Vec<_>>().into(),
+                )
+                .map_err(value_error)?,
+                method: sc.controller.tension_method.method(),
             });
             model.controller = c.clone();
             Some(c)
@@ -1303,6 +1452,7 @@ fn pose<'py>(
 fn _cprrm(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PyScenario>()?;
     m.add_class::<PyRunResult>()?;
+    m.add_class::<PyDistribute>()?;
     m.add_function(wrap_pyfunction!(simulate, m)?)?;
     m.add_function(wrap_pyfunction!(sweep, m)?)?;
     m.add_function(wrap_pyfunction!(optimize, m)?)?;

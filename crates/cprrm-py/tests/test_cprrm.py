@@ -493,6 +493,37 @@ def test_a_6dof_platform_runs_through_simulate_and_sweep():
     assert err[1] == r.summary["max_position_error_m"]
 
 
+ROBOCRANE6 = os.path.join(
+    os.path.dirname(__file__), "..", "..", "cprrm-scenario", "tests", "fixtures", "robocrane6.toml"
+)
+
+
+def test_a_6_cable_platform_runs_through_simulate_sweep_pose_and_workspace():
+    """n = k = 6: the tensions are unique (a square structure matrix)."""
+    s = cprrm.Scenario.from_file(ROBOCRANE6)
+    s.set("simulation.duration_s", 0.5)
+    s.set("verdict.stopped_mid_path", "ignore")
+    for cable in ("rigid", "elastic"):
+        c = s.copy()
+        c.set("model.cable", cable)
+        r = cprrm.simulate(c)
+        assert r.summary["n_cables"] == 6
+        assert r.summary["verdict"] == "ok", (cable, r.summary["verdict_reasons"])
+        assert "T6" in r.trace and "T7" not in r.trace
+        assert min(r.trace["T%d" % (i + 1)].min() for i in range(6)) >= 10.0
+    cols = cprrm.sweep(s, vary={"controller.kp": [40.0, 80.0]})
+    assert list(cols["completed"]) == [True, True]
+    p = cprrm.pose(s, position=[0.0, 0.0, 1.0])
+    a = np.asarray(p["structure_matrix"])
+    assert a.shape == (6, 6)
+    # Unique tensions: A^T T = m g e_z holds exactly and T = A^-T (m g e_z).
+    t = np.asarray(p["tensions_n"])
+    np.testing.assert_allclose(a.T @ t, [0, 0, 25.0 * 9.81, 0, 0, 0], atol=1e-6)
+    np.testing.assert_allclose(t, np.linalg.solve(a.T, [0, 0, 25.0 * 9.81, 0, 0, 0]), rtol=1e-9)
+    v = cprrm.workspace(s, n=4)
+    assert 0.0 < v["fraction"] <= 1.0
+
+
 def test_pose_of_a_platform_takes_orientation_wrench_and_limits():
     s = cprrm.Scenario.preset("ipanema1")
     p = cprrm.pose(s, position=[0.0, 0.0, 1.0])

@@ -22,7 +22,7 @@
 mod model_based;
 mod sampled;
 
-pub use model_based::{ComputedTorque, PidFeedforward, TaskGains};
+pub use model_based::{estimate, method_for, ComputedTorque, Estimate, PidFeedforward, TaskGains};
 pub use sampled::SampledData;
 
 use crate::dynamics::Dynamics;

@@ -54,9 +54,10 @@ fn wrench<S: TaskSpace<K>, const K: usize>(
     mm * xddot - free
 }
 
-/// The tension-distribution method of a model-based controller:
-/// `unique` for a square `A`, else `method`.
-fn method_for(n: usize, k: usize, method: &Method) -> Method {
+/// The tension-distribution method a model-based controller of an
+/// `n`-cable robot with `k` degrees of freedom uses: `unique` for a square
+/// structure matrix, else `method`.
+pub fn method_for(n: usize, k: usize, method: &Method) -> Method {
     if n == k {
         Method::Unique
     } else {
@@ -219,6 +220,58 @@ impl Default for TaskGains {
     }
 }
 
+/// The state of the platform (or point mass) as a controller can know it
+/// from its measurements: [`estimate`].
+#[derive(Debug, Clone)]
+pub struct Estimate<const K: usize> {
+    /// The pose by forward kinematics of the measured angles (least squares
+    /// for `n > K`), from the reference pose as the first guess; the
+    /// reference pose itself where forward kinematics fails.
+    pub pose: Pose,
+    /// The twist `xdot` \[m/s, rad/s\] from `A xdot = -D thetadot` by least
+    /// squares (the reference's where `A^T A` is singular); for a platform
+    /// `(v, omega)` with `omega` in the world frame.
+    pub xdot: SVector<f64, K>,
+    /// The structure matrix `A = d rho / dx` (n x K) at [`Estimate::pose`]:
+    /// the cables' wrench is `-A^T T`.
+    pub structure_matrix: CableJacobian<K>,
+    /// The winch states at the measured angles (the reference's where a
+    /// measured angle is outside its drum's range).
+    pub states: Vec<WinchState>,
+}
+
+/// The pose, twist and structure matrix of `ctx`'s robot estimated from its
+/// measured angles and rates, in the task space `S`: what task-space
+/// computed torque and a Python controller (`cprrm.simulate(...,
+/// controller=f)`) work with.
+pub fn estimate<S: TaskSpace<K>, const K: usize>(ctx: &ControlContext) -> Estimate<K> {
+    let kin = &ctx.dynamics.kin;
+    let r = &ctx.reference;
+    let n = ctx.theta.len();
+    let acc = kin.accounting;
+    let pose_ref = S::reference_pose(&r.p, &r.orientation);
+    let (xdot_ref, _) = S::reference_twist(&r.pdot, &r.pddot, &r.orientation);
+    // Winch states at the measured angles (the reference's where the
+    // measurement is out of the drum's range).
+    let st: Vec<WinchState> = kin
+        .eval_all(ctx.theta)
+        .unwrap_or_else(|_| r.states.to_vec());
+    let x = S::fk(kin, &st, &pose_ref).unwrap_or(pose_ref);
+    let (_, a) = S::rho_jacobian(&kin.geometry, &x);
+    // xdot from A xdot = -D thetadot, by least squares.
+    let dtd = CableVector::from_fn(n, |i, _| -st[i].b(acc) * ctx.thetadot[i]);
+    let ata: SMatrix<f64, K, K> = a.transpose() * &a;
+    let xdot = ata
+        .cholesky()
+        .map_or(xdot_ref, |ch| ch.solve(&(a.transpose() * &dtd)));
+    Estimate {
+        pose: x,
+        xdot,
+        structure_matrix: a,
+        states: st,
+    }
+}
+
 /// Computed torque in task space:
 /// `xddot_cmd = xddot_ref + Kp e_x + Kd edot_x + Ki int e_x`, with the pose
 /// `x` estimated by forward kinematics of the measured angles (least squares
@@ -260,19 +313,12 @@ impl ComputedTorque {
         let acc = kin.accounting;
         let pose_ref = S::reference_pose(&r.p, &r.orientation);
         let (xdot_ref, xddot_ref) = S::reference_twist(&r.pdot, &r.pddot, &r.orientation);
-        // Winch states at the measured angles (the reference's where the
-        // measurement is out of the drum's range).
-        let st: Vec<WinchState> = kin
-            .eval_all(ctx.theta)
-            .unwrap_or_else(|_| r.states.to_vec());
-        let x = S::fk(kin, &st, &pose_ref).unwrap_or(pose_ref);
-        let (_, a) = S::rho_jacobian(&kin.geometry, &x);
-        // xdot from A xdot = -D thetadot, by least squares.
-        let dtd = CableVector::from_fn(n, |i, _| -st[i].b(acc) * ctx.thetadot[i]);
-        let ata: SMatrix<f64, K, K> = a.transpose() * &a;
-        let xdot = ata
-            .cholesky()
-            .map_or(xdot_ref, |ch| ch.solve(&(a.transpose() * &dtd)));
+        let Estimate {
+            pose: x,
+            xdot,
+            structure_matrix: a,
+            states: st,
+        } = estimate::<S, K>(ctx);
         let mut rho = CableVector::zeros(n);
         let mut a2 = CableJacobian::<K>::zeros(n);
         let mut adot_xdot = CableVector::zeros(n);
