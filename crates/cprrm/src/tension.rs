@@ -64,6 +64,10 @@ use clarabel::algebra::CscMatrix;
 use clarabel::solver::{DefaultSettings, DefaultSolver, IPSolver, SolverStatus, SupportedConeT};
 use nalgebra::{Const, DMatrix, DVector, Dyn, OMatrix, SVector};
 
+mod nearest;
+
+pub use nearest::{Solved, TensionSolver};
+
 /// The `n x k` cable Jacobian `A = d rho / d x` (`n` cables, `k` degrees of
 /// freedom): row `i` is cable `i`'s row, units \[-\] for the force and \[m\]
 /// for the moment columns.
@@ -606,6 +610,121 @@ pub fn optimal<const K: usize>(
     }
 }
 
+/// The input checks of every method: one limit per cable, finite `A` and
+/// `W`, magnitudes up to [`MAX_MAGNITUDE`].
+fn check_inputs<const K: usize>(
+    a: &CableJacobian<K>,
+    w: &SVector<f64, K>,
+    limits: &TensionLimits,
+) -> Result<(), TensionError> {
+    let n = a.nrows();
+    if limits.len() != n {
+        return Err(TensionError::DimensionMismatch {
+            what: "tension limits",
+            cables: n,
+            got: limits.len(),
+        });
+    }
+    for i in 0..n {
+        for j in 0..K {
+            let value = a[(i, j)];
+            if !value.is_finite() {
+                return Err(TensionError::NonFiniteJacobian {
+                    cable: i + 1,
+                    column: j + 1,
+                    value,
+                });
+            }
+        }
+    }
+    if let Some(j) = w.iter().position(|v| !v.is_finite()) {
+        return Err(TensionError::NonFiniteWrench {
+            component: j + 1,
+            value: w[j],
+        });
+    }
+    if let Some(j) = w.iter().position(|v| v.abs() > MAX_MAGNITUDE) {
+        return Err(TensionError::TooLarge {
+            what: format!("wrench component {}", j + 1),
+            value: w[j],
+            max: MAX_MAGNITUDE,
+        });
+    }
+    if let Some(i) = limits.hi().iter().position(|v| *v > MAX_MAGNITUDE) {
+        return Err(TensionError::TooLarge {
+            what: format!("tension limit of cable {}", i + 1),
+            value: limits.hi()[i],
+            max: MAX_MAGNITUDE,
+        });
+    }
+    Ok(())
+}
+
+/// [`TensionError::RankDeficient`] when the rows of `a` do not span `K`
+/// dimensions by [`RANK_TOL`] (the SVD test of the closed forms and of
+/// [`optimal`]), or the input error; `None` for a full rank.
+fn rank_deficiency<const K: usize>(
+    a: &CableJacobian<K>,
+    w: &SVector<f64, K>,
+    limits: &TensionLimits,
+) -> Option<TensionError> {
+    let p = match Problem::new(a, w, limits) {
+        Ok(p) => p,
+        Err(e) => return Some(e),
+    };
+    let all: Vec<usize> = (0..p.n()).collect();
+    PinvT::new(&p.a, &all)
+        .err()
+        .map(|ratio| p.rank_deficient(ratio))
+}
+
+/// The improved closed form's distribution, named `method`: the answer of
+/// [`optimal`] for an infeasible QP.
+fn improved_closed_form_of<const K: usize>(
+    a: &CableJacobian<K>,
+    w: &SVector<f64, K>,
+    limits: &TensionLimits,
+    method: Method,
+) -> Result<Distribution, TensionError> {
+    let p = Problem::new(a, w, limits)?;
+    let t = p.improved_closed_form()?;
+    Ok(p.finish(t, method))
+}
+
+/// [`optimal`]'s nearest QP solved by clarabel to tolerances of `1e-12`
+/// (its defaults are `1e-8`), polished the same way: the reference the
+/// tests hold the active-set solver to.
+#[cfg(test)]
+pub(crate) fn optimal_tight<const K: usize>(
+    a: &CableJacobian<K>,
+    w: &SVector<f64, K>,
+    limits: &TensionLimits,
+    f_ref: &DVector<f64>,
+) -> Result<Distribution, TensionError> {
+    let p = Problem::new(a, w, limits)?;
+    let settings = DefaultSettings {
+        tol_gap_abs: 1e-12,
+        tol_gap_rel: 1e-12,
+        tol_feas: 1e-12,
+        tol_ktratio: 1e-10,
+        max_iter: 500,
+        ..DefaultSettings::default()
+    };
+    let method = Method::Optimal(Objective::Nearest {
+        f_ref: Some(f_ref.clone()),
+    });
+    match p.solve_qp_to(Some(f_ref), settings)? {
+        Some(x) => {
+            let t = p.polish(x)?;
+            Ok(p.finish(t, method))
+        }
+        None => {
+            let t = p.improved_closed_form()?;
+            Ok(p.finish(t, method))
+        }
+    }
+}
+
 /// The checked problem, in dynamic matrices.
 struct Problem<'l> {
     /// `A`, `n x k`.
@@ -663,46 +782,8 @@ impl<'l> Problem<'l> {
         w: &SVector<f64, K>,
         limits: &'l TensionLimits,
     ) -> Result<Self, TensionError> {
+        check_inputs(a, w, limits)?;
         let n = a.nrows();
-        if limits.len() != n {
-            return Err(TensionError::DimensionMismatch {
-                what: "tension limits",
-                cables: n,
-                got: limits.len(),
-            });
-        }
-        for i in 0..n {
-            for j in 0..K {
-                let value = a[(i, j)];
-                if !value.is_finite() {
-                    return Err(TensionError::NonFiniteJacobian {
-                        cable: i + 1,
-                        column: j + 1,
-                        value,
-                    });
-                }
-            }
-        }
-        if let Some(j) = w.iter().position(|v| !v.is_finite()) {
-            return Err(TensionError::NonFiniteWrench {
-                component: j + 1,
-                value: w[j],
-            });
-        }
-        if let Some(j) = w.iter().position(|v| v.abs() > MAX_MAGNITUDE) {
-            return Err(TensionError::TooLarge {
-                what: format!("wrench component {}", j + 1),
-                value: w[j],
-                max: MAX_MAGNITUDE,
-            });
-        }
-        if let Some(i) = limits.hi().iter().position(|v| *v > MAX_MAGNITUDE) {
-            return Err(TensionError::TooLarge {
-                what: format!("tension limit of cable {}", i + 1),
-                value: limits.hi()[i],
-                max: MAX_MAGNITUDE,
-            });
-        }
         Ok(Self {
             a: DMatrix::from_column_slice(n, K, a.as_slice()),
             w: DVector::from_column_slice(w.as_slice()),
@@ -834,6 +915,16 @@ impl<'l> Problem<'l> {
     /// Solve the QP (`f_ref` given: nearest) or the LP (`None`: min-max) with
     /// clarabel. `Ok(None)` when the solver finds the problem infeasible.
     fn solve_qp(&self, f_ref: Option<&DVector<f64>>) -> Result<Option<DVector<f64>>, TensionError> {
+        self.solve_qp_to(f_ref, DefaultSettings::default())
+    }
+
+    /// [`Problem::solve_qp`] with clarabel's `settings` (its defaults, or
+    /// tighter tolerances for the tests' reference solutions).
+    fn solve_qp_to(
+        &self,
+        f_ref: Option<&DVector<f64>>,
+        settings: DefaultSettings<f64>,
+    ) -> Result<Option<DVector<f64>>, TensionError> {
         let n = self.n();
         let k = self.k();
         let lo = self.limits.lo();
@@ -898,7 +989,7 @@ impl<'l> Problem<'l> {
         ];
         let settings = DefaultSettings {
             verbose: false,
-            ..DefaultSettings::default()
+            ..settings
         };
         let mut solver =
             DefaultSolver::new(&p_mat, &q, &a_c, &b, &cones, settings).map_err(|e| {
