@@ -12,7 +12,7 @@
 //! broken, per quantity and cable, with the worst value.
 
 use crate::sim::{Model, ReferenceSolver};
-use crate::task::{reference_distribution, PointMass};
+use crate::task::{PointMass, ReferenceDistribution};
 use crate::tension::{Method, TensionLimits};
 use nalgebra::Vector3;
 use serde::Serialize;
@@ -204,6 +204,10 @@ pub fn check_reference(
     ];
     let mut open: Vec<Option<Violation>> = vec![None; quantities.len() * n];
     let steps = (model.t_end_s / dt_s - 1e-9).ceil().max(0.0) as usize;
+    // The inverse dynamics of the reference, with their buffers and the
+    // tension solver's warm start kept from sample to sample.
+    let mut point_mass_dist = ReferenceDistribution::<3>::new();
+    let mut platform_dist = ReferenceDistribution::<6>::new();
     for k in 0..=steps {
         let t = (k as f64 * dt_s).min(model.t_end_s);
         if let Err(e) = solver.solve_at(model, t) {
@@ -227,19 +231,22 @@ pub fn check_reference(
             // The one inverse dynamics of the reference, for either pattern.
             let o = model.reference_orientation(t);
             let dist = match &model.platform {
-                Some(pb) => {
-                    reference_distribution(&pb.body, &kin.geometry, &r, &o, limits, &method)
-                }
+                Some(pb) => platform_dist
+                    .solve(&pb.body, &kin.geometry, &r, &o, limits, &method)
+                    .map(|_| platform_dist.tensions()),
                 None => {
                     let c = &d.carrier;
                     let body = PointMass {
                         mass_kg: c.mass_kg,
                         gravity_m_per_s2: c.gravity_m_per_s2,
                     };
-                    reference_distribution(&body, &kin.geometry, &r, &o, limits, &method)
+                    point_mass_dist
+                        .solve(&body, &kin.geometry, &r, &o, limits, &method)
+                        .map(|_| point_mass_dist.tensions())
                 }
             };
-            dist.map(|dist| dist.tensions).map_err(|e| e.to_string())
+            dist.map(crate::geometry::CableVector::from_column_slice)
+                .map_err(|e| e.to_string())
         };
         let tensions = match solved {
             Ok(t) => t,

@@ -366,6 +366,24 @@ pub fn rho_jacobian(geometry: &Geometry, pose: &Pose) -> (CableVector, CableJaco
     let n = geometry.n();
     let mut rho = CableVector::zeros(n);
     let mut a = CableJacobian::<DOF_3R3T>::zeros(n);
+    rho_jacobian_into(geometry, pose, &mut rho, &mut a);
+    (rho, a)
+}
+
+/// [`rho_jacobian`] into the buffers (`n` and `n x 6`), the same numbers,
+/// without allocating.
+///
+/// # Panics
+/// If the buffers do not have one row per cable.
+pub fn rho_jacobian_into(
+    geometry: &Geometry,
+    pose: &Pose,
+    rho: &mut CableVector,
+    a: &mut CableJacobian<DOF_3R3T>,
+) {
+    assert!(rho.len() == geometry.n() && a.nrows() == geometry.n());
+    rho.fill(0.0);
+    a.fill(0.0);
     for (i, route) in geometry.routes().iter().enumerate() {
         let (p, rb) = attachment(pose, route);
         for anchor in route.anchors() {
@@ -380,7 +398,6 @@ pub fn rho_jacobian(geometry: &Geometry, pose: &Pose) -> (CableVector, CableJaco
             }
         }
     }
-    (rho, a)
 }
 
 /// The velocity-product term `(Adot xdot)_i` \[m/s^2\] at `pose` with the
@@ -393,11 +410,28 @@ pub fn adot_xdot(geometry: &Geometry, pose: &Pose, xdot: &Twist) -> CableVector 
 /// `rhoddot_i` \[m/s^2\] at `pose` with twist `xdot` and acceleration
 /// `xddot = [vdot; omegadot]` (world frame).
 pub fn rhoddot(geometry: &Geometry, pose: &Pose, xdot: &Twist, xddot: &Twist) -> CableVector {
+    let mut out = CableVector::zeros(geometry.n());
+    rhoddot_into(geometry, pose, xdot, xddot, &mut out);
+    out
+}
+
+/// [`rhoddot`] into `out` (one entry per cable), without allocating.
+///
+/// # Panics
+/// If `out` does not have one entry per cable.
+pub fn rhoddot_into(
+    geometry: &Geometry,
+    pose: &Pose,
+    xdot: &Twist,
+    xddot: &Twist,
+    out: &mut CableVector,
+) {
+    assert_eq!(out.len(), geometry.n(), "one entry per cable");
     let v = Vector3::new(xdot[0], xdot[1], xdot[2]);
     let w = Vector3::new(xdot[3], xdot[4], xdot[5]);
     let vd = Vector3::new(xddot[0], xddot[1], xddot[2]);
     let wd = Vector3::new(xddot[3], xddot[4], xddot[5]);
-    let mut out = CableVector::zeros(geometry.n());
+    out.fill(0.0);
     for (i, route) in geometry.routes().iter().enumerate() {
         let (p, rb) = attachment(pose, route);
         let pd = v + w.cross(&rb);
@@ -410,7 +444,6 @@ pub fn rhoddot(geometry: &Geometry, pose: &Pose, xdot: &Twist, xddot: &Twist) ->
             out[i] += e.dot(&pdd) + (pd.norm_squared() - ep * ep) / l;
         }
     }
-    out
 }
 
 /// Smallest over largest singular value of `A` (0 for a rank-deficient or

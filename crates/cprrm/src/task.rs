@@ -15,6 +15,7 @@
 use crate::geometry::{CableJacobian, CableVector, Geometry, DOF_3T};
 use crate::kinematics::Kinematics;
 use crate::platform::{self, Platform, Pose, DOF_3R3T};
+use crate::tension::{Solved, TensionSolver};
 use crate::winch::WinchState;
 use nalgebra::{Matrix3, Quaternion, SMatrix, SVector, UnitQuaternion, Vector3};
 
@@ -430,10 +431,28 @@ impl TaskSpace<DOF_3R3T> for RigidBody {
         a: &mut CableJacobian<DOF_3R3T>,
         adot: &mut CableVector,
     ) {
-        let (r, j) = platform::rho_jacobian(geometry, pose);
-        *rho = r;
-        *a = j;
-        *adot = platform::adot_xdot(geometry, pose, xdot);
+        let n = geometry.n();
+        if rho.len() != n || a.nrows() != n || adot.len() != n {
+            *rho = CableVector::zeros(n);
+            *a = CableJacobian::<DOF_3R3T>::zeros(n);
+            *adot = CableVector::zeros(n);
+        }
+        platform::rho_jacobian_into(geometry, pose, rho, a);
+        platform::rhoddot_into(geometry, pose, xdot, &SVector::zeros(), adot);
+    }
+
+    fn rho_jacobian_into(
+        geometry: &Geometry,
+        pose: &Pose,
+        rho: &mut CableVector,
+        a: &mut CableJacobian<DOF_3R3T>,
+    ) {
+        let n = geometry.n();
+        if rho.len() != n || a.nrows() != n {
+            *rho = CableVector::zeros(n);
+            *a = CableJacobian::<DOF_3R3T>::zeros(n);
+        }
+        platform::rho_jacobian_into(geometry, pose, rho, a);
     }
 
     fn rho_jacobian(geometry: &Geometry, pose: &Pose) -> (CableVector, CableJacobian<DOF_3R3T>) {
@@ -516,7 +535,9 @@ impl TaskSpace<DOF_3R3T> for RigidBody {
 /// orientation `o`): `W = M xddot_ref + c - w_g` at the reference pose,
 /// shared out by `method` within `limits` (`-A^T T = W`). The one inverse
 /// dynamics of the reference, for the feedforward, the reference check and
-/// the analyses.
+/// the analyses; [`ReferenceDistribution`] is the same with its buffers
+/// kept. [`Method::Optimal`](crate::tension::Method::Optimal)'s nearest QP
+/// is solved by [`TensionSolver`]'s active-set method.
 ///
 /// # Errors
 /// The tension distribution's (a singular `A`, an infeasible QP, ...).
@@ -528,11 +549,81 @@ pub fn reference_distribution<S: TaskSpace<K>, const K: usize>(
     limits: &crate::tension::TensionLimits,
     method: &crate::tension::Method,
 ) -> Result<crate::tension::Distribution, crate::tension::TensionError> {
-    let pose = S::reference_pose(&r.p, o);
-    let (xdot, xddot) = S::reference_twist(&r.pdot, &r.pddot, o);
-    let (_, a) = S::rho_jacobian(geometry, &pose);
-    let (mm, free) = body.mass_and_free_wrench(&pose, &xdot);
-    crate::tension::distribute(&a, &(mm * xddot - free), limits, method)
+    let mut d = ReferenceDistribution::<K>::new();
+    let s = d.solve(body, geometry, r, o, limits, method)?;
+    Ok(crate::tension::Distribution {
+        tensions: CableVector::from_column_slice(d.tensions()),
+        feasible: s.feasible,
+        margin_n: s.margin_n,
+        residual: s.residual,
+        method: method.clone(),
+    })
+}
+
+/// [`reference_distribution`] with its buffers (`rho`, `A`, the tension
+/// solver and its warm start) kept from one call to the next: once they
+/// have the robot's size, a call allocates nothing (for the nearest QP and
+/// a body whose [`TaskSpace::rho_jacobian_into`] does not).
+#[derive(Debug, Clone)]
+pub struct ReferenceDistribution<const K: usize> {
+    rho: CableVector,
+    a: CableJacobian<K>,
+    solver: TensionSolver,
+}
+
+impl<const K: usize> Default for ReferenceDistribution<K> {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+impl<const K: usize> ReferenceDistribution<K> {
+    /// Empty buffers; they grow to the robot's size on first use.
+    pub fn new() -> Self {
+        Self {
+            rho: CableVector::zeros(0),
+            a: CableJacobian::<K>::zeros(0),
+            solver: TensionSolver::new(),
+        }
+    }
+
+    /// The distribution of [`reference_distribution`], its tensions in
+    /// [`ReferenceDistribution::tensions`].
+    ///
+    /// # Errors
+    /// As [`reference_distribution`].
+    pub fn solve<S: TaskSpace<K>>(
+        &mut self,
+        body: &S,
+        geometry: &Geometry,
+        r: &crate::trajectory::Reference,
+        o: &OrientationReference,
+        limits: &crate::tension::TensionLimits,
+        method: &crate::tension::Method,
+    ) -> Result<Solved, crate::tension::TensionError> {
+        let pose = S::reference_pose(&r.p, o);
+        let (xdot, xddot) = S::reference_twist(&r.pdot, &r.pddot, o);
+        let n = geometry.n();
+        if self.a.nrows() != n {
+            self.rho = CableVector::zeros(n);
+            self.a = CableJacobian::<K>::zeros(n);
+        }
+        S::rho_jacobian_into(geometry, &pose, &mut self.rho, &mut self.a);
+        let (mm, free) = body.mass_and_free_wrench(&pose, &xdot);
+        self.solver
+            .distribute(&self.a, &(mm * xddot - free), limits, method)
+    }
+
+    /// The tensions \[N\] of the last successful
+    /// [`ReferenceDistribution::solve`].
+    pub fn tensions(&self) -> &[f64] {
+        self.solver.tensions()
+    }
+
+    /// `A` at the reference pose of the last solve.
+    pub fn jacobian(&self) -> &CableJacobian<K> {
+        &self.a
+    }
 }
 
 #[cfg(test)]

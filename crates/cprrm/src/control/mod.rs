@@ -22,7 +22,7 @@
 mod model_based;
 mod sampled;
 
-pub use model_based::{ComputedTorque, PidFeedforward, TaskGains};
+pub use model_based::{ComputedTorque, ControlWorkspace, PidFeedforward, TaskGains};
 pub use sampled::SampledData;
 
 use crate::dynamics::Dynamics;
@@ -57,8 +57,14 @@ pub enum ControlError {
     },
 }
 
-/// What a controller asks for at one instant, for `n` cables.
-#[derive(Debug, Clone, PartialEq)]
+/// What a controller asks for at one instant, for `n` cables, and the
+/// buffers it keeps from one instant to the next.
+///
+/// The simulator keeps one per run and hands it to every
+/// [`Controller::output`] call of the run, so [`ControlOutput::workspace`]
+/// carries a built-in controller's caches and buffers between instants
+/// (a user controller may ignore it). Equality compares the outputs only.
+#[derive(Debug, Clone)]
 pub struct ControlOutput {
     /// Motor voltages \[V\], already clamped to the controller's limit.
     pub u: Vec<f64>,
@@ -66,6 +72,15 @@ pub struct ControlOutput {
     pub dz: Vec<f64>,
     /// Whether each voltage was clamped.
     pub saturated: Vec<bool>,
+    /// The built-in controllers' buffers and caches (see
+    /// [`ControlWorkspace`]).
+    pub workspace: ControlWorkspace,
+}
+
+impl PartialEq for ControlOutput {
+    fn eq(&self, other: &Self) -> bool {
+        self.u == other.u && self.dz == other.dz && self.saturated == other.saturated
+    }
 }
 
 impl ControlOutput {
@@ -75,6 +90,7 @@ impl ControlOutput {
             u: vec![0.0; n],
             dz: vec![0.0; nz],
             saturated: vec![false; n],
+            workspace: ControlWorkspace::default(),
         }
     }
 }
@@ -299,19 +315,15 @@ impl Pid {
     }
 }
 
-/// `e = theta_ref - theta` and `edot = thetadot_ref - thetadot` of a context,
-/// into the first `n` entries of two stack buffers (up to 16 cables) or two
-/// vectors.
-pub(crate) fn angle_errors(ctx: &ControlContext) -> (Vec<f64>, Vec<f64>) {
+/// `e = theta_ref - theta` and `edot = thetadot_ref - thetadot` of a
+/// context, into `e` and `edot` (resized to the cables; no allocation once
+/// they have the size).
+pub(crate) fn angle_errors_into(ctx: &ControlContext, e: &mut Vec<f64>, edot: &mut Vec<f64>) {
     let r = &ctx.reference;
-    let e = r.theta.iter().zip(ctx.theta).map(|(a, b)| a - b).collect();
-    let edot = r
-        .thetadot
-        .iter()
-        .zip(ctx.thetadot)
-        .map(|(a, b)| a - b)
-        .collect();
-    (e, edot)
+    e.clear();
+    e.extend(r.theta.iter().zip(ctx.theta).map(|(a, b)| a - b));
+    edot.clear();
+    edot.extend(r.thetadot.iter().zip(ctx.thetadot).map(|(a, b)| a - b));
 }
 
 impl Controller for Pid {

@@ -9,8 +9,8 @@
 use super::{ControlContext, ControlOutput, Controller, Pid};
 use crate::geometry::{CableJacobian, CableVector};
 use crate::platform::Pose;
-use crate::task::{PointMass, RigidBody, TaskSpace};
-use crate::tension::{distribute, Method, TensionLimits};
+use crate::task::{PointMass, ReferenceDistribution, RigidBody, TaskSpace};
+use crate::tension::{Method, TensionLimits, TensionSolver};
 use crate::winch::WinchState;
 use nalgebra::{SMatrix, SVector};
 use serde::{Deserialize, Serialize};
@@ -25,9 +25,10 @@ fn tensions<const K: usize>(
     w: &SVector<f64, K>,
     method: &Method,
     limits: &TensionLimits,
+    solver: &mut TensionSolver,
 ) -> CableVector {
-    match distribute(a, w, limits, method) {
-        Ok(d) => d.tensions,
+    match solver.distribute(a, w, limits, method) {
+        Ok(_) => CableVector::from_column_slice(solver.tensions()),
         Err(_) => least_norm(a, w),
     }
 }
@@ -56,11 +57,12 @@ fn wrench<S: TaskSpace<K>, const K: usize>(
 
 /// The tension-distribution method of a model-based controller:
 /// `unique` for a square `A`, else `method`.
-fn method_for(n: usize, k: usize, method: &Method) -> Method {
+fn method_for(n: usize, k: usize, method: &Method) -> &Method {
+    const UNIQUE: Method = Method::Unique;
     if n == k {
-        Method::Unique
+        &UNIQUE
     } else {
-        method.clone()
+        method
     }
 }
 
@@ -74,14 +76,16 @@ fn point_mass(ctx: &ControlContext) -> PointMass {
 }
 
 /// The tensions of the reference wrench along the reference of `ctx`
-/// ([`crate::task::reference_distribution`]); the least-norm solution where
-/// the distribution fails.
+/// ([`crate::task::reference_distribution`]) into `t_ref`; the least-norm
+/// solution where the distribution fails.
 fn reference_tensions<S: TaskSpace<K>, const K: usize>(
     body: &S,
     ctx: &ControlContext,
     method: &Method,
     limits: &TensionLimits,
-) -> CableVector {
+    dist: &mut ReferenceDistribution<K>,
+    t_ref: &mut Vec<f64>,
+) {
     let r = &ctx.reference;
     let geometry = &ctx.dynamics.kin.geometry;
     let reference = crate::trajectory::Reference {
@@ -90,21 +94,86 @@ fn reference_tensions<S: TaskSpace<K>, const K: usize>(
         pddot: r.pddot,
     };
     let method = method_for(r.theta.len(), K, method);
-    match crate::task::reference_distribution(
-        body,
-        geometry,
-        &reference,
-        &r.orientation,
-        limits,
-        &method,
-    ) {
-        Ok(d) => d.tensions,
+    t_ref.clear();
+    match dist.solve(body, geometry, &reference, &r.orientation, limits, method) {
+        Ok(_) => t_ref.extend_from_slice(dist.tensions()),
         Err(_) => {
             let pose = S::reference_pose(&r.p, &r.orientation);
             let (xdot, xddot) = S::reference_twist(&r.pdot, &r.pddot, &r.orientation);
             let (_, a) = S::rho_jacobian(geometry, &pose);
-            least_norm(&a, &wrench(body, &pose, &xdot, &xddot))
+            t_ref.extend(least_norm(&a, &wrench(body, &pose, &xdot, &xddot)).iter());
         }
+    }
+}
+
+/// The buffers and caches a built-in model-based controller keeps from one
+/// instant of a run to the next ([`ControlOutput::workspace`]): the
+/// feedforward of the last reference instant, the reference's inverse
+/// dynamics with the tension solver's warm start, and the angle errors.
+///
+/// The feedforward depends on the reference only, not on the state: it is
+/// kept with the reference it was computed from (bit for bit: time, task
+/// and joint reference, winch states, model) and reused when the next
+/// instant has the same (Dormand-Prince's last two stages share their
+/// time, and the reference solver then returns the same reference), so the
+/// numbers are those of solving it again.
+#[derive(Debug, Clone, Default)]
+pub struct ControlWorkspace {
+    point_mass: ReferenceDistribution<3>,
+    platform: ReferenceDistribution<6>,
+    solver: TensionSolver,
+    /// The bits of the reference the feedforward below was computed from
+    /// (empty: none).
+    key: Vec<u64>,
+    /// The bits of the current instant's reference.
+    key_now: Vec<u64>,
+    /// Feedforward voltages \[V\] at `key`.
+    u_ff: Vec<f64>,
+    /// Reference tensions \[N\] at `key`.
+    t_ref: Vec<f64>,
+    e: Vec<f64>,
+    edot: Vec<f64>,
+}
+
+impl ControlWorkspace {
+    /// Whether the feedforward kept is that of the reference of `ctx`; if
+    /// not, its key becomes that reference's.
+    fn holds(&mut self, ctx: &ControlContext) -> bool {
+        let r = &ctx.reference;
+        let k = &mut self.key_now;
+        k.clear();
+        k.push(ctx.t.to_bits());
+        k.push(std::ptr::from_ref(ctx.dynamics) as usize as u64);
+        k.push(
+            ctx.platform
+                .map_or(0, |p| std::ptr::from_ref(p) as usize as u64),
+        );
+        let o = &r.orientation;
+        for v in [r.p, r.pdot, r.pddot, o.omega, o.omegadot] {
+            k.extend(v.iter().map(|x| x.to_bits()));
+        }
+        k.extend(o.q.coords.iter().map(|x| x.to_bits()));
+        for v in [r.theta, r.thetadot, r.thetaddot] {
+            k.push(v.len() as u64);
+            k.extend(v.iter().map(|x| x.to_bits()));
+        }
+        for st in r.states {
+            k.extend(
+                [
+                    st.theta, st.u, st.r, st.dr, st.ddr, st.lw, st.dlw, st.ddlw, st.gamma,
+                    st.dgamma, st.s, st.ds, st.dds,
+                ]
+                .iter()
+                .map(|x| x.to_bits()),
+            );
+            k.push(st.region as u64);
+            k.push(st.arc as u64);
+        }
+        if self.key == self.key_now {
+            return true;
+        }
+        std::mem::swap(&mut self.key, &mut self.key_now);
+        false
     }
 }
 
@@ -125,55 +194,73 @@ pub struct PidFeedforward {
 impl PidFeedforward {
     /// The feedforward voltages \[V\] at the reference of `ctx`.
     pub fn feedforward(&self, ctx: &ControlContext) -> Vec<f64> {
-        self.feedforward_tensions(ctx).0
+        let mut ws = ControlWorkspace::default();
+        self.feedforward_into(ctx, &mut ws);
+        ws.u_ff
     }
 
-    /// The feedforward voltages \[V\] and the reference tensions `T_ref`
-    /// \[N\] they hold.
-    fn feedforward_tensions(&self, ctx: &ControlContext) -> (Vec<f64>, CableVector) {
+    /// The feedforward voltages and the reference tensions `T_ref` \[N\]
+    /// they hold into `ws.u_ff` and `ws.t_ref`, unless they are those of
+    /// this reference already.
+    fn feedforward_into(&self, ctx: &ControlContext, ws: &mut ControlWorkspace) {
+        if ws.holds(ctx) {
+            return;
+        }
         let r = &ctx.reference;
         let d = ctx.dynamics;
         let n = r.theta.len();
         // The one branch on the motion pattern.
-        let t_ref = match ctx.platform {
-            None => reference_tensions(&point_mass(ctx), ctx, &self.method, &self.limits),
-            Some(body) => reference_tensions(body, ctx, &self.method, &self.limits),
-        };
+        match ctx.platform {
+            None => reference_tensions(
+                &point_mass(ctx),
+                ctx,
+                &self.method,
+                &self.limits,
+                &mut ws.point_mass,
+                &mut ws.t_ref,
+            ),
+            Some(body) => reference_tensions(
+                body,
+                ctx,
+                &self.method,
+                &self.limits,
+                &mut ws.platform,
+                &mut ws.t_ref,
+            ),
+        }
         let acc = d.kin.accounting;
         let c = d.coefficients();
-        let u = (0..n)
-            .map(|i| {
-                // `B` of the controller's own drum at theta_ref (on the
-                // reference's arc): a drum-radius error reaches it.
-                let b = d.kin.winches[i]
-                    .eval_on_arc_near(r.theta[i], r.states[i].arc, &r.states[i])
-                    .b(acc);
-                c[i].g_v * r.thetaddot[i] + c[i].l_v * r.thetadot[i] + c[i].s_v * b * t_ref[i]
-            })
-            .collect();
-        (u, t_ref)
+        let t_ref = &ws.t_ref;
+        ws.u_ff.clear();
+        ws.u_ff.extend((0..n).map(|i| {
+            // `B` of the controller's own drum at theta_ref (on the
+            // reference's arc): a drum-radius error reaches it.
+            let b = d.kin.winches[i]
+                .eval_on_arc_near(r.theta[i], r.states[i].arc, &r.states[i])
+                .b(acc);
+            c[i].g_v * r.thetaddot[i] + c[i].l_v * r.thetadot[i] + c[i].s_v * b * t_ref[i]
+        }));
     }
 }
 
-/// The winch-angle offsets \[rad\] that wind up the stretch of elastic
-/// cables at the tensions `t_ref` \[N\]: the reference angles of the rigid
-/// inverse kinematics take up `L_i - rho_i`; a cable of unstretched length
-/// `L0_i` carrying `T_i` needs `L0_i (1 + T_i/EA) - rho_i`, so each angle
-/// moves by `(L0_i (1 + T_i/EA) - L_i) / B_i`. Zero for rigid cables.
-fn stretch_offsets(ctx: &ControlContext, t_ref: &CableVector) -> Option<Vec<f64>> {
-    let el = ctx.elastic?;
+/// Add to the angle errors `e` the winch-angle offsets \[rad\] that wind
+/// up the stretch of elastic cables at the tensions `t_ref` \[N\]: the
+/// reference angles of the rigid inverse kinematics take up `L_i - rho_i`;
+/// a cable of unstretched length `L0_i` carrying `T_i` needs
+/// `L0_i (1 + T_i/EA) - rho_i`, so each angle moves by
+/// `(L0_i (1 + T_i/EA) - L_i) / B_i`. Nothing for rigid cables.
+fn add_stretch_offsets(ctx: &ControlContext, t_ref: &[f64], e: &mut [f64]) {
+    let Some(el) = ctx.elastic else {
+        return;
+    };
     let kin = &ctx.dynamics.kin;
     let acc = kin.accounting;
     let r = &ctx.reference;
-    Some(
-        (0..r.theta.len())
-            .map(|i| {
-                let l0 = el.unstretched[i];
-                let need = l0 * (1.0 + t_ref[i].max(0.0) / el.cable.ea_n);
-                (need - kin.lengths[i]) / r.states[i].b(acc)
-            })
-            .collect(),
-    )
+    for (i, e) in e.iter_mut().enumerate().take(r.theta.len()) {
+        let l0 = el.unstretched[i];
+        let need = l0 * (1.0 + t_ref[i].max(0.0) / el.cable.ea_n);
+        *e += (need - kin.lengths[i]) / r.states[i].b(acc);
+    }
 }
 
 impl Controller for PidFeedforward {
@@ -182,15 +269,21 @@ impl Controller for PidFeedforward {
     }
 
     fn output(&self, ctx: &ControlContext, z: &[f64], out: &mut ControlOutput) {
-        let (mut e, edot) = super::angle_errors(ctx);
-        let (ff, t_ref) = self.feedforward_tensions(ctx);
-        if let Some(offsets) = stretch_offsets(ctx, &t_ref) {
-            // Elastic cables: the winch winds the stretch up too.
-            for (e, d) in e.iter_mut().zip(offsets) {
-                *e += d;
-            }
-        }
-        self.pid.law(&e, &edot, z, Some(&ff), out);
+        // The workspace is out of `out` while `out` takes the law's output.
+        let mut ws = std::mem::take(&mut out.workspace);
+        self.feedforward_into(ctx, &mut ws);
+        let ControlWorkspace {
+            e,
+            edot,
+            t_ref,
+            u_ff,
+            ..
+        } = &mut ws;
+        super::angle_errors_into(ctx, e, edot);
+        // Elastic cables: the winch winds the stretch up too.
+        add_stretch_offsets(ctx, t_ref, e);
+        self.pid.law(e, edot, z, Some(u_ff), out);
+        out.workspace = ws;
     }
 
     fn name(&self) -> &'static str {
@@ -285,8 +378,9 @@ impl ComputedTorque {
         let t = tensions(
             &a,
             &wrench(body, &x, &xdot, &xddot),
-            &method_for(n, K, &self.method),
+            method_for(n, K, &self.method),
             &self.limits,
+            &mut out.workspace.solver,
         );
         let axdd = &a * xddot;
         let c = d.coefficients();

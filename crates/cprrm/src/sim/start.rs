@@ -97,11 +97,15 @@ pub(super) fn equilibrium_tensions<S: TaskSpace<K>, const K: usize>(
 ) -> Result<CableVector, SimError> {
     let (_, a) = S::rho_jacobian(&model.dynamics.kin.geometry, pose);
     let (_, free) = body.mass_and_free_wrench(pose, &SVector::zeros());
-    let d = crate::tension::distribute(&a, &(-free), limits, method).map_err(|e| {
-        SimError::Invalid(format!(
+    // The solver of the feedforward's distribution, so that a model-based
+    // controller starts on the tensions it will ask for.
+    let d = crate::tension::TensionSolver::new()
+        .distribution(&a, &(-free), limits, method)
+        .map_err(|e| {
+            SimError::Invalid(format!(
             "simulation.start = \"equilibrium\": no tension distribution at the start pose: {e}"
         ))
-    })?;
+        })?;
     if !d.feasible {
         let p = pose.position_m;
         return Err(SimError::Invalid(format!(
