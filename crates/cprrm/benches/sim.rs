@@ -9,6 +9,10 @@
 //! - `sim/camera4_rigid`, `sim/camera4_elastic`: the `camera4` preset's 6.3 s
 //!   run (4 cables, carrier-coordinate rigid plant or elastic cables), with
 //!   the 1 ms trace; simulated seconds per wall second = 6.3 s / the time;
+//! - `sim/ipanema1_rigid_5s`, `sim/ipanema1_elastic_5s`: the `ipanema1`
+//!   preset's 5 s closed loop (8 cables, 3R3T, PID with the feedforward of
+//!   the nearest-QP tension distribution; rigid or elastic cables), with
+//!   the same 1 ms trace as `sim/paper_case` (issue 17: <= 50 ms each);
 //! - `check/paper`: `cprrm check` of the case study's reference (6301
 //!   samples of inverse dynamics and tension distribution);
 //! - `tension/closed_form_4`, `tension/optimal_4`: the closed form (Pott 2009)
@@ -54,11 +58,18 @@ fn paper_case(c: &mut Criterion) {
         sc.set("model.cable", cable).expect("a key");
         sc.build().expect("builds")
     };
+    let ipanema1 = |cable: &str| {
+        let (mut sc, _) = Scenario::preset("ipanema1").expect("a preset");
+        sc.set("model.cable", cable).expect("a key");
+        sc.build().expect("builds")
+    };
     let runs = [
         ("paper_case", model),
         ("paper_sampled_1khz", sampled),
         ("camera4_rigid", camera4("rigid")),
         ("camera4_elastic", camera4("elastic")),
+        ("ipanema1_rigid_5s", ipanema1("rigid")),
+        ("ipanema1_elastic_5s", ipanema1("elastic")),
     ];
     let mut g = c.benchmark_group("sim");
     g.sample_size(20);

@@ -253,6 +253,20 @@ pub struct ElasticEval<const K: usize> {
     pub stretch: CableVector,
 }
 
+/// The per-cable outputs of [`Dynamics::carrier_rigid_into`], each of `n`
+/// entries.
+#[derive(Debug)]
+pub struct CarrierOut<'a> {
+    /// Winch rates [rad/s].
+    pub thetadot: &'a mut [f64],
+    /// Winch accelerations [rad/s^2].
+    pub thetaddot: &'a mut [f64],
+    /// Cable tensions \[N\].
+    pub tension: &'a mut [f64],
+    /// Load torques `M_M = B T` [N m].
+    pub m_m: &'a mut [f64],
+}
+
 /// The per-cable outputs of [`Dynamics::elastic_into`], each of `n` entries.
 #[derive(Debug)]
 pub struct ElasticOut<'a> {
@@ -606,22 +620,71 @@ impl Dynamics {
         u: &[f64],
         mass_free: (SMatrix<f64, K, K>, SVector<f64, K>),
     ) -> Result<CarrierEval<K>, DynamicsError> {
+        let n = self.kin.n();
+        let mut thetadot = CableVector::zeros(n);
+        let mut thetaddot = CableVector::zeros(n);
+        let mut tension = CableVector::zeros(n);
+        let mut m_m = CableVector::zeros(n);
+        let pddot = self.carrier_rigid_into(
+            t,
+            a,
+            adot_pdot,
+            st,
+            pdot,
+            u,
+            mass_free,
+            CarrierOut {
+                thetadot: thetadot.as_mut_slice(),
+                thetaddot: thetaddot.as_mut_slice(),
+                tension: tension.as_mut_slice(),
+                m_m: m_m.as_mut_slice(),
+            },
+        )?;
+        Ok(CarrierEval {
+            pddot,
+            thetadot,
+            thetaddot,
+            m_m,
+            tension,
+        })
+    }
+
+    /// [`Dynamics::carrier_rigid`] into the per-cable buffers of `out`,
+    /// allocating nothing; returns `xddot`.
+    #[allow(clippy::too_many_arguments)]
+    pub fn carrier_rigid_into<const K: usize>(
+        &self,
+        t: f64,
+        a: &CableJacobian<K>,
+        adot_pdot: &[f64],
+        st: &[WinchState],
+        pdot: &SVector<f64, K>,
+        u: &[f64],
+        mass_free: (SMatrix<f64, K, K>, SVector<f64, K>),
+        out: CarrierOut<'_>,
+    ) -> Result<SVector<f64, K>, DynamicsError> {
         let acc = self.kin.accounting;
         let n = self.kin.n();
-        let ap = a * pdot;
-        let mut thetadot = CableVector::zeros(n);
+        let CarrierOut {
+            thetadot,
+            thetaddot,
+            tension,
+            m_m,
+        } = out;
         let (mut mat, mut rhs) = mass_free;
         // Per cable: w_i = G/(S B^2) (the reflected inertia along e_i) and
-        // f_i = (u - L thetadot + G/B c_i)/(S B), the drive's pull.
-        let mut c_i = CableVector::zeros(n);
+        // f_i = (u - L thetadot + G/B c_i)/(S B), the drive's pull; c_i is
+        // kept in `thetaddot` until the solve.
         for i in 0..n {
             let b = st[i].b(acc);
             let db = st[i].db(acc);
-            thetadot[i] = -ap[i] / b;
-            c_i[i] = adot_pdot[i] + db * thetadot[i] * thetadot[i];
+            let ap: f64 = (0..K).map(|c| a[(i, c)] * pdot[c]).sum();
+            thetadot[i] = -ap / b;
+            let c_i = adot_pdot[i] + db * thetadot[i] * thetadot[i];
+            thetaddot[i] = c_i;
             let co = &self.coeffs[i];
             let w = co.g_v / (co.s_v * b * b);
-            let f = (u[i] - co.l_v * thetadot[i] + co.g_v / b * c_i[i]) / (co.s_v * b);
+            let f = (u[i] - co.l_v * thetadot[i] + co.g_v / b * c_i) / (co.s_v * b);
             for r in 0..K {
                 rhs[r] -= a[(i, r)] * f;
                 for c in 0..K {
@@ -636,23 +699,14 @@ impl Dynamics {
                 what: "carrier mass matrix",
                 t,
             })?;
-        let apdd = a * pddot;
-        let mut thetaddot = CableVector::zeros(n);
-        let mut tension = CableVector::zeros(n);
-        let mut m_m = CableVector::zeros(n);
         for i in 0..n {
             let b = st[i].b(acc);
             let co = &self.coeffs[i];
-            thetaddot[i] = -(apdd[i] + c_i[i]) / b;
+            let apdd: f64 = (0..K).map(|c| a[(i, c)] * pddot[c]).sum();
+            thetaddot[i] = -(apdd + thetaddot[i]) / b;
             tension[i] = (u[i] - co.g_v * thetaddot[i] - co.l_v * thetadot[i]) / (co.s_v * b);
             m_m[i] = b * tension[i];
         }
-        Ok(CarrierEval {
-            pddot,
-            thetadot,
-            thetaddot,
-            m_m,
-            tension,
-        })
+        Ok(pddot)
     }
 }

@@ -3,7 +3,7 @@
 
 use super::*;
 use crate::control::{ControlContext, ControlOutput, ElasticContext, ReferencePoint, SampledData};
-use crate::dynamics::{DynamicsError, ElasticOut};
+use crate::dynamics::{CarrierOut, DynamicsError, ElasticOut};
 use crate::geometry::{CableJacobian, CableVector};
 use crate::integrate::{Direction, EventAction, HybridSystem};
 use crate::kinematics::WinchStates;
@@ -412,7 +412,7 @@ impl<S: TaskSpace<K>, const K: usize> ClosedLoop<'_, S, K> {
             Plant::Carrier => {
                 let (pose, xdot) = S::read(y);
                 let mass_free = self.body.mass_and_free_wrench(&pose, &xdot);
-                let ev = dynamics.carrier_rigid(
+                let xddot = dynamics.carrier_rigid_into(
                     t,
                     &self.a,
                     self.adot.as_slice(),
@@ -420,14 +420,19 @@ impl<S: TaskSpace<K>, const K: usize> ClosedLoop<'_, S, K> {
                     &xdot,
                     u,
                     mass_free,
+                    CarrierOut {
+                        // The rates are `self.ev.thetadot` already; the
+                        // elastic plant's stretch buffer is free here.
+                        thetadot: &mut self.stretch,
+                        thetaddot: &mut self.ev.thetaddot,
+                        tension: &mut self.ev.tension,
+                        m_m: &mut self.ev.m_m,
+                    },
                 )?;
                 let out = &mut self.ev;
+                out.xddot = xddot;
                 out.pose = pose;
                 out.xdot = xdot;
-                out.xddot = ev.pddot;
-                out.thetaddot.copy_from_slice(ev.thetaddot.as_slice());
-                out.m_m.copy_from_slice(ev.m_m.as_slice());
-                out.tension.copy_from_slice(ev.tension.as_slice());
                 out.cond = 1.0;
                 out.residual = f64::NAN;
             }

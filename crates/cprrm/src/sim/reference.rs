@@ -161,6 +161,13 @@ pub struct ReferenceSolver {
     pub(super) rho: CableVector,
     pub(super) a: CableJacobian<DOF_3T>,
     pub(super) ap: Vec<f64>,
+    /// Buffers of the accelerations (`A pddot_ref`, `Adot pdot_ref`) and
+    /// of a 6-DOF platform (`A`, `A xdot`, `A xddot + Adot xdot`), so that
+    /// a solve allocates nothing.
+    pub(super) a6: CableJacobian<6>,
+    pub(super) ap6: CableVector,
+    pub(super) apdd: CableVector,
+    pub(super) adot: CableVector,
 }
 
 impl ReferenceSolver {
@@ -181,6 +188,10 @@ impl ReferenceSolver {
             rho: CableVector::zeros(n),
             a: CableJacobian::<DOF_3T>::zeros(n),
             ap: vec![0.0; n],
+            a6: CableJacobian::<6>::zeros(n),
+            ap6: CableVector::zeros(n),
+            apdd: CableVector::zeros(n),
+            adot: CableVector::zeros(n),
         })
     }
 
@@ -257,20 +268,25 @@ impl ReferenceSolver {
         let fixed;
         // A 6-DOF platform: `rho`, `A xdot` and `A xddot + Adot xdot` at
         // the reference pose and twist.
-        let platform_terms = model.platform.is_some().then(|| {
+        let platform_terms = model.platform.is_some();
+        if platform_terms {
             let pose = Pose::new(*p_ref, o.q);
             let (xdot, xddot) = RigidBody::reference_twist(pdot_ref, &r.pddot, o);
-            let (rho, a) = platform::rho_jacobian(&kin.geometry, &pose);
-            let ap = &a * xdot;
-            let apdd = if self.accelerations {
-                &a * xddot + platform::adot_xdot(&kin.geometry, &pose, &xdot)
-            } else {
-                CableVector::zeros(n)
-            };
-            (rho, ap, apdd)
-        });
-        let (rho, ap): (&[f64], &[f64]) = if let Some((rho, ap, _)) = &platform_terms {
-            (rho.as_slice(), ap.as_slice())
+            platform::rho_jacobian_into(&kin.geometry, &pose, &mut self.rho, &mut self.a6);
+            self.ap6.gemv(1.0, &self.a6, &xdot, 0.0);
+            if self.accelerations {
+                platform::rhoddot_into(
+                    &kin.geometry,
+                    &pose,
+                    &xdot,
+                    &nalgebra::SVector::zeros(),
+                    &mut self.apdd,
+                );
+                self.apdd.gemv(1.0, &self.a6, &xddot, 1.0);
+            }
+        }
+        let (rho, ap): (&[f64], &[f64]) = if platform_terms {
+            (self.rho.as_slice(), self.ap6.as_slice())
         } else if n == 3 {
             // Fixed-size types for the 3-cable robots (the same numbers).
             let (rho, a) = kin.geometry.rho_jacobian3(p_ref);
@@ -327,20 +343,24 @@ impl ReferenceSolver {
         }
         if self.accelerations {
             let fixed;
-            let general;
-            let zeros;
-            let (apdd, adot): (&[f64], &[f64]) = if let Some((_, _, apdd)) = &platform_terms {
+            let (apdd, adot): (&[f64], &[f64]) = if platform_terms {
                 // `A xddot + Adot xdot` in one, from the solve above.
-                zeros = CableVector::zeros(n);
-                (apdd.as_slice(), zeros.as_slice())
+                self.adot.fill(0.0);
+                (self.apdd.as_slice(), self.adot.as_slice())
             } else if n == 3 {
                 let (_, a, adot) = kin.geometry.rho_jacobian_curvature3(p_ref, pdot_ref);
                 fixed = (a * r.pddot, adot);
                 (fixed.0.as_slice(), fixed.1.as_slice())
             } else {
-                let (_, a, adot) = kin.geometry.rho_jacobian_curvature(p_ref, pdot_ref);
-                general = (&a * r.pddot, adot);
-                (general.0.as_slice(), general.1.as_slice())
+                kin.geometry.rho_jacobian_curvature_into(
+                    p_ref,
+                    pdot_ref,
+                    &mut self.rho,
+                    &mut self.a,
+                    &mut self.adot,
+                );
+                self.apdd.gemv(1.0, &self.a, &r.pddot, 0.0);
+                (self.apdd.as_slice(), self.adot.as_slice())
             };
             for i in 0..n {
                 let td = self.thetadot[i];
