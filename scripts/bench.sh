@@ -4,7 +4,10 @@
 #   2. the library run without a trace (`examples/paper_case --no-trace`), instructions
 #   3. one run inside `cprrm sweep --threads 1`: (9-run sweep - 2-run sweep) / 7, instructions
 #   4. criterion `sim/paper_case` (the traced library run), wall time
-# plus `cprrm simulate --preset ipanema1 --no-figures --quiet`, instructions.
+# plus `cprrm simulate --preset ipanema1 --no-figures --quiet`, rigid and
+# `--cable elastic`, instructions, and criterion's `sim/ipanema1_rigid_5s` and
+# `sim/ipanema1_elastic_5s` in the same bench run as `sim/paper_case`
+# (issue 17, docs/performance.md "ipanema1 closed loop").
 #
 # Instruction counts come from `valgrind --tool=callgrind`'s "Collected" line
 # and repeat exactly for one binary; the criterion figure is wall time on
@@ -60,9 +63,14 @@ echo "one run inside cprrm sweep --threads 1 ((9 runs - 2 runs) / 7): $(millions
 if [ "$ipanema" = 1 ]; then
     ip=$(instructions "$cli" simulate --preset ipanema1 --no-figures --quiet --out "$tmp/ip")
     echo "cprrm simulate --preset ipanema1 --no-figures --quiet: $(millions "$ip") instructions"
+    ipe=$(instructions "$cli" simulate --preset ipanema1 --cable elastic --no-figures --quiet --out "$tmp/ipe")
+    echo "cprrm simulate --preset ipanema1 --cable elastic --no-figures --quiet: $(millions "$ipe") instructions"
 fi
 
 if [ "$criterion" = 1 ]; then
-    cargo bench -p cprrm --bench sim -- --noplot sim/paper_case 2>/dev/null \
-        | grep -A1 -E '^sim/paper_case' | sed -n 's/^.*time: *\[\([^]]*\)\].*/criterion sim\/paper_case: [\1] (low, estimate, high)/p'
+    filter='sim/paper_case'
+    [ "$ipanema" = 1 ] && filter='sim/(paper_case|ipanema1_rigid_5s|ipanema1_elastic_5s)$'
+    cargo bench -p cprrm --bench sim -- --noplot "$filter" 2>/dev/null \
+        | grep -E '^sim/.*time:' \
+        | sed -n 's/^\(sim\/[a-z0-9_]*\).*time: *\[\([^]]*\)\].*/criterion \1: [\2] (low, estimate, high)/p'
 fi

@@ -18,12 +18,14 @@
 //! clarabel's interior point with its sparse LDL and the polish took
 //! 10.66 G of the run's 11.28 G instructions, about 720 000 instructions a
 //! QP (it sets up, orders and factors a sparse KKT system each call). The
-//! active-set method below solves the same QP to round-off in about 2 000
-//! to 6 000 instructions (a `k x k` Cholesky per active-set change, none
-//! after the first on a warm start), allocates nothing once its buffers
-//! have the robot's size, and is exact (no polish): see
-//! `docs/performance.md`, "ipanema1 closed loop (issue 17)", for the run's
-//! figures before and after.
+//! active-set method below solves the same QP to round-off in about 8 900
+//! instructions a call in that run (13 975 calls, of which 15 needed the
+//! cold start: the previous active set settled the others; the input
+//! checks, the rank test and the check of the optimality conditions
+//! included), 80 times fewer; it allocates nothing once its buffers have
+//! the robot's size, and it is exact (no polish). The whole run went from
+//! 11.28 G to 0.74 G instructions: `docs/performance.md`, "ipanema1 closed
+//! loop (issue 17)".
 //!
 //! # The method
 //!
