@@ -609,7 +609,7 @@ impl PyController {
             PyArray2::from_vec2(py, &rows).map_err(|e| PyRuntimeError::new_err(e.to_string()))?,
         )?;
         let n = ctx.theta.len();
-        let method = ctl::method_for(n, xdot.len(), &self.method);
+        let method = ctl::method_for(n, xdot.len(), &self.method).clone();
         measured.set_item(
             "distribute",
             Py::new(
