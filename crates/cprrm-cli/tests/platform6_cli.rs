@@ -24,15 +24,15 @@ fn temp_out(tag: &str) -> PathBuf {
     dir
 }
 
-/// Runs `cprrm ARGS --out DIR`, asserts success, returns stdout.
-fn run_ok(args: &[&str], dir: &Path) -> String {
-    let out = Command::cargo_bin("cprrm")
-        .unwrap()
-        .args(args)
-        .arg("--out")
-        .arg(dir)
-        .output()
-        .unwrap();
+/// Runs `cprrm ARGS` (with `--out DIR` if given), asserts success,
+/// returns stdout.
+fn run(args: &[&str], dir: Option<&Path>) -> String {
+    let mut cmd = Command::cargo_bin("cprrm").unwrap();
+    cmd.args(args);
+    if let Some(dir) = dir {
+        cmd.arg("--out").arg(dir);
+    }
+    let out = cmd.output().unwrap();
     let stdout = String::from_utf8_lossy(&out.stdout).to_string();
     assert!(
         out.status.success(),
@@ -40,6 +40,10 @@ fn run_ok(args: &[&str], dir: &Path) -> String {
         String::from_utf8_lossy(&out.stderr)
     );
     stdout
+}
+
+fn run_ok(args: &[&str], dir: &Path) -> String {
+    run(args, Some(dir))
 }
 
 fn json(path: &Path) -> serde_json::Value {
@@ -93,7 +97,7 @@ fn six_cables_simulate_rigid_and_elastic_within_limits() {
 fn six_cables_check_compare_workspace_and_sweep() {
     // `check`: the reference within the tension limits and the ratings,
     // tensions from the unique solution of the square system.
-    let stdout = run_ok(&["check", "--scenario", ROBOT], &temp_out("check"));
+    let stdout = run(&["check", "--scenario", ROBOT], None);
     assert!(stdout.contains("tensions by unique"), "{stdout}");
     assert!(stdout.contains("stays within"), "{stdout}");
 
@@ -127,7 +131,6 @@ fn six_cables_check_compare_workspace_and_sweep() {
             "5",
             "--volume-resolution",
             "8",
-            "--no-figures",
         ],
         &dir,
     );

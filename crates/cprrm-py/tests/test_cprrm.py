@@ -524,6 +524,70 @@ def test_a_6_cable_platform_runs_through_simulate_sweep_pose_and_workspace():
     assert 0.0 < v["fraction"] <= 1.0
 
 
+def test_a_tension_aware_python_controller_tracks_camera4():
+    """The example of docs/python.md: a task-space PD through
+    measured["distribute"], no kinematics of its own."""
+    s = cprrm.Scenario.preset("camera4")
+    s.set("controller.period_s", 0.001)
+    m, g = 0.5, 9.81
+    r_m, k_t, k_e, r0 = 1.55, 0.0191, 0.0191, 0.0164
+    seen = {}
+
+    def task_pd(t, measured, reference):
+        if not seen:
+            seen.update(measured)
+        e = reference["p"] - measured["p"]
+        edot = reference["pdot"] - measured["pdot"]
+        w = m * (reference["pddot"] + 400.0 * e + 40.0 * edot + np.array([0.0, 0.0, g]))
+        tension = measured["distribute"](w)
+        return r_m * r0 * tension / k_t + k_e * reference["thetadot"]
+
+    r = cprrm.simulate(s, controller=task_pd)
+    # The estimate at the start is the reference's first point (the run
+    # starts there at rest), the structure matrix's rows are unit vectors.
+    np.testing.assert_allclose(seen["p"], [0.2, 0.15, -0.35], atol=1e-9)
+    a = np.asarray(seen["structure_matrix"])
+    assert a.shape == (4, 3)
+    np.testing.assert_allclose(np.linalg.norm(a, axis=1), 1.0, atol=1e-12)
+    assert "orientation" not in seen
+    # distribute(w) gives S^T T = w for a feasible wrench, and refuses a
+    # wrench no positive tensions can hold (pushing the carrier up).
+    w = np.array([0.0, 0.0, m * g])
+    t = seen["distribute"](w)
+    np.testing.assert_allclose(a.T @ t, w, atol=1e-9)
+    with pytest.raises(ValueError, match="not feasible"):
+        seen["distribute"]([0.0, 0.0, -10.0])
+    with pytest.raises(ValueError, match="3 finite values"):
+        seen["distribute"]([0.0, 0.0])
+    assert r.summary["completed"]
+    assert r.summary["max_position_error_m"] < 2e-3, r.summary["max_position_error_m"]
+    assert r.summary["min_tension_n"] and min(r.summary["min_tension_n"]) > 0.0
+
+
+def test_a_platform_controller_sees_orientation_and_a_6_column_structure_matrix():
+    s = cprrm.Scenario.preset("ipanema1")
+    s.set("controller.period_s", 0.001)
+    s.set("simulation.duration_s", 0.01)
+    s.set("verdict.stopped_mid_path", "ignore")
+    seen = {}
+
+    def hold(t, measured, reference):
+        if not seen:
+            seen.update(measured)
+        return np.zeros(8)
+
+    cprrm.simulate(s, controller=hold)
+    a = np.asarray(seen["structure_matrix"])
+    assert a.shape == (8, 6)
+    np.testing.assert_allclose(seen["orientation"], [0.0, 0.0, 0.0], atol=1e-9)
+    assert seen["omega"].shape == (3,)
+    # The weight of the 25 kg platform, shared out within 10-720 N.
+    w = np.array([0.0, 0.0, 25.0 * 9.81, 0.0, 0.0, 0.0])
+    t = seen["distribute"](w)
+    np.testing.assert_allclose(a.T @ t, w, atol=1e-6)
+    assert t.min() >= 10.0 - 1e-9 and t.max() <= 720.0 + 1e-9
+
+
 def test_pose_of_a_platform_takes_orientation_wrench_and_limits():
     s = cprrm.Scenario.preset("ipanema1")
     p = cprrm.pose(s, position=[0.0, 0.0, 1.0])

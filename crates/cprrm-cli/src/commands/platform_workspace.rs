@@ -12,7 +12,7 @@ use cprrm_scenario::Scenario;
 use serde_json::json;
 
 use super::workspace::{
-    hull_json, hull_spec, hull_words, parse_tension_limits, uses_hull, WorkspaceArgs,
+    hull_json, hull_spec, hull_words, parse_tension_limits, parse_triple, uses_hull, WorkspaceArgs,
 };
 use crate::output::{atomic_write, ensure_dir};
 
@@ -33,15 +33,8 @@ fn orientation_set(
         text.split(';')
             .filter(|t| !t.trim().is_empty())
             .map(|t| {
-                let v: Vec<f64> = t
-                    .split(',')
-                    .map(|x| x.trim().parse::<f64>())
-                    .collect::<std::result::Result<_, _>>()
-                    .map_err(|_| anyhow!("--orientation-set expects A,B,C;A,B,C;... [rad], got `{t}`"))?;
-                if v.len() != 3 || v.iter().any(|x| !x.is_finite()) {
-                    bail!("--orientation-set expects three finite angles A,B,C [rad] per orientation, got `{t}`");
-                }
-                Ok(platform::rotation_from_angles([v[0], v[1], v[2]]))
+                let v = parse_triple("--orientation-set", t, "A,B,C [rad] per orientation")?;
+                Ok(platform::rotation_from_angles(v))
             })
             .collect()
     };
@@ -100,17 +93,7 @@ pub fn run(args: &WorkspaceArgs, sc: &Scenario) -> Result<()> {
         bail!("--method unique needs 6 cables for a 3R3T platform, the scenario has {n}");
     }
     let angles = match &args.orientation {
-        Some(o) => {
-            let v: Vec<f64> = o
-                .split(',')
-                .map(|x| x.trim().parse::<f64>())
-                .collect::<std::result::Result<_, _>>()
-                .map_err(|_| anyhow!("--orientation expects A,B,C [rad], got `{o}`"))?;
-            if v.len() != 3 || v.iter().any(|x| !x.is_finite()) {
-                bail!("--orientation expects three finite angles A,B,C [rad], got `{o}`");
-            }
-            [v[0], v[1], v[2]]
-        }
+        Some(o) => parse_triple("--orientation", o, "A,B,C [rad]")?,
         None => robot.pose0.angles_rad(),
     };
     let q = platform::rotation_from_angles(angles);

@@ -284,13 +284,19 @@ pub(crate) fn acceleration_bound(args: &WorkspaceArgs) -> Result<Option<f64>> {
 
 /// Parse `--hull-center X,Y,Z` [m].
 pub(crate) fn parse_point(flag: &str, s: &str) -> Result<[f64; 3]> {
+    parse_triple(flag, s, "X,Y,Z [m]")
+}
+
+/// Three finite numbers `A,B,C` of the option `flag`, described in errors
+/// as `what` (`"X,Y,Z [m]"`, `"A,B,C [rad]"`).
+pub(crate) fn parse_triple(flag: &str, s: &str, what: &str) -> Result<[f64; 3]> {
     let v: Vec<f64> = s
         .split(',')
         .map(|x| x.trim().parse::<f64>())
         .collect::<std::result::Result<_, _>>()
-        .map_err(|_| anyhow!("{flag} expects X,Y,Z [m], got `{s}`"))?;
+        .map_err(|_| anyhow!("{flag} expects {what}, got `{s}`"))?;
     if v.len() != 3 || v.iter().any(|x| !x.is_finite()) {
-        bail!("{flag} expects three finite numbers X,Y,Z [m], got `{s}`");
+        bail!("{flag} expects three finite numbers {what}, got `{s}`");
     }
     Ok([v[0], v[1], v[2]])
 }

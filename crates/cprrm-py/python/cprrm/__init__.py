@@ -30,6 +30,7 @@ Every worker needs the same cprrm version installed (``pip install
 """
 
 from ._cprrm import (
+    Distribute,
     Result,
     Scenario,
     SimulationError,
@@ -154,6 +155,7 @@ def optimize(
 
 
 __all__ = [
+    "Distribute",
     "Result",
     "Scenario",
     "SimulationError",

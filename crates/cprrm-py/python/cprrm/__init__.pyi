@@ -12,10 +12,27 @@ __version__: str
 Value = Union[int, float, str, bool, Sequence[Any], npt.NDArray[Any]]
 
 #: ``f(t [s], measured, reference) -> voltages [V]``, one per cable.
+#: ``measured``: ``theta`` [rad], ``thetadot`` [rad/s] (per cable); the
+#: estimate from them, ``p`` [m], ``pdot`` [m/s] (and for a 6-DOF platform
+#: ``orientation`` (a, b, c) [rad], ``omega`` [rad/s]); ``structure_matrix``
+#: (n x 3 or n x 6, cables' wrench ``= structure_matrix.T @ T``) there; and
+#: ``distribute``, a :class:`Distribute`. ``reference``: ``p``, ``pdot``,
+#: ``pddot`` and per cable ``theta``, ``thetadot``, ``thetaddot``.
 ControllerFn = Callable[
-    [float, Dict[str, npt.NDArray[np.float64]], Dict[str, npt.NDArray[np.float64]]],
+    [float, Dict[str, Any], Dict[str, npt.NDArray[np.float64]]],
     Union[Sequence[float], npt.NDArray[np.float64]],
 ]
+
+class Distribute:
+    """``measured["distribute"]`` of a Python controller: the tension
+    distribution at the estimated pose, with the scenario's
+    ``controller.tension_method`` (``unique`` for n = k) and tension limits."""
+
+    def __call__(self, w: Sequence[float]) -> npt.NDArray[np.float64]:
+        """Tensions [N], one per cable, with ``structure_matrix.T @ T = w``
+        (``w``: the wrench [N] or [N, N m] the cables must exert on the
+        carrier) within the limits; ValueError where none exist."""
+        ...
 
 class SimulationError(RuntimeError):
     """A run that stopped on an error; ``.trace`` and ``.summary`` hold
