@@ -252,13 +252,22 @@ def test_the_controller_sees_the_reference_and_measurement():
     pid = make_pid(h=0.01)
 
     def f(t, measured, reference):
-        seen.append((t, {k: v.shape for k, v in measured.items()}, {k: v.shape for k, v in reference.items()}))
+        shape = lambda v: v.shape if hasattr(v, "shape") else type(v).__name__
+        seen.append((t, {k: shape(v) for k, v in measured.items()}, {k: v.shape for k, v in reference.items()}))
         return pid(t, measured, reference)
 
     cprrm.simulate(s, controller=f)
     t, m, r = seen[1]
     assert abs(t - 0.01) < 1e-12
-    assert m == {"theta": (3,), "thetadot": (3,)}
+    # The measurement and what the controller can estimate from it.
+    assert m == {
+        "theta": (3,),
+        "thetadot": (3,),
+        "p": (3,),
+        "pdot": (3,),
+        "structure_matrix": (3, 3),
+        "distribute": "Distribute",
+    }
     assert r == {"p": (3,), "pdot": (3,), "pddot": (3,), "theta": (3,), "thetadot": (3,), "thetaddot": (3,)}
 
 
@@ -538,7 +547,7 @@ def test_a_tension_aware_python_controller_tracks_camera4():
             seen.update(measured)
         e = reference["p"] - measured["p"]
         edot = reference["pdot"] - measured["pdot"]
-        w = m * (reference["pddot"] + 400.0 * e + 40.0 * edot + np.array([0.0, 0.0, g]))
+        w = m * (reference["pddot"] + 2500.0 * e + 100.0 * edot + np.array([0.0, 0.0, g]))
         tension = measured["distribute"](w)
         return r_m * r0 * tension / k_t + k_e * reference["thetadot"]
 
@@ -560,7 +569,9 @@ def test_a_tension_aware_python_controller_tracks_camera4():
     with pytest.raises(ValueError, match="3 finite values"):
         seen["distribute"]([0.0, 0.0])
     assert r.summary["completed"]
-    assert r.summary["max_position_error_m"] < 2e-3, r.summary["max_position_error_m"]
+    # 1.0 mm with these gains (6.3 mm at 400 and 40).
+    assert r.summary["max_position_error_m"] < 1.5e-3, r.summary["max_position_error_m"]
+    assert r.summary["verdict"] == "ok", r.summary["verdict_reasons"]
     assert r.summary["min_tension_n"] and min(r.summary["min_tension_n"]) > 0.0
 
 
