@@ -112,6 +112,56 @@ fn case_study_map_finds_cable_3_pushing_until_16_5_percent() {
     let html = read(&dir.join("workspace.html"));
     assert!(html.contains("data:image/png;base64,"));
     assert!(html.contains("16.4") || html.contains("16.5"));
+
+    // The 3-D view: one dot per boundary point of the grid, counted here
+    // from grid.csv (feasible, with an infeasible neighbour or on the
+    // grid's outer layer), plus the legend's marker (a disc and its ring).
+    assert!(
+        figures.iter().any(|f| f["stem"] == "boundary_3d"),
+        "{figures:?}"
+    );
+    assert!(html.contains("Boundary of the wrench-feasible workspace (isometric view)"));
+    let n = 11;
+    let feasible: Vec<bool> = rows
+        .iter()
+        .map(|r| r.split(',').nth(7) == Some("true"))
+        .collect();
+    let at = |ix: usize, iy: usize, iz: usize| feasible[ix + n * (iy + n * iz)];
+    let mut boundary = 0;
+    for iz in 0..n {
+        for iy in 0..n {
+            for ix in 0..n {
+                let edge = [ix, iy, iz].iter().any(|&i| i == 0 || i == n - 1);
+                if at(ix, iy, iz)
+                    && (edge
+                        || !at(ix - 1, iy, iz)
+                        || !at(ix + 1, iy, iz)
+                        || !at(ix, iy - 1, iz)
+                        || !at(ix, iy + 1, iz)
+                        || !at(ix, iy, iz - 1)
+                        || !at(ix, iy, iz + 1))
+                {
+                    boundary += 1;
+                }
+            }
+        }
+    }
+    let feasible_count = feasible.iter().filter(|f| **f).count();
+    assert!(
+        boundary > 0 && boundary < feasible_count,
+        "{boundary} of {feasible_count}"
+    );
+    let svg = read(&dir.join("boundary_3d.svg"));
+    assert_eq!(svg.matches("<circle").count(), boundary + 2);
+    assert!(
+        svg.contains(&format!(
+            "boundary points of the 11 x 11 x 11 grid ({boundary})"
+        )),
+        "legend"
+    );
+    for label in ["x [m]", "y [m]", "z [m]"] {
+        assert!(svg.contains(label), "{label}");
+    }
     let _ = std::fs::remove_dir_all(&dir);
 }
 
@@ -461,6 +511,13 @@ fn ipanema1_hull_volume_and_surface_in_the_json() {
         stdout.contains("hull around (0, 0, 1) m, depth 2"),
         "{stdout}"
     );
+    // The 3-D view draws the hull's 128 triangles (and the 8 anchors).
+    assert_eq!(j["figures"][0]["stem"], "boundary_3d");
+    let svg = read(&dir.join("boundary_3d.svg"));
+    assert!(svg.matches("<polygon").count() >= 128, "mesh polygons");
+    assert!(svg.contains("hull mesh, depth 2 (128 triangles)"));
+    assert!(svg.contains("frame anchors (8)"));
+    assert!(std::fs::read(dir.join("boundary_3d.png")).unwrap().len() > 20_000);
 }
 
 fn one_line_error(args: &[&str]) -> String {

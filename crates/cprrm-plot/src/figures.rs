@@ -30,6 +30,9 @@ use rayon::prelude::*;
 
 use crate::output::{atomic_write, ensure_dir};
 
+mod boundary;
+pub use boundary::{boundary_3d, BoundaryView, MAX_BOUNDARY_POINTS};
+
 /// Largest number of points drawn per line series; longer series are
 /// decimated to the minimum and maximum of each bucket.
 pub const MAX_POINTS: usize = 1200;
@@ -315,6 +318,7 @@ enum Chart {
     Panels(PanelChart),
     Robot(RobotChart),
     Heat(HeatChart),
+    Boundary(Box<boundary::BoundaryChart>),
 }
 
 /// A figure to be written.
@@ -333,6 +337,7 @@ impl Job {
             Chart::Panels(_) => SIZE_SINGLE,
             Chart::Robot(_) => SIZE_ROBOT,
             Chart::Heat(_) => SIZE_HEATMAP,
+            Chart::Boundary(_) => boundary::SIZE_BOUNDARY,
         }
     }
 
@@ -1947,6 +1952,7 @@ fn draw_job<DB: DrawingBackend>(
         Chart::Panels(c) => draw_panels(&body, c, strokes),
         Chart::Robot(c) => draw_robot(&body, c, strokes),
         Chart::Heat(c) => draw_heatmap(&body, c, strokes),
+        Chart::Boundary(c) => boundary::draw_boundary(&body, c, strokes),
     }
 }
 

@@ -454,6 +454,16 @@ impl WorkspaceMap {
         }
     }
 
+    /// The feasible grid points on the boundary of the feasible set
+    /// ([`grid_boundary`]), as coordinates \[m\].
+    pub fn boundary_points(&self) -> Vec<[f64; 3]> {
+        let feasible: Vec<bool> = self.points.iter().map(|r| r.feasible).collect();
+        grid_boundary(&self.spec, &feasible)
+            .into_iter()
+            .map(|i| self.points[i].p)
+            .collect()
+    }
+
     /// Minimum tension \[N\] on the horizontal plane `iz`, `[iy][ix]`.
     pub fn slice_z(&self, iz: usize) -> Vec<Vec<f64>> {
         min_tension_grid(self.slice(Axis::Z, iz, Field::MinTension))
@@ -463,6 +473,47 @@ impl WorkspaceMap {
     pub fn slice_y(&self, iy: usize) -> Vec<Vec<f64>> {
         min_tension_grid(self.slice(Axis::Y, iy, Field::MinTension))
     }
+}
+
+/// The boundary of a feasible set sampled on a grid: the flat indices
+/// (`ix + nx (iy + ny iz)`, ascending) of the feasible points with an
+/// infeasible neighbour along x, y or z, or on the grid's outer layer (where
+/// the box clips the set). An empty set has no boundary; a full grid's is
+/// its outer layer, `nx ny nz - (nx - 2)(ny - 2)(nz - 2)` points.
+///
+/// # Panics
+/// If `feasible` does not have one flag per grid point.
+pub fn grid_boundary(spec: &GridSpec, feasible: &[bool]) -> Vec<usize> {
+    let (nx, ny, nz) = (spec.nx, spec.ny, spec.nz);
+    assert_eq!(
+        feasible.len(),
+        nx * ny * nz,
+        "one feasibility flag per grid point"
+    );
+    let at = |ix: usize, iy: usize, iz: usize| feasible[ix + nx * (iy + ny * iz)];
+    let mut out = Vec::new();
+    for iz in 0..nz {
+        for iy in 0..ny {
+            for ix in 0..nx {
+                if !at(ix, iy, iz) {
+                    continue;
+                }
+                let outer =
+                    ix == 0 || iy == 0 || iz == 0 || ix + 1 == nx || iy + 1 == ny || iz + 1 == nz;
+                if outer
+                    || !at(ix - 1, iy, iz)
+                    || !at(ix + 1, iy, iz)
+                    || !at(ix, iy - 1, iz)
+                    || !at(ix, iy + 1, iz)
+                    || !at(ix, iy, iz - 1)
+                    || !at(ix, iy, iz + 1)
+                {
+                    out.push(ix + nx * (iy + ny * iz));
+                }
+            }
+        }
+    }
+    out
 }
 
 fn min_tension_grid(s: Slice) -> Vec<Vec<f64>> {
@@ -759,6 +810,10 @@ pub struct WorkspaceVolume {
     pub method: &'static str,
     /// Feasibility evaluations made (centres, face probes, bisections).
     pub evaluations: usize,
+    /// The feasible cell centres on the boundary of the feasible set
+    /// ([`grid_boundary`]) \[m\], for a picture of it; not serialised.
+    #[serde(skip)]
+    pub boundary_m: Vec<[f64; 3]>,
 }
 
 /// The wrench-feasible volume \[m^3\] of the workspace box under `feas`, on
@@ -974,6 +1029,13 @@ where
         switches,
         method,
         evaluations: evaluations.into_inner(),
+        boundary_m: grid_boundary(&spec, &flags)
+            .into_iter()
+            .map(|k| {
+                let (ix, iy, iz) = (k % n, (k / n) % n, k / (n * n));
+                [xs[ix], ys[iy], zs[iz]]
+            })
+            .collect(),
     })
 }
 
@@ -1528,6 +1590,61 @@ mod tests {
 
     fn start() -> Vector3<f64> {
         Vector3::new(0.1, 0.1, -0.3)
+    }
+
+    #[test]
+    fn grid_boundary_is_the_shell_of_a_full_grid_and_the_rim_of_a_ball() {
+        let spec = GridSpec {
+            nx: 5,
+            ny: 6,
+            nz: 7,
+        };
+        let n = 5 * 6 * 7;
+        assert_eq!(grid_boundary(&spec, &vec![true; n]).len(), n - 3 * 4 * 5);
+        assert!(grid_boundary(&spec, &vec![false; n]).is_empty());
+        // A ball of radius 2.5 cells around the centre (2, 3, 3): its
+        // boundary points are those with an outside neighbour, and no
+        // inside point of the ball (all six neighbours in) is among them.
+        let inside = |ix: usize, iy: usize, iz: usize| {
+            let d = |a: usize, c: f64| a as f64 - c;
+            d(ix, 2.0).powi(2) + d(iy, 3.0).powi(2) + d(iz, 3.0).powi(2) <= 2.5f64.powi(2)
+        };
+        let mut feasible = vec![false; n];
+        for iz in 0..7 {
+            for iy in 0..6 {
+                for ix in 0..5 {
+                    feasible[ix + 5 * (iy + 6 * iz)] = inside(ix, iy, iz);
+                }
+            }
+        }
+        let b = grid_boundary(&spec, &feasible);
+        let idx = |ix: usize, iy: usize, iz: usize| ix + 5 * (iy + 6 * iz);
+        assert!(b.contains(&idx(2, 3, 1))); // 2 cells below the centre: the rim
+        assert!(!b.contains(&idx(2, 3, 3))); // the centre
+        for &i in &b {
+            assert!(feasible[i]);
+        }
+        let interior = feasible.iter().filter(|f| **f).count() - b.len();
+        // The ball's interior: the points whose six neighbours are all in.
+        let mut expect = 0;
+        for iz in 1..6 {
+            for iy in 1..5 {
+                for ix in 1..4 {
+                    if inside(ix, iy, iz)
+                        && inside(ix - 1, iy, iz)
+                        && inside(ix + 1, iy, iz)
+                        && inside(ix, iy - 1, iz)
+                        && inside(ix, iy + 1, iz)
+                        && inside(ix, iy, iz - 1)
+                        && inside(ix, iy, iz + 1)
+                    {
+                        expect += 1;
+                    }
+                }
+            }
+        }
+        assert!(expect > 0);
+        assert_eq!(interior, expect);
     }
 
     #[test]

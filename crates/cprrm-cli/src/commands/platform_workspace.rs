@@ -373,6 +373,53 @@ pub fn run(args: &WorkspaceArgs, sc: &Scenario) -> Result<()> {
             })).collect::<Vec<_>>(),
         });
     }
+    // The 3-D view of the boundary: the hull's mesh, or the boundary cell
+    // centres of the volume grid.
+    let path3: Vec<[f64; 3]> = path
+        .iter()
+        .map(|(f, _)| {
+            let p = start.lerp(&robot.pose_end.position_m, *f);
+            [p.x, p.y, p.z]
+        })
+        .collect();
+    let (points, triangles, label) = match (&hull, &vol) {
+        (Some(h), _) => (
+            h.vertices.clone(),
+            h.triangles.clone(),
+            format!(
+                "hull mesh, depth {} ({} triangles)",
+                h.spec.depth,
+                h.triangles.len()
+            ),
+        ),
+        (None, Some(v)) => (
+            v.boundary_m.clone(),
+            Vec::new(),
+            format!(
+                "boundary cell centres of the {0}^3 volume grid ({1})",
+                v.n_per_axis,
+                v.boundary_m.len()
+            ),
+        ),
+        (None, None) => (Vec::new(), Vec::new(), String::new()),
+    };
+    if !points.is_empty() {
+        let f = super::workspace::boundary_figure(
+            &args.out,
+            &robot.kin.geometry,
+            points,
+            triangles,
+            label,
+            path3,
+            &format!("wrench-feasible workspace, {orientation_words}"),
+        )?;
+        summary["figures"] = json!([{
+            "stem": f.stem,
+            "title": f.title,
+            "svg": "boundary_3d.svg",
+            "png": "boundary_3d.png",
+        }]);
+    }
     let json_text = serde_json::to_string_pretty(&summary)? + "\n";
     atomic_write(&args.out.join("workspace.json"), json_text.as_bytes())?;
     if !args.quiet {

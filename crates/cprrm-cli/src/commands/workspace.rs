@@ -107,6 +107,12 @@ distance travelled over the path length):
                     and at the start's y, with the path projected onto them;
                     the hold-voltage margin at the start height; the minimum
                     tension along the path
+  boundary_3d.svg/.png  the boundary in 3-D (isometric, equal scales, in
+                    m): the feasible grid points with an infeasible
+                    neighbour or on the box (coloured by height), or with
+                    --volume-method hull the hull's mesh; the anchors, the
+                    box and the path (3R3T: the volume grid's boundary
+                    cell centres, or the hull)
   workspace.html    the summary, the stretches and the figures in one page
   with --metric     the metric columns at the end of grid.csv and path.csv
                     (capacity_margin [N], tension_factor, condition_number,
@@ -502,6 +508,40 @@ pub fn run_here(args: &WorkspaceArgs) -> Result<()> {
     }
 
     let mut figures = write_figures(dir, &model, &wmap, &stat, dynm.as_ref())?;
+    let path3: Vec<[f64; 3]> = stat.samples.iter().map(|r| r.p).collect();
+    let (points, triangles, label) = match &hull {
+        Some((h, _)) => (
+            h.vertices.clone(),
+            h.triangles.clone(),
+            format!(
+                "hull mesh, depth {} ({} triangles)",
+                h.spec.depth,
+                h.triangles.len()
+            ),
+        ),
+        None => {
+            let b = wmap.boundary_points();
+            let label = format!(
+                "boundary points of the {} x {} x {} grid ({})",
+                spec.nx,
+                spec.ny,
+                spec.nz,
+                b.len()
+            );
+            (b, Vec::new(), label)
+        }
+    };
+    if !points.is_empty() {
+        figures.push(boundary_figure(
+            dir,
+            &model.dynamics.kin.geometry,
+            points,
+            triangles,
+            label,
+            path3,
+            "wrench-feasible workspace",
+        )?);
+    }
     if let Some(g) = &grid_metrics {
         let path3: Vec<[f64; 3]> = stat.samples.iter().map(|r| r.p).collect();
         figures.extend(super::workspace_metrics::figures(
@@ -1340,6 +1380,40 @@ fn cables_phrase(report: &PathReport) -> String {
     } else {
         format!("cables {list} push")
     }
+}
+
+/// The 3-D view `boundary_3d.svg/.png` of a workspace boundary (`points`,
+/// with `triangles` for a hull mesh), with `geometry`'s anchors and box and
+/// the path.
+pub(crate) fn boundary_figure(
+    dir: &Path,
+    geometry: &cprrm::geometry::Geometry,
+    points: Vec<[f64; 3]>,
+    triangles: Vec<[usize; 3]>,
+    label: String,
+    path: Vec<[f64; 3]>,
+    what: &str,
+) -> Result<Figure> {
+    let (lo, ext) = (geometry.lower(), geometry.extent());
+    let hi = lo + ext;
+    let view = figures::BoundaryView {
+        points,
+        triangles,
+        label,
+        anchors: geometry
+            .hanging_points()
+            .iter()
+            .map(|a| [a.x, a.y, a.z])
+            .collect(),
+        box_m: Some(([lo.x, lo.y, lo.z], [hi.x, hi.y, hi.z])),
+        path,
+    };
+    figures::boundary_3d(
+        dir,
+        "boundary_3d",
+        &format!("Boundary of the {what} (isometric view)"),
+        &view,
+    )
 }
 
 fn write_figures(
