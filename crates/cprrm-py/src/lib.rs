@@ -7,8 +7,10 @@
 //!   `cprrm.Result`), optionally with a controller written in Python
 //!   (`PyController`, run as a sampled-data controller).
 //! - [`sweep`]: parameter sweeps in parallel, the GIL released.
-//! - [`workspace`] and [`pose`]: the wrench-feasible volume, and the
-//!   statics and kinematics of one carrier position.
+//! - [`workspace`] and [`pose`]: the wrench-feasible volume (and the
+//!   workspace metrics on a grid), and the statics and kinematics of one
+//!   carrier position.
+//! - [`import_robot`]: a scenario from a WireX or CASPR robot file.
 //!
 //! Errors never cross the FFI boundary as panics: a panic in the library is
 //! caught and raised as `RuntimeError`; scenario errors are `ValueError`s
@@ -1151,6 +1153,67 @@ fn tension_limits(limits: &[(f64, f64)]) -> PyResult<TensionLimits> {
     .map_err(value_error)
 }
 
+/// The metrics of `metric`: one name (`"capacity-margin"`,
+/// `"tension-factor"`, `"condition-number"`, `"stiffness-translational"`,
+/// `"stiffness-rotational"`), a list of them, or `"all"` (those that apply
+/// to `k` degrees of freedom), in the order given, without repeats.
+fn parse_metrics(metric: &Bound<'_, PyAny>, k: usize) -> PyResult<Vec<cprrm::metrics::Metric>> {
+    use cprrm::metrics::Metric;
+    let names: Vec<String> = if let Ok(s) = metric.extract::<String>() {
+        vec![s]
+    } else {
+        metric
+            .extract::<Vec<String>>()
+            .map_err(|_| PyTypeError::new_err("metric must be a metric name or a list of names"))?
+    };
+    let mut out: Vec<Metric> = Vec::new();
+    for name in &names {
+        let add: Vec<Metric> = if name == "all" {
+            Metric::ALL
+                .into_iter()
+                .filter(|m| m.applies_to(k))
+                .collect()
+        } else {
+            let m = Metric::parse(name)
+                .map_err(|e| PyValueError::new_err(format!("metric: {e}, or all")))?;
+            if !m.applies_to(k) {
+                return Err(PyValueError::new_err(format!(
+                    "metric {}: a 3T point mass has no orientation; the rotational stiffness needs a 6-DOF scenario (robot.pattern = \"3R3T\")",
+                    m.as_str()
+                )));
+            }
+            vec![m]
+        };
+        for m in add {
+            if !out.contains(&m) {
+                out.push(m);
+            }
+        }
+    }
+    if out.is_empty() {
+        return Err(PyValueError::new_err(
+            "metric: give at least one metric name",
+        ));
+    }
+    Ok(out)
+}
+
+/// The grid of `resolution`: `N` for every axis or `(NX, NY, NZ)`, each >= 2.
+fn parse_grid(resolution: &Bound<'_, PyAny>) -> PyResult<ws::GridSpec> {
+    let spec = if let Ok(n) = resolution.extract::<usize>() {
+        ws::GridSpec::uniform(n)
+    } else if let Ok((nx, ny, nz)) = resolution.extract::<(usize, usize, usize)>() {
+        ws::GridSpec { nx, ny, nz }
+    } else {
+        return Err(PyTypeError::new_err(
+            "resolution must be an int N or a tuple (NX, NY, NZ)",
+        ));
+    };
+    spec.validate()
+        .map_err(|e| PyValueError::new_err(format!("resolution: {e}")))?;
+    Ok(spec)
+}
+
 /// The wrench-feasible volume of the workspace box: the points where the
 /// cables hold the carrier at rest (gravity) with tensions within the
 /// scenario's limits (`[tension]`), on `n`^3 cells refined by bisection, as
@@ -1159,16 +1222,35 @@ fn tension_limits(limits: &[(f64, f64)]) -> PyResult<TensionLimits> {
 /// more). Returns a dict: `volume_m3` [m^3], `box_volume_m3` [m^3],
 /// `fraction`, `estimates_m3`, `n_per_axis`, `cells`, `feasible_cells`,
 /// `switches`, `method`, `tension_limits_n` [N].
+///
+/// With `metric` (a name such as `"capacity-margin"`, a list of names, or
+/// `"all"`; as `cprrm workspace --metric`), also `grid`: a dict of numpy
+/// arrays over the points of the `resolution` grid (an int N or a tuple
+/// (NX, NY, NZ), default `n`; cell centres, x fastest, then y, then z, the
+/// rows of the CLI's `grid.csv`): `x`, `y`, `z` [m], `feasible` (bool) and
+/// one float array per metric, named by its column (`capacity_margin` [N],
+/// `tension_factor`, `condition_number`, `stiffness_translational_n_per_m`
+/// [N/m], `stiffness_rotational_nm_per_rad` [N m/rad]; NaN where the value
+/// does not exist); and `metrics`, the column names in order. 3R3T: at the
+/// scenario's orientation.
 #[pyfunction]
-#[pyo3(signature = (scenario, n = 20, method = None))]
+#[pyo3(signature = (scenario, n = 20, method = None, metric = None, resolution = None))]
 fn workspace<'py>(
     py: Python<'py>,
     scenario: &PyScenario,
     n: usize,
     method: Option<&str>,
+    metric: Option<&Bound<'py, PyAny>>,
+    resolution: Option<&Bound<'py, PyAny>>,
 ) -> PyResult<Bound<'py, PyAny>> {
     let sc = &scenario.inner;
     let model = sc.build().map_err(value_error)?;
+    let k = if model.platform.is_some() { 6 } else { 3 };
+    let metrics = metric.map(|m| parse_metrics(m, k)).transpose()?;
+    let grid_spec = match resolution {
+        Some(r) => parse_grid(r)?,
+        None => parse_grid(&n.into_pyobject(py)?.into_any())?,
+    };
     let (limits, method) = feasibility(sc, model.n_cables(), method)?;
     let vol = if model.platform.is_some() {
         // A 6-DOF platform at its scenario's orientation, under gravity, as
@@ -1177,7 +1259,7 @@ fn workspace<'py>(
         let feas = cprrm::platform_workspace::PlatformFeasibility {
             gravity: true,
             ..cprrm::platform_workspace::PlatformFeasibility::zero_wrench(
-                method,
+                method.clone(),
                 tension_limits(&limits)?,
             )
         };
@@ -1187,7 +1269,7 @@ fn workspace<'py>(
         })?
         .map_err(value_error)?
     } else {
-        let spec = FeasibilitySpec::new(method, tension_limits(&limits)?);
+        let spec = FeasibilitySpec::new(method.clone(), tension_limits(&limits)?);
         detached(py, || ws::volume(&model, &spec, n))?.map_err(value_error)?
     };
     let d = to_py_json(py, &vol)?;
@@ -1195,6 +1277,198 @@ fn workspace<'py>(
         "tension_limits_n",
         limits.iter().map(|l| vec![l.0, l.1]).collect::<Vec<_>>(),
     )?;
+    if let Some(metrics) = metrics {
+        let grid = workspace_grid(py, sc, &model, &grid_spec, &limits, method, &metrics)?;
+        d.set_item("grid", grid)?;
+        d.set_item(
+            "metrics",
+            metrics.iter().map(|m| m.column()).collect::<Vec<_>>(),
+        )?;
+    }
+    Ok(d)
+}
+
+/// The feasibility and the `metrics` at every point of the grid `spec`
+/// (the points and values of `cprrm workspace --metric`'s `grid.csv`), as
+/// a dict of numpy arrays.
+fn workspace_grid<'py>(
+    py: Python<'py>,
+    sc: &Scenario,
+    model: &sim::Model,
+    spec: &ws::GridSpec,
+    limits: &[(f64, f64)],
+    method: Method,
+    metrics: &[cprrm::metrics::Metric],
+) -> PyResult<Bound<'py, PyDict>> {
+    use cprrm::platform_workspace as pw;
+    use rayon::prelude::*;
+    let ea_n = sc.model.elastic.ea_n;
+    let geometry = model.dynamics.kin.geometry.clone();
+    let (xs, ys, zs) = ws::grid_axes(&geometry, spec);
+    let mut points = Vec::with_capacity(xs.len() * ys.len() * zs.len());
+    for &z in &zs {
+        for &y in &ys {
+            for &x in &xs {
+                points.push(Vector3::new(x, y, z));
+            }
+        }
+    }
+    let limits = tension_limits(limits)?;
+    let rows: Vec<(bool, cprrm::metrics::PoseMetrics)> = if model.platform.is_some() {
+        let robot = sc.platform_robot().map_err(value_error)?;
+        let feas = pw::PlatformFeasibility {
+            gravity: true,
+            ..pw::PlatformFeasibility::zero_wrench(method, limits)
+        };
+        let q = robot.pose0.orientation;
+        let set = pw::OrientationSet::Constant(q);
+        detached(py, || {
+            points
+                .par_iter()
+                .map(|p| {
+                    let ok = pw::is_feasible_for(&robot, p, &set, &feas)?;
+                    let pose = cprrm::platform::Pose::new(*p, q);
+                    Ok((ok, pw::pose_metrics(&robot, &pose, &feas, metrics, ea_n)?))
+                })
+                .collect::<Result<Vec<_>, ws::WorkspaceError>>()
+        })?
+    } else {
+        let feas = FeasibilitySpec::new(method, limits);
+        detached(py, || {
+            points
+                .par_iter()
+                .map(|p| {
+                    let ok = ws::is_feasible(model, p, &feas)?;
+                    Ok((ok, ws::point_metrics(model, p, &feas, metrics, ea_n)?))
+                })
+                .collect::<Result<Vec<_>, ws::WorkspaceError>>()
+        })?
+    }
+    .map_err(value_error)?;
+    let d = PyDict::new(py);
+    for (name, axis) in [("x", 0), ("y", 1), ("z", 2)] {
+        let v: Vec<f64> = points.iter().map(|p| p[axis]).collect();
+        d.set_item(name, PyArray1::from_vec(py, v))?;
+    }
+    let feasible: Vec<bool> = rows.iter().map(|r| r.0).collect();
+    d.set_item("feasible", PyArray1::from_vec(py, feasible))?;
+    for (j, m) in metrics.iter().enumerate() {
+        let v: Vec<f64> = rows
+            .iter()
+            .map(|r| r.1.values[j].1.unwrap_or(f64::NAN))
+            .collect();
+        d.set_item(m.column(), PyArray1::from_vec(py, v))?;
+    }
+    Ok(d)
+}
+
+// ---------------------------------------------------------------------------
+// import
+// ---------------------------------------------------------------------------
+
+/// `<model>_bodies.xml` beside `<model>_cables.xml` and back.
+fn sibling(path: &std::path::Path, from: &str, to: &str) -> Option<std::path::PathBuf> {
+    let name = path.file_name()?.to_str()?;
+    let stem = name.strip_suffix(from)?;
+    Some(path.with_file_name(format!("{stem}{to}")))
+}
+
+/// A scenario from another tool's robot file, as `cprrm import`: a WireX
+/// `.wcrfx` robot, or a CASPR model given by its bodies or its cables XML
+/// (`cables`: the model's other file; default `<model>_cables.xml` beside
+/// `<model>_bodies.xml`, and back). Returns a dict: `toml` (the scenario's
+/// TOML text, for `Scenario.from_toml`, with the notes and unmapped values
+/// as comments at the top), `unmapped` (every value of the file without a
+/// counterpart in the scenario, `path@attribute = value: why`), `notes`
+/// (the values chosen because the file lacks them), `name`, `pattern`
+/// (`"3T"` or `"3R3T"`), `n_cables` and `source`. `name` replaces the
+/// robot's name. Errors: `ValueError` with the importer's one line (file,
+/// line, element), or `OSError` for a file that cannot be read.
+#[pyfunction]
+#[pyo3(signature = (path, cables = None, name = None))]
+fn import_robot<'py>(
+    py: Python<'py>,
+    path: std::path::PathBuf,
+    cables: Option<std::path::PathBuf>,
+    name: Option<String>,
+) -> PyResult<Bound<'py, PyDict>> {
+    use cprrm::scenario::import::{self as imp, Format};
+    let read = |p: &std::path::Path| -> PyResult<String> {
+        std::fs::read_to_string(p).map_err(|e| {
+            pyo3::exceptions::PyOSError::new_err(format!("cannot read {}: {e}", p.display()))
+        })
+    };
+    let file_name = path.display().to_string();
+    let text = read(&path)?;
+    let format = imp::detect(&text, &file_name).map_err(value_error)?;
+    let mut robot = match format {
+        Format::WireX => {
+            if let Some(c) = &cables {
+                return Err(PyValueError::new_err(format!(
+                    "cables={}: {file_name} is a WireX robot file, which holds the cables itself; cables= is for CASPR models",
+                    c.display()
+                )));
+            }
+            imp::wirex(&text, &file_name).map_err(value_error)?
+        }
+        Format::CasprBodies | Format::CasprCables => {
+            let bodies = format == Format::CasprBodies;
+            let (from, to, want) = if bodies {
+                ("_bodies.xml", "_cables.xml", "cables")
+            } else {
+                ("_cables.xml", "_bodies.xml", "bodies")
+            };
+            let other = match &cables {
+                Some(p) => p.clone(),
+                None => match sibling(&path, from, to) {
+                    Some(p) if p.exists() => p,
+                    guess => {
+                        return Err(PyValueError::new_err(format!(
+                            "{file_name} is a CASPR {} file: give the model's {want} file with cables=PATH{}",
+                            if bodies { "bodies" } else { "cables" },
+                            guess.map_or(String::new(), |g| format!(" ({} does not exist)", g.display()))
+                        )))
+                    }
+                },
+            };
+            let other_name = other.display().to_string();
+            let other_text = read(&other)?;
+            let other_format = imp::detect(&other_text, &other_name).map_err(value_error)?;
+            match (format, other_format) {
+                (Format::CasprBodies, Format::CasprCables) => {
+                    imp::caspr(&text, &file_name, &other_text, &other_name)
+                }
+                (Format::CasprCables, Format::CasprBodies) => {
+                    imp::caspr(&other_text, &other_name, &text, &file_name)
+                }
+                _ => {
+                    return Err(PyValueError::new_err(format!(
+                        "cables={other_name}: expected a CASPR {want} file (root <{}>) to go with {file_name}",
+                        if want == "cables" { "cables" } else { "links" }
+                    )))
+                }
+            }
+            .map_err(value_error)?
+        }
+    };
+    if let Some(n) = name {
+        robot.name = n;
+    }
+    let toml = robot.to_toml();
+    let d = PyDict::new(py);
+    d.set_item("toml", toml)?;
+    d.set_item("unmapped", robot.unmapped.clone())?;
+    d.set_item("notes", robot.notes.clone())?;
+    d.set_item("name", robot.name.clone())?;
+    d.set_item(
+        "pattern",
+        match robot.pattern {
+            cprrm::scenario::PatternKind::R3T3 => "3R3T",
+            cprrm::scenario::PatternKind::T3 => "3T",
+        },
+    )?;
+    d.set_item("n_cables", robot.cables.len())?;
+    d.set_item("source", robot.source.clone())?;
     Ok(d)
 }
 
@@ -1306,6 +1580,7 @@ fn _cprrm(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(_optimize_point, m)?)?;
     m.add_function(wrap_pyfunction!(workspace, m)?)?;
     m.add_function(wrap_pyfunction!(pose, m)?)?;
+    m.add_function(wrap_pyfunction!(import_robot, m)?)?;
     m.add("SimulationError", m.py().get_type::<SimulationError>())?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())

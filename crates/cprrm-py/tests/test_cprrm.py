@@ -7,6 +7,7 @@ compared with the library's own trace.csv writer, `Result.to_csv`).
 
 import json
 import os
+import pathlib
 import shutil
 import subprocess
 import threading
@@ -521,3 +522,105 @@ def test_workspace_of_a_platform_is_a_share_of_its_box():
     v = cprrm.workspace(cprrm.Scenario.preset("ipanema1"), n=4)
     assert 0.0 < v["fraction"] <= 1.0
     assert v["tension_limits_n"][0] == [10.0, 720.0]
+
+
+# ---------------------------------------------------------------------------
+# Workspace metrics on a grid, robot files
+# ---------------------------------------------------------------------------
+
+FIXTURES = pathlib.Path(__file__).resolve().parents[2] / "cprrm" / "tests" / "fixtures" / "import"
+
+
+def test_workspace_metrics_per_grid_point_are_the_clis_grid_csv(tmp_path):
+    s = cprrm.Scenario.preset("paper")
+    w = cprrm.workspace(s, n=6, metric=["capacity-margin", "condition-number"], resolution=(5, 4, 3))
+    g = w["grid"]
+    assert w["metrics"] == ["capacity_margin", "condition_number"]
+    assert set(g) == {"x", "y", "z", "feasible", "capacity_margin", "condition_number"}
+    assert all(g[k].shape == (60,) for k in g)
+    # x fastest, then y, then z: the rows of grid.csv.
+    assert len(np.unique(g["x"][:5])) == 5 and np.all(g["y"][:5] == g["y"][0])
+    assert np.all(g["z"][:20] == g["z"][0]) and g["z"][20] > g["z"][0]
+    # Three cables, one distribution: feasible exactly where the gravity
+    # wrench lies in the available wrench set, i.e. the margin is >= 0.
+    m = g["capacity_margin"]
+    assert g["feasible"].dtype == bool and g["feasible"].any() and not g["feasible"].all()
+    assert np.all(m[g["feasible"]] >= -1e-9) and np.all(m[~g["feasible"]] < 1e-9)
+    # One point against `pose`.
+    k = int(np.argmax(g["feasible"]))
+    p = cprrm.pose(s, position=[g["x"][k], g["y"][k], g["z"][k]])
+    assert p["feasible"]
+    # The CLI's grid.csv, value for value.
+    out = tmp_path / "ws"
+    subprocess.run(
+        [cli(), "workspace", "--resolution", "5,4,3", "--volume-resolution", "6", "--metric",
+         "capacity-margin,condition-number", "--quiet", "--out", str(out)],
+        check=True,
+    )
+    lines = (out / "grid.csv").read_text().strip().split("\n")
+    header = lines[0].split(",")
+    rows = [line.split(",") for line in lines[1:]]
+    col = lambda name: [r[header.index(name)] for r in rows]  # noqa: E731
+    num = lambda cells: np.array([float(c) if c else np.nan for c in cells])  # noqa: E731
+    for name in ("x", "y", "z", "capacity_margin", "condition_number"):
+        np.testing.assert_array_equal(g[name], num(col(name)), err_msg=name)
+    assert list(g["feasible"]) == [c == "true" for c in col("feasible")]
+    assert w["volume_m3"] == pytest.approx(json.loads((out / "workspace.json").read_text())["volume_m3"], rel=1e-12)
+
+
+def test_workspace_metrics_of_a_platform_and_bad_metric_arguments():
+    s = cprrm.Scenario.preset("ipanema1")
+    w = cprrm.workspace(s, n=3, metric="all", resolution=3, method="closed-form")
+    assert "stiffness_rotational_nm_per_rad" in w["metrics"] and len(w["metrics"]) == 5
+    g = w["grid"]
+    assert g["x"].shape == (27,)
+    # The centre of ipanema1's frame holds the platform: a feasible point
+    # with a positive translational stiffness.
+    c = 13
+    assert g["feasible"][c] and g["stiffness_translational_n_per_m"][c] > 0
+    assert "grid" not in cprrm.workspace(s, n=3, method="closed-form")
+    paper = cprrm.Scenario.preset("paper")
+    with pytest.raises(ValueError, match="stiffness-rotational"):
+        cprrm.workspace(paper, n=4, metric="stiffness-rotational")
+    with pytest.raises(ValueError, match="metric"):
+        cprrm.workspace(paper, n=4, metric="bogus")
+    with pytest.raises(ValueError, match="resolution"):
+        cprrm.workspace(paper, n=4, metric="tension-factor", resolution=1)
+    with pytest.raises(TypeError, match="resolution"):
+        cprrm.workspace(paper, n=4, metric="tension-factor", resolution="big")
+
+
+def test_import_robot_in_both_formats_gives_the_hand_written_statics():
+    hand = cprrm.Scenario.from_file(str(FIXTURES / "rig8.toml"))
+    w = cprrm.import_robot(str(FIXTURES / "rig8.wcrfx"))
+    assert w["pattern"] == "3R3T" and w["n_cables"] == 8
+    assert len(w["unmapped"]) == 17
+    assert any(u.startswith('models/robot/platform@swing_angle = "45.000000"') for u in w["unmapped"])
+    assert w["notes"] and w["toml"].startswith("# cprrm scenario")
+    # The CASPR model from its bodies file (the cables file found beside
+    # it) and from its cables file give the same TOML.
+    c = cprrm.import_robot(str(FIXTURES / "rig8_bodies.xml"))
+    assert c["toml"] == cprrm.import_robot(str(FIXTURES / "rig8_cables.xml"))["toml"]
+    for d in (w, c):
+        s = cprrm.Scenario.from_toml(d["toml"])
+        for pos, ori in (([0, 0, 0.9], [0, 0, 0]), ([0.4, -0.3, 1.2], [0.05, -0.1, 0.2])):
+            a = cprrm.pose(s, position=pos, orientation=ori)
+            b = cprrm.pose(hand, position=pos, orientation=ori)
+            np.testing.assert_allclose(a["lengths_m"], b["lengths_m"], rtol=0, atol=1e-9)
+            np.testing.assert_allclose(a["structure_matrix"], b["structure_matrix"], rtol=0, atol=1e-9)
+    assert cprrm.import_robot(str(FIXTURES / "rig8.wcrfx"), name="mine")["name"] == "mine"
+
+
+def test_import_robot_refuses_bad_files_in_one_line(tmp_path):
+    foreign = tmp_path / "foreign.xml"
+    foreign.write_text('<?xml version="1.0"?>\n<project/>\n')
+    with pytest.raises(ValueError, match="foreign.xml:2:1: <project>: is not a robot file"):
+        cprrm.import_robot(str(foreign))
+    with pytest.raises(OSError, match="cannot read"):
+        cprrm.import_robot(str(tmp_path / "missing.wcrfx"))
+    with pytest.raises(ValueError, match="WireX robot file"):
+        cprrm.import_robot(str(FIXTURES / "rig8.wcrfx"), cables=str(FIXTURES / "rig8_cables.xml"))
+    lone = tmp_path / "lone_bodies.xml"
+    lone.write_text((FIXTURES / "rig8_bodies.xml").read_text())
+    with pytest.raises(ValueError, match="cables=PATH"):
+        cprrm.import_robot(str(lone))

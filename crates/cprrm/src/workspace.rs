@@ -776,7 +776,10 @@ pub fn map_with(
     })
 }
 
-fn grid_axes(geometry: &Geometry, spec: &GridSpec) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
+/// The coordinates \[m\] of the grid `spec` over `geometry`'s box: the
+/// cell centres `lo + (i + 1/2) extent / n` along x, y and z (the points of
+/// [`map_with`]).
+pub fn grid_axes(geometry: &Geometry, spec: &GridSpec) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
     let (lo, ext) = (geometry.lower(), geometry.extent());
     (
         cell_centres(lo.x, ext.x, spec.nx),

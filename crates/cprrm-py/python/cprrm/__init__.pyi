@@ -108,9 +108,30 @@ def optimize(
     (as for :func:`sweep`) evaluating each generation on its workers, with
     the same history as the local run."""
 
-def workspace(scenario: Scenario, n: int = 20, method: Optional[str] = None) -> Dict[str, Any]:
+def workspace(
+    scenario: Scenario,
+    n: int = 20,
+    method: Optional[str] = None,
+    metric: Optional[Union[str, Sequence[str]]] = None,
+    resolution: Optional[Union[int, Tuple[int, int, int]]] = None,
+) -> Dict[str, Any]:
     """The wrench-feasible volume [m^3] on ``n``^3 cells (3T, and 3R3T at
-    the scenario's orientation)."""
+    the scenario's orientation). With ``metric`` (a name such as
+    ``"capacity-margin"``, a list, or ``"all"``): ``grid``, numpy arrays
+    over the ``resolution`` grid (default ``n``): ``x``, ``y``, ``z`` [m],
+    ``feasible`` and one array per metric column (NaN where it does not
+    exist), and ``metrics``, the column names."""
+
+def import_robot(
+    path: Union[str, "PathLike[str]"],
+    cables: Optional[Union[str, "PathLike[str]"]] = None,
+    name: Optional[str] = None,
+) -> Dict[str, Any]:
+    """A scenario from a WireX ``.wcrfx`` robot or a CASPR model (bodies or
+    cables XML; ``cables`` the other file, default beside it), as ``cprrm
+    import``: ``toml`` (for ``Scenario.from_toml``), ``unmapped`` (every
+    value not mapped), ``notes`` (the values chosen), ``name``, ``pattern``,
+    ``n_cables``, ``source``."""
 
 def pose(
     scenario: Scenario,
