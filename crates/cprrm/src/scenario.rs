@@ -3102,6 +3102,7 @@ impl Scenario {
             tracking_limit_m: tracking_limit,
             tension_limits_n: self.tension_limits()?,
             severities: self.verdict,
+            interference: self.interference_spec()?,
         })
     }
 }

@@ -456,3 +456,126 @@ fn holding_the_controller_s_model_leaves_it_at_the_base_while_the_plant_varies()
     assert_eq!(r(&m.controller_dynamics), r(&base.dynamics));
     assert_ne!(r(&m.dynamics), r(&base.dynamics));
 }
+
+/// `ipanema1` (8 cables) with the attachments of cables 1 and 2 swapped,
+/// so that the two cross: cable 1 runs from its anchor A1 = (-2, 1.5, 2) m
+/// to the platform point b1 = (0.06, 0.06, 0) m, cable 2 from
+/// A2 = (2, 1.5, 2) m to b2 = (-0.06, 0.06, 0) m. Derived by hand: both
+/// anchors are at z = 2 and both attachments at the platform's height, so
+/// at the same fraction s of their lengths the cables are at the same
+/// height; with the platform at any position P and turned by R = Rz(c)
+/// they meet iff `(1 - s)(A1 - A2) = s R (b2 - b1)`, i.e. iff
+/// `(-4, 0, 0)` and `(-0.12 cos c, -0.12 sin c, 0)` are parallel: at c = 0
+/// (for every P), at s = 4 / 4.12, inside both cables. For c != 0 they
+/// are skew, on the side of the crossing given by the sign of c. The path
+/// runs from (0, 0, 1) to (0.1, 0, 1) m while the platform turns about z
+/// from `c0` to `c1` [rad].
+fn crossed_ipanema(c0: f64, c1: f64) -> Scenario {
+    with(
+        Scenario::preset("ipanema1").unwrap().0,
+        &[
+            ("cable[1].attachment_m", "[0.06, 0.06, 0.0]"),
+            ("cable[2].attachment_m", "[-0.06, 0.06, 0.0]"),
+            ("trajectory.start_m", "[0.0, 0.0, 1.0]"),
+            ("trajectory.end_m", "[0.1, 0.0, 1.0]"),
+            ("platform.orientation_rad", &format!("[0.0, 0.0, {c0}]")),
+            ("platform.orientation_end_rad", &format!("[0.0, 0.0, {c1}]")),
+            ("simulation.duration_s", "2.5"),
+            ("simulation.output_interval_s", "0.01"),
+        ],
+    )
+}
+
+#[test]
+fn crossed_cables_touch_along_the_simulated_path_with_the_pair_named() {
+    // Through x = 0: cables 1 and 2 pass through each other there.
+    let sc = crossed_ipanema(-0.05, 0.05);
+    let out = run(&sc.build().unwrap());
+    let s = &out.summary;
+    assert!(s.completed, "{:?}", s.error);
+    let contact: Vec<_> = s
+        .findings
+        .iter()
+        .filter(|f| f.kind == FindingKind::CableCableContact)
+        .collect();
+    assert_eq!(contact.len(), 1, "{:?}", s.findings);
+    let f = contact[0];
+    assert_eq!(f.cables, vec![1, 2]);
+    assert_eq!(f.severity, Severity::Fail);
+    assert_eq!(s.verdict, Verdict::Failed);
+    assert!(f.reason.starts_with("cables 1 and 2 touch"), "{}", f.reason);
+    assert!(
+        s.verdict_reasons
+            .iter()
+            .any(|r| r.starts_with("fail: cables 1 and 2 touch")),
+        "{:?}",
+        s.verdict_reasons
+    );
+    assert_eq!(f.worst, Some(0.0));
+    // The contact is where the simulated platform's angle c passes 0:
+    // between the two output samples around it (the summary's points are
+    // the samples and the step ends between them).
+    let samples = &out.trace.samples;
+    let c = |k: usize| samples[k].orientation.as_ref().unwrap().angles[2];
+    let k = (0..samples.len()).position(|k| c(k) >= 0.0).unwrap();
+    assert!(k > 0 && c(k - 1) < 0.0);
+    let t_contact = s.interference.contacts[0].t_start_s;
+    assert!(
+        t_contact >= samples[k - 1].t && t_contact <= samples[k].t,
+        "contact at {t_contact}, c = 0 between {} and {}",
+        samples[k - 1].t,
+        samples[k].t
+    );
+    assert_eq!(s.interference.contacts.len(), 1);
+    assert!(s.interference.points >= samples.len());
+    let text = s.to_string();
+    assert!(text.contains("FAIL: cables 1 and 2 in contact"), "{text}");
+
+    // [verdict] makes it a warning.
+    let warn = with(sc, &[("verdict.cable_cable_contact", "warn")]);
+    let w = run_observed(&warn.build().unwrap(), None, &mut ()).summary;
+    let f = w
+        .findings
+        .iter()
+        .find(|f| f.kind == FindingKind::CableCableContact)
+        .unwrap();
+    assert_eq!(f.severity, Severity::Warn);
+    assert_ne!(w.verdict, Verdict::Failed, "{:?}", w.verdict_reasons);
+}
+
+#[test]
+fn crossed_cables_on_a_path_that_stays_on_one_side_clear() {
+    // c >= 0.02 rad all along: cables 1 and 2 never meet; their smallest
+    // clearance is measured, and no contact is found.
+    let sc = crossed_ipanema(0.02, 0.08);
+    let s = run_observed(&sc.build().unwrap(), None, &mut ()).summary;
+    assert!(s.completed, "{:?}", s.error);
+    assert!(
+        !s.findings.iter().any(|f| matches!(
+            f.kind,
+            FindingKind::CableCableContact
+                | FindingKind::CablePlatformContact
+                | FindingKind::CableObstacleContact
+        )),
+        "{:?}",
+        s.findings
+    );
+    assert!(s.interference.contacts.is_empty());
+    let m = s.interference.min_clearance.as_ref().unwrap();
+    assert!(m.distance_m > 1e-3, "{m:?}");
+    // Starting nearer c = 0, the clearance is smaller, between the same
+    // pair.
+    let nearer = crossed_ipanema(0.005, 0.08);
+    let n = run_observed(&nearer.build().unwrap(), None, &mut ()).summary;
+    let mn = n.interference.min_clearance.as_ref().unwrap();
+    assert!(
+        n.interference.contacts.is_empty(),
+        "{:?}",
+        n.interference.contacts
+    );
+    assert_eq!(
+        mn.pair,
+        cprrm::interference::Pair::CableCable { a: 1, b: 2 }
+    );
+    assert!(mn.distance_m < m.distance_m, "{mn:?} vs {m:?}");
+}

@@ -278,10 +278,17 @@ pub(super) fn draw_boundary<DB: DrawingBackend>(
     for (axis, title) in [(0usize, "x [m]"), (1, "y [m]"), (2, "z [m]")] {
         // A point of the edge at coordinate `t` along `axis`, and the
         // outward direction (in the robot's frame) of its labels.
-        let (edge, out): (Box<dyn Fn(f64) -> [f64; 3]>, [f64; 3]) = match axis {
-            0 => (Box::new(|t| [t, lo[1], lo[2]]), [0.0, -1.0, -0.3]),
-            1 => (Box::new(|t| [hi[0], t, lo[2]]), [1.0, 0.0, -0.3]),
-            _ => (Box::new(|t| [hi[0], hi[1], t]), [1.0, 1.0, 0.0]),
+        let out: [f64; 3] = match axis {
+            0 => [0.0, -1.0, -0.3],
+            1 => [1.0, 0.0, -0.3],
+            _ => [1.0, 1.0, 0.0],
+        };
+        let edge = |t: f64| -> [f64; 3] {
+            match axis {
+                0 => [t, lo[1], lo[2]],
+                1 => [hi[0], t, lo[2]],
+                _ => [hi[0], hi[1], t],
+            }
         };
         let (a, b) = (
             pixel(&chart, &edge(lo[axis]), base),
@@ -382,7 +389,7 @@ pub(super) fn draw_boundary<DB: DrawingBackend>(
     for (k, a) in v.anchors.iter().enumerate() {
         items.push((depth(&chart, a), Item::Anchor(k)));
     }
-    items.sort_by(|a, b| b.0.cmp(&a.0));
+    items.sort_by_key(|item| std::cmp::Reverse(item.0));
     items.extend((1..v.path.len()).map(|k| (i32::MIN, Item::Path(k))));
 
     let (z_lo, z_hi) = c.z_range();

@@ -240,6 +240,9 @@ pub const KEYS: &[KeyDoc] = &[
     k("verdict.rms_current", "choice", "-", Both, "RMS current above motor.rated_continuous_current_a (default warn).", ""),
     k("verdict.speed", "choice", "-", Both, "N |thetadot| above motor.rated_speed_rad_per_s (default warn).", ""),
     k("verdict.reference_gap", "choice", "-", Both, "The reference held at a layer junction (default warn).", ""),
+    k("verdict.cable_cable_contact", "choice", "-", Both, "Two cables within interference.clearance_m of each other, or passing through each other, at a simulated pose (default fail).", ""),
+    k("verdict.cable_platform_contact", "choice", "-", Platform, "A cable through the convex hull of the platform's attachment points at a simulated pose (default warn).", ""),
+    k("verdict.cable_obstacle_contact", "choice", "-", Both, "A cable within interference.clearance_m of an [[obstacle]] at a simulated pose (default fail).", ""),
     k("verdict.strict", "bool", "-", Both, "Every finding fails (as `--strict`).", ""),
 ];
 

@@ -194,6 +194,9 @@ pub struct Model {
     pub tension_limits_n: Vec<(f64, f64)>,
     /// The severity of each finding kind (`[verdict]`).
     pub severities: Severities,
+    /// What the run checks for interference at its summary's points
+    /// (`[interference]`, `[[obstacle]]`; the platform's hull for 3R3T).
+    pub interference: crate::interference::InterferenceSpec,
 }
 
 /// The body of a 6-DOF platform in a [`Model`].

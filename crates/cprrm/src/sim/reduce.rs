@@ -3,6 +3,188 @@
 
 use super::*;
 use crate::actuator::Drive;
+use crate::geometry::Geometry;
+use crate::interference::{self, InterferenceSpec, Pair};
+use crate::platform::Pose;
+
+/// The interference of the cables at the summary's points: the contacts
+/// per pair as intervals, and the smallest clearance.
+///
+/// Between two points two straight cables can pass through each other
+/// (the rigid model lets them) although neither point finds them within
+/// the clearance: their signed distance, `(a_j - a_i) . (d_i x d_j) /
+/// |d_i x d_j|` (the lines' distance with the side of the crossing), then
+/// changes sign while the closest points stay inside both segments. Such a
+/// crossing is a contact at distance 0, at the time interpolated linearly
+/// in the signed distance.
+#[derive(Debug, Clone)]
+pub(super) struct ContactReducer {
+    geometry: Geometry,
+    spec: InterferenceSpec,
+    /// Pairs in contact at the last point.
+    open: Vec<ContactInterval>,
+    closed: Vec<ContactInterval>,
+    min: Option<Clearance>,
+    points: usize,
+    /// Time of the last point \[s\] (NaN before the first).
+    last_t: f64,
+    /// Per pair of segments (in [`interference::cable_segments`] order):
+    /// its signed distance at the last point when the closest
+    /// points were inside both segments, else NaN.
+    sides: Vec<f64>,
+}
+
+/// The signed distance of the lines of segments `p1 q1` and `p2 q2` \[m\],
+/// when their closest points lie inside both segments (the segments'
+/// distance equals the lines'); NaN otherwise or for parallel lines.
+fn signed_distance(
+    p1: &nalgebra::Vector3<f64>,
+    q1: &nalgebra::Vector3<f64>,
+    p2: &nalgebra::Vector3<f64>,
+    q2: &nalgebra::Vector3<f64>,
+) -> f64 {
+    let n = (q1 - p1).cross(&(q2 - p2));
+    let norm = n.norm();
+    if !(norm > 1e-12 * (q1 - p1).norm() * (q2 - p2).norm()) {
+        return f64::NAN;
+    }
+    let line = (p2 - p1).dot(&n) / norm;
+    let seg = interference::segment_segment_distance(p1, q1, p2, q2);
+    if (seg - line.abs()).abs() <= 1e-9 * seg.max(1e-3) {
+        line
+    } else {
+        f64::NAN
+    }
+}
+
+impl ContactReducer {
+    pub(super) fn new(geometry: Geometry, spec: InterferenceSpec) -> Self {
+        Self {
+            geometry,
+            spec,
+            open: Vec::new(),
+            closed: Vec::new(),
+            min: None,
+            points: 0,
+            last_t: f64::NAN,
+            sides: Vec::new(),
+        }
+    }
+
+    /// The cable pairs that passed through each other since the last point,
+    /// with the interpolated time of the crossing; updates `sides`.
+    fn crossings(&mut self, t: f64, pose: &Pose) -> Vec<(Pair, f64)> {
+        let segs = interference::cable_segments(&self.geometry, pose);
+        let close = |a: &nalgebra::Vector3<f64>, b: &nalgebra::Vector3<f64>| (a - b).norm() < 1e-12;
+        let mut out = Vec::new();
+        let mut k = 0;
+        for (x, (ci, pi, ai)) in segs.iter().enumerate() {
+            for (cj, pj, aj) in &segs[x + 1..] {
+                // One slot per pair of segments, compared or not.
+                if k == self.sides.len() {
+                    self.sides.push(f64::NAN);
+                }
+                k += 1;
+                if ci == cj || close(pi, pj) || close(ai, aj) || close(pi, aj) || close(ai, pj) {
+                    continue;
+                }
+                let side = signed_distance(pi, ai, pj, aj);
+                let before = self.sides[k - 1];
+                if before * side < 0.0 {
+                    let f = before / (before - side);
+                    out.push((
+                        Pair::CableCable {
+                            a: ci.min(cj) + 1,
+                            b: ci.max(cj) + 1,
+                        },
+                        self.last_t + f * (t - self.last_t),
+                    ));
+                }
+                self.sides[k - 1] = side;
+            }
+        }
+        out
+    }
+
+    /// Fold in the simulated pose at `t`.
+    pub(super) fn fold(&mut self, t: f64, pose: &Pose) {
+        let s = interference::at_pose(&self.geometry, pose, &self.spec);
+        let crossed = self.crossings(t, pose);
+        self.last_t = t;
+        self.points += 1;
+        let through = s
+            .through_platform
+            .first()
+            .map(|&c| (Pair::CablePlatform { cable: c }, 0.0));
+        for (pair, d) in s
+            .cable_cable
+            .iter()
+            .chain(s.cable_obstacle.iter())
+            .chain(through.iter())
+        {
+            if self.min.as_ref().is_none_or(|m| *d < m.distance_m) {
+                self.min = Some(Clearance {
+                    pair: pair.clone(),
+                    distance_m: *d,
+                    t_s: t,
+                });
+            }
+        }
+        let mut still = vec![false; self.open.len()];
+        // Contacts at this point (at `t`), and crossings since the last
+        // one (at their interpolated time, distance 0).
+        let at_t = s.contacts.into_iter().map(|(pair, d)| (pair, d, t, t));
+        let between = crossed.into_iter().map(|(pair, tc)| (pair, 0.0, tc, tc));
+        for (pair, d, t0, t1) in at_t.chain(between) {
+            if d < self.min.as_ref().map_or(f64::INFINITY, |m| m.distance_m) {
+                self.min = Some(Clearance {
+                    pair: pair.clone(),
+                    distance_m: d,
+                    t_s: t0,
+                });
+            }
+            match self.open.iter().position(|iv| iv.pair == pair) {
+                Some(k) => {
+                    still[k] = true;
+                    let iv = &mut self.open[k];
+                    iv.t_start_s = iv.t_start_s.min(t0);
+                    iv.t_end_s = iv.t_end_s.max(t1);
+                    iv.min_distance_m = iv.min_distance_m.min(d);
+                }
+                None => {
+                    self.open.push(ContactInterval {
+                        pair,
+                        t_start_s: t0,
+                        t_end_s: t1,
+                        min_distance_m: d,
+                    });
+                    still.push(true);
+                }
+            }
+        }
+        let mut k = 0;
+        self.open.retain(|iv| {
+            let keep = still[k];
+            k += 1;
+            if !keep {
+                self.closed.push(iv.clone());
+            }
+            keep
+        });
+    }
+
+    pub(super) fn finish(mut self) -> InterferenceSummary {
+        self.closed.append(&mut self.open);
+        self.closed
+            .sort_by(|a, b| a.t_start_s.total_cmp(&b.t_start_s));
+        InterferenceSummary {
+            clearance_m: self.spec.clearance_m,
+            points: self.points,
+            min_clearance: self.min,
+            contacts: self.closed,
+        }
+    }
+}
 
 /// Running reductions over the samples and the ends of accepted steps
 /// between them (the summary without a trace). Points come in time order.
@@ -51,6 +233,8 @@ pub(super) struct Reducer {
     pub(super) i2_int: Vec<f64>,
     pub(super) last_i2: Vec<f64>,
     pub(super) t_first: f64,
+    /// Interference at the simulated poses (`None`: not checked).
+    pub(super) contacts: Option<ContactReducer>,
 }
 
 impl Reducer {
@@ -92,6 +276,7 @@ impl Reducer {
             i2_int: vec![0.0; n],
             last_i2: vec![0.0; n],
             t_first: f64::NAN,
+            contacts: None,
         }
     }
 
@@ -113,6 +298,10 @@ impl Reducer {
             .iter()
             .map(|d| d.motor.rated_speed_rad_per_s)
             .collect();
+        r.contacts = Some(ContactReducer::new(
+            model.dynamics.kin.geometry.clone(),
+            model.interference.clone(),
+        ));
         r
     }
 
@@ -138,6 +327,9 @@ impl Reducer {
             self.tracking_lost_at = Some(t);
         }
         self.lost.push(0, t, lost, err, false);
+        if let Some(c) = &mut self.contacts {
+            c.fold(t, &ev.pose);
+        }
         if self.t_first.is_nan() {
             self.t_first = t;
         }

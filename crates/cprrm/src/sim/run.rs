@@ -181,7 +181,11 @@ pub(super) fn run_in<S: TaskSpace<K>, const K: usize>(
             )
         }
     };
-    let reducer = reducer.finish();
+    let mut reducer = reducer.finish();
+    let interference = reducer
+        .contacts
+        .take()
+        .map_or_else(InterferenceSummary::default, |c| c.finish());
     let (error, t_reached) = match result {
         Ok(t) => (None, t),
         Err(e) => (Some(e), t_reached),
@@ -288,6 +292,7 @@ pub(super) fn run_in<S: TaskSpace<K>, const K: usize>(
         singularity,
         max_torque_map_cond: reducer.max_cond,
         max_constraint_residual_m: reducer.max_residual,
+        interference,
         stats,
     };
     summary.judge();

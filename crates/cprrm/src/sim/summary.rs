@@ -104,6 +104,70 @@ pub struct Singularity {
     pub cond: f64,
 }
 
+/// A pair's closest approach.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Clearance {
+    /// The two things ([`crate::interference::Pair`]: cables `a` and `b`,
+    /// a cable and the platform, a cable and an obstacle).
+    pub pair: crate::interference::Pair,
+    /// Their distance \[m\] (0 for a cable through the platform).
+    pub distance_m: f64,
+    /// When \[s\].
+    pub t_s: f64,
+}
+
+/// An interval of the summary's points in which one pair was in contact
+/// (at or below `interference.clearance_m`).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ContactInterval {
+    /// The pair in contact.
+    pub pair: crate::interference::Pair,
+    /// First point in contact \[s\] (at the resolution of the summary's
+    /// points: output samples and step ends, no bisection).
+    pub t_start_s: f64,
+    /// Last point in contact \[s\].
+    pub t_end_s: f64,
+    /// The smallest distance in the interval \[m\].
+    pub min_distance_m: f64,
+}
+
+/// The interference of the cables along the simulated motion: the
+/// straight cables at the simulated poses (not the reference's), checked at
+/// the summary's points ([`crate::interference::at_pose`]).
+#[derive(Debug, Clone, PartialEq, Serialize, Default)]
+pub struct InterferenceSummary {
+    /// The contact distance \[m\] (`interference.clearance_m`).
+    pub clearance_m: f64,
+    /// Points checked (output samples and step ends).
+    pub points: usize,
+    /// The smallest clearance over the run, with its pair and time (`None`
+    /// when no two things can be compared: cables that all meet at one
+    /// carrier point, and no obstacle).
+    pub min_clearance: Option<Clearance>,
+    /// Every contact, in time order.
+    pub contacts: Vec<ContactInterval>,
+}
+
+impl InterferenceSummary {
+    /// The finding kind of a contact of `pair`.
+    pub fn kind(pair: &crate::interference::Pair) -> FindingKind {
+        match pair {
+            crate::interference::Pair::CableCable { .. } => FindingKind::CableCableContact,
+            crate::interference::Pair::CablePlatform { .. } => FindingKind::CablePlatformContact,
+            crate::interference::Pair::CableObstacle { .. } => FindingKind::CableObstacleContact,
+        }
+    }
+}
+
+/// The cables of `pair`, 1-based.
+fn pair_cables(pair: &crate::interference::Pair) -> Vec<usize> {
+    match pair {
+        crate::interference::Pair::CableCable { a, b } => vec![*a, *b],
+        crate::interference::Pair::CablePlatform { cable }
+        | crate::interference::Pair::CableObstacle { cable, .. } => vec![*cable],
+    }
+}
+
 /// What a run found, in numbers. Serialized to `summary.json`.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Summary {
@@ -234,6 +298,9 @@ pub struct Summary {
     /// Largest cable-length bookkeeping residual `|rho + w + lw - L|` over
     /// the samples \[m\] (rigid cables; for elastic cables, the largest stretch).
     pub max_constraint_residual_m: f64,
+    /// Interference of the cables (with each other, the platform and the
+    /// obstacles) at the simulated poses.
+    pub interference: InterferenceSummary,
     /// Integrator work counters, up to where the run ended or stopped.
     pub stats: Stats,
 }
@@ -526,6 +593,61 @@ impl Summary {
                 ),
             );
         }
+        // One finding per pair that touched, with its intervals.
+        let mut pairs: Vec<&crate::interference::Pair> = Vec::new();
+        for c in &self.interference.contacts {
+            if !pairs.contains(&&c.pair) {
+                pairs.push(&c.pair);
+            }
+        }
+        for pair in pairs {
+            let ivs: Vec<&ContactInterval> = self
+                .interference
+                .contacts
+                .iter()
+                .filter(|c| &c.pair == pair)
+                .collect();
+            let cables = pair_cables(pair);
+            let worst = ivs
+                .iter()
+                .map(|c| c.min_distance_m)
+                .fold(f64::INFINITY, f64::min);
+            let first = ivs[0];
+            let last = ivs[ivs.len() - 1];
+            let clearance = self.interference.clearance_m;
+            let what = match pair {
+                crate::interference::Pair::CablePlatform { cable } => {
+                    format!("cable {cable} passes through the platform's hull")
+                }
+                other => {
+                    format!("{other} touch (distance <= {clearance} m, interference.clearance_m)")
+                }
+            };
+            let reason = format!(
+                "{what}: first contact at t = {:.4} s, last at t = {:.4} s, in {} interval{}, min distance {:.4} mm",
+                first.t_start_s,
+                last.t_end_s,
+                ivs.len(),
+                count(ivs.len()),
+                worst * 1e3
+            );
+            add(
+                InterferenceSummary::kind(pair),
+                cables.clone(),
+                ivs.iter()
+                    .map(|c| LimitInterval {
+                        cable: cables[0],
+                        t_start_s: c.t_start_s,
+                        t_end_s: c.t_end_s,
+                        worst: c.min_distance_m,
+                    })
+                    .collect(),
+                Some(worst),
+                Some(clearance),
+                "m",
+                reason,
+            );
+        }
         let worst = findings
             .iter()
             .map(|f| f.severity)
@@ -796,6 +918,44 @@ impl std::fmt::Display for Summary {
                 f,
                 "singularity: the literal eq. (41) torque map is singular at t = {:.4} s (condition number {:.3e})",
                 sg.t_s, sg.cond
+            )?;
+        }
+        let inter = &self.interference;
+        if let Some(m) = &inter.min_clearance {
+            writeln!(
+                f,
+                "interference: smallest clearance {:.4} mm ({}) at t = {:.3} s, over {} points; {}",
+                m.distance_m * 1e3,
+                m.pair,
+                m.t_s,
+                inter.points,
+                if inter.contacts.is_empty() {
+                    "no contact".to_string()
+                } else {
+                    format!(
+                        "{} contact interval{}",
+                        inter.contacts.len(),
+                        if inter.contacts.len() == 1 { "" } else { "s" }
+                    )
+                }
+            )?;
+        }
+        for c in inter.contacts.iter().take(5) {
+            writeln!(
+                f,
+                "  {}: {} in contact from t = {:.4} s to {:.4} s (min distance {:.4} mm)",
+                self.severity_word(InterferenceSummary::kind(&c.pair)),
+                c.pair,
+                c.t_start_s,
+                c.t_end_s,
+                c.min_distance_m * 1e3
+            )?;
+        }
+        if inter.contacts.len() > 5 {
+            writeln!(
+                f,
+                "  ... {} more contact intervals",
+                inter.contacts.len() - 5
             )?;
         }
         let st = &self.stats;

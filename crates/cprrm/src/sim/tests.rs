@@ -53,6 +53,7 @@ pub(crate) fn paper_model(formulation: Formulation, cable: CableModel, method: M
         start: Start::Rest,
         tension_limits_n: Vec::new(),
         severities: Severities::default(),
+        interference: Default::default(),
     }
 }
 

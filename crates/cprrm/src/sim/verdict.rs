@@ -5,7 +5,8 @@ use serde::{Deserialize, Serialize};
 
 /// The overall verdict of a run, from its [`Finding`]s and their
 /// [`Severity`]: `failed` if any finding fails (by default a numerical
-/// failure, a run stopped mid-path, lost tracking), `warnings` if any warns
+/// failure, a run stopped mid-path, lost tracking, cables touching each
+/// other or an obstacle), `warnings` if any warns
 /// (a clamped motor, a cable below its minimum tension, a current above its
 /// rating, ...), else `ok`. The reasons are in [`Summary::verdict_reasons`](super::Summary::verdict_reasons).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
@@ -81,11 +82,25 @@ pub enum FindingKind {
     /// A winch's reference held at a layer junction (a jump of `w + lw`).
     /// Default `warn`: the reference, not the robot, is unfollowable there.
     ReferenceGap,
+    /// Two cables closer than `interference.clearance_m` at a simulated
+    /// pose (the pair named). Default `fail`: crossed cables that touch
+    /// rub, wear and change each other's length; the model, which lets them
+    /// pass through each other, no longer describes the robot.
+    CableCableContact,
+    /// A cable through the convex hull of the platform's attachment points
+    /// (3R3T). Default `warn`: the hull is the largest body the attachments
+    /// can span; a real platform may be smaller (a frame, a cross), so the
+    /// contact is likely but not certain.
+    CablePlatformContact,
+    /// A cable closer than `interference.clearance_m` to an `[[obstacle]]`.
+    /// Default `fail`: the scenario declared the obstacle so that the
+    /// cables keep clear of it.
+    CableObstacleContact,
 }
 
 impl FindingKind {
     /// Every kind, in the order of the verdict's reasons.
-    pub const ALL: [FindingKind; 11] = [
+    pub const ALL: [FindingKind; 14] = [
         FindingKind::NumericalFailure,
         FindingKind::StoppedMidPath,
         FindingKind::VoltageClamp,
@@ -97,6 +112,9 @@ impl FindingKind {
         FindingKind::TensionBelowMin,
         FindingKind::TensionAboveMax,
         FindingKind::ReferenceGap,
+        FindingKind::CableCableContact,
+        FindingKind::CablePlatformContact,
+        FindingKind::CableObstacleContact,
     ];
 
     /// The `[verdict]` key: `tension_below_min`, ...
@@ -113,6 +131,9 @@ impl FindingKind {
             FindingKind::RmsCurrent => "rms_current",
             FindingKind::Speed => "speed",
             FindingKind::ReferenceGap => "reference_gap",
+            FindingKind::CableCableContact => "cable_cable_contact",
+            FindingKind::CablePlatformContact => "cable_platform_contact",
+            FindingKind::CableObstacleContact => "cable_obstacle_contact",
         }
     }
 
@@ -121,7 +142,9 @@ impl FindingKind {
         match self {
             FindingKind::NumericalFailure
             | FindingKind::StoppedMidPath
-            | FindingKind::TrackingLost => Severity::Fail,
+            | FindingKind::TrackingLost
+            | FindingKind::CableCableContact
+            | FindingKind::CableObstacleContact => Severity::Fail,
             _ => Severity::Warn,
         }
     }
@@ -179,6 +202,12 @@ pub struct Severities {
     pub speed: Severity,
     /// [`FindingKind::ReferenceGap`] (default `warn`).
     pub reference_gap: Severity,
+    /// [`FindingKind::CableCableContact`] (default `fail`).
+    pub cable_cable_contact: Severity,
+    /// [`FindingKind::CablePlatformContact`] (default `warn`).
+    pub cable_platform_contact: Severity,
+    /// [`FindingKind::CableObstacleContact`] (default `fail`).
+    pub cable_obstacle_contact: Severity,
     /// Every finding fails, whatever its severity (default false;
     /// `--strict`).
     pub strict: bool,
@@ -199,6 +228,9 @@ impl Default for Severities {
             rms_current: d(FindingKind::RmsCurrent),
             speed: d(FindingKind::Speed),
             reference_gap: d(FindingKind::ReferenceGap),
+            cable_cable_contact: d(FindingKind::CableCableContact),
+            cable_platform_contact: d(FindingKind::CablePlatformContact),
+            cable_obstacle_contact: d(FindingKind::CableObstacleContact),
             strict: false,
         }
     }
@@ -222,6 +254,9 @@ impl Severities {
             FindingKind::RmsCurrent => self.rms_current,
             FindingKind::Speed => self.speed,
             FindingKind::ReferenceGap => self.reference_gap,
+            FindingKind::CableCableContact => self.cable_cable_contact,
+            FindingKind::CablePlatformContact => self.cable_platform_contact,
+            FindingKind::CableObstacleContact => self.cable_obstacle_contact,
         }
     }
 }
