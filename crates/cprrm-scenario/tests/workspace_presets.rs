@@ -581,3 +581,58 @@ fn hull_of_a_ball_converges_to_its_volume_and_surface() {
         "{last} vs {exact_v}"
     );
 }
+
+#[test]
+fn grid_boundary_is_the_shell_of_a_full_grid_and_the_rim_of_a_ball() {
+    let spec = GridSpec {
+        nx: 5,
+        ny: 6,
+        nz: 7,
+    };
+    let n = 5 * 6 * 7;
+    assert_eq!(grid_boundary(&spec, &vec![true; n]).len(), n - 3 * 4 * 5);
+    assert!(grid_boundary(&spec, &vec![false; n]).is_empty());
+    // A ball of radius 2.5 cells around the centre (2, 3, 3): its
+    // boundary points are those with an outside neighbour, and no
+    // inside point of the ball (all six neighbours in) is among them.
+    let inside = |ix: usize, iy: usize, iz: usize| {
+        let d = |a: usize, c: f64| a as f64 - c;
+        d(ix, 2.0).powi(2) + d(iy, 3.0).powi(2) + d(iz, 3.0).powi(2) <= 2.5f64.powi(2)
+    };
+    let mut feasible = vec![false; n];
+    for iz in 0..7 {
+        for iy in 0..6 {
+            for ix in 0..5 {
+                feasible[ix + 5 * (iy + 6 * iz)] = inside(ix, iy, iz);
+            }
+        }
+    }
+    let b = grid_boundary(&spec, &feasible);
+    let idx = |ix: usize, iy: usize, iz: usize| ix + 5 * (iy + 6 * iz);
+    assert!(b.contains(&idx(2, 3, 1))); // 2 cells below the centre: the rim
+    assert!(!b.contains(&idx(2, 3, 3))); // the centre
+    for &i in &b {
+        assert!(feasible[i]);
+    }
+    let interior = feasible.iter().filter(|f| **f).count() - b.len();
+    // The ball's interior: the points whose six neighbours are all in.
+    let mut expect = 0;
+    for iz in 1..6 {
+        for iy in 1..5 {
+            for ix in 1..4 {
+                if inside(ix, iy, iz)
+                    && inside(ix - 1, iy, iz)
+                    && inside(ix + 1, iy, iz)
+                    && inside(ix, iy - 1, iz)
+                    && inside(ix, iy + 1, iz)
+                    && inside(ix, iy, iz - 1)
+                    && inside(ix, iy, iz + 1)
+                {
+                    expect += 1;
+                }
+            }
+        }
+    }
+    assert!(expect > 0);
+    assert_eq!(interior, expect);
+}

@@ -454,6 +454,16 @@ impl WorkspaceMap {
         }
     }
 
+    /// The feasible grid points on the boundary of the feasible set
+    /// ([`grid_boundary`]), as coordinates \[m\].
+    pub fn boundary_points(&self) -> Vec<[f64; 3]> {
+        let feasible: Vec<bool> = self.points.iter().map(|r| r.feasible).collect();
+        grid_boundary(&self.spec, &feasible)
+            .into_iter()
+            .map(|i| self.points[i].p)
+            .collect()
+    }
+
     /// Minimum tension \[N\] on the horizontal plane `iz`, `[iy][ix]`.
     pub fn slice_z(&self, iz: usize) -> Vec<Vec<f64>> {
         min_tension_grid(self.slice(Axis::Z, iz, Field::MinTension))
@@ -463,6 +473,47 @@ impl WorkspaceMap {
     pub fn slice_y(&self, iy: usize) -> Vec<Vec<f64>> {
         min_tension_grid(self.slice(Axis::Y, iy, Field::MinTension))
     }
+}
+
+/// The boundary of a feasible set sampled on a grid: the flat indices
+/// (`ix + nx (iy + ny iz)`, ascending) of the feasible points with an
+/// infeasible neighbour along x, y or z, or on the grid's outer layer (where
+/// the box clips the set). An empty set has no boundary; a full grid's is
+/// its outer layer, `nx ny nz - (nx - 2)(ny - 2)(nz - 2)` points.
+///
+/// # Panics
+/// If `feasible` does not have one flag per grid point.
+pub fn grid_boundary(spec: &GridSpec, feasible: &[bool]) -> Vec<usize> {
+    let (nx, ny, nz) = (spec.nx, spec.ny, spec.nz);
+    assert_eq!(
+        feasible.len(),
+        nx * ny * nz,
+        "one feasibility flag per grid point"
+    );
+    let at = |ix: usize, iy: usize, iz: usize| feasible[ix + nx * (iy + ny * iz)];
+    let mut out = Vec::new();
+    for iz in 0..nz {
+        for iy in 0..ny {
+            for ix in 0..nx {
+                if !at(ix, iy, iz) {
+                    continue;
+                }
+                let outer =
+                    ix == 0 || iy == 0 || iz == 0 || ix + 1 == nx || iy + 1 == ny || iz + 1 == nz;
+                if outer
+                    || !at(ix - 1, iy, iz)
+                    || !at(ix + 1, iy, iz)
+                    || !at(ix, iy - 1, iz)
+                    || !at(ix, iy + 1, iz)
+                    || !at(ix, iy, iz - 1)
+                    || !at(ix, iy, iz + 1)
+                {
+                    out.push(ix + nx * (iy + ny * iz));
+                }
+            }
+        }
+    }
+    out
 }
 
 fn min_tension_grid(s: Slice) -> Vec<Vec<f64>> {
@@ -725,7 +776,10 @@ pub fn map_with(
     })
 }
 
-fn grid_axes(geometry: &Geometry, spec: &GridSpec) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
+/// The coordinates \[m\] of the grid `spec` over `geometry`'s box: the
+/// cell centres `lo + (i + 1/2) extent / n` along x, y and z (the points of
+/// [`map_with`]).
+pub fn grid_axes(geometry: &Geometry, spec: &GridSpec) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
     let (lo, ext) = (geometry.lower(), geometry.extent());
     (
         cell_centres(lo.x, ext.x, spec.nx),
@@ -759,6 +813,10 @@ pub struct WorkspaceVolume {
     pub method: &'static str,
     /// Feasibility evaluations made (centres, face probes, bisections).
     pub evaluations: usize,
+    /// The feasible cell centres on the boundary of the feasible set
+    /// ([`grid_boundary`]) \[m\], for a picture of it; not serialised.
+    #[serde(skip)]
+    pub boundary_m: Vec<[f64; 3]>,
 }
 
 /// The wrench-feasible volume \[m^3\] of the workspace box under `feas`, on
@@ -974,6 +1032,13 @@ where
         switches,
         method,
         evaluations: evaluations.into_inner(),
+        boundary_m: grid_boundary(&spec, &flags)
+            .into_iter()
+            .map(|k| {
+                let (ix, iy, iz) = (k % n, (k / n) % n, k / (n * n));
+                [xs[ix], ys[iy], zs[iz]]
+            })
+            .collect(),
     })
 }
 
