@@ -95,3 +95,61 @@ fn a_bad_interval_is_refused() {
         CheckError::Interval(0.0)
     );
 }
+
+/// `ipanema1` with the attachments of cables 1 and 2 swapped, so that the
+/// two cross where the platform's yaw `c` is 0 (derived in
+/// `tests/findings.rs`, `crossed_ipanema`), turning from `c0` to `c1`
+/// [rad] along a 0.1 m path, with a contact clearance of 5 mm.
+fn crossed_ipanema(c0: f64, c1: f64) -> Scenario {
+    let mut sc = Scenario::preset("ipanema1").unwrap().0;
+    for (k, v) in [
+        ("cable[1].attachment_m", "[0.06, 0.06, 0.0]".to_string()),
+        ("cable[2].attachment_m", "[-0.06, 0.06, 0.0]".to_string()),
+        ("trajectory.start_m", "[0.0, 0.0, 1.0]".to_string()),
+        ("trajectory.end_m", "[0.1, 0.0, 1.0]".to_string()),
+        ("platform.orientation_rad", format!("[0.0, 0.0, {c0}]")),
+        ("platform.orientation_end_rad", format!("[0.0, 0.0, {c1}]")),
+        ("simulation.duration_s", "2.5".to_string()),
+        ("interference.clearance_m", "0.005".to_string()),
+    ] {
+        sc.set(k, &v).unwrap();
+    }
+    sc
+}
+
+#[test]
+fn check_names_the_crossing_cables_of_the_reference_and_not_a_clear_path() {
+    let r = check(&crossed_ipanema(-0.05, 0.05));
+    assert!(!r.passes());
+    assert_eq!(r.contacts.len(), 1, "{r}");
+    let c = &r.contacts[0];
+    assert_eq!(c.pair, cprrm::interference::Pair::CableCable { a: 1, b: 2 });
+    // The yaw passes 0 halfway along the symmetric timing; the stretch
+    // within 5 mm brackets that instant.
+    let tf = crossed_ipanema(-0.05, 0.05).build().unwrap().t_end_s;
+    let mid = {
+        let m = crossed_ipanema(-0.05, 0.05).build().unwrap();
+        let mut lo = 0.0;
+        let mut hi = tf;
+        for _ in 0..60 {
+            let t = 0.5 * (lo + hi);
+            let yaw = m.reference_orientation(t).q.euler_angles().2;
+            if yaw < 0.0 {
+                lo = t
+            } else {
+                hi = t
+            }
+        }
+        lo
+    };
+    assert!(
+        c.t_start_s <= mid && mid <= c.t_end_s,
+        "{c:?}, yaw 0 at {mid}"
+    );
+    assert!(c.min_distance_m < 0.005 && c.min_distance_m >= 0.0);
+    assert!(r.to_string().contains("cables 1 and 2 touch"), "{r}");
+    // On a path that stays on one side of the crossing, the cables keep
+    // more than 5 mm apart.
+    let clear = check(&crossed_ipanema(0.2, 0.3));
+    assert!(clear.contacts.is_empty(), "{clear}");
+}

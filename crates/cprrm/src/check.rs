@@ -11,8 +11,9 @@
 //! current and speed. The report lists the stretches where a limit is
 //! broken, per quantity and cable, with the worst value.
 
+use crate::interference::{self, Pair};
 use crate::sim::{Model, ReferenceSolver};
-use crate::task::{PointMass, ReferenceDistribution};
+use crate::task::{PointMass, ReferenceDistribution, RigidBody, TaskSpace};
 use crate::tension::{Method, TensionLimits};
 use nalgebra::Vector3;
 use serde::Serialize;
@@ -79,6 +80,22 @@ pub struct Violation {
     pub limit: f64,
 }
 
+/// A stretch of the reference on which two things touch: cables, a cable
+/// and the platform, or a cable and an obstacle (within the scenario's
+/// `interference.clearance_m`), at the reference's poses.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ContactStretch {
+    /// What touches.
+    pub pair: Pair,
+    /// First sample in contact \[s\].
+    pub t_start_s: f64,
+    /// Last sample in contact \[s\].
+    pub t_end_s: f64,
+    /// Smallest distance in the stretch \[m\] (0 for a cable through the
+    /// platform).
+    pub min_distance_m: f64,
+}
+
 /// The result of [`check_reference`].
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct CheckReport {
@@ -90,6 +107,8 @@ pub struct CheckReport {
     pub method: String,
     /// The stretches out of a limit, in time order.
     pub violations: Vec<Violation>,
+    /// The stretches in which two things touch, in time order.
+    pub contacts: Vec<ContactStretch>,
     /// Smallest and largest tension per cable \[N\].
     pub tension_range_n: Vec<[f64; 2]>,
     /// Largest `|u|` per drive \[V\].
@@ -111,7 +130,7 @@ pub struct CheckReport {
 impl CheckReport {
     /// Whether every limit holds along the whole reference.
     pub fn passes(&self) -> bool {
-        self.violations.is_empty() && self.stopped.is_none()
+        self.violations.is_empty() && self.contacts.is_empty() && self.stopped.is_none()
     }
 }
 
@@ -126,15 +145,16 @@ impl std::fmt::Display for CheckReport {
         if self.passes() {
             return write!(
                 f,
-                "{CHECK_NAME}: the reference stays within the tension limits and the motor ratings ({} samples every {} s, tensions by {})",
+                "{CHECK_NAME}: the reference stays within the tension limits and the motor ratings, free of interference ({} samples every {} s, tensions by {})",
                 self.samples, self.dt_s, self.method
             );
         }
         write!(
             f,
-            "{CHECK_NAME}: {} stretch{} out of a limit ({} samples every {} s, tensions by {})",
+            "{CHECK_NAME}: {} stretch{} out of a limit, {} in contact ({} samples every {} s, tensions by {})",
             self.violations.len(),
             if self.violations.len() == 1 { "" } else { "es" },
+            self.contacts.len(),
             self.samples,
             self.dt_s,
             self.method
@@ -150,6 +170,13 @@ impl std::fmt::Display for CheckReport {
                 f,
                 "\n  cable {}: {name} {what} {} {unit} from t = {:.3} s to {:.3} s (worst {:.4} {unit})",
                 v.cable, v.limit, v.t_start_s, v.t_end_s, v.worst
+            )?;
+        }
+        for c in &self.contacts {
+            write!(
+                f,
+                "\n  {} touch from t = {:.3} s to {:.3} s (closest {:.4} m)",
+                c.pair, c.t_start_s, c.t_end_s, c.min_distance_m
             )?;
         }
         if let Some((t, why)) = &self.stopped {
@@ -203,6 +230,8 @@ pub fn check_reference(
         Quantity::Speed,
     ];
     let mut open: Vec<Option<Violation>> = vec![None; quantities.len() * n];
+    // Open contact stretches, each with whether it touched at this sample.
+    let mut open_contacts: Vec<(ContactStretch, bool)> = Vec::new();
     let steps = (model.t_end_s / dt_s - 1e-9).ceil().max(0.0) as usize;
     // The inverse dynamics of the reference, with their buffers and the
     // tension solver's warm start kept from sample to sample.
@@ -256,6 +285,37 @@ pub fn check_reference(
             }
         };
         report.samples += 1;
+        let o = model.reference_orientation(t);
+        let pose = match &model.platform {
+            Some(_) => RigidBody::reference_pose(&r.p, &o),
+            None => PointMass::reference_pose(&r.p, &o),
+        };
+        let touching = interference::at_pose(&kin.geometry, &pose, &model.interference).contacts;
+        for c in open_contacts.iter_mut() {
+            c.1 = false;
+        }
+        for (pair, dist) in touching {
+            match open_contacts.iter_mut().find(|c| c.0.pair == pair) {
+                Some(c) => {
+                    c.0.t_end_s = t;
+                    c.0.min_distance_m = c.0.min_distance_m.min(dist);
+                    c.1 = true;
+                }
+                None => open_contacts.push((
+                    ContactStretch {
+                        pair,
+                        t_start_s: t,
+                        t_end_s: t,
+                        min_distance_m: dist,
+                    },
+                    true,
+                )),
+            }
+        }
+        // Stretches that ended at this sample are closed.
+        let (still, ended): (Vec<_>, Vec<_>) = open_contacts.drain(..).partition(|c| c.1);
+        report.contacts.extend(ended.into_iter().map(|c| c.0));
+        open_contacts = still;
         report.sum_squared_tension_n2 += tensions.iter().map(|t| t * t).sum::<f64>();
         let st = solver.states();
         let (td, tdd) = (solver.rates(), solver.accelerations());
@@ -326,6 +386,12 @@ pub fn check_reference(
         }
     }
     report.violations.extend(open.into_iter().flatten());
+    report
+        .contacts
+        .extend(open_contacts.into_iter().map(|c| c.0));
+    report
+        .contacts
+        .sort_by(|a, b| a.t_start_s.total_cmp(&b.t_start_s));
     report.violations.sort_by(|a, b| {
         a.t_start_s
             .total_cmp(&b.t_start_s)
@@ -345,6 +411,7 @@ fn empty_report(
         dt_s,
         method: method.as_str().to_string(),
         violations: Vec::new(),
+        contacts: Vec::new(),
         tension_range_n: vec![[f64::INFINITY, f64::NEG_INFINITY]; n],
         max_abs_voltage_v: vec![0.0; n],
         max_abs_current_a: vec![0.0; n],
