@@ -730,3 +730,54 @@ def test_import_robot_refuses_bad_files_in_one_line(tmp_path):
     lone.write_text((FIXTURES / "rig8_bodies.xml").read_text())
     with pytest.raises(ValueError, match="cables=PATH"):
         cprrm.import_robot(str(lone))
+
+
+MIDS = [(0.3, 0.0), (0.6, 0.25), (0.3, 0.5), (0.0, 0.25), (0.15, 0.0), (0.45, 0.5), (0.6, 0.125), (0.0, 0.375)]
+
+
+@pytest.mark.parametrize("n", [5, 8, 12])
+def test_point_masses_of_5_to_12_cables_run_through_simulate_sweep_and_workspace(n):
+    """camera4 with n - 4 more cables from the top edges of its box."""
+    text = cprrm.Scenario.preset("camera4").to_toml()
+    for x, y in MIDS[: n - 4]:
+        text += "\n[[cable]]\nanchor_m = [%r, %r, 0.0]\ninitial_wound_m = 0.40\n" % (x, y)
+    s = cprrm.Scenario.from_toml(text)
+    s.set("simulation.duration_s", 1.0)
+    s.set("verdict.stopped_mid_path", "ignore")
+    assert s.n_cables == n
+    for cable in ("rigid", "elastic"):
+        c = s.copy()
+        c.set("model.cable", cable)
+        r = cprrm.simulate(c)
+        assert r.summary["completed"], (n, cable)
+        assert "T%d" % n in r.trace and "T%d" % (n + 1) not in r.trace
+        assert r.summary["max_position_error_m"] < 0.01, (n, cable, r.summary["max_position_error_m"])
+    cols = cprrm.sweep(s, vary={"controller.kp": [60.0, 80.0]})
+    assert list(cols["completed"]) == [True, True]
+    v = cprrm.workspace(s, n=4)
+    assert 0.0 < v["fraction"] <= 1.0
+
+
+def test_a_12_cable_platform_runs_through_simulate_sweep_and_workspace():
+    text = cprrm.Scenario.preset("ipanema1").to_toml()
+    for a, b in [
+        ((0.0, 1.5, 2.0), (0.0, 0.06, 0.0)),
+        ((2.0, 0.0, 2.0), (0.06, 0.0, 0.0)),
+        ((0.0, -1.5, 2.0), (0.0, -0.06, 0.0)),
+        ((-2.0, 0.0, 2.0), (-0.06, 0.0, 0.0)),
+    ]:
+        text += "\n[[cable]]\nanchor_m = [%r, %r, %r]\nattachment_m = [%r, %r, %r]\ninitial_wound_m = 4.0\n" % (a + b)
+    s = cprrm.Scenario.from_toml(text)
+    s.set("simulation.duration_s", 0.5)
+    s.set("verdict.stopped_mid_path", "ignore")
+    assert s.n_cables == 12
+    for cable in ("rigid", "elastic"):
+        c = s.copy()
+        c.set("model.cable", cable)
+        r = cprrm.simulate(c)
+        assert r.summary["verdict"] == "ok", (cable, r.summary["verdict_reasons"])
+        assert "T12" in r.trace
+    cols = cprrm.sweep(s, vary={"controller.kp": [40.0, 80.0]})
+    assert list(cols["completed"]) == [True, True]
+    v = cprrm.workspace(s, n=4)
+    assert 0.0 < v["fraction"] <= 1.0

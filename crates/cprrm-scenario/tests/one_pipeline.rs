@@ -477,3 +477,40 @@ fn bad_6dof_settings_are_refused_by_key_not_panics() {
         }
     }
 }
+
+#[test]
+fn robots_of_5_to_12_cables_pass_the_reference_check() {
+    use cprrm::check::check_reference;
+    use cprrm::tension::{Method, TensionLimits};
+    let limits = |sc: &Scenario| {
+        let l = sc.tension_limits().unwrap();
+        TensionLimits::new(
+            l.iter().map(|x| x.0).collect::<Vec<_>>().into(),
+            l.iter().map(|x| x.1).collect::<Vec<_>>().into(),
+        )
+        .unwrap()
+    };
+    let extra = [
+        ([0.0, 1.5, 2.0], [0.0, 0.06, 0.0]),
+        ([2.0, 0.0, 2.0], [0.06, 0.0, 0.0]),
+        ([0.0, -1.5, 2.0], [0.0, -0.06, 0.0]),
+        ([-2.0, 0.0, 2.0], [-0.06, 0.0, 0.0]),
+    ];
+    let robots = [
+        (point_mass(&perimeter(5)), 5),
+        (point_mass(&perimeter(8)), 8),
+        (point_mass(&perimeter(12)), 12),
+        (platform_with(&extra), 12),
+    ];
+    for (sc, n) in robots {
+        let m = sc.build().unwrap();
+        assert_eq!(m.n_cables(), n);
+        let r = check_reference(&m, 1e-3, &Method::ImprovedClosedForm, &limits(&sc)).unwrap();
+        assert!(r.stopped.is_none(), "n = {n}: {r}");
+        // Every sample of the whole run, each within the limits and ratings.
+        let samples = (m.t_end_s / 1e-3 - 1e-9).ceil() as usize + 1;
+        assert_eq!(r.samples, samples, "n = {n}");
+        assert!(r.passes(), "n = {n}: {r}");
+        assert_eq!(r.tension_range_n.len(), n);
+    }
+}
