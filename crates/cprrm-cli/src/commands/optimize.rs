@@ -90,8 +90,8 @@ pub struct OptimizeArgs {
     /// Base scenario TOML file [default: the embedded paper case study].
     #[arg(long, value_name = "FILE", conflicts_with = "preset")]
     pub scenario: Option<PathBuf>,
-    /// A built-in scenario instead of a file (`paper`, `camera4`).
-    #[arg(long, value_name = "NAME")]
+    /// A built-in scenario instead of a file (help: the preset table).
+    #[arg(long, value_name = "NAME", help = super::scenario::preset_help())]
     pub preset: Option<String>,
     /// Override a key of the base scenario, `--set simulation.duration_s=2`.
     /// Repeatable.

@@ -152,8 +152,11 @@ pub enum SweepCommand {
 pub struct RunArgs {
     /// Base scenario TOML file [default: the embedded paper case study; see
     /// `cprrm scenario`].
-    #[arg(long, value_name = "FILE")]
+    #[arg(long, value_name = "FILE", conflicts_with = "preset")]
     pub scenario: Option<PathBuf>,
+    /// A built-in base scenario instead of a file (help: the preset table).
+    #[arg(long, value_name = "NAME", help = super::scenario::preset_help())]
+    pub preset: Option<String>,
     /// Override a key of the base scenario for every run, e.g. `--set
     /// simulation.duration_s=2` or `--set model.formulation=paper-vw`.
     /// Repeatable.
@@ -376,7 +379,7 @@ fn sweep_run(a: &RunArgs) -> Result<()> {
         .map(|t| Axis::parse(t))
         .collect::<Result<Vec<_>, _>>()
         .map_err(|e| usage(format!("--vary: {e}")))?;
-    let mut base = load_base(a.scenario.as_deref(), &a.set)?;
+    let mut base = load_base_or_preset(a.scenario.as_deref(), a.preset.as_deref(), &a.set)?;
     if a.plant_only {
         let mut held = 0;
         for axis in &axes {

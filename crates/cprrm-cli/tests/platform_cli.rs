@@ -1,9 +1,9 @@
-//! A 6-cable platform (n = k = 6: `robocrane6`, an octahedral suspended
-//! platform, `crates/cprrm-scenario/tests/fixtures/robocrane6.toml`) through
-//! every command of the pipeline: `simulate` rigid and elastic, `check`,
-//! `compare`, `workspace` and `sweep`. Its tensions are unique (the structure
-//! matrix is square), so this is the case the 8- and 12-cable platforms do not
-//! cover.
+//! 6-DOF platforms through every command of the pipeline: `simulate` rigid
+//! and elastic, `check`, `compare`, `workspace` and `sweep`. A 6-cable one
+//! (n = k = 6: `robocrane6`, an octahedral suspended platform,
+//! `crates/cprrm-scenario/tests/fixtures/robocrane6.toml`), whose tensions are
+//! unique (the structure matrix is square), and the 8-cable `ipanema1`
+//! preset, whose tensions are distributed.
 
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicU32, Ordering};
@@ -93,26 +93,32 @@ fn six_cables_simulate_rigid_and_elastic_within_limits() {
     }
 }
 
-#[test]
-fn six_cables_check_compare_workspace_and_sweep() {
-    // `check`: the reference within the tension limits and the ratings,
-    // tensions from the unique solution of the square system.
-    let stdout = run(&["check", "--scenario", ROBOT], None);
-    assert!(stdout.contains("tensions by unique"), "{stdout}");
+/// `check`, `compare`, `workspace` and `sweep` of the robot given by `robot`
+/// (`--scenario FILE` or `--preset NAME`); `method` is the tension
+/// distribution `check` must name.
+fn check_compare_workspace_and_sweep(robot: &[&str], method: &str) {
+    // `check`: the reference within the tension limits and the ratings.
+    let stdout = run(&[&["check"], robot].concat(), None);
+    assert!(
+        stdout.contains(&format!("tensions by {method}")),
+        "{stdout}"
+    );
     assert!(stdout.contains("stays within"), "{stdout}");
 
     let stdout = run_ok(
         &[
-            "compare",
-            "--scenario",
-            ROBOT,
-            "--controllers",
-            "pid,pid-feedforward,computed-torque",
-            "--set",
-            "simulation.duration_s=1",
-            "--set",
-            "verdict.stopped_mid_path=ignore",
-        ],
+            &["compare"][..],
+            robot,
+            &[
+                "--controllers",
+                "pid,pid-feedforward,computed-torque",
+                "--set",
+                "simulation.duration_s=1",
+                "--set",
+                "verdict.stopped_mid_path=ignore",
+            ],
+        ]
+        .concat(),
         &temp_out("compare"),
     );
     for c in ["pid", "pid-feedforward", "computed-torque"] {
@@ -124,14 +130,11 @@ fn six_cables_check_compare_workspace_and_sweep() {
     let dir = temp_out("workspace");
     run_ok(
         &[
-            "workspace",
-            "--scenario",
-            ROBOT,
-            "--resolution",
-            "5",
-            "--volume-resolution",
-            "8",
-        ],
+            &["workspace"][..],
+            robot,
+            &["--resolution", "5", "--volume-resolution", "8"],
+        ]
+        .concat(),
         &dir,
     );
     let w = json(&dir.join("workspace.json"));
@@ -143,17 +146,19 @@ fn six_cables_check_compare_workspace_and_sweep() {
     let dir = temp_out("sweep");
     run_ok(
         &[
-            "sweep",
-            "--scenario",
-            ROBOT,
-            "--set",
-            "simulation.duration_s=1",
-            "--set",
-            "verdict.stopped_mid_path=ignore",
-            "--vary",
-            "controller.kp=40,80",
-            "--quiet",
-        ],
+            &["sweep"][..],
+            robot,
+            &[
+                "--set",
+                "simulation.duration_s=1",
+                "--set",
+                "verdict.stopped_mid_path=ignore",
+                "--vary",
+                "controller.kp=40,80",
+                "--quiet",
+            ],
+        ]
+        .concat(),
         &dir,
     );
     let csv = std::fs::read_to_string(dir.join("sweep.csv")).unwrap();
@@ -168,21 +173,55 @@ fn six_cables_check_compare_workspace_and_sweep() {
     let sim = temp_out("sweep-point");
     run_ok(
         &[
-            "simulate",
-            "--scenario",
-            ROBOT,
-            "--set",
-            "simulation.duration_s=1",
-            "--set",
-            "verdict.stopped_mid_path=ignore",
-            "--set",
-            "controller.kp=80",
-            "--no-figures",
-            "--quiet",
-        ],
+            &["simulate"][..],
+            robot,
+            &[
+                "--set",
+                "simulation.duration_s=1",
+                "--set",
+                "verdict.stopped_mid_path=ignore",
+                "--set",
+                "controller.kp=80",
+                "--no-figures",
+                "--quiet",
+            ],
+        ]
+        .concat(),
         &sim,
     );
     let s = json(&sim.join("summary.json"));
     let e: f64 = rows[1][col("max_position_error_m")].parse().unwrap();
     assert_eq!(e, s["max_position_error_m"].as_f64().unwrap());
+}
+
+#[test]
+fn six_cables_check_compare_workspace_and_sweep() {
+    // Tensions from the unique solution of the square system.
+    check_compare_workspace_and_sweep(&["--scenario", ROBOT], "unique");
+}
+
+#[test]
+fn ipanema1_check_compare_workspace_and_sweep() {
+    check_compare_workspace_and_sweep(&["--preset", "ipanema1"], "optimal");
+}
+
+#[test]
+fn sweep_refuses_an_unknown_preset_listing_the_presets() {
+    let out = Command::cargo_bin("cprrm")
+        .unwrap()
+        .args([
+            "sweep",
+            "--preset",
+            "bogus",
+            "--vary",
+            "controller.kp=40,80",
+        ])
+        .arg("--out")
+        .arg(temp_out("bogus"))
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    let e = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(e.trim().lines().count(), 1, "{e}");
+    assert!(e.contains("bogus") && e.contains("ipanema1"), "{e}");
 }
