@@ -7,12 +7,13 @@ use std::fmt::Write as _;
 use anyhow::{anyhow, bail, Context, Result};
 use cprrm::platform;
 use cprrm::platform_workspace::{self as pw, OrientationSet, PlatformFeasibility};
-use cprrm::tension::{Method, TensionLimits};
+use cprrm::tension::TensionLimits;
 use cprrm_scenario::Scenario;
 use serde_json::json;
 
 use super::workspace::{
-    hull_json, hull_spec, hull_words, parse_tension_limits, parse_triple, uses_hull, WorkspaceArgs,
+    hull_json, hull_spec, hull_words, method_arg, parse_tension_limits, parse_triple, uses_hull,
+    WorkspaceArgs,
 };
 use crate::output::{atomic_write, ensure_dir};
 
@@ -84,14 +85,7 @@ pub fn run(args: &WorkspaceArgs, sc: &Scenario) -> Result<()> {
         }
         None => robot.limits.clone(),
     };
-    let method = match &args.method {
-        Some(name) => Method::parse(name).map_err(|e| anyhow!("--method: {e}"))?,
-        None if n == 6 => Method::Unique,
-        None => Method::parse("optimal")?,
-    };
-    if method == Method::Unique && n != 6 {
-        bail!("--method unique needs 6 cables for a 3R3T platform, the scenario has {n}");
-    }
+    let method = method_arg(args, n, 6)?;
     let angles = match &args.orientation {
         Some(o) => parse_triple("--orientation", o, "A,B,C [rad]")?,
         None => robot.pose0.angles_rad(),

@@ -288,6 +288,26 @@ pub(crate) fn acceleration_bound(args: &WorkspaceArgs) -> Result<Option<f64>> {
     }
 }
 
+/// `--method` for an `n`-cable robot with `k` degrees of freedom (3 for a
+/// point mass, 6 for a platform): `unique` by default for `n = k`, else
+/// `optimal`; `unique` refused for `n != k`.
+pub(crate) fn method_arg(args: &WorkspaceArgs, n: usize, k: usize) -> Result<Method> {
+    let method = match &args.method {
+        Some(name) => Method::parse(name).map_err(|e| anyhow!("--method: {e}"))?,
+        None if n == k => Method::Unique,
+        None => Method::parse("optimal")?,
+    };
+    if method == Method::Unique && n != k {
+        let pattern = if k == 6 {
+            "3R3T platform"
+        } else {
+            "3T point mass"
+        };
+        bail!("--method unique needs {k} cables for a {pattern}, the scenario has {n}");
+    }
+    Ok(method)
+}
+
 /// Parse `--hull-center X,Y,Z` [m].
 pub(crate) fn parse_point(flag: &str, s: &str) -> Result<[f64; 3]> {
     parse_triple(flag, s, "X,Y,Z [m]")
@@ -725,14 +745,7 @@ fn feasibility(args: &WorkspaceArgs, sc: &Scenario) -> Result<FeasibilitySpec> {
         Some(text) => vec![parse_tension_limits(text)?; n],
         None => sc.tension_limits()?,
     };
-    let method = match &args.method {
-        Some(name) => Method::parse(name).map_err(|e| anyhow!("--method: {e}"))?,
-        None if n == 3 => Method::Unique,
-        None => Method::parse("optimal")?,
-    };
-    if method == Method::Unique && n != 3 {
-        bail!("--method unique needs 3 cables, the scenario has {n}");
-    }
+    let method = method_arg(args, n, 3)?;
     let limits = TensionLimits::new(
         limits.iter().map(|l| l.0).collect::<Vec<_>>().into(),
         limits.iter().map(|l| l.1).collect::<Vec<_>>().into(),
