@@ -634,7 +634,7 @@ def test_workspace_of_a_platform_is_a_share_of_its_box():
 # Workspace metrics on a grid, robot files
 # ---------------------------------------------------------------------------
 
-FIXTURES = pathlib.Path(__file__).resolve().parents[2] / "cprrm" / "tests" / "fixtures" / "import"
+FIXTURES = pathlib.Path(__file__).resolve().parents[2] / "cprrm-scenario" / "tests" / "fixtures" / "import"
 
 
 def test_workspace_metrics_per_grid_point_are_the_clis_grid_csv(tmp_path):
