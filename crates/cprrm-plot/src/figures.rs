@@ -2773,15 +2773,32 @@ fn draw_heatmap<DB: DrawingBackend>(
 
     // Colour bar.
     let (lo, hi) = range;
-    // A bar about 40 px wide at the left of the column, labels to its right.
-    let bar_margin_right = bar_area
-        .dim_in_pixel()
-        .0
-        .saturating_sub(12 + 110 + 40)
-        .max(8);
-    let mut bar = ChartBuilder::on(&bar_area)
+    draw_colour_bar(
+        &bar_area,
+        (lo, hi),
+        c.colorbar_label.as_str(),
+        20,
+        200,
+        |v| c.color(v, range),
+    )?;
+    draw_legend(&legend_area, &legend, 0)
+}
+
+/// A vertical colour bar in `area`: about 40 px wide at its left, the
+/// values `lo..hi` labelled to its right with `label`, `steps` bands each
+/// filled with `color` of the band's middle value, framed in black.
+fn draw_colour_bar<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    (lo, hi): (f64, f64),
+    label: &str,
+    margin_bottom: u32,
+    steps: usize,
+    color: impl Fn(f64) -> RGBColor,
+) -> DrawResult<(), DB> {
+    let bar_margin_right = area.dim_in_pixel().0.saturating_sub(12 + 110 + 40).max(8);
+    let mut bar = ChartBuilder::on(area)
         .margin_top(12)
-        .margin_bottom(20)
+        .margin_bottom(margin_bottom)
         .margin_left(12)
         .margin_right(bar_margin_right)
         .x_label_area_size(0)
@@ -2794,21 +2811,20 @@ fn draw_heatmap<DB: DrawingBackend>(
         .set_all_tick_mark_size(6)
         .y_labels(8)
         .y_label_formatter(&b_fmt)
-        .y_desc(c.colorbar_label.as_str())
+        .y_desc(label)
         .label_style((FONT, 16))
         .axis_desc_style((FONT, 18))
         .draw()?;
-    let steps = 200;
     bar.draw_series((0..steps).map(|k| {
         let a = lo + (hi - lo) * k as f64 / steps as f64;
         let b = lo + (hi - lo) * (k + 1) as f64 / steps as f64;
-        Rectangle::new([(0.0, a), (1.0, b)], c.color(0.5 * (a + b), range).filled())
+        Rectangle::new([(0.0, a), (1.0, b)], color(0.5 * (a + b)).filled())
     }))?;
     bar.draw_series(std::iter::once(Rectangle::new(
         [(0.0, lo), (1.0, hi)],
         BLACK.stroke_width(1),
     )))?;
-    draw_legend(&legend_area, &legend, 0)
+    Ok(())
 }
 
 fn overlay_color(k: usize) -> RGBColor {

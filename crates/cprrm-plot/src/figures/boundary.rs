@@ -488,41 +488,14 @@ pub(super) fn draw_boundary<DB: DrawingBackend>(
     let (legend_area, bar_area) = side.split_vertically(legend_h);
     draw_legend(&legend_area, &legend, 24)?;
     if !mesh {
-        let bar_margin_right = bar_area
-            .dim_in_pixel()
-            .0
-            .saturating_sub(12 + 110 + 40)
-            .max(8);
-        let mut bar = ChartBuilder::on(&bar_area)
-            .margin_top(12)
-            .margin_bottom(60)
-            .margin_left(12)
-            .margin_right(bar_margin_right)
-            .x_label_area_size(0)
-            .right_y_label_area_size(110)
-            .build_cartesian_2d(0.0..1.0, z_lo..z_hi)?;
-        let b_fmt = tick_formatter(z_lo, z_hi, 8);
-        bar.configure_mesh()
-            .disable_mesh()
-            .disable_x_axis()
-            .set_all_tick_mark_size(6)
-            .y_labels(8)
-            .y_label_formatter(&b_fmt)
-            .y_desc("height of the boundary point z [m]")
-            .label_style((FONT, 16))
-            .axis_desc_style((FONT, 18))
-            .draw()?;
-        let steps = 100;
-        bar.draw_series((0..steps).map(|k| {
-            let a = z_lo + (z_hi - z_lo) * k as f64 / steps as f64;
-            let b = z_lo + (z_hi - z_lo) * (k + 1) as f64 / steps as f64;
-            let t = (k as f64 + 0.5) / steps as f64;
-            Rectangle::new([(0.0, a), (1.0, b)], colormap(&VIRIDIS, t).filled())
-        }))?;
-        bar.draw_series(std::iter::once(Rectangle::new(
-            [(0.0, z_lo), (1.0, z_hi)],
-            BLACK.stroke_width(1),
-        )))?;
+        draw_colour_bar(
+            &bar_area,
+            (z_lo, z_hi),
+            "height of the boundary point z [m]",
+            60,
+            100,
+            |z| colormap(&VIRIDIS, (z - z_lo) / (z_hi - z_lo)),
+        )?;
     }
     Ok(())
 }
