@@ -10,8 +10,15 @@ use cprrm_scenario::Scenario;
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let record = !std::env::args().any(|a| a == "--no-trace");
-    let mut sc = Scenario::paper();
-    for kv in std::env::args().skip(1).filter(|a| a.contains('=')) {
+    let args: Vec<String> = std::env::args().collect();
+    let mut sc = match args.iter().position(|a| a == "--preset") {
+        Some(i) => {
+            let name = args.get(i + 1).ok_or("--preset needs a name")?;
+            Scenario::preset(name)?.0
+        }
+        None => Scenario::paper(),
+    };
+    for kv in args.iter().skip(1).filter(|a| a.contains('=')) {
         let (k, v) = kv.split_once('=').expect("contains =");
         sc.set(k, v)?;
     }

@@ -157,6 +157,7 @@ fn paper_builds_the_case_study_model() {
             thetadot: &[0.0; 3],
             thetaddot: &[0.0; 3],
             states: &st,
+            platform_jacobian: None,
         },
         dynamics: &model.dynamics,
         platform: None,

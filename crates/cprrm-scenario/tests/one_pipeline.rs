@@ -428,6 +428,7 @@ fn the_3r3t_pid_is_the_3t_pid_with_its_anti_windup() {
                 thetadot: &[0.0; 4],
                 thetaddot: &[0.0; 4],
                 states: &st,
+                platform_jacobian: None,
             },
             dynamics: &model.dynamics,
             platform: model.platform.as_ref().map(|pb| &pb.body),

@@ -232,6 +232,7 @@ pub fn check_reference(
     let mut open: Vec<Option<Violation>> = vec![None; quantities.len() * n];
     // Open contact stretches, each with whether it touched at this sample.
     let mut open_contacts: Vec<(ContactStretch, bool)> = Vec::new();
+    let mut checker = interference::Checker::new(&kin.geometry, &model.interference);
     let steps = (model.t_end_s / dt_s - 1e-9).ceil().max(0.0) as usize;
     // The inverse dynamics of the reference, with their buffers and the
     // tension solver's warm start kept from sample to sample.
@@ -261,7 +262,7 @@ pub fn check_reference(
             let o = model.reference_orientation(t);
             let dist = match &model.platform {
                 Some(pb) => platform_dist
-                    .solve(&pb.body, &kin.geometry, &r, &o, limits, &method)
+                    .solve(&pb.body, &kin.geometry, &r, &o, limits, &method, None)
                     .map(|_| platform_dist.tensions()),
                 None => {
                     let c = &d.carrier;
@@ -270,7 +271,7 @@ pub fn check_reference(
                         gravity_m_per_s2: c.gravity_m_per_s2,
                     };
                     point_mass_dist
-                        .solve(&body, &kin.geometry, &r, &o, limits, &method)
+                        .solve(&body, &kin.geometry, &r, &o, limits, &method, None)
                         .map(|_| point_mass_dist.tensions())
                 }
             };
@@ -290,7 +291,7 @@ pub fn check_reference(
             Some(_) => RigidBody::reference_pose(&r.p, &o),
             None => PointMass::reference_pose(&r.p, &o),
         };
-        let touching = interference::at_pose(&kin.geometry, &pose, &model.interference).contacts;
+        let touching = checker.at_pose(&pose).contacts;
         for c in open_contacts.iter_mut() {
             c.1 = false;
         }

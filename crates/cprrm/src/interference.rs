@@ -261,18 +261,10 @@ pub fn segment_segment_distance(
 }
 
 /// The cables' segments at `pose`: `(cable 0-based, attachment, anchor)`.
-pub fn cable_segments(
-    geometry: &Geometry,
-    pose: &Pose,
-) -> Vec<(usize, Vector3<f64>, Vector3<f64>)> {
-    let mut out = Vec::new();
-    for (i, r) in geometry.routes().iter().enumerate() {
-        let p = pose.position_m + pose.orientation * r.attachment_m;
-        for a in r.anchors() {
-            out.push((i, p, a));
-        }
-    }
-    out
+pub fn cable_segments(geometry: &Geometry, pose: &Pose) -> Vec<Segment> {
+    Checker::new(geometry, &InterferenceSpec::default())
+        .segments(pose)
+        .to_vec()
 }
 
 /// The half-spaces `n . x <= h` of the convex hull of `points` (brute force
@@ -364,66 +356,191 @@ fn crosses_hull(planes: &[(Vector3<f64>, f64)], p: &Vector3<f64>, q: &Vector3<f6
     t1 * d.norm() > 10.0 * PLANE_TOL_M
 }
 
-/// The interference at `pose` of the cables of `geometry` under `spec`.
+/// The interference at `pose` of the cables of `geometry` under `spec`
+/// (a [`Checker`] for one pose; prepare one [`Checker`] to check many).
 pub fn at_pose(geometry: &Geometry, pose: &Pose, spec: &InterferenceSpec) -> PoseInterference {
-    let segs = cable_segments(geometry, pose);
-    let close = |a: &Vector3<f64>, b: &Vector3<f64>| (a - b).norm() < 1e-12;
-    let mut contacts = Vec::new();
-    let mut cable_cable: Option<(Pair, f64)> = None;
-    for (x, (ci, pi, ai)) in segs.iter().enumerate() {
-        for (cj, pj, aj) in &segs[x + 1..] {
-            if ci == cj || close(pi, pj) || close(ai, aj) || close(pi, aj) || close(ai, pj) {
+    Checker::new(geometry, spec).at_pose(pose)
+}
+
+/// Whether two points coincide (within 1e-12 m): segments that share an end
+/// point touch there and are not compared.
+fn close(a: &Vector3<f64>, b: &Vector3<f64>) -> bool {
+    (a - b).norm_squared() < 1e-24
+}
+
+/// One cable segment at a pose: its cable (0-based), the platform attachment
+/// and the frame anchor \[m\].
+pub type Segment = (usize, Vector3<f64>, Vector3<f64>);
+
+/// The interference checks of one robot, prepared once for many poses: the
+/// segments' anchors, the platform's hull in its body frame (the hull of
+/// `R b_i + r` is `R hull(b_i) + r`, so it is computed once, not at every
+/// pose), and the buffers of the last pose, so that a check allocates
+/// nothing while nothing touches.
+#[derive(Debug, Clone)]
+pub struct Checker {
+    spec: InterferenceSpec,
+    /// Per cable: its attachment in the platform frame \[m\].
+    attachments: Vec<Vector3<f64>>,
+    /// Per segment: its cable and frame anchor \[m\].
+    anchors: Vec<(usize, Vector3<f64>)>,
+    /// The half-spaces `n . b <= h` of the attachments' hull in the
+    /// platform frame (empty without the platform check).
+    hull: Vec<(Vector3<f64>, f64)>,
+    /// The pairs of segments `(x, y, k)` that can be compared: of
+    /// different cables, with different anchors and attachments (`k`
+    /// numbers every pair, compared or not, in [`cable_segments`] order).
+    pairs: Vec<(usize, usize, usize)>,
+    /// The segments at the last pose.
+    segments: Vec<Segment>,
+    /// The hull at the last pose.
+    planes: Vec<(Vector3<f64>, f64)>,
+}
+
+impl Checker {
+    /// Prepare the checks of `spec` for the cables of `geometry`.
+    pub fn new(geometry: &Geometry, spec: &InterferenceSpec) -> Self {
+        let attachments: Vec<Vector3<f64>> =
+            geometry.routes().iter().map(|r| r.attachment_m).collect();
+        let anchors: Vec<(usize, Vector3<f64>)> = geometry
+            .routes()
+            .iter()
+            .enumerate()
+            .flat_map(|(i, r)| r.anchors().map(move |a| (i, a)))
+            .collect();
+        let mut pairs = Vec::new();
+        let mut k = 0;
+        for (x, (ci, ai)) in anchors.iter().enumerate() {
+            for (y, (cj, aj)) in anchors.iter().enumerate().skip(x + 1) {
+                let (bi, bj) = (&attachments[*ci], &attachments[*cj]);
+                if ci != cj && !close(ai, aj) && !close(bi, bj) {
+                    pairs.push((x, y, k));
+                }
+                k += 1;
+            }
+        }
+        let hull = if spec.platform {
+            hull_halfspaces(&attachments)
+        } else {
+            Vec::new()
+        };
+        Self {
+            spec: spec.clone(),
+            attachments,
+            anchors,
+            hull,
+            pairs,
+            segments: Vec::new(),
+            planes: Vec::new(),
+        }
+    }
+
+    /// The spec checked.
+    pub fn spec(&self) -> &InterferenceSpec {
+        &self.spec
+    }
+
+    /// The cables' segments at `pose`, as [`cable_segments`] gives them.
+    pub fn segments(&mut self, pose: &Pose) -> &[Segment] {
+        self.place(pose);
+        &self.segments
+    }
+
+    fn place(&mut self, pose: &Pose) {
+        self.segments.clear();
+        for &(i, a) in &self.anchors {
+            let p = pose.position_m + pose.orientation * self.attachments[i];
+            self.segments.push((i, p, a));
+        }
+    }
+
+    /// The interference at `pose`.
+    pub fn at_pose(&mut self, pose: &Pose) -> PoseInterference {
+        self.at_pose_with(pose, |_, _, _, _| {})
+    }
+
+    /// The interference at `pose`, calling `pair(k, s_i, s_j, d)` for each
+    /// compared pair of segments of different cables with their distance
+    /// `d` \[m\]; `k` numbers every pair of segments (compared or not) in
+    /// [`cable_segments`] order.
+    pub fn at_pose_with(
+        &mut self,
+        pose: &Pose,
+        mut pair: impl FnMut(usize, &Segment, &Segment, f64),
+    ) -> PoseInterference {
+        self.place(pose);
+        let segs = &self.segments;
+        let spec = &self.spec;
+        let mut contacts = Vec::new();
+        let mut cable_cable: Option<(Pair, f64)> = None;
+        for &(x, y, k) in &self.pairs {
+            let (si, sj) = (&segs[x], &segs[y]);
+            let ((ci, pi, ai), (cj, pj, aj)) = (si, sj);
+            // A cable attached where another leaves the frame touches it there.
+            if close(pi, aj) || close(ai, pj) {
                 continue;
             }
             let d = segment_segment_distance(pi, ai, pj, aj);
-            let pair = Pair::CableCable {
+            pair(k, si, sj, d);
+            let cc = || Pair::CableCable {
                 a: ci.min(cj) + 1,
                 b: ci.max(cj) + 1,
             };
             if d <= spec.clearance_m {
-                contacts.push((pair.clone(), d));
+                contacts.push((cc(), d));
             }
             if cable_cable.as_ref().is_none_or(|(_, m)| d < *m) {
-                cable_cable = Some((pair, d));
+                cable_cable = Some((cc(), d));
             }
         }
-    }
-    let mut cable_obstacle: Option<(Pair, f64)> = None;
-    for o in &spec.obstacles {
-        for (ci, p, a) in &segs {
-            let d = o.segment_distance(p, a);
-            let pair = Pair::CableObstacle {
-                cable: ci + 1,
-                obstacle: o.name().to_string(),
-            };
-            if d <= spec.clearance_m {
-                contacts.push((pair.clone(), d));
-            }
-            if cable_obstacle.as_ref().is_none_or(|(_, m)| d < *m) {
-                cable_obstacle = Some((pair, d));
-            }
-        }
-    }
-    let mut through_platform = Vec::new();
-    if spec.platform {
-        let points: Vec<Vector3<f64>> = geometry
-            .routes()
-            .iter()
-            .map(|r| pose.position_m + pose.orientation * r.attachment_m)
-            .collect();
-        let planes = hull_halfspaces(&points);
-        for (ci, p, a) in &segs {
-            if crosses_hull(&planes, p, a) && !through_platform.contains(&(ci + 1)) {
-                through_platform.push(ci + 1);
-                contacts.push((Pair::CablePlatform { cable: ci + 1 }, 0.0));
+        // The closest cable-obstacle pair by index, named at the end.
+        let mut cable_obstacle: Option<(usize, usize, f64)> = None;
+        for (oi, o) in spec.obstacles.iter().enumerate() {
+            for (ci, p, a) in segs {
+                let d = o.segment_distance(p, a);
+                if d <= spec.clearance_m {
+                    contacts.push((
+                        Pair::CableObstacle {
+                            cable: ci + 1,
+                            obstacle: o.name().to_string(),
+                        },
+                        d,
+                    ));
+                }
+                if cable_obstacle.is_none_or(|(_, _, m)| d < m) {
+                    cable_obstacle = Some((oi, *ci, d));
+                }
             }
         }
-    }
-    PoseInterference {
-        cable_cable,
-        cable_obstacle,
-        through_platform,
-        contacts,
+        let cable_obstacle = cable_obstacle.map(|(oi, ci, d)| {
+            (
+                Pair::CableObstacle {
+                    cable: ci + 1,
+                    obstacle: spec.obstacles[oi].name().to_string(),
+                },
+                d,
+            )
+        });
+        let mut through_platform = Vec::new();
+        if spec.platform && !self.hull.is_empty() {
+            self.planes.clear();
+            for (n, h) in &self.hull {
+                let n = pose.orientation * n;
+                self.planes.push((n, h + n.dot(&pose.position_m)));
+            }
+            for (ci, p, a) in segs {
+                if crosses_hull(&self.planes, p, a) && !through_platform.contains(&(ci + 1)) {
+                    through_platform.push(ci + 1);
+                    contacts.push((Pair::CablePlatform { cable: ci + 1 }, 0.0));
+                }
+            }
+        }
+        PoseInterference {
+            cable_cable,
+            cable_obstacle,
+            through_platform,
+            contacts,
+        }
     }
 }
 
@@ -502,7 +619,10 @@ where
         .collect();
     let states: Vec<PoseInterference> = times
         .par_iter()
-        .map(|&t| at_pose(geometry, &pose_at(t), spec))
+        .map_init(
+            || Checker::new(geometry, spec),
+            |c, &t| c.at_pose(&pose_at(t)),
+        )
         .collect();
     let samples = times
         .iter()
@@ -524,9 +644,10 @@ where
         }
         let (mut lo, mut hi) = (times[j - 1], times[j]);
         let mut at_hi = states[j].clone();
+        let mut checker = Checker::new(geometry, spec);
         while hi - lo > CONTACT_TIME_TOLERANCE_S {
             let mid = 0.5 * (lo + hi);
-            let s = at_pose(geometry, &pose_at(mid), spec);
+            let s = checker.at_pose(&pose_at(mid));
             if s.is_free() {
                 lo = mid;
             } else {

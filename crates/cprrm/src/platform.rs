@@ -384,20 +384,91 @@ pub fn rho_jacobian_into(
     assert!(rho.len() == geometry.n() && a.nrows() == geometry.n());
     rho.fill(0.0);
     a.fill(0.0);
+    let n = geometry.n();
+    let a = a.as_mut_slice();
     for (i, route) in geometry.routes().iter().enumerate() {
         let (p, rb) = attachment(pose, route);
         for anchor in route.anchors() {
-            let d = p - anchor;
-            let l = d.norm();
-            let e = d / l;
-            let m = rb.cross(&e);
+            let (l, e) = segment(&p, &anchor);
             rho[i] += l;
-            for c in 0..3 {
-                a[(i, c)] += e[c];
-                a[(i, c + 3)] += m[c];
-            }
+            add_row(a, n, i, &e, &rb.cross(&e));
         }
     }
+}
+
+/// A segment from the attachment `p` to `anchor`: its length `l` \[m\] and
+/// unit vector `e = (p - anchor) / l`.
+#[inline(always)]
+fn segment(p: &Vector3<f64>, anchor: &Vector3<f64>) -> (f64, Vector3<f64>) {
+    let d = p - anchor;
+    let l = d.norm();
+    (l, d / l)
+}
+
+/// Add `[e, m]` to row `i` of the column-major `n x 6` matrix `a`.
+#[inline(always)]
+fn add_row(a: &mut [f64], n: usize, i: usize, e: &Vector3<f64>, m: &Vector3<f64>) {
+    for c in 0..3 {
+        a[c * n + i] += e[c];
+        a[(c + 3) * n + i] += m[c];
+    }
+}
+
+/// `rho`, `A` and `(Adot xdot)_i` \[m/s^2\] at `pose` with the twist `xdot`
+/// in one pass over the segments: the numbers of [`rho_jacobian_into`] and
+/// of [`rhoddot_into`] with a zero acceleration, bit for bit.
+///
+/// # Panics
+/// If the buffers do not have one row per cable.
+pub fn rho_jacobian_curvature_into(
+    geometry: &Geometry,
+    pose: &Pose,
+    xdot: &Twist,
+    rho: &mut CableVector,
+    a: &mut CableJacobian<DOF_3R3T>,
+    adot_xdot: &mut CableVector,
+) {
+    let n = geometry.n();
+    assert!(rho.len() == n && a.nrows() == n && adot_xdot.len() == n);
+    rho.fill(0.0);
+    a.fill(0.0);
+    adot_xdot.fill(0.0);
+    let a = a.as_mut_slice();
+    let v = Vector3::new(xdot[0], xdot[1], xdot[2]);
+    let w = Vector3::new(xdot[3], xdot[4], xdot[5]);
+    let zero = Vector3::zeros();
+    for (i, route) in geometry.routes().iter().enumerate() {
+        let (p, rb) = attachment(pose, route);
+        let (pd, pdd) = attachment_rates(&rb, &v, &w, &zero, &zero);
+        for anchor in route.anchors() {
+            let (l, e) = segment(&p, &anchor);
+            rho[i] += l;
+            add_row(a, n, i, &e, &rb.cross(&e));
+            adot_xdot[i] += segment_rhoddot(l, &e, &pd, &pdd);
+        }
+    }
+}
+
+/// The attachment's velocity `v + w x R b` and acceleration
+/// `vd + wd x R b + w x (w x R b)` \[m/s, m/s^2\].
+#[inline(always)]
+fn attachment_rates(
+    rb: &Vector3<f64>,
+    v: &Vector3<f64>,
+    w: &Vector3<f64>,
+    vd: &Vector3<f64>,
+    wd: &Vector3<f64>,
+) -> (Vector3<f64>, Vector3<f64>) {
+    let pd = v + w.cross(rb);
+    let pdd = vd + wd.cross(rb) + w.cross(&w.cross(rb));
+    (pd, pdd)
+}
+
+/// One segment's `rhoddot`: `e . Pddot + (|Pdot|^2 - (e . Pdot)^2) / l`.
+#[inline(always)]
+fn segment_rhoddot(l: f64, e: &Vector3<f64>, pd: &Vector3<f64>, pdd: &Vector3<f64>) -> f64 {
+    let ep = e.dot(pd);
+    e.dot(pdd) + (pd.norm_squared() - ep * ep) / l
 }
 
 /// The velocity-product term `(Adot xdot)_i` \[m/s^2\] at `pose` with the
@@ -434,14 +505,10 @@ pub fn rhoddot_into(
     out.fill(0.0);
     for (i, route) in geometry.routes().iter().enumerate() {
         let (p, rb) = attachment(pose, route);
-        let pd = v + w.cross(&rb);
-        let pdd = vd + wd.cross(&rb) + w.cross(&w.cross(&rb));
+        let (pd, pdd) = attachment_rates(&rb, &v, &w, &vd, &wd);
         for anchor in route.anchors() {
-            let d = p - anchor;
-            let l = d.norm();
-            let e = d / l;
-            let ep = e.dot(&pd);
-            out[i] += e.dot(&pdd) + (pd.norm_squared() - ep * ep) / l;
+            let (l, e) = segment(&p, &anchor);
+            out[i] += segment_rhoddot(l, &e, &pd, &pdd);
         }
     }
 }

@@ -437,8 +437,7 @@ impl TaskSpace<DOF_3R3T> for RigidBody {
             *a = CableJacobian::<DOF_3R3T>::zeros(n);
             *adot = CableVector::zeros(n);
         }
-        platform::rho_jacobian_into(geometry, pose, rho, a);
-        platform::rhoddot_into(geometry, pose, xdot, &SVector::zeros(), adot);
+        platform::rho_jacobian_curvature_into(geometry, pose, xdot, rho, a, adot);
     }
 
     fn rho_jacobian_into(
@@ -550,7 +549,7 @@ pub fn reference_distribution<S: TaskSpace<K>, const K: usize>(
     method: &crate::tension::Method,
 ) -> Result<crate::tension::Distribution, crate::tension::TensionError> {
     let mut d = ReferenceDistribution::<K>::new();
-    let s = d.solve(body, geometry, r, o, limits, method)?;
+    let s = d.solve(body, geometry, r, o, limits, method, None)?;
     Ok(crate::tension::Distribution {
         tensions: CableVector::from_column_slice(d.tensions()),
         feasible: s.feasible,
@@ -588,7 +587,9 @@ impl<const K: usize> ReferenceDistribution<K> {
     }
 
     /// The distribution of [`reference_distribution`], its tensions in
-    /// [`ReferenceDistribution::tensions`].
+    /// [`ReferenceDistribution::tensions`]. `known_a`: `A` at the reference
+    /// pose in `geometry` (column-major, `n x K`) when the caller has it
+    /// already; `None` computes it.
     ///
     /// # Errors
     /// As [`reference_distribution`].
@@ -600,6 +601,7 @@ impl<const K: usize> ReferenceDistribution<K> {
         o: &OrientationReference,
         limits: &crate::tension::TensionLimits,
         method: &crate::tension::Method,
+        known_a: Option<&[f64]>,
     ) -> Result<Solved, crate::tension::TensionError> {
         let pose = S::reference_pose(&r.p, o);
         let (xdot, xddot) = S::reference_twist(&r.pdot, &r.pddot, o);
@@ -608,7 +610,11 @@ impl<const K: usize> ReferenceDistribution<K> {
             self.rho = CableVector::zeros(n);
             self.a = CableJacobian::<K>::zeros(n);
         }
-        S::rho_jacobian_into(geometry, &pose, &mut self.rho, &mut self.a);
+        match known_a.filter(|a| a.len() == n * K) {
+            // The same numbers, computed by the caller at this pose.
+            Some(a) => self.a.as_mut_slice().copy_from_slice(a),
+            None => S::rho_jacobian_into(geometry, &pose, &mut self.rho, &mut self.a),
+        }
         let (mm, free) = body.mass_and_free_wrench(&pose, &xdot);
         self.solver
             .distribute(&self.a, &(mm * xddot - free), limits, method)

@@ -118,6 +118,11 @@ pub struct ReferencePoint<'a> {
     pub thetaddot: &'a [f64],
     /// The winch states at `theta_ref` (moment arms, `B`, ...).
     pub states: &'a [WinchState],
+    /// `A = d rho / d x` (`n x 6`) at the reference pose, as the reference
+    /// solver computed it for a 6-DOF platform, given only to a controller
+    /// that believes the plant's geometry (`None` otherwise, and for a point
+    /// mass): a controller may use it instead of computing it again.
+    pub platform_jacobian: Option<&'a crate::geometry::CableJacobian<6>>,
 }
 
 /// What a controller sees at one instant.

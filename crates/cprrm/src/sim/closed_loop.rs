@@ -107,6 +107,9 @@ pub(super) struct ClosedLoop<'m, S: TaskSpace<K>, const K: usize> {
     pub(super) body: S,
     pub(super) plant: Plant,
     pub(super) n: usize,
+    /// Whether the controller believes the plant's geometry, so that it may
+    /// take `A` at the reference pose from the reference solver.
+    pub(super) controller_shares_geometry: bool,
     /// Unstretched cable lengths for the elastic model \[m\].
     pub(super) unstretched: Vec<f64>,
     pub(super) arcs: Vec<usize>,
@@ -176,6 +179,7 @@ impl<S: TaskSpace<K>, const K: usize> ClosedLoop<'_, S, K> {
             thetadot: &self.ev.thetadot_ref,
             thetaddot: &self.reference.thetaddot,
             states: &self.reference.st,
+            platform_jacobian: shared_jacobian(self.controller_shares_geometry, &self.reference, t),
         };
         let sd = self.sampled.as_mut().expect("sampled-data state");
         let h = sd.spec.period_s;
@@ -361,6 +365,7 @@ impl<S: TaskSpace<K>, const K: usize> ClosedLoop<'_, S, K> {
                         thetadot: &self.ev.thetadot_ref,
                         thetaddot: &self.reference.thetaddot,
                         states: &self.reference.st,
+                        platform_jacobian: shared_jacobian(self.controller_shares_geometry, &self.reference, t),
                     },
                     dynamics: &model.controller_dynamics,
                     platform: model.controller_platform.as_ref(),
@@ -672,6 +677,16 @@ impl<S: TaskSpace<K>, const K: usize> HybridSystem for ClosedLoop<'_, S, K> {
     }
 }
 
+/// `A` at the reference pose of `t` from the reference solver, for a
+/// controller that believes the plant's geometry (`shares`; platforms).
+fn shared_jacobian(
+    shares: bool,
+    reference: &ReferenceSolver,
+    t: f64,
+) -> Option<&crate::geometry::CableJacobian<6>> {
+    shares.then(|| reference.platform_jacobian(t)).flatten()
+}
+
 /// `max_i |rho_i(p) + w_i + lw_i - L_i|` \[m\]: how well a rigid-cable
 /// sample keeps the cable-length bookkeeping.
 pub(super) fn bookkeeping_residual<S: TaskSpace<K>, const K: usize>(sys: &ClosedLoop<S, K>) -> f64 {
@@ -689,10 +704,12 @@ pub(super) fn bookkeeping_residual<S: TaskSpace<K>, const K: usize>(sys: &Closed
                 .as_slice(),
         );
     }
-    let rho = S::rho_jacobian(&kin.geometry, &sys.ev.pose).0;
-    (0..sys.n)
-        .map(|i| (rho[i] + sys.st[i].taken_up(kin.accounting) - kin.lengths[i]).abs())
-        .fold(0.0, f64::max)
+    if !sys.plant.angles_are_states() {
+        // The carrier plant solved its winch states from `rho` at this
+        // pose (`ClosedLoop::angles`): the same numbers, already there.
+        return residual(sys.rho.as_slice());
+    }
+    residual(S::rho_jacobian(&kin.geometry, &sys.ev.pose).0.as_slice())
 }
 
 /// The sample at `t`, after `sys.evaluate(t, y)`.
@@ -787,16 +804,34 @@ pub(super) fn reference_torques<S: TaskSpace<K>, const K: usize>(
     let (xdot, xddot) = S::reference_twist(&r.pdot, &r.pddot, &sys.ev.r_rot);
     let (mm, free) = sys.body.mass_and_free_wrench(&pose, &xdot);
     let force = mm * xddot - free;
-    let (_, a) = S::rho_jacobian(&dynamics.kin.geometry, &pose);
-    let ata: SMatrix<f64, K, K> = a.transpose() * &a;
-    let y = ata
-        .cholesky()
-        .ok_or(DynamicsError::Singular {
-            what: "cable Jacobian A",
-            t,
-        })?
-        .solve(&-force);
-    let tension = &a * y;
     let acc = dynamics.kin.accounting;
-    Ok((0..sys.n).map(|i| st[i].b(acc) * tension[i]).collect())
+    let singular = DynamicsError::Singular {
+        what: "cable Jacobian A",
+        t,
+    };
+    // A platform's `A` at this pose: the reference solver's, when it
+    // solved this instant itself.
+    if let Some(a) = sys.reference.platform_jacobian(t) {
+        let force = nalgebra::SVector::<f64, 6>::from_column_slice(force.as_slice());
+        return least_norm_torques(a, &force, st, acc).ok_or(singular);
+    }
+    let (_, a) = S::rho_jacobian(&dynamics.kin.geometry, &pose);
+    least_norm_torques(&a, &force, st, acc).ok_or(singular)
+}
+
+/// `M_i = B_i T_i` for the least-norm tensions `T = A y`, `(A^T A) y =
+/// -force`; `None` when `A^T A` is singular.
+fn least_norm_torques<const J: usize>(
+    a: &crate::geometry::CableJacobian<J>,
+    force: &nalgebra::SVector<f64, J>,
+    st: &[crate::winch::WinchState],
+    acc: crate::winch::Accounting,
+) -> Option<CableValues> {
+    let ata: SMatrix<f64, J, J> = a.tr_mul(a);
+    let y = ata.cholesky()?.solve(&-force);
+    Some(
+        (0..a.nrows())
+            .map(|i| st[i].b(acc) * a.row(i).transpose().dot(&y))
+            .collect(),
+    )
 }

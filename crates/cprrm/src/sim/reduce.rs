@@ -19,8 +19,7 @@ use crate::platform::Pose;
 /// in the signed distance.
 #[derive(Debug, Clone)]
 pub(super) struct ContactReducer {
-    geometry: Geometry,
-    spec: InterferenceSpec,
+    checker: interference::Checker,
     /// Pairs in contact at the last point.
     open: Vec<ContactInterval>,
     closed: Vec<ContactInterval>,
@@ -32,16 +31,21 @@ pub(super) struct ContactReducer {
     /// its signed distance at the last point when the closest
     /// points were inside both segments, else NaN.
     sides: Vec<f64>,
+    /// The crossings since the last point: pair and interpolated time.
+    crossed: Vec<(Pair, f64)>,
+    /// Per open interval: whether the current point continues it.
+    still: Vec<bool>,
 }
 
 /// The signed distance of the lines of segments `p1 q1` and `p2 q2` \[m\],
 /// when their closest points lie inside both segments (the segments'
-/// distance equals the lines'); NaN otherwise or for parallel lines.
+/// distance `seg` equals the lines'); NaN otherwise or for parallel lines.
 fn signed_distance(
     p1: &nalgebra::Vector3<f64>,
     q1: &nalgebra::Vector3<f64>,
     p2: &nalgebra::Vector3<f64>,
     q2: &nalgebra::Vector3<f64>,
+    seg: f64,
 ) -> f64 {
     let n = (q1 - p1).cross(&(q2 - p2));
     let norm = n.norm();
@@ -49,7 +53,6 @@ fn signed_distance(
         return f64::NAN;
     }
     let line = (p2 - p1).dot(&n) / norm;
-    let seg = interference::segment_segment_distance(p1, q1, p2, q2);
     if (seg - line.abs()).abs() <= 1e-9 * seg.max(1e-3) {
         line
     } else {
@@ -58,58 +61,52 @@ fn signed_distance(
 }
 
 impl ContactReducer {
-    pub(super) fn new(geometry: Geometry, spec: InterferenceSpec) -> Self {
+    pub(super) fn new(geometry: &Geometry, spec: &InterferenceSpec) -> Self {
         Self {
-            geometry,
-            spec,
+            checker: interference::Checker::new(geometry, spec),
             open: Vec::new(),
             closed: Vec::new(),
             min: None,
             points: 0,
             last_t: f64::NAN,
             sides: Vec::new(),
+            crossed: Vec::new(),
+            still: Vec::new(),
         }
     }
 
-    /// The cable pairs that passed through each other since the last point,
-    /// with the interpolated time of the crossing; updates `sides`.
-    fn crossings(&mut self, t: f64, pose: &Pose) -> Vec<(Pair, f64)> {
-        let segs = interference::cable_segments(&self.geometry, pose);
-        let close = |a: &nalgebra::Vector3<f64>, b: &nalgebra::Vector3<f64>| (a - b).norm() < 1e-12;
-        let mut out = Vec::new();
-        let mut k = 0;
-        for (x, (ci, pi, ai)) in segs.iter().enumerate() {
-            for (cj, pj, aj) in &segs[x + 1..] {
-                // One slot per pair of segments, compared or not.
-                if k == self.sides.len() {
-                    self.sides.push(f64::NAN);
-                }
-                k += 1;
-                if ci == cj || close(pi, pj) || close(ai, aj) || close(pi, aj) || close(ai, pj) {
-                    continue;
-                }
-                let side = signed_distance(pi, ai, pj, aj);
-                let before = self.sides[k - 1];
-                if before * side < 0.0 {
-                    let f = before / (before - side);
-                    out.push((
-                        Pair::CableCable {
-                            a: ci.min(cj) + 1,
-                            b: ci.max(cj) + 1,
-                        },
-                        self.last_t + f * (t - self.last_t),
-                    ));
-                }
-                self.sides[k - 1] = side;
-            }
-        }
-        out
-    }
-
-    /// Fold in the simulated pose at `t`.
+    /// Fold in the simulated pose at `t`: the contacts there, and the cable
+    /// pairs that passed through each other since the last point (with the
+    /// interpolated time of the crossing, from the signed distances of the
+    /// pairs, kept in `sides`).
     pub(super) fn fold(&mut self, t: f64, pose: &Pose) {
-        let s = interference::at_pose(&self.geometry, pose, &self.spec);
-        let crossed = self.crossings(t, pose);
+        let Self {
+            checker,
+            sides,
+            crossed,
+            last_t,
+            ..
+        } = self;
+        crossed.clear();
+        let s = checker.at_pose_with(pose, |k, (ci, pi, ai), (cj, pj, aj), d| {
+            // One slot per pair of segments, compared or not.
+            if k >= sides.len() {
+                sides.resize(k + 1, f64::NAN);
+            }
+            let side = signed_distance(pi, ai, pj, aj, d);
+            let before = sides[k];
+            if before * side < 0.0 {
+                let f = before / (before - side);
+                crossed.push((
+                    Pair::CableCable {
+                        a: ci.min(cj) + 1,
+                        b: ci.max(cj) + 1,
+                    },
+                    *last_t + f * (t - *last_t),
+                ));
+            }
+            sides[k] = side;
+        });
         self.last_t = t;
         self.points += 1;
         let through = s
@@ -130,11 +127,15 @@ impl ContactReducer {
                 });
             }
         }
-        let mut still = vec![false; self.open.len()];
+        if s.contacts.is_empty() && self.crossed.is_empty() && self.open.is_empty() {
+            return;
+        }
+        self.still.clear();
+        self.still.resize(self.open.len(), false);
         // Contacts at this point (at `t`), and crossings since the last
         // one (at their interpolated time, distance 0).
         let at_t = s.contacts.into_iter().map(|(pair, d)| (pair, d, t, t));
-        let between = crossed.into_iter().map(|(pair, tc)| (pair, 0.0, tc, tc));
+        let between = self.crossed.drain(..).map(|(pair, tc)| (pair, 0.0, tc, tc));
         for (pair, d, t0, t1) in at_t.chain(between) {
             if d < self.min.as_ref().map_or(f64::INFINITY, |m| m.distance_m) {
                 self.min = Some(Clearance {
@@ -145,7 +146,7 @@ impl ContactReducer {
             }
             match self.open.iter().position(|iv| iv.pair == pair) {
                 Some(k) => {
-                    still[k] = true;
+                    self.still[k] = true;
                     let iv = &mut self.open[k];
                     iv.t_start_s = iv.t_start_s.min(t0);
                     iv.t_end_s = iv.t_end_s.max(t1);
@@ -158,16 +159,18 @@ impl ContactReducer {
                         t_end_s: t1,
                         min_distance_m: d,
                     });
-                    still.push(true);
+                    self.still.push(true);
                 }
             }
         }
         let mut k = 0;
+        let still = &self.still;
+        let closed = &mut self.closed;
         self.open.retain(|iv| {
             let keep = still[k];
             k += 1;
             if !keep {
-                self.closed.push(iv.clone());
+                closed.push(iv.clone());
             }
             keep
         });
@@ -178,7 +181,7 @@ impl ContactReducer {
         self.closed
             .sort_by(|a, b| a.t_start_s.total_cmp(&b.t_start_s));
         InterferenceSummary {
-            clearance_m: self.spec.clearance_m,
+            clearance_m: self.checker.spec().clearance_m,
             points: self.points,
             min_clearance: self.min,
             contacts: self.closed,
@@ -299,8 +302,8 @@ impl Reducer {
             .map(|d| d.motor.rated_speed_rad_per_s)
             .collect();
         r.contacts = Some(ContactReducer::new(
-            model.dynamics.kin.geometry.clone(),
-            model.interference.clone(),
+            &model.dynamics.kin.geometry,
+            &model.interference,
         ));
         r
     }

@@ -168,6 +168,9 @@ pub struct ReferenceSolver {
     pub(super) ap6: CableVector,
     pub(super) apdd: CableVector,
     pub(super) adot: CableVector,
+    /// Time \[s\] at which `a6` holds `A` at the reference pose (NaN:
+    /// never, or the last instant came from a shared table).
+    pub(super) a6_t: f64,
 }
 
 impl ReferenceSolver {
@@ -192,6 +195,7 @@ impl ReferenceSolver {
             ap6: CableVector::zeros(n),
             apdd: CableVector::zeros(n),
             adot: CableVector::zeros(n),
+            a6_t: f64::NAN,
         })
     }
 
@@ -209,6 +213,12 @@ impl ReferenceSolver {
         let r = model.trajectory.eval(t);
         let o = model.reference_orientation(t);
         self.solve(model, t, &r, &o, None)
+    }
+
+    /// `A` (`n x 6`) at the reference pose of instant `t`, when the last
+    /// solve computed it there (a 6-DOF platform's).
+    pub(super) fn platform_jacobian(&self, t: f64) -> Option<&CableJacobian<6>> {
+        (self.a6_t == t && self.t == t).then_some(&self.a6)
     }
 
     /// Reference winch states (with the angles) of the last solve.
@@ -262,6 +272,7 @@ impl ReferenceSolver {
         }
         // Invalid until every winch is solved.
         self.t = f64::NAN;
+        self.a6_t = f64::NAN;
         let kin = &model.dynamics.kin;
         kin.check_box(p_ref)?;
         let n = kin.n();
@@ -272,18 +283,22 @@ impl ReferenceSolver {
         if platform_terms {
             let pose = Pose::new(*p_ref, o.q);
             let (xdot, xddot) = RigidBody::reference_twist(pdot_ref, &r.pddot, o);
-            platform::rho_jacobian_into(&kin.geometry, &pose, &mut self.rho, &mut self.a6);
-            self.ap6.gemv(1.0, &self.a6, &xdot, 0.0);
             if self.accelerations {
-                platform::rhoddot_into(
+                platform::rho_jacobian_curvature_into(
                     &kin.geometry,
                     &pose,
                     &xdot,
-                    &nalgebra::SVector::zeros(),
+                    &mut self.rho,
+                    &mut self.a6,
                     &mut self.apdd,
                 );
+                self.ap6.gemv(1.0, &self.a6, &xdot, 0.0);
                 self.apdd.gemv(1.0, &self.a6, &xddot, 1.0);
+            } else {
+                platform::rho_jacobian_into(&kin.geometry, &pose, &mut self.rho, &mut self.a6);
+                self.ap6.gemv(1.0, &self.a6, &xdot, 0.0);
             }
+            self.a6_t = t;
         }
         let (rho, ap): (&[f64], &[f64]) = if platform_terms {
             (self.rho.as_slice(), self.ap6.as_slice())

@@ -181,6 +181,8 @@ pub(super) fn new_system<S: TaskSpace<K>, const K: usize>(
         body,
         plant,
         n,
+        controller_shares_geometry: model.controller_dynamics.kin.geometry
+            == model.dynamics.kin.geometry,
         unstretched,
         arcs: st0.iter().map(|s| s.arc).collect(),
         p_guess: model.p0,

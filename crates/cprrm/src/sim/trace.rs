@@ -6,7 +6,7 @@ use crate::winch::Region;
 use smallvec::SmallVec;
 
 /// Cables held inline in a [`Sample`] without a heap allocation.
-pub const INLINE_CABLES: usize = 4;
+pub const INLINE_CABLES: usize = 8;
 
 /// Values over the cables of one sample, one per cable (inline up to
 /// [`INLINE_CABLES`] cables, so that recording a sample of the paper's or
