@@ -138,7 +138,11 @@ proptest! {
             let ddp = (b.dp - a.dp) / (2.0 * h);
             prop_assert!((q.dp.norm() - 1.0).abs() < 1e-9, "{name}: |p'| = {}", q.dp.norm());
             prop_assert!((dp - q.dp).norm() < 1e-6, "{name} at s = {s}: p' {} vs {}", q.dp, dp);
-            prop_assert!((ddp - q.ddp).norm() < 1e-5, "{name} at s = {s}: p'' {} vs {}", q.ddp, ddp);
+            // A cubic spline is C2 with jumps of the third derivative at its
+            // knots, which are not breakpoints: a difference across one is off
+            // by up to h |jump| / 2 (1.7e-4 seen on the clamped spline), where
+            // a jump of p'' itself would be off by half that jump.
+            prop_assert!((ddp - q.ddp).norm() < 1e-5 + 100.0 * h, "{name} at s = {s}: p'' {} vs {}", q.ddp, ddp);
         }
     }
 

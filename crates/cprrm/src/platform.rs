@@ -402,7 +402,7 @@ pub fn rho_jacobian_into(
 fn segment(p: &Vector3<f64>, anchor: &Vector3<f64>) -> (f64, Vector3<f64>) {
     let d = p - anchor;
     let l = d.norm();
-    (l, d / l)
+    (l, d * l.recip())
 }
 
 /// Add `[e, m]` to row `i` of the column-major `n x 6` matrix `a`.

@@ -545,10 +545,12 @@ fn well_conditioned<const K: usize>(m: SMatrix<f64, K, K>) -> Option<Cholesky<f6
 }
 
 /// Whether `A` certainly has full column rank by [`RANK_TOL`](super::RANK_TOL):
-/// `sigma_min^2 / sigma_max^2 = lambda_min / lambda_max` of `A^T A` is at
-/// least `1 / (|(A^T A)^-1|_F |A^T A|_F)`, and a bound above `1e-10`
-/// (`sigma_min / sigma_max > 1e-5`, far from round-off) settles it without
-/// the SVD. `false` means "ask the SVD".
+/// `sigma_min^2 / sigma_max^2 = lambda_min / lambda_max` of `M = A^T A` is
+/// at least `1 / (tr(M^-1) |M|_F)` (`tr(M^-1) >= lambda_max(M^-1)`, `|M|_F
+/// >= lambda_max(M)`), and a bound above `1e-10` (`sigma_min / sigma_max >
+/// 1e-5`, far from round-off) settles it without the SVD. `false` means
+/// "ask the SVD". `tr(M^-1) = |L^-1|_F^2` for the Cholesky factor `L`, whose
+/// inverse is one forward substitution.
 fn full_rank<const K: usize>(a: &CableJacobian<K>) -> bool {
     if a.nrows() < K || K == 0 {
         return false;
@@ -557,7 +559,21 @@ fn full_rank<const K: usize>(a: &CableJacobian<K>) -> bool {
     let Some(chol) = m.cholesky() else {
         return false;
     };
-    let bound = 1.0 / (chol.inverse().norm() * m.norm());
+    let l = chol.l_dirty();
+    // Column `j` of `L^-1`: `L x = e_j`, zero above `j`.
+    let mut trace_inv = 0.0;
+    for j in 0..K {
+        let mut x = [0.0f64; K];
+        for i in j..K {
+            let mut v = if i == j { 1.0 } else { 0.0 };
+            for c in j..i {
+                v -= l[(i, c)] * x[c];
+            }
+            x[i] = v / l[(i, i)];
+            trace_inv += x[i] * x[i];
+        }
+    }
+    let bound = 1.0 / (trace_inv * m.norm());
     bound > 1e-10
 }
 

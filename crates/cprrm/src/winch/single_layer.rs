@@ -10,7 +10,10 @@ use std::f64::consts::TAU;
 pub struct SingleLayerDrum {
     r0: f64,
     turns: u32,
-    guide: Guide,
+    /// The constant `gamma` \[rad\] and free length `lw` \[m\] at `r0`
+    /// (the guide's, computed once).
+    gamma: f64,
+    lw: f64,
 }
 
 impl SingleLayerDrum {
@@ -26,7 +29,13 @@ impl SingleLayerDrum {
             });
         }
         let guide = Guide::new(guide_point_m, r0)?;
-        Ok(Self { r0, turns, guide })
+        let (gamma, _, lw) = guide.gamma(r0);
+        Ok(Self {
+            r0,
+            turns,
+            gamma,
+            lw,
+        })
     }
 }
 
@@ -56,7 +65,7 @@ impl Winch for SingleLayerDrum {
     }
 
     fn eval_on_arc(&self, theta: f64, _arc: usize) -> WinchState {
-        let (gamma, _, q) = self.guide.gamma(self.r0);
+        let (gamma, q) = (self.gamma, self.lw);
         WinchState {
             theta,
             u: theta,
