@@ -389,20 +389,21 @@ pub fn rho_jacobian_into(
     for (i, route) in geometry.routes().iter().enumerate() {
         let (p, rb) = attachment(pose, route);
         for anchor in route.anchors() {
-            let (l, e) = segment(&p, &anchor);
+            let (l, _, e) = segment(&p, &anchor);
             rho[i] += l;
             add_row(a, n, i, &e, &rb.cross(&e));
         }
     }
 }
 
-/// A segment from the attachment `p` to `anchor`: its length `l` \[m\] and
-/// unit vector `e = (p - anchor) / l`.
+/// A segment from the attachment `p` to `anchor`: its length `l` \[m\],
+/// `1 / l` \[1/m\] and unit vector `e = (p - anchor) / l`.
 #[inline(always)]
-fn segment(p: &Vector3<f64>, anchor: &Vector3<f64>) -> (f64, Vector3<f64>) {
+fn segment(p: &Vector3<f64>, anchor: &Vector3<f64>) -> (f64, f64, Vector3<f64>) {
     let d = p - anchor;
     let l = d.norm();
-    (l, d * l.recip())
+    let inv = l.recip();
+    (l, inv, d * inv)
 }
 
 /// Add `[e, m]` to row `i` of the column-major `n x 6` matrix `a`.
@@ -441,10 +442,10 @@ pub fn rho_jacobian_curvature_into(
         let (p, rb) = attachment(pose, route);
         let (pd, pdd) = attachment_rates(&rb, &v, &w, &zero, &zero);
         for anchor in route.anchors() {
-            let (l, e) = segment(&p, &anchor);
+            let (l, inv, e) = segment(&p, &anchor);
             rho[i] += l;
             add_row(a, n, i, &e, &rb.cross(&e));
-            adot_xdot[i] += segment_rhoddot(l, &e, &pd, &pdd);
+            adot_xdot[i] += segment_rhoddot(inv, &e, &pd, &pdd);
         }
     }
 }
@@ -464,11 +465,12 @@ fn attachment_rates(
     (pd, pdd)
 }
 
-/// One segment's `rhoddot`: `e . Pddot + (|Pdot|^2 - (e . Pdot)^2) / l`.
+/// One segment's `rhoddot`: `e . Pddot + (|Pdot|^2 - (e . Pdot)^2) / l`
+/// (`inv_l = 1 / l`).
 #[inline(always)]
-fn segment_rhoddot(l: f64, e: &Vector3<f64>, pd: &Vector3<f64>, pdd: &Vector3<f64>) -> f64 {
+fn segment_rhoddot(inv_l: f64, e: &Vector3<f64>, pd: &Vector3<f64>, pdd: &Vector3<f64>) -> f64 {
     let ep = e.dot(pd);
-    e.dot(pdd) + (pd.norm_squared() - ep * ep) / l
+    e.dot(pdd) + (pd.norm_squared() - ep * ep) * inv_l
 }
 
 /// The velocity-product term `(Adot xdot)_i` \[m/s^2\] at `pose` with the
@@ -507,8 +509,8 @@ pub fn rhoddot_into(
         let (p, rb) = attachment(pose, route);
         let (pd, pdd) = attachment_rates(&rb, &v, &w, &vd, &wd);
         for anchor in route.anchors() {
-            let (l, e) = segment(&p, &anchor);
-            out[i] += segment_rhoddot(l, &e, &pd, &pdd);
+            let (_, inv, e) = segment(&p, &anchor);
+            out[i] += segment_rhoddot(inv, &e, &pd, &pdd);
         }
     }
 }

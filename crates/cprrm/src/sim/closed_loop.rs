@@ -257,9 +257,10 @@ impl<S: TaskSpace<K>, const K: usize> ClosedLoop<'_, S, K> {
             let target = kin.lengths[i] - self.rho[i];
             let arc = self.arcs[i];
             let mut st = self.st[i];
-            let mut th = st.theta;
-            let mut converged = false;
-            for _ in 0..40 {
+            let linear = w.theta_of_taken_up_linear(target, acc);
+            let mut th = linear.unwrap_or(st.theta);
+            let mut converged = linear.is_some_and(f64::is_finite);
+            for _ in 0..if converged { 0 } else { 40 } {
                 st = w.eval_on_arc_near(th, arc, &st);
                 let f = st.taken_up(acc) - target;
                 let b = st.b(acc);

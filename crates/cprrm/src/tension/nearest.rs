@@ -588,9 +588,11 @@ fn summary<const K: usize>(
     let n = a.nrows();
     let mut res = *w;
     let mut forces = SVector::<f64, K>::zeros();
-    for i in 0..n {
-        for j in 0..K {
-            let f = a[(i, j)] * t[i];
+    // Column by column (the same sums, in the same order over `i`).
+    let t = &t[..n];
+    for (j, col) in a.as_slice().chunks_exact(n.max(1)).enumerate().take(K) {
+        for (aij, ti) in col.iter().zip(t) {
+            let f = aij * ti;
             res[j] += f;
             forces[j] += f.abs();
         }

@@ -326,6 +326,10 @@ pub trait Winch: std::fmt::Debug + Send + Sync {
             return None;
         }
         let (lo, hi) = (self.arc_start(arc), self.arc_start(arc + 1));
+        if let Some(th) = self.theta_of_taken_up_linear(len, acc) {
+            let tol = 1e-12;
+            return (th >= lo - tol && th <= hi + tol).then(|| self.eval_on_arc(th, arc));
+        }
         let mut th = hint.theta.clamp(lo, hi);
         for _ in 0..30 {
             let st = self.eval_on_arc(th, arc);
@@ -341,6 +345,14 @@ pub trait Winch: std::fmt::Debug + Send + Sync {
                 return (th >= lo - tol && th <= hi + tol).then(|| self.eval_on_arc(th, arc));
             }
         }
+        None
+    }
+
+    /// The angle at which `w + lw = len` \[m\] under `acc` in closed form,
+    /// for a drum on which `w + lw` is linear in `theta` (the single-layer
+    /// drum); `None` (the default) where it is not, and the callers iterate.
+    fn theta_of_taken_up_linear(&self, len: f64, acc: Accounting) -> Option<f64> {
+        let _ = (len, acc);
         None
     }
 

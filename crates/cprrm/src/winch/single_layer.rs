@@ -64,6 +64,11 @@ impl Winch for SingleLayerDrum {
         }
     }
 
+    /// `w + lw = r0 theta + lw` under both accountings (`s = theta R`).
+    fn theta_of_taken_up_linear(&self, len: f64, _acc: super::Accounting) -> Option<f64> {
+        Some((len - self.lw) / self.r0)
+    }
+
     fn eval_on_arc(&self, theta: f64, _arc: usize) -> WinchState {
         let (gamma, q) = (self.gamma, self.lw);
         WinchState {
