@@ -222,7 +222,10 @@ impl TensionSolver {
         // The checks of `optimal`, in its order.
         check_inputs(a, w, limits)?;
         let n = a.nrows();
-        if !full_rank(a) {
+        // `A^T A` and its factor: the rank certificate, and the free
+        // cables' factor whenever every cable is free.
+        let (gram, gram_chol) = gram(a);
+        if !full_rank(a, &gram, gram_chol.as_ref()) {
             if let Some(e) = rank_deficiency(a, w, limits) {
                 return Err(e);
             }
@@ -258,30 +261,37 @@ impl TensionSolver {
                 .fold(0.0, f64::max);
         let tol = BOUND_TOL * scale;
         // The warm start: the last active set, if it settles this QP.
+        let all = gram_chol.as_ref();
         let mut outcome = Outcome::Trouble;
+        let mut settled = None;
         if self.set.len() == n {
             self.work.clone_from(&self.set);
-            if self.settle(a, &b, limits, tol) {
+            settled = self.settle(a, &b, limits, tol, all);
+            if settled.is_some() {
                 outcome = Outcome::Optimal;
             }
         }
         if !matches!(outcome, Outcome::Optimal) {
-            outcome = self.dual_active_set(a, &b, limits, tol);
-            if matches!(outcome, Outcome::Optimal) && !self.settle(a, &b, limits, tol) {
-                outcome = Outcome::Trouble;
+            outcome = self.dual_active_set(a, &b, limits, tol, all);
+            if matches!(outcome, Outcome::Optimal) {
+                settled = self.settle(a, &b, limits, tol, all);
+                if settled.is_none() {
+                    outcome = Outcome::Trouble;
+                }
             }
         }
-        match outcome {
-            Outcome::Optimal => {
+        match (outcome, settled) {
+            (Outcome::Optimal, Some(solved)) => {
                 self.set.clone_from(&self.work);
-                Ok(summary(a, w, limits, &self.t))
+                Ok(solved)
             }
-            Outcome::Infeasible => {
+            (Outcome::Optimal, None) => unreachable!("an optimal outcome has settled"),
+            (Outcome::Infeasible, _) => {
                 self.set.clear();
                 let d = improved_closed_form_of(a, w, limits, method.clone())?;
                 Ok(self.take(&d))
             }
-            Outcome::Trouble => {
+            (Outcome::Trouble, _) => {
                 self.set.clear();
                 let objective = Objective::Nearest {
                     f_ref: f_ref.cloned(),
@@ -300,19 +310,26 @@ impl TensionSolver {
         a: &CableJacobian<K>,
         b: &SVector<f64, K>,
         limits: &TensionLimits,
+        all: Option<&Cholesky<f64, Const<K>>>,
     ) -> Option<SVector<f64, K>> {
         let (lo, hi) = (limits.lo(), limits.hi());
         let n = a.nrows();
-        if self.work.iter().filter(|b| **b == Bound::Free).count() < K {
+        let free = self.work.iter().filter(|b| **b == Bound::Free).count();
+        if free < K {
             return None;
         }
+        // Every cable free: `A_F^T A_F` is `A^T A`, factored already (the
+        // same sums in the same order as below).
+        let all = all.filter(|_| free == n);
         let mut m = SMatrix::<f64, K, K>::zeros();
         let mut rhs = *b;
         for i in 0..n {
             let ai = row(a, i);
             let ti = match self.work[i] {
                 Bound::Free => {
-                    m.ger(1.0, &ai, &ai, 1.0);
+                    if all.is_none() {
+                        m.ger(1.0, &ai, &ai, 1.0);
+                    }
                     self.f[i]
                 }
                 Bound::Lo => lo[i],
@@ -321,7 +338,10 @@ impl TensionSolver {
             self.t[i] = ti;
             rhs -= ai * ti;
         }
-        let chol = well_conditioned(m)?;
+        let chol = match all {
+            Some(c) => conditioned(c.clone())?,
+            None => well_conditioned(m)?,
+        };
         let mut mu = chol.solve(&rhs);
         for i in 0..n {
             if self.work[i] == Bound::Free {
@@ -355,23 +375,22 @@ impl TensionSolver {
         b: &SVector<f64, K>,
         limits: &TensionLimits,
         tol: f64,
-    ) -> bool {
-        let Some(mu) = self.solve_free(a, b, limits) else {
-            return false;
-        };
+        all: Option<&Cholesky<f64, Const<K>>>,
+    ) -> Option<Solved> {
+        let mu = self.solve_free(a, b, limits, all)?;
         let (lo, hi) = (limits.lo(), limits.hi());
         for i in 0..a.nrows() {
             let ti = self.t[i];
             match self.work[i] {
                 Bound::Free => {
                     if !(ti >= lo[i] - tol && ti <= hi[i] + tol) {
-                        return false;
+                        return None;
                     }
                 }
                 held => {
                     let nu = held.sign() * (ti - self.f[i] - row(a, i).dot(&mu));
                     if !(nu >= -tol) {
-                        return false;
+                        return None;
                     }
                 }
             }
@@ -382,7 +401,7 @@ impl TensionSolver {
         // In equilibrium to the tolerance of a feasible distribution.
         let w = -b;
         let s = summary(a, &w, limits, &self.t);
-        s.feasible
+        s.feasible.then_some(s)
     }
 
     /// Goldfarb and Idnani's dual method from the equality-constrained
@@ -393,12 +412,13 @@ impl TensionSolver {
         b: &SVector<f64, K>,
         limits: &TensionLimits,
         tol: f64,
+        all: Option<&Cholesky<f64, Const<K>>>,
     ) -> Outcome {
         let (lo, hi) = (limits.lo(), limits.hi());
         let n = a.nrows();
         self.work.clear();
         self.work.resize(n, Bound::Free);
-        if self.solve_free(a, b, limits).is_none() {
+        if self.solve_free(a, b, limits, all).is_none() {
             return Outcome::Trouble;
         }
         self.u.iter_mut().for_each(|u| *u = 0.0);
@@ -534,7 +554,12 @@ fn free_cholesky<const K: usize>(
 /// (`min L_ii / max L_ii <= 1e-7`): the solver's round-off would no longer
 /// be small, and clarabel takes over.
 fn well_conditioned<const K: usize>(m: SMatrix<f64, K, K>) -> Option<Cholesky<f64, Const<K>>> {
-    let chol = m.cholesky()?;
+    conditioned(m.cholesky()?)
+}
+
+/// `chol` unless its pivots say that `A_F` is nearly rank deficient (as
+/// [`well_conditioned`]).
+fn conditioned<const K: usize>(chol: Cholesky<f64, Const<K>>) -> Option<Cholesky<f64, Const<K>>> {
     let l = chol.l_dirty();
     let (mut lo, mut hi) = (f64::INFINITY, 0.0f64);
     for i in 0..K {
@@ -544,6 +569,19 @@ fn well_conditioned<const K: usize>(m: SMatrix<f64, K, K>) -> Option<Cholesky<f6
     (lo > 1e-7 * hi).then_some(chol)
 }
 
+/// `M = A^T A` (summed row by row, as [`TensionSolver::solve_free`] sums
+/// it for the free cables) and its Cholesky factor.
+fn gram<const K: usize>(
+    a: &CableJacobian<K>,
+) -> (SMatrix<f64, K, K>, Option<Cholesky<f64, Const<K>>>) {
+    let mut m = SMatrix::<f64, K, K>::zeros();
+    for i in 0..a.nrows() {
+        let ai = row(a, i);
+        m.ger(1.0, &ai, &ai, 1.0);
+    }
+    (m, m.cholesky())
+}
+
 /// Whether `A` certainly has full column rank by [`RANK_TOL`](super::RANK_TOL):
 /// `sigma_min^2 / sigma_max^2 = lambda_min / lambda_max` of `M = A^T A` is
 /// at least `1 / (tr(M^-1) |M|_F)` (`tr(M^-1) >= lambda_max(M^-1)`, `|M|_F
@@ -551,12 +589,15 @@ fn well_conditioned<const K: usize>(m: SMatrix<f64, K, K>) -> Option<Cholesky<f6
 /// 1e-5`, far from round-off) settles it without the SVD. `false` means
 /// "ask the SVD". `tr(M^-1) = |L^-1|_F^2` for the Cholesky factor `L`, whose
 /// inverse is one forward substitution.
-fn full_rank<const K: usize>(a: &CableJacobian<K>) -> bool {
+fn full_rank<const K: usize>(
+    a: &CableJacobian<K>,
+    m: &SMatrix<f64, K, K>,
+    chol: Option<&Cholesky<f64, Const<K>>>,
+) -> bool {
     if a.nrows() < K || K == 0 {
         return false;
     }
-    let m: SMatrix<f64, K, K> = a.tr_mul(a);
-    let Some(chol) = m.cholesky() else {
+    let Some(chol) = chol else {
         return false;
     };
     let l = chol.l_dirty();
