@@ -468,6 +468,15 @@ impl Checker {
         pose: &Pose,
         mut pair: impl FnMut(usize, &Segment, &Segment, f64),
     ) -> PoseInterference {
+        if self.pairs.is_empty() && self.spec.obstacles.is_empty() && self.hull.is_empty() {
+            // Nothing to compare (a point mass's cables all meet at it).
+            return PoseInterference {
+                cable_cable: None,
+                cable_obstacle: None,
+                through_platform: Vec::new(),
+                contacts: Vec::new(),
+            };
+        }
         self.place(pose);
         let segs = &self.segments;
         let spec = &self.spec;

@@ -129,6 +129,8 @@ pub(super) struct ClosedLoop<'m, S: TaskSpace<K>, const K: usize> {
     pub(super) rho: CableVector,
     pub(super) a: CableJacobian<K>,
     pub(super) adot: CableVector,
+    /// `A xdot` of the carrier plant \[m/s\] (a buffer).
+    pub(super) a_xdot: CableVector,
     pub(super) stretch: Vec<f64>,
     pub(super) switches: Vec<(usize, RegionSwitch)>,
     pub(super) layer_changes: Vec<(usize, LayerChange)>,
@@ -335,9 +337,10 @@ impl<S: TaskSpace<K>, const K: usize> ClosedLoop<'_, S, K> {
         match self.plant {
             Plant::Carrier => {
                 let (_, xdot) = S::read(y);
-                let ap = &self.a * xdot;
+                // `&self.a * xdot` without allocating (the same gemv).
+                self.a_xdot.gemv(1.0, &self.a, &xdot, 0.0);
                 for i in 0..n {
-                    self.ev.thetadot[i] = -ap[i] / self.st[i].b(acc);
+                    self.ev.thetadot[i] = -self.a_xdot[i] / self.st[i].b(acc);
                 }
             }
             _ => self.ev.thetadot.copy_from_slice(&y[n..2 * n]),

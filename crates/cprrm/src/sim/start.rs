@@ -207,6 +207,7 @@ pub(super) fn new_system<S: TaskSpace<K>, const K: usize>(
         rho: CableVector::zeros(n),
         a: CableJacobian::<K>::zeros(n),
         adot: CableVector::zeros(n),
+        a_xdot: CableVector::zeros(n),
         stretch: vec![0.0; n],
         switches: Vec::new(),
         layer_changes: Vec::new(),
