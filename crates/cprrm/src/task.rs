@@ -593,6 +593,8 @@ impl<const K: usize> ReferenceDistribution<K> {
     ///
     /// # Errors
     /// As [`reference_distribution`].
+    // The inputs of `reference_distribution` and the caller's `A`.
+    #[allow(clippy::too_many_arguments)]
     pub fn solve<S: TaskSpace<K>>(
         &mut self,
         body: &S,

@@ -97,7 +97,15 @@ fn reference_tensions<S: TaskSpace<K>, const K: usize>(
     let method = method_for(r.theta.len(), K, method);
     t_ref.clear();
     let known_a = r.platform_jacobian.map(|a| a.as_slice());
-    match dist.solve(body, geometry, &reference, &r.orientation, limits, method, known_a) {
+    match dist.solve(
+        body,
+        geometry,
+        &reference,
+        &r.orientation,
+        limits,
+        method,
+        known_a,
+    ) {
         Ok(_) => t_ref.extend_from_slice(dist.tensions()),
         Err(_) => {
             let pose = S::reference_pose(&r.p, &r.orientation);

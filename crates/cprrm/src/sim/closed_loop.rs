@@ -369,7 +369,11 @@ impl<S: TaskSpace<K>, const K: usize> ClosedLoop<'_, S, K> {
                         thetadot: &self.ev.thetadot_ref,
                         thetaddot: &self.reference.thetaddot,
                         states: &self.reference.st,
-                        platform_jacobian: shared_jacobian(self.controller_shares_geometry, &self.reference, t),
+                        platform_jacobian: shared_jacobian(
+                            self.controller_shares_geometry,
+                            &self.reference,
+                            t,
+                        ),
                     },
                     dynamics: &model.controller_dynamics,
                     platform: model.controller_platform.as_ref(),

@@ -339,7 +339,7 @@ impl TensionSolver {
             rhs -= ai * ti;
         }
         let chol = match all {
-            Some(c) => conditioned(c.clone())?,
+            Some(c) => conditioned(*c)?,
             None => well_conditioned(m)?,
         };
         let mut mu = chol.solve(&rhs);
@@ -584,11 +584,11 @@ fn gram<const K: usize>(
 
 /// Whether `A` certainly has full column rank by [`RANK_TOL`](super::RANK_TOL):
 /// `sigma_min^2 / sigma_max^2 = lambda_min / lambda_max` of `M = A^T A` is
-/// at least `1 / (tr(M^-1) |M|_F)` (`tr(M^-1) >= lambda_max(M^-1)`, `|M|_F
-/// >= lambda_max(M)`), and a bound above `1e-10` (`sigma_min / sigma_max >
-/// 1e-5`, far from round-off) settles it without the SVD. `false` means
-/// "ask the SVD". `tr(M^-1) = |L^-1|_F^2` for the Cholesky factor `L`, whose
-/// inverse is one forward substitution.
+/// at least `1 / (tr(M^-1) |M|_F)`, since `tr(M^-1) >= lambda_max(M^-1)`
+/// and `|M|_F >= lambda_max(M)`; a bound above `1e-10` (a singular-value
+/// ratio above `1e-5`, far from round-off) settles it without the SVD.
+/// `false` means "ask the SVD". `tr(M^-1) = |L^-1|_F^2` for the Cholesky
+/// factor `L`, whose inverse is one forward substitution.
 fn full_rank<const K: usize>(
     a: &CableJacobian<K>,
     m: &SMatrix<f64, K, K>,
