@@ -906,4 +906,88 @@ mod tests {
         let r = at_pose(&mk(Vector3::new(3.0, 3.0, 1.0)), &pose, &spec);
         assert!(r.is_free(), "{r:?}");
     }
+
+    /// The checker rotates and shifts the hull it built once in the
+    /// platform frame; at any pose that is the hull of the world points,
+    /// plane for plane, and it finds the same crossings (the anchors stay
+    /// put, so a rotated box has cables through it).
+    #[test]
+    fn the_body_frame_hull_is_the_hull_at_every_pose() {
+        // A box platform (8 attachments, 6 faces), ipanema1-like.
+        let corners: Vec<Vector3<f64>> = (0..8)
+            .map(|k| {
+                let s = |b: usize| if k & b == 0 { -1.0 } else { 1.0 };
+                Vector3::new(0.1 * s(1), 0.07 * s(2), 0.05 * s(4))
+            })
+            .collect();
+        let routes: Vec<Route> = corners
+            .iter()
+            .map(|b| Route {
+                anchor_m: b * 20.0,
+                ring_end_m: None,
+                attachment_m: *b,
+            })
+            .collect();
+        let g = Geometry::general(
+            routes,
+            Vector3::new(-3.0, -3.0, -3.0),
+            Vector3::new(3.0, 3.0, 3.0),
+            3,
+        )
+        .unwrap();
+        let spec = InterferenceSpec {
+            platform: true,
+            ..InterferenceSpec::default()
+        };
+        let mut checker = Checker::new(&g, &spec);
+        for (k, (angles, r)) in [
+            ([0.0, 0.0, 0.0], Vector3::zeros()),
+            ([0.3, -0.2, 1.1], Vector3::new(0.4, -0.3, 0.2)),
+            ([-1.2, 0.7, -2.5], Vector3::new(-0.5, 0.1, -0.6)),
+        ]
+        .into_iter()
+        .enumerate()
+        {
+            let pose = Pose::new(r, crate::platform::rotation_from_angles(angles));
+            let world: Vec<Vector3<f64>> = corners
+                .iter()
+                .map(|b| pose.position_m + pose.orientation * b)
+                .collect();
+            let direct = hull_halfspaces(&world);
+            let got = checker.at_pose(&pose);
+            // The crossings by the hull of the world points.
+            let expected: Vec<usize> = (0..8)
+                .filter(|&i| crosses_hull(&direct, &world[i], &(corners[i] * 20.0)))
+                .map(|i| i + 1)
+                .collect();
+            assert_eq!(got.through_platform, expected, "pose {k}");
+            assert_eq!(checker.planes.len(), 6, "pose {k}");
+            assert_eq!(direct.len(), 6, "pose {k}");
+            for (n, h) in &checker.planes {
+                assert!(
+                    direct
+                        .iter()
+                        .any(|(m, e)| (n - m).norm() < 1e-12 && (h - e).abs() < 1e-12),
+                    "pose {k}: plane {n:?} . x <= {h} not in the direct hull"
+                );
+            }
+        }
+        // A cable of corner 1 whose anchor is the opposite corner pushed
+        // out: it runs through the box at the rotated pose, found by both.
+        let pose = Pose::new(
+            Vector3::new(0.4, -0.3, 0.2),
+            crate::platform::rotation_from_angles([0.3, -0.2, 1.1]),
+        );
+        let mut routes = g.routes().to_vec();
+        routes[0].anchor_m = pose.position_m + pose.orientation * (corners[7] * 3.0);
+        let g2 = Geometry::general(
+            routes,
+            Vector3::new(-3.0, -3.0, -3.0),
+            Vector3::new(3.0, 3.0, 3.0),
+            3,
+        )
+        .unwrap();
+        let r = Checker::new(&g2, &spec).at_pose(&pose);
+        assert_eq!(r.through_platform, vec![1], "{r:?}");
+    }
 }
