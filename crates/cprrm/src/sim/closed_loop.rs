@@ -219,14 +219,23 @@ impl<S: TaskSpace<K>, const K: usize> ClosedLoop<'_, S, K> {
         for (z, dz) in sd.z.iter_mut().zip(&sd.out.dz) {
             *z += h * dz;
         }
-        let applied: Vec<f64> = sd.out.u.iter().map(|&u| sd.spec.apply_voltage(u)).collect();
+        // The applied voltages, into the buffers: with a delay they wait
+        // one period in `pending` while the last ones are held.
         if sd.spec.delay {
-            sd.held = std::mem::replace(&mut sd.pending, applied);
-        } else {
-            sd.held = applied;
+            std::mem::swap(&mut sd.held, &mut sd.pending);
         }
+        let applied = if sd.spec.delay {
+            &mut sd.pending
+        } else {
+            &mut sd.held
+        };
+        applied.clear();
+        applied.extend(sd.out.u.iter().map(|&u| sd.spec.apply_voltage(u)));
         sd.saturated.copy_from_slice(&sd.out.saturated);
-        sd.last_measured = Some(sd.measured.clone());
+        match &mut sd.last_measured {
+            Some(last) => last.clone_from(&sd.measured),
+            None => sd.last_measured = Some(sd.measured.clone()),
+        }
         sd.k += 1;
         Ok(())
     }
