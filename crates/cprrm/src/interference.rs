@@ -176,7 +176,7 @@ impl std::fmt::Display for Pair {
 }
 
 /// The interference at one pose.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Default, Serialize)]
 pub struct PoseInterference {
     /// The closest pair of cables and their distance \[m\] (`None` with
     /// fewer than two comparable cables).
@@ -470,12 +470,7 @@ impl Checker {
     ) -> PoseInterference {
         if self.pairs.is_empty() && self.spec.obstacles.is_empty() && self.hull.is_empty() {
             // Nothing to compare (a point mass's cables all meet at it).
-            return PoseInterference {
-                cable_cable: None,
-                cable_obstacle: None,
-                through_platform: Vec::new(),
-                contacts: Vec::new(),
-            };
+            return PoseInterference::default();
         }
         self.place(pose);
         let segs = &self.segments;
@@ -531,7 +526,8 @@ impl Checker {
             )
         });
         let mut through_platform = Vec::new();
-        if spec.platform && !self.hull.is_empty() {
+        // The hull is empty without the platform check.
+        if !self.hull.is_empty() {
             self.planes.clear();
             for (n, h) in &self.hull {
                 let n = pose.orientation * n;

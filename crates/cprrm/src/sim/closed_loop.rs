@@ -271,7 +271,9 @@ impl<S: TaskSpace<K>, const K: usize> ClosedLoop<'_, S, K> {
             let linear = w.theta_of_taken_up_linear(target, acc);
             let mut th = linear.unwrap_or(st.theta);
             let mut converged = linear.is_some_and(f64::is_finite);
-            for _ in 0..if converged { 0 } else { 40 } {
+            // Newton where the drum has no closed form.
+            let newton_steps = if converged { 0 } else { 40 };
+            for _ in 0..newton_steps {
                 st = w.eval_on_arc_near(th, arc, &st);
                 let f = st.taken_up(acc) - target;
                 let b = st.b(acc);

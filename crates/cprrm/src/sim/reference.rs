@@ -292,12 +292,11 @@ impl ReferenceSolver {
                     &mut self.a6,
                     &mut self.apdd,
                 );
-                self.ap6.gemv(1.0, &self.a6, &xdot, 0.0);
                 self.apdd.gemv(1.0, &self.a6, &xddot, 1.0);
             } else {
                 platform::rho_jacobian_into(&kin.geometry, &pose, &mut self.rho, &mut self.a6);
-                self.ap6.gemv(1.0, &self.a6, &xdot, 0.0);
             }
+            self.ap6.gemv(1.0, &self.a6, &xdot, 0.0);
             self.a6_t = t;
         }
         let (rho, ap): (&[f64], &[f64]) = if platform_terms {

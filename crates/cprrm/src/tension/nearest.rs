@@ -262,36 +262,31 @@ impl TensionSolver {
         let tol = BOUND_TOL * scale;
         // The warm start: the last active set, if it settles this QP.
         let all = gram_chol.as_ref();
-        let mut outcome = Outcome::Trouble;
         let mut settled = None;
         if self.set.len() == n {
             self.work.clone_from(&self.set);
             settled = self.settle(a, &b, limits, tol, all);
-            if settled.is_some() {
-                outcome = Outcome::Optimal;
-            }
         }
-        if !matches!(outcome, Outcome::Optimal) {
+        // Without a settled warm start: the dual method, whose optimum must
+        // settle too (else it is trouble).
+        let mut outcome = Outcome::Optimal;
+        if settled.is_none() {
             outcome = self.dual_active_set(a, &b, limits, tol, all);
             if matches!(outcome, Outcome::Optimal) {
                 settled = self.settle(a, &b, limits, tol, all);
-                if settled.is_none() {
-                    outcome = Outcome::Trouble;
-                }
             }
         }
-        match (outcome, settled) {
-            (Outcome::Optimal, Some(solved)) => {
-                self.set.clone_from(&self.work);
-                Ok(solved)
-            }
-            (Outcome::Optimal, None) => unreachable!("an optimal outcome has settled"),
-            (Outcome::Infeasible, _) => {
+        if let Some(solved) = settled {
+            self.set.clone_from(&self.work);
+            return Ok(solved);
+        }
+        match outcome {
+            Outcome::Infeasible => {
                 self.set.clear();
                 let d = improved_closed_form_of(a, w, limits, method.clone())?;
                 Ok(self.take(&d))
             }
-            (Outcome::Trouble, _) => {
+            Outcome::Optimal | Outcome::Trouble => {
                 self.set.clear();
                 let objective = Objective::Nearest {
                     f_ref: f_ref.cloned(),
@@ -541,12 +536,21 @@ fn free_cholesky<const K: usize>(
     a: &CableJacobian<K>,
     set: &[Bound],
 ) -> Option<Cholesky<f64, Const<K>>> {
+    well_conditioned(gram_of(a, |i| set[i] == Bound::Free))
+}
+
+/// `A_F^T A_F` over the rows `i` with `free(i)`, summed row by row in
+/// order (the sums of [`TensionSolver::solve_free`]).
+fn gram_of<const K: usize>(
+    a: &CableJacobian<K>,
+    free: impl Fn(usize) -> bool,
+) -> SMatrix<f64, K, K> {
     let mut m = SMatrix::<f64, K, K>::zeros();
-    for (i, _) in set.iter().enumerate().filter(|(_, b)| **b == Bound::Free) {
+    for i in (0..a.nrows()).filter(|&i| free(i)) {
         let ai = row(a, i);
         m.ger(1.0, &ai, &ai, 1.0);
     }
-    well_conditioned(m)
+    m
 }
 
 /// The Cholesky factor of the `k x k` `m` (`A_F^T A_F`), or `None` when
@@ -574,11 +578,7 @@ fn conditioned<const K: usize>(chol: Cholesky<f64, Const<K>>) -> Option<Cholesky
 fn gram<const K: usize>(
     a: &CableJacobian<K>,
 ) -> (SMatrix<f64, K, K>, Option<Cholesky<f64, Const<K>>>) {
-    let mut m = SMatrix::<f64, K, K>::zeros();
-    for i in 0..a.nrows() {
-        let ai = row(a, i);
-        m.ger(1.0, &ai, &ai, 1.0);
-    }
+    let m = gram_of(a, |_| true);
     (m, m.cholesky())
 }
 
